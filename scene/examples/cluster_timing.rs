@@ -41,11 +41,16 @@ fn main() {
                 })
                 .fold(f64::INFINITY, f64::min)
         };
-        // FG_FAST_ONLY=1: only the fast build of the largest scene, for profilers.
-        if std::env::var_os("FG_FAST_ONLY").is_some() {
-            if item_count == 4096 {
-                for _ in 0..2000 {
-                    drop(build_clusters(&camera, &items, &grid));
+        // FG_PROFILE=fast:N or brute:N: only that build of the N-item scene, 20 times, for
+        // profilers (callgrind counts instructions, which the shared machine does not disturb).
+        if let Ok(profile) = std::env::var("FG_PROFILE") {
+            let (which, count) = profile.split_once(':').unwrap_or((&profile, "4096"));
+            if count.parse() == Ok(item_count) {
+                for _ in 0..20 {
+                    match which {
+                        "brute" => drop(brute_force_clusters(&camera, &items, &grid)),
+                        _ => drop(build_clusters(&camera, &items, &grid)),
+                    }
                 }
             }
             continue;

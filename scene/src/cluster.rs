@@ -262,21 +262,16 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
         view_corners[slot] = context.world_to_view.transform_point3(*corner);
     }
     let corner_count = volume.corners().len();
-    let (mut min_ndc, mut max_ndc) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
-    let (mut min_depth, mut max_depth) = (f32::INFINITY, f32::NEG_INFINITY);
+    // (x_ndc, y_ndc, depth) bounds in one vector each: corners are finite (checked by the
+    // caller), so the plain SIMD min/max is exact.
+    let (mut low, mut high) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    let scale = Vec3::new(geometry.scale_x, geometry.scale_y, 1.0);
     let mut include = |point: Vec3| {
         let depth = (-point.z).max(context.near);
-        let inverse_depth = 1.0 / depth;
-        let ndc = [
-            geometry.scale_x * point.x * inverse_depth,
-            geometry.scale_y * point.y * inverse_depth,
-        ];
-        for axis in 0..2 {
-            min_ndc[axis] = min_ndc[axis].min(ndc[axis]);
-            max_ndc[axis] = max_ndc[axis].max(ndc[axis]);
-        }
-        min_depth = min_depth.min(depth);
-        max_depth = max_depth.max(depth);
+        let mut projected = scale * point * (1.0 / depth);
+        projected.z = depth;
+        low = low.min(projected);
+        high = high.max(projected);
     };
     let mut corners_in_front = 0;
     for corner in &view_corners[..corner_count] {
@@ -302,6 +297,8 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
             include(crossing);
         }
     }
+    let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
+    let (min_depth, max_depth) = (low.z, high.z);
     if min_depth > max_depth || min_depth > context.far {
         return None; // wholly behind the near plane, or past the far plane
     }
@@ -465,13 +462,48 @@ fn keep_most_important(list: &mut [u16], keep: usize, importance: &[f32]) -> usi
 /// Entries a cell holds in the slice job's fixed-size lists; more spill to an overflow list.
 const DIRECT_ENTRIES_PER_CELL: usize = 256;
 
-/// Per-thread scratch of a slice job, reused across slices and builds so the hot loop never
-/// allocates: fixed-size per-cell lists, their counts and the overflow past them.
+/// One kind's working lists in a slice job: fixed-size per-cell lists, their counts and the
+/// entries that spilled past them.
 #[derive(Default)]
-struct SliceScratch {
+struct KindScratch {
     lists: Vec<u16>,
     counts: Vec<u32>,
     overflow: Vec<(u32, u16)>,
+}
+
+impl KindScratch {
+    fn reset(&mut self, cells_per_slice: usize) {
+        if self.lists.len() < cells_per_slice * DIRECT_ENTRIES_PER_CELL {
+            self.lists
+                .resize(cells_per_slice * DIRECT_ENTRIES_PER_CELL, 0);
+        }
+        self.counts.clear();
+        self.counts.resize(cells_per_slice, 0);
+        self.overflow.clear();
+    }
+
+    fn append(&mut self, cell: usize, packed: u16) {
+        let count = self.counts[cell] as usize;
+        if count < DIRECT_ENTRIES_PER_CELL {
+            self.lists[cell * DIRECT_ENTRIES_PER_CELL + count] = packed;
+        } else {
+            self.overflow.push((cell as u32, packed));
+        }
+        self.counts[cell] += 1;
+    }
+
+    /// The entries of `cell` held in its fixed-size list.
+    fn direct(&self, cell: usize) -> &[u16] {
+        let start = cell * DIRECT_ENTRIES_PER_CELL;
+        &self.lists[start..start + (self.counts[cell] as usize).min(DIRECT_ENTRIES_PER_CELL)]
+    }
+}
+
+/// Per-thread scratch of a slice job, reused across slices and builds so the hot loop never
+/// allocates.
+#[derive(Default)]
+struct SliceScratch {
+    kinds: [KindScratch; KIND_COUNT],
     cell_list: Vec<u16>,
 }
 
@@ -481,12 +513,13 @@ thread_local! {
 
 /// Rasterises every item of one kind that reaches `slice`, appending its packed index to each
 /// cell it touches. Items come in increasing packed order, so every cell's list is sorted.
-fn rasterise_kind(
-    slice: u32,
-    kind: usize,
-    inputs: &SliceInputs,
-    scratch: &mut SliceScratch,
-) -> u64 {
+///
+/// Within one row of cells the kept cells are contiguous: for each plane the cell's term
+/// `min(c·low, c·high)` is monotonic in the column (rounding keeps that), so a plane rejects a
+/// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
+/// cells from each end up to the first kept one are tested; those between are kept untested,
+/// with exactly the result of testing them.
+fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, scratch: &mut KindScratch) -> u64 {
     let geometry = inputs.geometry;
     let [dim_x, dim_y, _] = geometry.dims;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
@@ -500,12 +533,6 @@ fn rasterise_kind(
         slice: (slice, slice),
     };
     let bucket = &inputs.buckets[kind];
-    let SliceScratch {
-        lists,
-        counts,
-        overflow,
-        ..
-    } = scratch;
     let mut cell_tests = 0u64;
     for &item_index in
         &bucket.items[bucket.starts[slice as usize]..bucket.starts[slice as usize + 1]]
@@ -524,20 +551,30 @@ fn rasterise_kind(
         for y in range.y.0 as usize..range.y.1 as usize + 1 {
             let (row_low, row_high) = inputs.tables.rows[y];
             let row_terms = add_axis_terms(slice_terms, &item.planes.y, row_low, row_high);
+            let kept = |column: &usize| {
+                let (low, high) = columns[*column];
+                cell_inside_all_planes(
+                    add_axis_terms(row_terms, &item.planes.x, low, high),
+                    tolerance,
+                )
+            };
             let row_first_cell = dim_x as usize * y + x_first;
-            for (offset, (column_low, column_high)) in columns.iter().enumerate() {
-                let cell_terms =
-                    add_axis_terms(row_terms, &item.planes.x, *column_low, *column_high);
-                if cell_inside_all_planes(cell_terms, tolerance) {
-                    let cell = row_first_cell + offset;
-                    let count = counts[cell] as usize;
-                    if count < DIRECT_ENTRIES_PER_CELL {
-                        lists[cell * DIRECT_ENTRIES_PER_CELL + count] = packed;
-                    } else {
-                        overflow.push((cell as u32, packed));
+            if inputs.candidates == CandidateCells::Everything {
+                // The baseline tests every cell.
+                for column in 0..columns.len() {
+                    if kept(&column) {
+                        scratch.append(row_first_cell + column, packed);
                     }
-                    counts[cell] += 1;
                 }
+                continue;
+            }
+            let Some(first) = (0..columns.len()).find(kept) else {
+                continue;
+            };
+            let last = (first + 1..columns.len()).rev().find(kept).unwrap_or(first);
+            for column in first..=last {
+                debug_assert!(kept(&column), "the kept cells of a row are contiguous");
+                scratch.append(row_first_cell + column, packed);
             }
         }
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
@@ -553,94 +590,67 @@ fn build_slice(slice: u32, inputs: &SliceInputs) -> SliceOutput {
 
 fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch) -> SliceOutput {
     let cells_per_slice = (inputs.geometry.dims[0] * inputs.geometry.dims[1]) as usize;
-    if scratch.lists.len() < cells_per_slice * DIRECT_ENTRIES_PER_CELL {
-        scratch
-            .lists
-            .resize(cells_per_slice * DIRECT_ENTRIES_PER_CELL, 0);
-    }
-    let mut counts = vec![[0u16; KIND_COUNT]; cells_per_slice];
-    let mut cells_over_limit = vec![false; cells_per_slice];
-    let mut references_dropped = [0usize; KIND_COUNT];
+    let SliceScratch { kinds, cell_list } = scratch;
     let mut cell_tests = 0;
-    // Rows are filled kind by kind: a cell's rows are reserved by its first kind's pass, so
-    // lights, decals and probes are rasterised into separate lists and packed afterwards.
-    let mut kind_lists: [Vec<u16>; KIND_COUNT] = Default::default();
-    let mut kind_starts: [Vec<u32>; KIND_COUNT] = Default::default();
-    for kind in 0..KIND_COUNT {
-        scratch.counts.clear();
-        scratch.counts.resize(cells_per_slice, 0);
-        scratch.overflow.clear();
+    for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
+        kind_scratch.reset(cells_per_slice);
         if !inputs.packed_importance[kind].is_empty() {
-            cell_tests += rasterise_kind(slice, kind, inputs, scratch);
+            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch);
         }
-        // Spilled entries grouped by cell, each cell's still in increasing index order.
-        scratch.overflow.sort_by_key(|(cell, _)| *cell);
-        let mut overflow_cursor = 0;
-        let limit = inputs.cell_limits[kind];
-        let total: usize = scratch
-            .counts
-            .iter()
-            .map(|count| (*count as usize).min(limit))
-            .sum();
-        let mut list = Vec::with_capacity(total);
-        let mut starts = Vec::with_capacity(cells_per_slice + 1);
-        starts.push(0u32);
-        for cell in 0..cells_per_slice {
-            let count = scratch.counts[cell] as usize;
-            let direct = &scratch.lists[cell * DIRECT_ENTRIES_PER_CELL
-                ..cell * DIRECT_ENTRIES_PER_CELL + count.min(DIRECT_ENTRIES_PER_CELL)];
-            if count <= limit && count <= DIRECT_ENTRIES_PER_CELL {
-                list.extend_from_slice(direct);
+        // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
+        kind_scratch.overflow.sort_by_key(|(cell, _)| *cell);
+    }
+    let mut cells = Vec::with_capacity(cells_per_slice);
+    let mut rows = Vec::new();
+    let mut cells_over_row_limit = 0;
+    let mut references_dropped = [0usize; KIND_COUNT];
+    let mut overflow_cursors = [0usize; KIND_COUNT];
+    for cell in 0..cells_per_slice {
+        let found = [0, 1, 2].map(|kind| kinds[kind].counts[cell] as usize);
+        let first_row = rows.len();
+        if found == [0; KIND_COUNT] {
+            cells.push((first_row as u32, [0; KIND_COUNT]));
+            continue;
+        }
+        let kept = [0, 1, 2].map(|kind| found[kind].min(inputs.cell_limits[kind]));
+        let row_count = kept.iter().copied().max().unwrap_or(0);
+        rows.resize(first_row + row_count, 0u32);
+        let cell_rows = &mut rows[first_row..];
+        let mut over_limit = false;
+        for kind in 0..KIND_COUNT {
+            let kind_scratch = &kinds[kind];
+            let list = if found[kind] <= kept[kind] && found[kind] <= DIRECT_ENTRIES_PER_CELL {
+                kind_scratch.direct(cell)
             } else {
                 // Rare: the cell spilled or is over its limit; gather it whole and cut it.
-                let cell_list = &mut scratch.cell_list;
                 cell_list.clear();
-                cell_list.extend_from_slice(direct);
-                while overflow_cursor < scratch.overflow.len()
-                    && scratch.overflow[overflow_cursor].0 as usize == cell
-                {
-                    cell_list.push(scratch.overflow[overflow_cursor].1);
-                    overflow_cursor += 1;
+                cell_list.extend_from_slice(kind_scratch.direct(cell));
+                let overflow = &kind_scratch.overflow;
+                let cursor = &mut overflow_cursors[kind];
+                while *cursor < overflow.len() && overflow[*cursor].0 as usize == cell {
+                    cell_list.push(overflow[*cursor].1);
+                    *cursor += 1;
                 }
-                if count > limit {
-                    references_dropped[kind] += count - limit;
-                    keep_most_important(cell_list, limit, &inputs.packed_importance[kind]);
-                    cells_over_limit[cell] = true;
+                if found[kind] > kept[kind] {
+                    references_dropped[kind] += found[kind] - kept[kind];
+                    keep_most_important(cell_list, kept[kind], &inputs.packed_importance[kind]);
+                    over_limit = true;
                 }
-                list.extend_from_slice(&cell_list[..count.min(limit)]);
-            }
-            counts[cell][kind] = count.min(limit) as u16;
-            starts.push(list.len() as u32);
-        }
-        kind_lists[kind] = list;
-        kind_starts[kind] = starts;
-    }
-    let total_rows: usize = counts
-        .iter()
-        .map(|cell_counts| usize::from(cell_counts.iter().copied().max().unwrap_or(0)))
-        .sum();
-    let mut rows = vec![0u32; total_rows];
-    let mut cells = Vec::with_capacity(cells_per_slice);
-    let mut first_row = 0usize;
-    for (cell, cell_counts) in counts.iter().enumerate() {
-        cells.push((first_row as u32, *cell_counts));
-        let row_count = usize::from(cell_counts.iter().copied().max().unwrap_or(0));
-        let cell_rows = &mut rows[first_row..first_row + row_count];
-        // Fill field by field; fields past a kind's count stay 0.
-        for kind in 0..KIND_COUNT {
-            let list = &kind_lists[kind]
-                [kind_starts[kind][cell] as usize..kind_starts[kind][cell + 1] as usize];
+                &cell_list[..kept[kind]]
+            };
+            // Fields past a kind's count stay 0.
             let shift = [0, 12, 24][kind];
             for (row, index) in cell_rows.iter_mut().zip(list) {
                 *row |= u32::from(*index) << shift;
             }
         }
-        first_row += row_count;
+        cells_over_row_limit += usize::from(over_limit);
+        cells.push((first_row as u32, kept.map(|count| count as u16)));
     }
     SliceOutput {
         cells,
         rows,
-        cells_over_row_limit: cells_over_limit.iter().filter(|over| **over).count(),
+        cells_over_row_limit,
         references_dropped,
         cell_tests,
     }
