@@ -1,4 +1,5 @@
-// forward: every light of the list on every pixel, against the pre-pass depth (equal test, no writes).
+// forward: every light of the list on every pixel, against the pre-pass depth (equal test, no
+// writes), through the shared GGX + Lambert BRDF of lighting.wgsl. The terrain is one material.
 
 @group(0) @binding(0) var<storage, read> list: LightList;
 
@@ -7,6 +8,10 @@ struct Shading {
 };
 
 @group(2) @binding(0) var<uniform> shading: Shading;
+
+const TERRAIN_ALBEDO = vec3<f32>(0.8);
+const TERRAIN_F0 = vec3<f32>(0.04);
+const TERRAIN_ROUGHNESS = 0.5;
 
 struct Varyings {
     @builtin(position) clip: vec4<f32>,
@@ -25,7 +30,7 @@ fn fs_main(in: Varyings) -> @location(0) vec4<f32> {
     let view = normalize(camera.position.xyz - in.world);
     var colour = shading.ambient.rgb;
     for (var i = 0u; i < list.count; i++) {
-        colour += shade_light(list.lights[i], in.world, normal, view);
+        colour += shade_point_light(list.lights[i], in.world, normal, view, TERRAIN_ALBEDO, TERRAIN_F0, TERRAIN_ROUGHNESS);
     }
     return vec4<f32>(colour, 1.0);
 }

@@ -10,21 +10,8 @@ struct LightList {
     lights: array<Light>,
 };
 
-// Blinn-Phong with a smooth windowed falloff; `view` points from the surface to the eye.
-fn shade_light(light: Light, position: vec3<f32>, normal: vec3<f32>, view: vec3<f32>) -> vec3<f32> {
-    let to_light = light.position_radius.xyz - position;
-    let distance2 = max(dot(to_light, to_light), 1e-4);
-    let l = to_light * inverseSqrt(distance2);
-    let n_dot_l = max(dot(normal, l), 0.0);
-    let h = normalize(l + view);
-    let specular = pow(max(dot(normal, h), 0.0), 32.0);
-    let radius = light.position_radius.w;
-    let window = max(1.0 - distance2 / (radius * radius), 0.0);
-    return light.colour.rgb * (n_dot_l + 0.3 * specular) * window * window;
-}
-
 // GGX specular (Trowbridge-Reitz NDF, Smith-Schlick visibility, Schlick Fresnel) plus Lambert
-// diffuse, times n.l: the BRDF of the clustered lit passes (shaders/clustered_lighting.wgsl).
+// diffuse, times n.l: the one BRDF of every lit pass (shaders/clustered_lighting.wgsl, forward.wgsl).
 fn fresnel_schlick(f0: vec3<f32>, cos_theta: f32) -> vec3<f32> {
     return f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - clamp(cos_theta, 0.0, 1.0), 5.0);
 }
@@ -46,4 +33,16 @@ fn ggx_lambert(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, albedo: vec3<f32>, f0: 
     let f = fresnel_schlick(f0, dot(l, h));
     let diffuse = albedo * (vec3<f32>(1.0) - f) / 3.14159265;
     return (diffuse + d * visibility * f) * n_dot_l;
+}
+
+// A point light of a `LightList` on a surface: the shared BRDF times the light's colour and a
+// smooth window that reaches zero at its radius. The colour is what a white Lambert surface
+// facing the light at its centre reflects (hence the factor pi against the BRDF's 1/pi).
+fn shade_point_light(light: Light, position: vec3<f32>, n: vec3<f32>, v: vec3<f32>, albedo: vec3<f32>, f0: vec3<f32>, roughness: f32) -> vec3<f32> {
+    let to_light = light.position_radius.xyz - position;
+    let distance2 = max(dot(to_light, to_light), 1e-4);
+    let l = to_light * inverseSqrt(distance2);
+    let radius = light.position_radius.w;
+    let window = max(1.0 - distance2 / (radius * radius), 0.0);
+    return ggx_lambert(n, v, l, albedo, f0, roughness) * 3.14159265 * light.colour.rgb * window * window;
 }
