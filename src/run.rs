@@ -249,6 +249,9 @@ fn print_summary(r: &fg_passes::report::RunReport) {
         m.compiler.buffer_heap_bytes,
         m.compiler.texture_heap_bytes
     );
+    for warning in &r.warnings {
+        println!("  warning: pass '{}': {}", warning.pass, warning.message);
+    }
     if !r.validation_errors.is_empty() {
         println!(
             "  {} wgpu validation error(s); first: {}",

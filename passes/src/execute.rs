@@ -268,6 +268,21 @@ impl Executor {
         })
     }
 
+    /// Every pass's warnings so far, as `(pass name, message)`, in pass order.
+    pub fn pass_warnings(&self) -> Vec<(String, String)> {
+        self.passes
+            .iter()
+            .enumerate()
+            .filter_map(|(id, pass)| Some((id, pass.as_ref()?)))
+            .flat_map(|(id, pass)| {
+                let name = &self.graph.passes[id].name;
+                pass.warnings()
+                    .into_iter()
+                    .map(move |message| (name.clone(), message))
+            })
+            .collect()
+    }
+
     /// Frames rendered so far.
     pub fn frames(&self) -> u64 {
         self.frames

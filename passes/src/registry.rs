@@ -19,6 +19,12 @@ pub trait Pass {
     /// Records the pass into `encoder`. `inputs` holds the physical resources of the pass's declared
     /// accesses, in declaration order, and group 0 bound to its bindable ones.
     fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>);
+
+    /// What the pass had to leave out or approximate so far in this run (a limit it hit, say),
+    /// for the run report and the command line. Nothing by default.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// What a pass may touch when it records: its declared accesses, nothing else.

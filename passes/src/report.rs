@@ -96,6 +96,14 @@ pub struct RunReport {
     pub executor_overhead_cpu_us_per_frame: f64,
     pub memory: Memory,
     pub validation_errors: Vec<String>,
+    /// What passes had to leave out or approximate (see `Pass::warnings`).
+    pub warnings: Vec<PassWarning>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PassWarning {
+    pub pass: String,
+    pub message: String,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -258,5 +266,10 @@ pub fn report(
         executor_overhead_cpu_us_per_frame: measurements.overhead_cpu_us_per_frame(),
         memory: memory(executor),
         validation_errors,
+        warnings: executor
+            .pass_warnings()
+            .into_iter()
+            .map(|(pass, message)| PassWarning { pass, message })
+            .collect(),
     }
 }
