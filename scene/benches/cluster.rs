@@ -30,6 +30,8 @@ pub fn bench_scene(item_count: u32) -> (Camera, ClusterItems) {
         lights: Vec::new(),
         decals: Vec::new(),
         probes: Vec::new(),
+        emitters: Vec::new(),
+        glass: Vec::new(),
     };
     let scene = build_scene(&desc).expect("the bench scene is valid");
     (

@@ -26,6 +26,8 @@ fn main() {
             lights: Vec::new(),
             decals: Vec::new(),
             probes: Vec::new(),
+            emitters: Vec::new(),
+            glass: Vec::new(),
         };
         let scene = build_scene(&desc).expect("valid scene");
         let camera = scene.camera_at(1.0, 16.0 / 9.0).expect("valid camera");

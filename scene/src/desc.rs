@@ -48,6 +48,12 @@ pub struct SceneDesc {
     pub decals: Vec<DecalDesc>,
     #[serde(default)]
     pub probes: Vec<ProbeDesc>,
+    /// Particle emitters (crate::effects); none in older files.
+    #[serde(default)]
+    pub emitters: Vec<crate::effects::EmitterDesc>,
+    /// Rough glass panes (crate::effects); none in older files.
+    #[serde(default)]
+    pub glass: Vec<crate::effects::GlassPaneDesc>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

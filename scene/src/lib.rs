@@ -8,7 +8,7 @@
 //! [`ClusterItems`] ([`Scene::cluster_items`]) + [`Camera`] -> [`build_clusters`] ->
 //! [`Clusters`] (`offsets`, `items`, packed-index maps, [`ClusterStats`]).
 //!
-//! Code map: `desc` the format; `procedural` the level; `scene` runtime types; `camera` camera and
+//! Code map: `desc` the format; `effects` particle emitters and glass panes; `procedural` the level; `scene` runtime types; `camera` camera and
 //! path; `volume` OBB / projector polytopes and the exact reference test; `grid` slices and cell
 //! geometry; `cluster` the build and brute force; `pack` bit layouts; `accuracy` misses and false
 //! positives against the reference; `rng` the seeded generator.
@@ -35,6 +35,7 @@ pub mod accuracy;
 pub mod camera;
 pub mod cluster;
 pub mod desc;
+pub mod effects;
 pub mod grid;
 pub mod pack;
 pub mod procedural;
@@ -52,6 +53,7 @@ pub use cluster::{
     build_clusters,
 };
 pub use desc::{SceneDesc, SceneError, load_scene_desc, parse_scene_desc};
+pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER};
 pub use grid::{GridConfig, GridError, GridGeometry};
 pub use procedural::build_scene;
 pub use scene::{Decal, Lens, Light, LightShape, MovingObject, Probe, Scene, SceneBox};

@@ -116,6 +116,8 @@ pub fn build_scene(desc: &SceneDesc) -> Result<Scene, SceneError> {
             near: desc.camera.near,
             far: desc.camera.far,
         },
+        emitters: Vec::new(),
+        glass_panes: Vec::new(),
     };
     if let Some(procedural) = &desc.procedural {
         generate_level(&mut scene, procedural, desc.seed);
@@ -163,6 +165,16 @@ pub fn build_scene(desc: &SceneDesc) -> Result<Scene, SceneError> {
             position: Vec3::from(*position),
             influence,
         });
+    }
+    for (index, emitter) in desc.emitters.iter().enumerate() {
+        scene
+            .emitters
+            .push(crate::effects::emitter_from_desc(emitter, index)?);
+    }
+    for (index, pane) in desc.glass.iter().enumerate() {
+        scene
+            .glass_panes
+            .push(crate::effects::glass_pane_from_desc(pane, index)?);
     }
     if !desc.camera_path.is_empty() {
         let mut keyframes: Vec<CameraKeyframe> = desc
@@ -458,6 +470,8 @@ mod tests {
             lights: Vec::new(),
             decals: Vec::new(),
             probes: Vec::new(),
+            emitters: Vec::new(),
+            glass: Vec::new(),
         }
     }
 

@@ -170,6 +170,8 @@ pub struct Scene {
     pub moving_objects: Vec<MovingObject>,
     pub camera_path: CameraPath,
     pub lens: Lens,
+    pub emitters: Vec<crate::effects::Emitter>,
+    pub glass_panes: Vec<crate::effects::GlassPane>,
 }
 
 impl Scene {

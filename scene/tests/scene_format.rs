@@ -17,6 +17,7 @@ fn default_scene_file_builds_a_doom_room() {
         (256, 128, 8)
     );
     assert_eq!(scene.camera_path.keyframes.len(), 4);
+    assert_eq!((scene.emitters.len(), scene.glass_panes.len()), (4, 2));
     let camera = scene.camera_at(6.0, 16.0 / 9.0).unwrap();
     let clusters = build_clusters(&camera, &scene.cluster_items(), &GridConfig::default());
     assert!(!clusters.stats.anything_dropped());
