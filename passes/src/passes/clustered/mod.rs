@@ -25,8 +25,9 @@ use fg_graph::graph::ResourceKind;
 use crate::formats::texture_format;
 use crate::registry::{Kind, SetupContext, SetupError};
 
-const VIEW: &str = include_str!("../../../../shaders/doom_view.wgsl");
-const LIGHTING: &str = include_str!("../../../../shaders/lighting.wgsl");
+pub(super) const VIEW: &str = include_str!("../../../../shaders/doom_view.wgsl");
+pub(super) const LIGHTING: &str = include_str!("../../../../shaders/lighting.wgsl");
+pub(super) const CLUSTER_LIGHTS: &str = include_str!("../../../../shaders/cluster_lights.wgsl");
 const CLUSTERED: &str = include_str!("../../../../shaders/clustered_lighting.wgsl");
 
 pub fn kinds() -> Vec<Kind> {
@@ -51,6 +52,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 LIGHTING,
+                CLUSTER_LIGHTS,
                 CLUSTERED,
                 include_str!("../../../../shaders/probe_capture.wgsl"),
             ],
@@ -61,6 +63,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 LIGHTING,
+                CLUSTER_LIGHTS,
                 CLUSTERED,
                 include_str!("../../../../shaders/doom_opaque.wgsl"),
             ],
