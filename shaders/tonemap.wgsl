@@ -1,18 +1,14 @@
-// tonemap: HDR in, display-referred 8-bit out (exposure, ACES fit, sRGB-like gamma).
+// tonemap: HDR in, display-referred 8-bit out (tonemap_operator.wgsl: exposure, Reinhard or ACES, gamma).
 
 @group(0) @binding(0) var hdr: texture_2d<f32>;
 @group(0) @binding(1) var ldr: texture_storage_2d<rgba8unorm, write>;
 
 struct Settings {
     exposure: f32,
-    curve: u32, // 0 Reinhard, 1 ACES
+    curve: u32, // CURVE_REINHARD or CURVE_ACES
 };
 
 @group(1) @binding(0) var<uniform> settings: Settings;
-
-fn aces(x: vec3<f32>) -> vec3<f32> {
-    return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3<f32>(0.0), vec3<f32>(1.0));
-}
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -20,10 +16,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if (id.x >= size.x || id.y >= size.y) {
         return;
     }
-    let c = max(textureLoad(hdr, id.xy, 0).rgb * settings.exposure, vec3<f32>(0.0));
-    var mapped = c / (c + vec3<f32>(1.0));
-    if (settings.curve == 1u) {
-        mapped = aces(c);
-    }
-    textureStore(ldr, id.xy, vec4<f32>(pow(mapped, vec3<f32>(1.0 / 2.2)), 1.0));
+    let mapped = tonemap_display(textureLoad(hdr, id.xy, 0).rgb, settings.exposure, settings.curve);
+    textureStore(ldr, id.xy, vec4<f32>(mapped, 1.0));
 }

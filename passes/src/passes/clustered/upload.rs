@@ -28,6 +28,11 @@ struct Params {
     /// Where slice 0 ends and where the log slices end (metres).
     near_extended: f32,
     far_extended: f32,
+    /// Sub-pixel camera jitter for TAA: every frame's projection moves by the frame's Halton
+    /// (2, 3) offset (8 positions, within half a pixel). The previous view-projection moves by
+    /// the same offset, so prez's velocity stays the motion alone. The cluster build and the
+    /// cell lookup keep the unjittered grid (an offset under a pixel against cells 20+ pixels wide).
+    jitter: bool,
 }
 
 impl Default for Params {
@@ -37,6 +42,7 @@ impl Default for Params {
             grid: (16, 8, 24),
             near_extended: 2.0,
             far_extended: 200.0,
+            jitter: false,
         }
     }
 }
@@ -54,6 +60,7 @@ struct Upload {
     /// Byte offsets of the six parts inside a staging buffer.
     parts: [u64; 6],
     scratch: Vec<u8>,
+    jitter: bool,
 }
 
 const DESTINATIONS: [&str; 6] = [
@@ -126,6 +133,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         ring,
         parts,
         scratch: Vec::new(),
+        jitter: params.jitter,
     }))
 }
 
@@ -138,7 +146,7 @@ impl Pass for Upload {
         let clusters = fg_scene::build_clusters(&camera, &self.items, &self.grid);
         let scene = &self.room.scene;
         let (lights, decals, probes) = gpu::items(scene, &clusters);
-        let view = gpu::view(
+        let mut view = gpu::view(
             &camera,
             &previous,
             self.resolution,
@@ -149,6 +157,9 @@ impl Pass for Upload {
                 probes.len() as u32,
             ],
         );
+        if self.jitter {
+            jitter_view(&mut view, inputs.frame, self.resolution);
+        }
         let offsets: Vec<u32> = clusters
             .offsets
             .iter()
@@ -185,5 +196,58 @@ impl Pass for Upload {
         if let Ok(mut last) = LAST_STATS.lock() {
             *last = Some(clusters.stats);
         }
+    }
+}
+
+/// The `index`-th element of the Halton sequence in `base` (in [0, 1)).
+fn halton(mut index: u64, base: u64) -> f32 {
+    let (mut result, mut fraction) = (0.0f32, 1.0f32);
+    while index > 0 {
+        fraction /= base as f32;
+        result += fraction * (index % base) as f32;
+        index /= base;
+    }
+    result
+}
+
+/// The sub-pixel offset of `frame` in pixels, each axis in [-0.5, 0.5).
+pub fn jitter_pixels(frame: u64) -> (f32, f32) {
+    let index = frame % 8 + 1;
+    (halton(index, 2) - 0.5, halton(index, 3) - 0.5)
+}
+
+/// Moves both view-projections by `frame`'s jitter (clip xy += offset * w): the rasteriser
+/// samples off the pixel centre, and current minus previous (prez's velocity) is unchanged.
+fn jitter_view(view: &mut View, frame: u64, resolution: (u32, u32)) {
+    let (x, y) = jitter_pixels(frame);
+    let ndc = glam::Vec3::new(
+        2.0 * x / resolution.0.max(1) as f32,
+        -2.0 * y / resolution.1.max(1) as f32,
+        0.0,
+    );
+    let shift = glam::Mat4::from_translation(ndc);
+    for matrix in [&mut view.view_proj, &mut view.prev_view_proj] {
+        *matrix = (shift * glam::Mat4::from_cols_array_2d(matrix)).to_cols_array_2d();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::jitter_pixels;
+
+    #[test]
+    fn jitter_stays_within_half_a_pixel_and_averages_near_zero() {
+        let offsets: Vec<(f32, f32)> = (0..8).map(jitter_pixels).collect();
+        assert!(
+            offsets
+                .iter()
+                .all(|(x, y)| x.abs() <= 0.5 && y.abs() <= 0.5)
+        );
+        let mean = offsets
+            .iter()
+            .fold((0.0, 0.0), |m, o| (m.0 + o.0 / 8.0, m.1 + o.1 / 8.0));
+        assert!(mean.0.abs() < 0.07 && mean.1.abs() < 0.07, "{mean:?}");
+        assert_ne!(offsets[0], offsets[1]);
+        assert_eq!(jitter_pixels(3), jitter_pixels(11));
     }
 }
