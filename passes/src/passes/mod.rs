@@ -4,6 +4,7 @@ pub mod clustered;
 mod depth_prepass;
 mod forward;
 mod lights;
+pub mod post;
 mod present;
 mod tonemap;
 
@@ -12,6 +13,8 @@ use crate::registry::Kind;
 const SCENE: &str = include_str!("../../../shaders/scene.wgsl");
 const TERRAIN: &str = include_str!("../../../shaders/terrain.wgsl");
 const LIGHTING: &str = include_str!("../../../shaders/lighting.wgsl");
+/// The display transform `tonemap` and `tonemap_upsample` share.
+const TONEMAP_OPERATOR: &str = include_str!("../../../shaders/tonemap_operator.wgsl");
 
 /// Every kind that ships with fgc.
 pub fn kinds() -> Vec<Kind> {
@@ -41,7 +44,10 @@ pub fn kinds() -> Vec<Kind> {
         },
         Kind {
             name: "tonemap",
-            shader: vec![include_str!("../../../shaders/tonemap.wgsl")],
+            shader: vec![
+                TONEMAP_OPERATOR,
+                include_str!("../../../shaders/tonemap.wgsl"),
+            ],
             create: tonemap::create,
         },
         Kind {
@@ -52,6 +58,7 @@ pub fn kinds() -> Vec<Kind> {
     ]
     .into_iter()
     .chain(clustered::kinds())
+    .chain(post::kinds())
     .collect()
 }
 

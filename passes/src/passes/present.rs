@@ -1,19 +1,43 @@
-//! `present`: copies the finished image into the backbuffer.
+//! `present`: hands the finished image to the display. Two forms:
+//! - a copy: reads the image as copy_src and writes the backbuffer as copy_dst (doom_room.ron);
+//! - a present: reads the backbuffer as `present` and nothing else (doom.ron, where UI compose
+//!   writes the backbuffer itself). Headless there is no swapchain: the run reads the backbuffer
+//!   back, so this form records only a marker.
 
 use fg_graph::desc::Usage;
 
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-struct Present;
+struct Present {
+    copy: bool,
+}
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    let accesses = &ctx.graph.pass(ctx.pass).accesses;
+    let presents = accesses
+        .iter()
+        .filter(|a| a.usage == Usage::Present)
+        .count();
+    if presents == 1 && accesses.len() == 1 {
+        return Ok(Box::new(Present { copy: false }));
+    }
+    if presents > 0 {
+        return Err(ctx.error(
+            "a 'present' pass either reads one resource as present and nothing else, or copies (copy_src to copy_dst)",
+        ));
+    }
     ctx.expect(Usage::CopySrc, 1)?;
     ctx.expect(Usage::CopyDst, 1)?;
-    Ok(Box::new(Present))
+    Ok(Box::new(Present { copy: true }))
 }
 
 impl Pass for Present {
     fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        // No render or compute pass to carry the label: a marker (a group would crash lavapipe).
+        encoder.insert_debug_marker(inputs.label);
+        if !self.copy {
+            return;
+        }
         let Some(source) = inputs.nth(Usage::CopySrc, 0).and_then(|b| b.texture()) else {
             return;
         };
@@ -25,8 +49,6 @@ impl Pass for Present {
             height: source.height().min(target.height()),
             depth_or_array_layers: 1,
         };
-        // No render or compute pass to carry the label: a marker (a group would crash lavapipe).
-        encoder.insert_debug_marker(inputs.label);
         encoder.copy_texture_to_texture(source.as_image_copy(), target.as_image_copy(), size);
     }
 }

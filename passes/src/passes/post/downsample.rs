@@ -1,0 +1,82 @@
+//! `downsample`: one level of the rough-glass blur chain (shaders/downsample.wgsl), drawn from
+//! the level above with a 13-tap box-tent filter. doom.ron's glass_blur0 reads hdr and writes
+//! mip 0 of `glass_chain` (half resolution); glass_blur1..3 each read mip k - 1 and write mip k.
+//!
+//! Reads: the source level (sampled, exactly one mip); writes the target level (colour attachment).
+
+use bytemuck::{Pod, Zeroable};
+use fg_graph::desc::Usage;
+
+use super::OwnGroup;
+use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Settings {
+    target_texel: [f32; 4],
+}
+
+struct Downsample {
+    pipeline: wgpu::RenderPipeline,
+    own: OwnGroup,
+}
+
+pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    ctx.expect(Usage::Sampled, 1)?;
+    ctx.expect(Usage::ColorAttachment, 1)?;
+    let pass = ctx.graph.pass(ctx.pass);
+    for access in &pass.accesses {
+        if access.mips.1 != 1 {
+            return Err(ctx.error(format!(
+                "a 'downsample' pass reads one mip and writes one mip; '{}' is accessed at {} mips (give `mips: (level, 1)`)",
+                ctx.graph.resource(access.resource).name,
+                access.mips.1
+            )));
+        }
+    }
+    let ((width, height), _) = super::texture_access(ctx, Usage::ColorAttachment, 0)?;
+    let settings = Settings {
+        target_texel: [1.0 / width as f32, 1.0 / height as f32, 0.0, 0.0],
+    };
+    let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
+    let module = ctx.shader_module()?;
+    let target = super::format_of(ctx, Usage::ColorAttachment, 0)?;
+    let pipeline = ctx
+        .device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(ctx.name()),
+            layout: Some(&super::layout(ctx, &own)),
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(target.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+    Ok(Box::new(Downsample { pipeline, own }))
+}
+
+impl Pass for Downsample {
+    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        let Some(target) = inputs.nth(Usage::ColorAttachment, 0).and_then(|b| b.view()) else {
+            return;
+        };
+        let offset = self.own.tick(inputs.frame, 0.0);
+        let mut pass = super::begin_render(encoder, inputs.label, target, true, None);
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, inputs.bind_group, &[]);
+        pass.set_bind_group(1, &self.own.group, &[offset]);
+        pass.draw(0..3, 0..1);
+    }
+}

@@ -1,0 +1,179 @@
+//! `glass`: rough glass (shaders/glass.wgsl). Writes every pixel of `scene`: a full-screen copy of
+//! hdr, then the scene's glass panes, depth-tested against pre-Z, transmitting the blur chain at
+//! the level their roughness picks (0: hdr itself, 1: the chain's last mip), tinted, with a small
+//! refraction offset. The talk's limit of two refraction transfers per frame is not needed: the
+//! chain is built once and every pane reads it.
+//!
+//! Reads: view (uniform), hdr (sampled), the blur chain (sampled, all mips), depth (depth read);
+//! writes `scene` (colour attachment).
+
+use std::sync::Arc;
+
+use bytemuck::{Pod, Zeroable};
+use fg_graph::desc::Usage;
+use serde::Deserialize;
+use wgpu::util::DeviceExt;
+
+use super::OwnGroup;
+use crate::passes::clustered::room::{self, Room, SceneParams};
+use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct Params {
+    scene: SceneParams,
+    /// Screen-space offset (uv units) per unit of the pane normal's view-space xy.
+    refraction: f32,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            scene: SceneParams::default(),
+            refraction: 0.01,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Settings {
+    refraction: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct PaneVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    tint_roughness: [f32; 4],
+}
+
+struct Glass {
+    copy: wgpu::RenderPipeline,
+    panes: wgpu::RenderPipeline,
+    own: OwnGroup,
+    vertices: Option<wgpu::Buffer>,
+    vertex_count: u32,
+    _room: Arc<Room>,
+}
+
+pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    let params: Params = ctx.params()?;
+    ctx.expect(Usage::Uniform, 1)?;
+    ctx.expect(Usage::Sampled, 2)?;
+    ctx.expect(Usage::DepthRead, 1)?;
+    ctx.expect(Usage::ColorAttachment, 1)?;
+    let refraction = super::check_param(ctx, "refraction", params.refraction, 0.0..=0.5)?;
+    let room = room::load(ctx, &params.scene)?;
+    let mut vertices = Vec::new();
+    for pane in &room.scene.glass_panes {
+        let [a, b, c, d] = pane.corners();
+        let tint_roughness = pane.tint.extend(pane.roughness).to_array();
+        for p in [a, b, c, a, c, d] {
+            vertices.push(PaneVertex {
+                position: p.to_array(),
+                normal: pane.normal().to_array(),
+                tint_roughness,
+            });
+        }
+    }
+    let settings = Settings {
+        refraction: [refraction, 0.0, 0.0, 0.0],
+    };
+    let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
+    let module = ctx.shader_module()?;
+    let target = super::format_of(ctx, Usage::ColorAttachment, 0)?;
+    let depth = super::format_of(ctx, Usage::DepthRead, 0)?;
+    let layout = super::layout(ctx, &own);
+    let pipeline = |label: &str,
+                    vertex: &str,
+                    fragment: &str,
+                    buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
+                    depth_test: bool| {
+        let mut depth_stencil = crate::passes::depth_state(depth, false);
+        if !depth_test {
+            depth_stencil.depth_compare = Some(wgpu::CompareFunction::Always);
+        }
+        ctx.device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module,
+                    entry_point: Some(vertex),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                // Panes are seen from both sides.
+                primitive: Default::default(),
+                depth_stencil: Some(depth_stencil),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some(fragment),
+                    compilation_options: Default::default(),
+                    targets: &[Some(target.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+    };
+    let copy = pipeline(
+        &format!("{} copy", ctx.name()),
+        "vs_copy",
+        "fs_copy",
+        &[],
+        false,
+    );
+    let pane_layout = wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<PaneVertex>() as u64,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4],
+    };
+    let panes = pipeline(
+        &format!("{} panes", ctx.name()),
+        "vs_pane",
+        "fs_pane",
+        &[Some(pane_layout)],
+        true,
+    );
+    let buffer = (!vertices.is_empty()).then(|| {
+        ctx.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{} panes", ctx.name())),
+                contents: bytemuck::cast_slice(&vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            })
+    });
+    Ok(Box::new(Glass {
+        copy,
+        panes,
+        own,
+        vertices: buffer,
+        vertex_count: vertices.len() as u32,
+        _room: room,
+    }))
+}
+
+impl Pass for Glass {
+    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        let Some(depth) = inputs.nth(Usage::DepthRead, 0).and_then(|b| b.view()) else {
+            return;
+        };
+        let Some(target) = inputs.nth(Usage::ColorAttachment, 0).and_then(|b| b.view()) else {
+            return;
+        };
+        let offset = self.own.tick(inputs.frame, 0.0);
+        let mut pass = super::begin_render(encoder, inputs.label, target, false, Some(depth));
+        pass.set_bind_group(0, inputs.bind_group, &[]);
+        pass.set_bind_group(1, &self.own.group, &[offset]);
+        pass.set_pipeline(&self.copy);
+        pass.draw(0..3, 0..1);
+        if let Some(vertices) = &self.vertices {
+            pass.set_pipeline(&self.panes);
+            pass.set_vertex_buffer(0, vertices.slice(..));
+            pass.draw(0..self.vertex_count, 0..1);
+        }
+    }
+}

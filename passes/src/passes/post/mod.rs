@@ -1,0 +1,384 @@
+//! The end of the DOOM frame (frames/doom.ron after the composite): particle lighting atlas,
+//! particles, the rough-glass blur chain and glass on the graphics queue; TAA, bloom, tonemap with
+//! bloom, and UI compose on the async compute queue.
+//!
+//! - `particle_light_atlas` ([`particle_light_atlas`]): each emitter's tile of the atlas lit
+//!   through the clusters by the shared light walk (shaders/cluster_lights.wgsl).
+//! - `particles` ([`particles`]): billboards blended into hdr, lit from the atlas.
+//! - `downsample` ([`downsample`]): one level of the glass blur chain.
+//! - `glass` ([`glass`]): hdr plus the scene's glass panes into `scene`.
+//! - `taa` ([`taa`]), `bloom` ([`bloom`]), `tonemap_upsample` ([`tonemap_upsample`]),
+//!   `ui_compose` ([`ui_compose`]): compute, each one dispatch.
+//!
+//! Every kind here has the same `@group(1)` (shaders/post_common.wgsl): its settings, the frame
+//! clock, a linear clamp sampler and, for some, a read-only storage buffer ([`OwnGroup`]).
+
+mod bloom;
+mod downsample;
+mod glass;
+mod particle_light_atlas;
+pub mod particles;
+mod taa;
+mod tonemap_upsample;
+pub mod ui_compose;
+
+use bytemuck::{Pod, Zeroable};
+use fg_graph::desc::Usage;
+use fg_graph::graph::ResourceKind;
+
+use super::clustered::{CLUSTER_LIGHTS, LIGHTING as CLUSTERED_LIGHTING, VIEW};
+use crate::registry::{Kind, SetupContext, SetupError};
+
+const POST: &str = include_str!("../../../../shaders/post_common.wgsl");
+const PARTICLE: &str = include_str!("../../../../shaders/particle_common.wgsl");
+
+pub fn kinds() -> Vec<Kind> {
+    vec![
+        Kind {
+            name: "particle_light_atlas",
+            shader: vec![
+                VIEW,
+                CLUSTERED_LIGHTING,
+                CLUSTER_LIGHTS,
+                POST,
+                PARTICLE,
+                include_str!("../../../../shaders/particle_light_atlas.wgsl"),
+            ],
+            create: particle_light_atlas::create,
+        },
+        Kind {
+            name: "particles",
+            shader: vec![
+                VIEW,
+                POST,
+                PARTICLE,
+                include_str!("../../../../shaders/particles.wgsl"),
+            ],
+            create: particles::create,
+        },
+        Kind {
+            name: "downsample",
+            shader: vec![POST, include_str!("../../../../shaders/downsample.wgsl")],
+            create: downsample::create,
+        },
+        Kind {
+            name: "glass",
+            shader: vec![VIEW, POST, include_str!("../../../../shaders/glass.wgsl")],
+            create: glass::create,
+        },
+        Kind {
+            name: "taa",
+            shader: vec![POST, include_str!("../../../../shaders/taa.wgsl")],
+            create: taa::create,
+        },
+        Kind {
+            name: "bloom",
+            shader: vec![POST, include_str!("../../../../shaders/bloom.wgsl")],
+            create: bloom::create,
+        },
+        Kind {
+            name: "tonemap_upsample",
+            shader: vec![
+                POST,
+                super::TONEMAP_OPERATOR,
+                include_str!("../../../../shaders/tonemap_upsample.wgsl"),
+            ],
+            create: tonemap_upsample::create,
+        },
+        Kind {
+            name: "ui_compose",
+            shader: vec![POST, include_str!("../../../../shaders/ui_compose.wgsl")],
+            create: ui_compose::create,
+        },
+    ]
+}
+
+/// The WGSL `FrameClock` (shaders/post_common.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct FrameClock {
+    frame: u32,
+    history_valid: u32,
+    seconds: f32,
+    pad: u32,
+}
+
+/// Uniform slots are 256 bytes apart (wgpu's minimum dynamic-offset alignment).
+const SLOT: u64 = 256;
+
+/// A post kind's `@group(1)`: settings (binding 0), frame clock (1, dynamic offset), linear
+/// clamp sampler (2), optional read-only storage (3).
+///
+/// The executor records a whole repetition into one encoder and submits once, so one clock
+/// buffer rewritten per frame would let the last frame's value win: each frame of a repetition
+/// writes its own slot of a ring as long as the schedule's unrolled frames (as `cluster_upload`
+/// does with its staging ring).
+struct OwnGroup {
+    layout: wgpu::BindGroupLayout,
+    group: wgpu::BindGroup,
+    clock: wgpu::Buffer,
+    slots: u64,
+    queue: wgpu::Queue,
+}
+
+impl OwnGroup {
+    fn new(ctx: &SetupContext<'_>, settings: &[u8], storage: Option<&[u8]>) -> OwnGroup {
+        use wgpu::util::DeviceExt;
+        let device = ctx.device;
+        let label = format!("{} own", ctx.name());
+        let stages = wgpu::ShaderStages::VERTEX_FRAGMENT | wgpu::ShaderStages::COMPUTE;
+        let uniform = |binding, dynamic| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: stages,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: dynamic,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let mut entries = vec![
+            uniform(0, false),
+            uniform(1, true),
+            wgpu::BindGroupLayoutEntry {
+                binding: 2,
+                visibility: stages,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ];
+        if storage.is_some() {
+            entries.push(wgpu::BindGroupLayoutEntry {
+                binding: 3,
+                visibility: stages,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { read_only: true },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            });
+        }
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(&label),
+            entries: &entries,
+        });
+        let settings = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&format!("{label} settings")),
+            contents: settings,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let slots = u64::from(ctx.schedule.frames.max(1)) + 1;
+        let clock = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&format!("{label} clock")),
+            size: SLOT * slots,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        // A storage binding may not be empty: an emitter-less scene binds one zeroed element.
+        let storage = storage.map(|bytes| {
+            let mut contents = bytes.to_vec();
+            if contents.is_empty() {
+                contents.resize(16, 0);
+            }
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{label} storage")),
+                contents: &contents,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some(&label),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            address_mode_w: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let mut group_entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: settings.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &clock,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<FrameClock>() as u64),
+                }),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+        ];
+        if let Some(storage) = &storage {
+            group_entries.push(wgpu::BindGroupEntry {
+                binding: 3,
+                resource: storage.as_entire_binding(),
+            });
+        }
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&label),
+            layout: &layout,
+            entries: &group_entries,
+        });
+        OwnGroup {
+            layout,
+            group,
+            clock,
+            slots,
+            queue: ctx.queue.clone(),
+        }
+    }
+
+    /// Writes frame `frame`'s clock into its slot; returns the dynamic offset to bind with.
+    fn tick(&self, frame: u64, seconds_per_frame: f32) -> u32 {
+        let slot = frame % self.slots;
+        let clock = FrameClock {
+            frame: frame as u32,
+            history_valid: u32::from(frame > 0),
+            seconds: (frame as f64 * f64::from(seconds_per_frame)) as f32,
+            pad: 0,
+        };
+        self.queue
+            .write_buffer(&self.clock, slot * SLOT, bytemuck::bytes_of(&clock));
+        (slot * SLOT) as u32
+    }
+}
+
+/// A pipeline layout of `@group(0)` (the graph's resources) and the kind's [`OwnGroup`].
+fn layout(ctx: &SetupContext<'_>, own: &OwnGroup) -> wgpu::PipelineLayout {
+    super::pipeline_layout(ctx.device, ctx.name(), ctx.resource_layout, &[&own.layout])
+}
+
+/// A compute pipeline of the kind's `main`.
+fn compute_pipeline(
+    ctx: &SetupContext<'_>,
+    own: &OwnGroup,
+) -> Result<wgpu::ComputePipeline, SetupError> {
+    Ok(ctx
+        .device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(ctx.name()),
+            layout: Some(&layout(ctx, own)),
+            module: ctx.shader_module()?,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        }))
+}
+
+/// Records one compute dispatch of `pipeline` over `groups` workgroups.
+fn dispatch(
+    encoder: &mut wgpu::CommandEncoder,
+    inputs: &crate::registry::PassInputs<'_>,
+    pipeline: &wgpu::ComputePipeline,
+    own: &OwnGroup,
+    clock_offset: u32,
+    groups: (u32, u32, u32),
+) {
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some(inputs.label),
+        timestamp_writes: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, inputs.bind_group, &[]);
+    pass.set_bind_group(1, &own.group, &[clock_offset]);
+    pass.dispatch_workgroups(groups.0, groups.1, groups.2);
+}
+
+/// The declared texture of the pass's `n`-th access with `usage`: (width, height) of its first
+/// accessed mip, and the graph texture.
+fn texture_access(
+    ctx: &SetupContext<'_>,
+    usage: Usage,
+    n: usize,
+) -> Result<((u32, u32), fg_graph::graph::Texture), SetupError> {
+    let access = ctx
+        .graph
+        .pass(ctx.pass)
+        .accesses
+        .iter()
+        .filter(|a| a.usage == usage)
+        .nth(n)
+        .ok_or_else(|| ctx.error(format!("needs a texture as its access {n} of that usage")))?;
+    match &ctx.graph.resource(access.resource).kind {
+        ResourceKind::Texture(t) => {
+            let mip = access.mips.0;
+            Ok((
+                ((t.width >> mip).max(1), (t.height >> mip).max(1)),
+                t.clone(),
+            ))
+        }
+        ResourceKind::Buffer { .. } => Err(ctx.error(format!(
+            "its access {n} of that usage must be a texture, not a buffer"
+        ))),
+    }
+}
+
+/// The wgpu format of a pass's `n`-th texture access with `usage`.
+fn format_of(
+    ctx: &SetupContext<'_>,
+    usage: Usage,
+    n: usize,
+) -> Result<wgpu::TextureFormat, SetupError> {
+    let (_, texture) = texture_access(ctx, usage, n)?;
+    crate::formats::texture_format(texture.format.name)
+        .ok_or_else(|| ctx.error(format!("format {} is not supported", texture.format.name)))
+}
+
+/// A render pass over one colour target (cleared or loaded) and, when given, a read-only depth.
+fn begin_render<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    target: &wgpu::TextureView,
+    clear: bool,
+    depth: Option<&wgpu::TextureView>,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: target,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: if clear {
+                    wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+                } else {
+                    wgpu::LoadOp::Load
+                },
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: depth.map(|view| wgpu::RenderPassDepthStencilAttachment {
+            view,
+            depth_ops: None,
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
+/// A finite number in `range`, or an error naming the parameter.
+fn check_param(
+    ctx: &SetupContext<'_>,
+    name: &str,
+    value: f32,
+    range: std::ops::RangeInclusive<f32>,
+) -> Result<f32, SetupError> {
+    if value.is_finite() && range.contains(&value) {
+        Ok(value)
+    } else {
+        Err(ctx.error(format!(
+            "{name} must be a number in [{}, {}], got {value}",
+            range.start(),
+            range.end()
+        )))
+    }
+}

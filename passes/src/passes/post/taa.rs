@@ -1,0 +1,82 @@
+//! `taa` (async compute): temporal anti-aliasing into a History pair (shaders/taa.wgsl): last
+//! frame's copy reprojected by the velocity of the nearest surface around each pixel, clipped to
+//! the current 3x3 neighbourhood's YCoCg colour box (variance clip), blended with the current
+//! frame. The first frame of a run has no history and passes the current frame through.
+//!
+//! The camera is not jittered (prez and opaque render pixel centres every frame), so on a static
+//! camera TAA converges to the un-anti-aliased image; it removes flicker but adds no sub-pixel
+//! samples yet.
+//!
+//! Reads: the composed scene, velocity, depth, last frame's history (all sampled); writes this
+//! frame's history (storage).
+
+use bytemuck::{Pod, Zeroable};
+use fg_graph::desc::Usage;
+use serde::Deserialize;
+
+use super::OwnGroup;
+use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct Params {
+    /// Weight of the current frame (the rest is history).
+    blend: f32,
+    /// Width of the colour box in standard deviations of the neighbourhood.
+    gamma: f32,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            blend: 0.1,
+            gamma: 1.25,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Settings {
+    blend: [f32; 4],
+}
+
+struct Taa {
+    pipeline: wgpu::ComputePipeline,
+    own: OwnGroup,
+}
+
+pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    let params: Params = ctx.params()?;
+    ctx.expect(Usage::Sampled, 4)?;
+    ctx.expect(Usage::StorageWrite, 1)?;
+    let blend = super::check_param(ctx, "blend", params.blend, 0.0..=1.0)?;
+    let gamma = super::check_param(ctx, "gamma", params.gamma, 0.0..=100.0)?;
+    let pass = ctx.graph.pass(ctx.pass);
+    let reads_previous = pass
+        .accesses
+        .iter()
+        .any(|a| a.usage == Usage::Sampled && a.previous);
+    if !reads_previous {
+        return Err(ctx.error(
+            "a 'taa' pass reads last frame's history: its fourth sampled read needs `previous: true`",
+        ));
+    }
+    let settings = Settings {
+        blend: [blend, gamma, 0.0, 0.0],
+    };
+    let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
+    let pipeline = super::compute_pipeline(ctx, &own)?;
+    Ok(Box::new(Taa { pipeline, own }))
+}
+
+impl Pass for Taa {
+    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        let Some(target) = inputs.nth(Usage::StorageWrite, 0).and_then(|b| b.texture()) else {
+            return;
+        };
+        let offset = self.own.tick(inputs.frame, 0.0);
+        let groups = (target.width().div_ceil(8), target.height().div_ceil(8), 1);
+        super::dispatch(encoder, inputs, &self.pipeline, &self.own, offset, groups);
+    }
+}

@@ -1,0 +1,98 @@
+//! `tonemap_upsample` (async compute): the anti-aliased image plus bloom through the display
+//! transform `tonemap` uses (shaders/tonemap_operator.wgsl, one WGSL function for both kinds)
+//! into the 8-bit target (shaders/tonemap_upsample.wgsl). Bloom is upsampled bilinearly.
+//!
+//! `dynamic_resolution` is accepted at 1.0 only: the passes before TAA do not render into a
+//! sub-rectangle of their targets yet, so there is no scaled viewport to upsample from. A value
+//! below 1 is refused rather than faked.
+//!
+//! Reads: the anti-aliased image and bloom (sampled); writes ldr (storage).
+
+use bytemuck::{Pod, Zeroable};
+use fg_graph::desc::Usage;
+use serde::Deserialize;
+
+use super::OwnGroup;
+use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+#[derive(Debug, Default, Deserialize)]
+enum Operator {
+    #[default]
+    Reinhard,
+    Aces,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct Params {
+    exposure: f32,
+    operator: Operator,
+    /// How much of the bloom texture is added to the radiance.
+    bloom_strength: f32,
+    /// Share of the target the frame was rendered at (1.0: all of it; the only value supported).
+    dynamic_resolution: f32,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            exposure: 1.0,
+            operator: Operator::Reinhard,
+            bloom_strength: 0.5,
+            dynamic_resolution: 1.0,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Settings {
+    exposure: f32,
+    curve: u32,
+    bloom_strength: f32,
+    pad: f32,
+}
+
+struct TonemapUpsample {
+    pipeline: wgpu::ComputePipeline,
+    own: OwnGroup,
+}
+
+pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    let params: Params = ctx.params()?;
+    ctx.expect(Usage::Sampled, 2)?;
+    ctx.expect(Usage::StorageWrite, 1)?;
+    let exposure = super::check_param(ctx, "exposure", params.exposure, 0.0..=1e4)?;
+    let bloom_strength =
+        super::check_param(ctx, "bloom_strength", params.bloom_strength, 0.0..=100.0)?;
+    if params.dynamic_resolution != 1.0 {
+        return Err(ctx.error(format!(
+            "dynamic_resolution {} is not supported: the passes before TAA render the whole target \
+             (no scaled viewport yet), so only 1.0 is accepted",
+            params.dynamic_resolution
+        )));
+    }
+    let settings = Settings {
+        exposure,
+        curve: match params.operator {
+            Operator::Reinhard => 0,
+            Operator::Aces => 1,
+        },
+        bloom_strength,
+        pad: 0.0,
+    };
+    let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
+    let pipeline = super::compute_pipeline(ctx, &own)?;
+    Ok(Box::new(TonemapUpsample { pipeline, own }))
+}
+
+impl Pass for TonemapUpsample {
+    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        let Some(target) = inputs.nth(Usage::StorageWrite, 0).and_then(|b| b.texture()) else {
+            return;
+        };
+        let offset = self.own.tick(inputs.frame, 0.0);
+        let groups = (target.width().div_ceil(8), target.height().div_ceil(8), 1);
+        super::dispatch(encoder, inputs, &self.pipeline, &self.own, offset, groups);
+    }
+}

@@ -1,0 +1,85 @@
+// particles (kind `particles`): camera-facing billboards of every emitter, blended into the HDR
+// L-buffer (premultiplied: smoke covers what is behind it, embers only add), depth-tested against
+// pre-Z without writing. Each particle is a pure function of its emitter, its index and the
+// clock's seconds: no simulation state. Smoke reads its light from its emitter's tile of the
+// particle atlas (bilinear; the talk uses a bicubic kernel).
+
+@group(0) @binding(1) var particle_atlas: texture_2d<f32>;
+
+struct ParticleSettings {
+    // xy: atlas size in texels.
+    atlas: vec4<f32>,
+};
+
+@group(1) @binding(0) var<uniform> settings: ParticleSettings;
+
+struct ParticleVaryings {
+    @builtin(position) clip: vec4<f32>,
+    // Position on the billboard, -1..1.
+    @location(0) corner: vec2<f32>,
+    @location(1) atlas_uv: vec2<f32>,
+    // Opacity of smoke, brightness of embers.
+    @location(2) strength: f32,
+    @location(3) @interpolate(flat) emitter: u32,
+};
+
+fn hash(x: u32) -> u32 {
+    var h = x * 747796405u + 2891336453u;
+    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+    return (h >> 22u) ^ h;
+}
+
+fn random(emitter: u32, particle: u32, salt: u32) -> f32 {
+    return f32(hash(emitter * 7919u + particle * 131u + salt) & 0xffffffu) / 16777216.0;
+}
+
+const CORNERS = array<vec2<f32>, 6>(
+    vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+    vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+);
+
+@vertex
+fn vs_main(@builtin(vertex_index) vertex: u32, @builtin(instance_index) instance: u32) -> ParticleVaryings {
+    let index = instance / MAX_PARTICLES;
+    let particle = instance % MAX_PARTICLES;
+    let e = emitters[index];
+    let lifetime = e.motion.y;
+    // Staggered births: each particle is at its own phase of the same cycle.
+    let age = fract(clock.seconds / lifetime + random(index, particle, 0u));
+    let angle = random(index, particle, 1u) * 6.2831853;
+    let radius = sqrt(random(index, particle, 2u)) * e.origin.w;
+    let sway = sin(clock.seconds * 0.9 + random(index, particle, 3u) * 6.2831853) * 0.15 * age;
+    let birth = e.origin.xyz + vec3<f32>(cos(angle) * radius + sway, 0.0, sin(angle) * radius);
+    let centre = birth + vec3<f32>(0.0, e.motion.x * age, 0.0);
+    let smoke = u32(e.motion.z) == EMITTER_SMOKE;
+    // Smoke grows to twice its size (fg_scene::Emitter::bounds counts on it); embers shrink.
+    let size = e.colour.w * select(1.0 - 0.5 * age, 1.0 + age, smoke);
+    let fade = sin(3.14159265 * age);
+    let strength = select(1.0 - age, 0.55 * fade, smoke);
+    let corner = CORNERS[vertex];
+    let world = centre + (camera_right() * corner.x + camera_up() * corner.y) * size;
+    // Stay half a texel inside the tile so bilinear taps never read a neighbour's tile.
+    let tile = f32(e.tile.z);
+    let uv = clamp(world_to_tile(e, world), vec2<f32>(0.5 / tile), vec2<f32>(1.0 - 0.5 / tile));
+    let atlas_uv = (vec2<f32>(e.tile.xy) + uv * tile) / settings.atlas.xy;
+    var out: ParticleVaryings;
+    out.clip = view.view_proj * vec4<f32>(world, 1.0);
+    out.corner = corner;
+    out.atlas_uv = atlas_uv;
+    out.strength = strength;
+    out.emitter = index;
+    return out;
+}
+
+@fragment
+fn fs_main(in: ParticleVaryings) -> @location(0) vec4<f32> {
+    let e = emitters[in.emitter];
+    let falloff = clamp(1.0 - dot(in.corner, in.corner), 0.0, 1.0);
+    let shape = falloff * falloff;
+    if (u32(e.motion.z) == EMITTER_SMOKE) {
+        let light = textureSampleLevel(particle_atlas, linear_clamp, in.atlas_uv, 0.0).rgb;
+        let alpha = in.strength * shape;
+        return vec4<f32>(light * e.colour.rgb * alpha, alpha);
+    }
+    return vec4<f32>(e.colour.rgb * in.strength * shape, 0.0);
+}
