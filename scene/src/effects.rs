@@ -48,6 +48,9 @@ pub struct EmitterDesc {
     pub colour: [f32; 3],
 }
 
+/// How far a particle sways sideways at the end of its life (metres; shaders/particles.wgsl).
+pub const SWAY: f32 = 0.15;
+
 /// The most particles one emitter may have (the particle pass draws `emitter * MAX + i`).
 pub const MAX_PARTICLES_PER_EMITTER: u32 = 256;
 
@@ -110,9 +113,11 @@ impl Emitter {
     /// A sphere holding every particle the emitter can ever draw: (centre, radius).
     pub fn bounds(&self) -> (Vec3, f32) {
         let centre = self.position + Vec3::Y * (self.rise * 0.5);
-        // Particles grow to twice their size as they age (the particle shader's growth).
+        // Particles grow to twice their size as they age and sway up to SWAY sideways (the
+        // particle shader's motion, shaders/particles.wgsl).
         let radius = (self.spread * self.spread + self.rise * self.rise * 0.25).sqrt()
-            + 2.0 * self.size * std::f32::consts::SQRT_2;
+            + 2.0 * self.size * std::f32::consts::SQRT_2
+            + SWAY;
         (centre, radius)
     }
 }
