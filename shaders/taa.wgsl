@@ -44,6 +44,30 @@ fn clip_to_box(history: vec3<f32>, low: vec3<f32>, high: vec3<f32>) -> vec3<f32>
     return history;
 }
 
+// History fetched with a Catmull-Rom kernel in 5 bilinear taps (the corners of the 4x4 kernel
+// dropped): bilinear history softens the image a little more every frame under motion.
+fn sample_history(uv: vec2<f32>, size: vec2<f32>) -> vec3<f32> {
+    let position = uv * size;
+    let centre = floor(position - 0.5) + 0.5;
+    let f = position - centre;
+    let w0 = f * (-0.5 + f * (1.0 - 0.5 * f));
+    let w1 = 1.0 + f * f * (-2.5 + 1.5 * f);
+    let w2 = f * (0.5 + f * (2.0 - 1.5 * f));
+    let w3 = f * f * (-0.5 + 0.5 * f);
+    let w12 = w1 + w2;
+    let texel = 1.0 / size;
+    let p0 = (centre - 1.0) * texel;
+    let p3 = (centre + 2.0) * texel;
+    let p12 = (centre + w2 / w12) * texel;
+    var sum = textureSampleLevel(history, linear_clamp, vec2<f32>(p12.x, p0.y), 0.0).rgb * (w12.x * w0.y);
+    sum += textureSampleLevel(history, linear_clamp, vec2<f32>(p0.x, p12.y), 0.0).rgb * (w0.x * w12.y);
+    sum += textureSampleLevel(history, linear_clamp, p12, 0.0).rgb * (w12.x * w12.y);
+    sum += textureSampleLevel(history, linear_clamp, vec2<f32>(p3.x, p12.y), 0.0).rgb * (w3.x * w12.y);
+    sum += textureSampleLevel(history, linear_clamp, vec2<f32>(p12.x, p3.y), 0.0).rgb * (w12.x * w3.y);
+    let weight = w12.x * w0.y + w0.x * w12.y + w12.x * w12.y + w3.x * w12.y + w12.x * w3.y;
+    return max(sum / weight, vec3<f32>(0.0));
+}
+
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(resolved);
@@ -84,7 +108,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let inside = all(previous_uv >= vec2<f32>(0.0)) && all(previous_uv <= vec2<f32>(1.0));
     var result = current;
     if (clock.history_valid != 0u && inside) {
-        let reprojected = to_ycocg(textureSampleLevel(history, linear_clamp, previous_uv, 0.0).rgb);
+        let reprojected = to_ycocg(sample_history(previous_uv, vec2<f32>(size)));
         let clipped = from_ycocg(clip_to_box(reprojected, box_low, box_high));
         result = mix(clipped, current, settings.blend.x);
     }

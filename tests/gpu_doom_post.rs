@@ -317,6 +317,11 @@ fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher() {
         // Blur is measured inside the pane, away from its edges (which are sharp at any roughness).
         let interior = footprint(view_proj, &scene.glass_panes[0].corners(), -3.0).unwrap();
         let variance = local_variance(&scene_image, interior);
+        eprintln!(
+            "glass {tag} (roughness {roughness}): {inside_changed} pixels changed, local variance \
+             inside {variance:.5} (hdr behind: {:.5})",
+            local_variance(&hdr_image, interior)
+        );
         variances.push(variance);
     }
     assert!(
