@@ -2,7 +2,7 @@
 // L-buffer (premultiplied: smoke covers what is behind it, embers only add), depth-tested against
 // pre-Z without writing. Each particle is a pure function of its emitter, its index and the
 // clock's seconds: no simulation state. Smoke reads its light from its emitter's tile of the
-// particle atlas (bilinear; the talk uses a bicubic kernel).
+// particle atlas through a bicubic kernel, as the talk does.
 
 @group(0) @binding(1) var particle_atlas: texture_2d<f32>;
 
@@ -58,9 +58,9 @@ fn vs_main(@builtin(vertex_index) vertex: u32, @builtin(instance_index) instance
     let strength = select(1.0 - age, 0.55 * fade, smoke);
     let corner = CORNERS[vertex];
     let world = centre + (camera_right() * corner.x + camera_up() * corner.y) * size;
-    // Stay half a texel inside the tile so bilinear taps never read a neighbour's tile.
+    // Stay 2 texels inside the tile so the bicubic taps never read a neighbour's tile.
     let tile = f32(e.tile.z);
-    let uv = clamp(world_to_tile(e, world), vec2<f32>(0.5 / tile), vec2<f32>(1.0 - 0.5 / tile));
+    let uv = clamp(world_to_tile(e, world), vec2<f32>(2.0 / tile), vec2<f32>(1.0 - 2.0 / tile));
     let atlas_uv = (vec2<f32>(e.tile.xy) + uv * tile) / settings.atlas.xy;
     var out: ParticleVaryings;
     out.clip = view.view_proj * vec4<f32>(world, 1.0);
@@ -71,13 +71,39 @@ fn vs_main(@builtin(vertex_index) vertex: u32, @builtin(instance_index) instance
     return out;
 }
 
+// The atlas read with a cubic B-spline in 4 bilinear taps (the talk: "loads lighting result with
+// a bicubic kernel"), so the low-resolution tile shows no bilinear diamonds when magnified.
+// The taps reach 1.5 texels out: the uv is kept 2 texels inside the tile.
+fn sample_bicubic(uv: vec2<f32>) -> vec3<f32> {
+    let size = settings.atlas.xy;
+    let position = uv * size - 0.5;
+    let base = floor(position);
+    let f = position - base;
+    let f2 = f * f;
+    let f3 = f2 * f;
+    let w0 = (1.0 - 3.0 * f + 3.0 * f2 - f3) / 6.0;
+    let w1 = (4.0 - 6.0 * f2 + 3.0 * f3) / 6.0;
+    let w2 = (1.0 + 3.0 * f + 3.0 * f2 - 3.0 * f3) / 6.0;
+    let w3 = f3 / 6.0;
+    let g0 = w0 + w1;
+    let g1 = w2 + w3;
+    // Texel centres are at integer + 0.5.
+    let h0 = (base - 1.0 + w1 / g0 + 0.5) / size;
+    let h1 = (base + 1.0 + w3 / g1 + 0.5) / size;
+    let a = textureSampleLevel(particle_atlas, linear_clamp, vec2<f32>(h0.x, h0.y), 0.0).rgb;
+    let b = textureSampleLevel(particle_atlas, linear_clamp, vec2<f32>(h1.x, h0.y), 0.0).rgb;
+    let c = textureSampleLevel(particle_atlas, linear_clamp, vec2<f32>(h0.x, h1.y), 0.0).rgb;
+    let d = textureSampleLevel(particle_atlas, linear_clamp, vec2<f32>(h1.x, h1.y), 0.0).rgb;
+    return g0.y * (g0.x * a + g1.x * b) + g1.y * (g0.x * c + g1.x * d);
+}
+
 @fragment
 fn fs_main(in: ParticleVaryings) -> @location(0) vec4<f32> {
     let e = emitters[in.emitter];
     let falloff = clamp(1.0 - dot(in.corner, in.corner), 0.0, 1.0);
     let shape = falloff * falloff;
     if (u32(e.motion.z) == EMITTER_SMOKE) {
-        let light = textureSampleLevel(particle_atlas, linear_clamp, in.atlas_uv, 0.0).rgb;
+        let light = sample_bicubic(in.atlas_uv);
         let alpha = in.strength * shape;
         return vec4<f32>(light * e.colour.rgb * alpha, alpha);
     }

@@ -596,3 +596,55 @@ fn ui_writes_only_its_hud_regions() {
     );
     assert_clean(&gpu);
 }
+
+/// Bad parameters are errors that name the pass and point into the frame file, never panics:
+/// a dynamic resolution the passes cannot render yet, and a value of the wrong type.
+#[test]
+fn bad_post_params_are_errors_at_their_pass() {
+    let Some(gpu) = gpu("bad_post_params_are_errors_at_their_pass") else {
+        return;
+    };
+    let setup_error = |source: &str| {
+        let compiled = fg_graph::compile_source("doom_post.ron", source, &Default::default())
+            .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+        match Executor::new(
+            &gpu,
+            &compiled.graph,
+            &compiled.schedule,
+            &fg_passes::Registry::builtin(),
+            &ExecOptions::default(),
+        ) {
+            Ok(_) => panic!("the frame was accepted"),
+            Err(fg_passes::ExecError::Setup(error)) => error,
+            Err(other) => panic!("not a setup error: {other}"),
+        }
+    };
+    let scaled = frame(
+        &[],
+        &[("dynamic_resolution: 1.0", "dynamic_resolution: 0.75")],
+    );
+    let error = setup_error(&scaled);
+    let message = error.to_string();
+    assert!(
+        message.contains("'tonemap'") && message.contains("dynamic_resolution 0.75"),
+        "{message}"
+    );
+    // The span is the pass's name.
+    assert_eq!(&scaled[error.span()], r#""tonemap""#);
+
+    let mistyped = frame(
+        &[],
+        &[(
+            r#"kind: "taa","#,
+            r#"kind: "taa", params: (blend: "high"),"#,
+        )],
+    );
+    let error = setup_error(&mistyped);
+    let line = |offset: usize| mistyped[..offset].lines().count();
+    let expected = mistyped.find(r#"blend: "high""#).unwrap();
+    assert!(
+        matches!(error, fg_passes::SetupError::Params { .. }),
+        "{error}"
+    );
+    assert_eq!(line(error.span().start), line(expected), "{error}");
+}

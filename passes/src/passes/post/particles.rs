@@ -1,7 +1,7 @@
 //! `particles`: the scene's particle emitters as camera-facing billboards blended into the HDR
 //! L-buffer (shaders/particles.wgsl), depth-tested against pre-Z without writing. Smoke is lit from
-//! its emitter's tile of the particle atlas (`particle_light_atlas`) and covers what is behind
-//! it (premultiplied alpha); embers are emissive and only add. Every particle is a function of
+//! its emitter's tile of the particle atlas (`particle_light_atlas`, read through a bicubic
+//! kernel) and covers what is behind it (premultiplied alpha); embers are emissive and only add. Every particle is a function of
 //! its emitter, its index and the time `frame * seconds_per_frame`: deterministic, no state.
 //!
 //! Reads: the view (uniform), the particle atlas (sampled), depth (depth read); writes hdr
