@@ -27,7 +27,7 @@ use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
 
 use super::clustered::{CLUSTER_LIGHTS, LIGHTING as CLUSTERED_LIGHTING, VIEW};
-use crate::registry::{Kind, SetupContext, SetupError};
+use crate::registry::{Kind, Pass, PassInputs, SetupContext, SetupError};
 
 const POST: &str = include_str!("../../../../shaders/post_common.wgsl");
 const PARTICLE: &str = include_str!("../../../../shaders/particle_common.wgsl");
@@ -272,10 +272,37 @@ fn compute_pipeline(
         }))
 }
 
+/// A compute pass with one 8x8 workgroup per tile of the texture it writes (its one storage
+/// write): TAA, bloom, tonemap_upsample and ui_compose differ only in shader and settings.
+struct TargetCompute {
+    pipeline: wgpu::ComputePipeline,
+    own: OwnGroup,
+}
+
+impl TargetCompute {
+    /// The kind's `main` with `settings` as its own group's uniform.
+    fn create(ctx: &SetupContext<'_>, settings: &[u8]) -> Result<Box<dyn Pass>, SetupError> {
+        let own = OwnGroup::new(ctx, settings, None);
+        let pipeline = compute_pipeline(ctx, &own)?;
+        Ok(Box::new(TargetCompute { pipeline, own }))
+    }
+}
+
+impl Pass for TargetCompute {
+    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        let Some(target) = inputs.nth(Usage::StorageWrite, 0).and_then(|b| b.texture()) else {
+            return;
+        };
+        let offset = self.own.tick(inputs.frame, 0.0);
+        let groups = (target.width().div_ceil(8), target.height().div_ceil(8), 1);
+        dispatch(encoder, inputs, &self.pipeline, &self.own, offset, groups);
+    }
+}
+
 /// Records one compute dispatch of `pipeline` over `groups` workgroups.
 fn dispatch(
     encoder: &mut wgpu::CommandEncoder,
-    inputs: &crate::registry::PassInputs<'_>,
+    inputs: &PassInputs<'_>,
     pipeline: &wgpu::ComputePipeline,
     own: &OwnGroup,
     clock_offset: u32,

@@ -14,8 +14,7 @@ use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 
-use super::OwnGroup;
-use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+use crate::registry::{Pass, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -41,11 +40,6 @@ struct Settings {
     blend: [f32; 4],
 }
 
-struct Taa {
-    pipeline: wgpu::ComputePipeline,
-    own: OwnGroup,
-}
-
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::Sampled, 4)?;
@@ -65,18 +59,5 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let settings = Settings {
         blend: [blend, gamma, 0.0, 0.0],
     };
-    let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
-    let pipeline = super::compute_pipeline(ctx, &own)?;
-    Ok(Box::new(Taa { pipeline, own }))
-}
-
-impl Pass for Taa {
-    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
-        let Some(target) = inputs.nth(Usage::StorageWrite, 0).and_then(|b| b.texture()) else {
-            return;
-        };
-        let offset = self.own.tick(inputs.frame, 0.0);
-        let groups = (target.width().div_ceil(8), target.height().div_ceil(8), 1);
-        super::dispatch(encoder, inputs, &self.pipeline, &self.own, offset, groups);
-    }
+    super::TargetCompute::create(ctx, bytemuck::bytes_of(&settings))
 }
