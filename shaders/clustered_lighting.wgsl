@@ -4,8 +4,10 @@
 // mip from derivatives, artist order), then lights (per-item clip-volume early-out, GGX + Lambert
 // from lighting.wgsl), then probes (box-projected reflections from the cube-map array indexed by
 // probe id, diffuse indirect from the same cubes' small mips). Which path runs is a uniform value,
-// not a shader permutation. Needs doom_view.wgsl (binding 0) and lighting.wgsl before it, and the
-// including pass defines `probe_sample(layer_base, direction, lod) -> vec3<f32>`.
+// not a shader permutation. Needs doom_view.wgsl (binding 0), lighting.wgsl and probes.wgsl, and the
+// including pass defines `probe_sample(layer_base, direction, lod) -> vec3<f32>` and
+// `shadow_visibility(light, surface) -> f32` (the fraction of the light reaching the surface:
+// the opaque pass's PCF lookup into the shadow atlas, 1 for a pass without shadows).
 
 // Every light is lit through its clip volume: up to 6 planes, inside when dot(xyz, p) + w <= 0.
 struct ClusterLight {
@@ -14,7 +16,8 @@ struct ClusterLight {
     position: vec4<f32>,
     // rgb: colour times intensity; w: the point light's falloff radius or the projector's range.
     colour: vec4<f32>,
-    // Projector basis (axis_z: the direction); w of x and y: tangents of the half angles.
+    // Projector basis (axis_z: the direction); w of x and y: tangents of the half angles;
+    // w of z: the light's scene index (the shadow records are indexed by it).
     axis_x: vec4<f32>,
     axis_y: vec4<f32>,
     axis_z: vec4<f32>,
@@ -31,16 +34,6 @@ struct ClusterDecal {
     axis_z: vec4<f32>,
 };
 
-struct ClusterProbe {
-    // xyz: capture position; w: first cube-map layer of this probe (6 * probe id).
-    position: vec4<f32>,
-    // The influence box: center and half extents, and its axes.
-    center: vec4<f32>,
-    half_extents: vec4<f32>,
-    axis_x: vec4<f32>,
-    axis_y: vec4<f32>,
-    axis_z: vec4<f32>,
-};
 
 // Offset list: .x item-list offset, .y light count bits 0..12, decal 12..24, probe 24..32.
 @group(0) @binding(1) var<storage, read> cluster_offsets: array<vec2<u32>>;
@@ -80,7 +73,10 @@ struct Surface {
 };
 
 struct Shaded {
+    // Everything but the probes' reflections.
     radiance: vec3<f32>,
+    // The probes' reflections (the opaque pass leaves them to the deferred composite when asked).
+    reflection: vec3<f32>,
     normal: vec3<f32>,
     f0: vec3<f32>,
     smoothness: f32,
@@ -180,7 +176,10 @@ fn light_contribution(light: ClusterLight, s: Surface, v: vec3<f32>) -> vec3<f32
         let depth = clamp(1.0 - pow(z / reach, 4.0), 0.0, 1.0);
         attenuation *= edge * edge * (3.0 - 2.0 * edge) * depth * depth * 4.0;
     }
-    return ggx_lambert(s.normal, v, l, s.albedo, s.f0, s.roughness) * light.colour.rgb * attenuation;
+    if (attenuation <= 0.0) {
+        return vec3<f32>(0.0);
+    }
+    return ggx_lambert(s.normal, v, l, s.albedo, s.f0, s.roughness) * light.colour.rgb * (attenuation * shadow_visibility(light, s));
 }
 
 fn apply_decal(index: u32, s: ptr<function, Surface>, dpdx_p: vec3<f32>, dpdy_p: vec3<f32>) {
@@ -212,61 +211,6 @@ fn apply_decal(index: u32, s: ptr<function, Surface>, dpdx_p: vec3<f32>, dpdy_p:
     let side = select(-1.0, 1.0, facing >= 0.0);
     let decal_normal = normalize(t.x * decal.axis_x.xyz - t.y * decal.axis_y.xyz + (*s).normal * max(1.0 - dot(t, t), 0.05));
     (*s).normal = normalize(mix((*s).normal, decal_normal, a * side * side));
-}
-
-// Face frames of the cube maps (probe_capture renders face f looking along CUBE_FORWARD[f] with CUBE_UP[f]).
-fn cube_face_sample_coords(d: vec3<f32>) -> vec3<f32> {
-    let a = abs(d);
-    var face = 0u;
-    var forward = vec3<f32>(1.0, 0.0, 0.0);
-    var up = vec3<f32>(0.0, 1.0, 0.0);
-    if (a.x >= a.y && a.x >= a.z) {
-        face = select(1u, 0u, d.x > 0.0);
-        forward = vec3<f32>(sign(d.x), 0.0, 0.0);
-    } else if (a.y >= a.z) {
-        face = select(3u, 2u, d.y > 0.0);
-        forward = vec3<f32>(0.0, sign(d.y), 0.0);
-        up = vec3<f32>(0.0, 0.0, -sign(d.y));
-    } else {
-        face = select(5u, 4u, d.z > 0.0);
-        forward = vec3<f32>(0.0, 0.0, sign(d.z));
-    }
-    let right = normalize(cross(forward, up));
-    let depth = dot(d, forward);
-    let ndc = vec2<f32>(dot(d, right), dot(d, up)) / depth;
-    return vec3<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5, f32(face));
-}
-
-struct ProbeLight {
-    specular: vec3<f32>,
-    diffuse: vec3<f32>,
-    weight: f32,
-};
-
-fn add_probe(probe: ClusterProbe, s: Surface, r: vec3<f32>, acc: ptr<function, ProbeLight>) {
-    let rel = s.position - probe.center.xyz;
-    let local = vec3<f32>(dot(rel, probe.axis_x.xyz), dot(rel, probe.axis_y.xyz), dot(rel, probe.axis_z.xyz))
-        / max(probe.half_extents.xyz, vec3<f32>(1e-4));
-    let m = max(abs(local.x), max(abs(local.y), abs(local.z)));
-    if (m > 1.0 + 1e-4) {
-        return;
-    }
-    let weight = max(1.0 - m, 0.0) + 1e-3;
-    // Box projection: where the reflected ray leaves the influence box, seen from the capture point.
-    let rl = vec3<f32>(dot(r, probe.axis_x.xyz), dot(r, probe.axis_y.xyz), dot(r, probe.axis_z.xyz))
-        / max(probe.half_extents.xyz, vec3<f32>(1e-4));
-    let denominator = select(rl, vec3<f32>(1e-6), abs(rl) < vec3<f32>(1e-6));
-    let bound = select(vec3<f32>(-1.0), vec3<f32>(1.0), denominator > vec3<f32>(0.0));
-    let exit = max((bound - local) / denominator, vec3<f32>(0.0));
-    let hit = s.position + r * min(exit.x, min(exit.y, exit.z));
-    var direction = hit - probe.position.xyz;
-    if (dot(direction, direction) < 1e-6) {
-        direction = r;
-    }
-    let lod = s.roughness * 3.0;
-    (*acc).specular += probe_sample(u32(probe.position.w), normalize(direction), lod) * weight;
-    (*acc).diffuse += probe_sample(u32(probe.position.w), s.normal, 3.5) * weight;
-    (*acc).weight += weight;
 }
 
 fn cell_of(frag: vec2<f32>, position: vec3<f32>) -> u32 {
@@ -355,6 +299,7 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
             }
         }
         out.radiance = vec3<f32>(f32(light_count), f32(found), f32(truly));
+        out.reflection = vec3<f32>(0.0);
         return out;
     }
     var radiance = s.emissive;
@@ -408,7 +353,7 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
                     break;
                 }
                 if (mine == index) {
-                    add_probe(probe_data[index], s, r, &acc);
+                    add_probe(probe_data[index], s.position, s.normal, s.roughness, r, &acc);
                     k++;
                 }
             }
@@ -418,7 +363,7 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
                 if (clustered) {
                     index = cluster_items[offset + k] >> 24u;
                 }
-                add_probe(probe_data[index], s, r, &acc);
+                add_probe(probe_data[index], s.position, s.normal, s.roughness, r, &acc);
             }
         }
         if (acc.weight > 0.0) {
@@ -426,7 +371,8 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
             indirect_specular = acc.specular / acc.weight;
         }
     }
-    radiance += indirect_diffuse * s.albedo * (vec3<f32>(1.0) - fresnel) + indirect_specular * fresnel;
+    radiance += indirect_diffuse * s.albedo * (vec3<f32>(1.0) - fresnel);
     out.radiance = radiance;
+    out.reflection = indirect_specular * fresnel;
     return out;
 }

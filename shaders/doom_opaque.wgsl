@@ -1,9 +1,13 @@
 // opaque (kind `forward_opaque`): the room lit through the clusters (or, with mode brute_force,
 // through every item) by shade_surface, depth-tested against prez. Outputs the HDR L-buffer,
-// octahedral world normals (rg16float) and specular colour + smoothness (rgba8unorm).
+// octahedral world normals (rg16float) and specular colour + smoothness (rgba8unorm). Lights with
+// a shadow tile are attenuated by the PCF lookup of shaders/shadows.wgsl into the atlas.
 
 // The probes' cube maps: layer 6 * probe + face, faces as cube_face_sample_coords reads them.
 @group(0) @binding(7) var probe_cubes: texture_2d_array<f32>;
+@group(0) @binding(8) var shadow_atlas: texture_depth_2d;
+// One record per scene light (rect.z = 0: no shadow), written by the `shadow_atlas` pass.
+@group(0) @binding(9) var<storage, read> shadow_casters: array<ShadowCaster>;
 
 struct OpaqueSettings {
     // MODE_CLUSTERED, MODE_BRUTE_FORCE or MODE_COUNT.
@@ -14,10 +18,27 @@ struct OpaqueSettings {
     // The single-cell fast path (0 or 1).
     fast_path: u32,
     ambient: vec4<f32>,
+    // Sample the shadow atlas (0: every light unshadowed, the comparison switch).
+    shadows: u32,
+    // Leave the probes' reflections to the deferred composite (0: add them here).
+    deferred_reflections: u32,
 };
 
 @group(1) @binding(0) var<uniform> settings: OpaqueSettings;
 @group(1) @binding(1) var decal_sampler: sampler;
+@group(1) @binding(2) var shadow_sampler: sampler_comparison;
+
+fn shadow_visibility(light: ClusterLight, surface: Surface) -> f32 {
+    if (settings.shadows == 0u) {
+        return 1.0;
+    }
+    let caster = shadow_casters[u32(light.axis_z.w)];
+    // A uniform branch per light: most lights have no tile.
+    if (caster.rect.z <= 0.0) {
+        return 1.0;
+    }
+    return shadow_pcf(shadow_atlas, shadow_sampler, caster, surface.position, surface.normal, light.position.xyz);
+}
 
 fn probe_sample(layer_base: u32, direction: vec3<f32>, lod: f32) -> vec3<f32> {
     let c = cube_face_sample_coords(direction);
@@ -56,8 +77,12 @@ fn fs_main(in: OpaqueVaryings) -> OpaqueTargets {
     let surface = room_material(in.world, normalize(in.normal), in.material);
     let shaded = shade_surface(surface, in.clip.xy, view.camera_position.xyz, settings.mode,
         settings.iteration, settings.fast_path != 0u, settings.use_probes != 0u, settings.ambient.rgb);
+    var radiance = shaded.radiance;
+    if (settings.deferred_reflections == 0u) {
+        radiance += shaded.reflection;
+    }
     return OpaqueTargets(
-        vec4<f32>(shaded.radiance, 1.0),
+        vec4<f32>(radiance, 1.0),
         vec4<f32>(octahedral(shaded.normal), 0.0, 0.0),
         vec4<f32>(shaded.f0, shaded.smoothness),
     );

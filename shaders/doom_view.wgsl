@@ -16,6 +16,8 @@ struct View {
     slice_log: vec4<f32>,
     // Uploaded lights, decals, probes (every item of the scene, the clustered ones first), 0.
     counts: vec4<u32>,
+    // Clip to world (the deferred passes rebuild positions from depth).
+    inv_view_proj: mat4x4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> view: View;

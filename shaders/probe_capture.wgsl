@@ -16,6 +16,11 @@ fn probe_sample(layer_base: u32, direction: vec3<f32>, lod: f32) -> vec3<f32> {
     return capture.ambient.rgb;
 }
 
+// Probes are captured unshadowed (once, before any atlas tile exists).
+fn shadow_visibility(light: ClusterLight, surface: Surface) -> f32 {
+    return 1.0;
+}
+
 struct CaptureVaryings {
     @builtin(position) clip: vec4<f32>,
     @location(0) world: vec3<f32>,
@@ -33,5 +38,5 @@ fn vs_main(vertex: RoomVertex) -> CaptureVaryings {
 fn fs_main(in: CaptureVaryings) -> @location(0) vec4<f32> {
     let surface = room_material(in.world, normalize(in.normal), in.material);
     let shaded = shade_surface(surface, in.clip.xy, capture.position.xyz, MODE_BRUTE_FORCE, ITERATION_PER_LANE, false, false, capture.ambient.rgb);
-    return vec4<f32>(shaded.radiance, 1.0);
+    return vec4<f32>(shaded.radiance + shaded.reflection, 1.0);
 }

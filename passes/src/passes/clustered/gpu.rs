@@ -16,6 +16,8 @@ pub struct View {
     pub grid: [u32; 4],
     pub slice_log: [f32; 4],
     pub counts: [u32; 4],
+    /// Clip to world: the deferred passes rebuild positions from depth.
+    pub inv_view_proj: [[f32; 4]; 4],
 }
 
 #[repr(C)]
@@ -72,6 +74,7 @@ pub fn view(
         grid: [g.dims[0], g.dims[1], g.dims[2], 0],
         slice_log: [g.slice_log_scale, g.slice_log_bias, 0.0, 0.0],
         counts: [counts[0], counts[1], counts[2], 0],
+        inv_view_proj: view_proj(camera).inverse().to_cols_array_2d(),
     }
 }
 
@@ -95,7 +98,10 @@ fn axes4(m: Mat3, w: [f32; 3]) -> [[f32; 4]; 3] {
     ]
 }
 
-pub fn light(light: &Light) -> ClusterLight {
+/// `scene_index` goes into `axis_z.w` (as f32, exact below 2^24): the shadow pass's records are
+/// indexed by scene light, while the upload order changes with the camera.
+pub fn light(light: &Light, scene_index: usize) -> ClusterLight {
+    let index = scene_index as f32;
     let volume = ConvexVolume::from(&light.volume());
     let mut planes = [[0.0, 0.0, 0.0, -1.0]; 6];
     for (slot, plane) in planes.iter_mut().zip(volume.planes()) {
@@ -104,7 +110,7 @@ pub fn light(light: &Light) -> ClusterLight {
     let colour = light.color * light.intensity;
     match light.shape {
         LightShape::Point(obb) => {
-            let [x, y, z] = axes4(Mat3::from_quat(obb.rotation), [0.0; 3]);
+            let [x, y, z] = axes4(Mat3::from_quat(obb.rotation), [0.0, 0.0, index]);
             ClusterLight {
                 planes,
                 position: obb.center.extend(0.0).to_array(),
@@ -119,7 +125,11 @@ pub fn light(light: &Light) -> ClusterLight {
         LightShape::Projector(p) => {
             let [x, y, z] = axes4(
                 Mat3::from_quat(p.rotation),
-                [p.tan_half_width.max(1e-4), p.tan_half_height.max(1e-4), 0.0],
+                [
+                    p.tan_half_width.max(1e-4),
+                    p.tan_half_height.max(1e-4),
+                    index,
+                ],
             );
             ClusterLight {
                 planes,
@@ -164,7 +174,7 @@ pub fn items(
 ) -> (Vec<ClusterLight>, Vec<ClusterDecal>, Vec<ClusterProbe>) {
     let lights = upload_order(scene.lights.len(), &clusters.packed_lights)
         .into_iter()
-        .map(|i| light(&scene.lights[i]))
+        .map(|i| light(&scene.lights[i], i))
         .collect();
     let decals = upload_order(scene.decals.len(), &clusters.packed_decals)
         .into_iter()
@@ -191,7 +201,7 @@ mod tests {
     #[test]
     fn layouts_match_the_wgsl_structs() {
         // Sizes the WGSL structs of shaders/doom_view.wgsl and clustered_lighting.wgsl have.
-        assert_eq!(std::mem::size_of::<View>(), 272);
+        assert_eq!(std::mem::size_of::<View>(), 336);
         assert_eq!(std::mem::size_of::<ClusterLight>(), 176);
         assert_eq!(std::mem::size_of::<ClusterDecal>(), 128);
         assert_eq!(std::mem::size_of::<ClusterProbe>(), 96);

@@ -6,10 +6,17 @@
 //! - `depth_velocity` ([`prez`]): pre-Z with velocity.
 //! - `decal_atlas` ([`atlas`]): the procedural decal atlas (Persistent), first frame only.
 //! - `probe_capture` ([`probes`]): the probes' cube maps (Persistent), first frame only.
+//! - `shadow_atlas` ([`shadows`]): the cached shadow atlas (Persistent) and its records.
 //! - `forward_opaque` ([`opaque`]): one shader, one lighting function (shaders/clustered_lighting.wgsl),
 //!   `mode` clustered | brute_force | count (uniform switch, same shader).
+//! - The deferred passes, fullscreen triangles over the thin G-buffer ([`fullscreen`]): `ssao`
+//!   ([`ssao`]), `ssr` ([`ssr`]), `deferred_composite` ([`composite`]: probes + SSR, specular
+//!   occlusion, fog, blended onto the L-buffer) and `debug_view` ([`debug_view`]: normals).
 
 mod atlas;
+mod composite;
+mod debug_view;
+mod fullscreen;
 pub mod gpu;
 mod opaque;
 mod pipeline;
@@ -17,6 +24,9 @@ mod prez;
 mod probes;
 pub mod readback;
 pub mod room;
+pub mod shadows;
+mod ssao;
+mod ssr;
 pub mod upload;
 
 use fg_graph::desc::Usage;
@@ -28,6 +38,9 @@ use crate::registry::{Kind, SetupContext, SetupError};
 const VIEW: &str = include_str!("../../../../shaders/doom_view.wgsl");
 const LIGHTING: &str = include_str!("../../../../shaders/lighting.wgsl");
 const CLUSTERED: &str = include_str!("../../../../shaders/clustered_lighting.wgsl");
+const PROBES: &str = include_str!("../../../../shaders/probes.wgsl");
+const FULLSCREEN: &str = include_str!("../../../../shaders/fullscreen.wgsl");
+const SHADOWS: &str = include_str!("../../../../shaders/shadows.wgsl");
 
 pub fn kinds() -> Vec<Kind> {
     vec![
@@ -47,10 +60,16 @@ pub fn kinds() -> Vec<Kind> {
             create: atlas::create,
         },
         Kind {
+            name: "shadow_atlas",
+            shader: vec![include_str!("../../../../shaders/shadow_atlas.wgsl")],
+            create: shadows::create,
+        },
+        Kind {
             name: "probe_capture",
             shader: vec![
                 VIEW,
                 LIGHTING,
+                PROBES,
                 CLUSTERED,
                 include_str!("../../../../shaders/probe_capture.wgsl"),
             ],
@@ -61,10 +80,48 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 LIGHTING,
+                PROBES,
+                SHADOWS,
                 CLUSTERED,
                 include_str!("../../../../shaders/doom_opaque.wgsl"),
             ],
             create: opaque::create,
+        },
+        Kind {
+            name: "ssao",
+            shader: vec![
+                VIEW,
+                FULLSCREEN,
+                include_str!("../../../../shaders/ssao.wgsl"),
+            ],
+            create: ssao::create,
+        },
+        Kind {
+            name: "ssr",
+            shader: vec![
+                VIEW,
+                FULLSCREEN,
+                include_str!("../../../../shaders/ssr.wgsl"),
+            ],
+            create: ssr::create,
+        },
+        Kind {
+            name: "deferred_composite",
+            shader: vec![
+                VIEW,
+                FULLSCREEN,
+                PROBES,
+                include_str!("../../../../shaders/deferred_composite.wgsl"),
+            ],
+            create: composite::create,
+        },
+        Kind {
+            name: "debug_view",
+            shader: vec![
+                FULLSCREEN,
+                include_str!("../../../../shaders/debug_view.wgsl"),
+            ],
+            create: debug_view::create,
         },
     ]
 }

@@ -5,6 +5,9 @@
 //! every pixel) or `count` (debug: lights evaluated / found / truly reaching, into the L-buffer).
 //! `iteration` ("per_lane" | "scalarised") and `fast_path` are uniform switches of the same shader
 //! too: how the cell lists are walked (subgroup operations), never what a pixel sums.
+//! Lights holding a tile of the shadow atlas (the `shadow_atlas` pass) are attenuated by a PCF
+//! lookup; `shadows: false` is the uniform switch that ignores the atlas. `deferred_reflections`
+//! leaves the probes' reflections to `deferred_composite`, which blends them with SSR.
 
 use std::sync::Arc;
 
@@ -32,6 +35,10 @@ struct Params {
     /// Probe reflections and diffuse indirect light (false: `ambient` instead).
     probes: bool,
     ambient: (f32, f32, f32),
+    /// Sample the shadow atlas (false: every light unshadowed).
+    shadows: bool,
+    /// Leave the probes' reflections to the deferred composite.
+    deferred_reflections: bool,
 }
 
 impl Default for Params {
@@ -43,6 +50,8 @@ impl Default for Params {
             fast_path: false,
             probes: true,
             ambient: (0.03, 0.03, 0.035),
+            shadows: true,
+            deferred_reflections: false,
         }
     }
 }
@@ -55,6 +64,9 @@ struct Settings {
     iteration: u32,
     fast_path: u32,
     ambient: [f32; 4],
+    shadows: u32,
+    deferred_reflections: u32,
+    pad: [u32; 2],
 }
 
 struct Opaque {
@@ -99,6 +111,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         iteration,
         fast_path: params.fast_path as u32,
         ambient: [a, b, c, 0.0],
+        shadows: params.shadows as u32,
+        deferred_reflections: params.deferred_reflections as u32,
+        pad: [0; 2],
     };
     let buffer = ctx
         .device
@@ -107,8 +122,15 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             contents: bytemuck::bytes_of(&settings),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-    let layout = super::uniform_sampler_layout(ctx.device, ctx.name(), false, true);
+    let layout = settings_layout(ctx.device, ctx.name());
     let sampler = super::linear_sampler(ctx.device, ctx.name());
+    let shadow_sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("shadow comparison"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        compare: Some(wgpu::CompareFunction::LessEqual),
+        ..Default::default()
+    });
     let settings = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some(ctx.name()),
         layout: &layout,
@@ -121,6 +143,10 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
                 binding: 1,
                 resource: wgpu::BindingResource::Sampler(&sampler),
             },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::Sampler(&shadow_sampler),
+            },
         ],
     });
     let pipeline =
@@ -131,6 +157,37 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         vertices: room.vertex_buffer(ctx.device, ctx.name()),
         room,
     }))
+}
+
+/// Group 1: the settings, the decal and probe sampler, the shadow comparison sampler.
+fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 2,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                count: None,
+            },
+        ],
+    })
 }
 
 impl Pass for Opaque {

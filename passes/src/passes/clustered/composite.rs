@@ -1,0 +1,126 @@
+//! `deferred_composite`: the talk's final composite (shaders/deferred_composite.wgsl). Reads the
+//! view, depth, normals, specular, SSAO, SSR, the probe cubes and records; blends onto the
+//! L-buffer, its second writer (`src + dst * src.a`: reflections and fog in, the fog's
+//! transmittance in alpha), so the pass needs no copy of the L-buffer. The forward pass must
+//! leave the probes' reflections out (`deferred_reflections: true`), or they count twice.
+//!
+//! Params: `fog` (on), `fog_colour` (radiance), `fog_density` (per metre at `fog_height`),
+//! `fog_height` (metres), `fog_falloff` (per metre above it), `reflections`, `ssr`,
+//! `ambient_occlusion` (specular occlusion from the SSAO).
+
+use bytemuck::{Pod, Zeroable};
+use fg_graph::desc::Usage;
+use serde::Deserialize;
+
+use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct Params {
+    fog: bool,
+    fog_colour: (f32, f32, f32),
+    fog_density: f32,
+    fog_height: f32,
+    fog_falloff: f32,
+    reflections: bool,
+    ssr: bool,
+    ambient_occlusion: bool,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            fog: true,
+            fog_colour: (0.05, 0.045, 0.04),
+            fog_density: 0.03,
+            fog_height: 0.0,
+            fog_falloff: 0.5,
+            reflections: true,
+            ssr: true,
+            ambient_occlusion: true,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Settings {
+    fog: [f32; 4],
+    fog_shape: [f32; 4],
+    switches: [u32; 4],
+}
+
+struct Composite {
+    pipeline: wgpu::RenderPipeline,
+    settings: wgpu::BindGroup,
+}
+
+pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    let params: Params = ctx.params()?;
+    ctx.expect(Usage::ColorAttachment, 1)?;
+    let (r, g, b) = params.fog_colour;
+    let numbers = [
+        r,
+        g,
+        b,
+        params.fog_density,
+        params.fog_height,
+        params.fog_falloff,
+    ];
+    if numbers.iter().any(|x| !x.is_finite()) || params.fog_density < 0.0 {
+        return Err(ctx.error("fog numbers must be finite, fog_density >= 0"));
+    }
+    let settings = Settings {
+        fog: [r, g, b, params.fog_density],
+        fog_shape: [
+            params.fog_height,
+            params.fog_falloff,
+            if params.fog { 1.0 } else { 0.0 },
+            0.0,
+        ],
+        switches: [
+            params.reflections as u32,
+            params.ssr as u32,
+            params.ambient_occlusion as u32,
+            0,
+        ],
+    };
+    let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
+    let (layout, mut groups) =
+        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)]);
+    // src + dst * src.a on colour; the L-buffer's alpha is kept.
+    let blend = wgpu::BlendState {
+        color: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::One,
+            dst_factor: wgpu::BlendFactor::SrcAlpha,
+            operation: wgpu::BlendOperation::Add,
+        },
+        alpha: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::Zero,
+            dst_factor: wgpu::BlendFactor::One,
+            operation: wgpu::BlendOperation::Add,
+        },
+    };
+    let target = wgpu::ColorTargetState {
+        format,
+        blend: Some(blend),
+        write_mask: wgpu::ColorWrites::ALL,
+    };
+    let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), target)?;
+    Ok(Box::new(Composite {
+        pipeline,
+        settings: groups.remove(0),
+    }))
+}
+
+impl Pass for Composite {
+    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        super::fullscreen::draw(
+            encoder,
+            inputs,
+            &self.pipeline,
+            Some(&self.settings),
+            wgpu::LoadOp::Load,
+        );
+    }
+}

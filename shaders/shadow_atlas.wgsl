@@ -1,0 +1,27 @@
+// shadows (kind `shadow_atlas`): the room's depth from a shadowed light into its atlas tile.
+// The tile's viewport and scissor are set by the pass; `vs_clear` resets one tile to the far
+// plane (a cached atlas keeps every other tile, so the render pass cannot clear).
+
+struct ShadowTile {
+    view_proj: mat4x4<f32>,
+};
+
+@group(1) @binding(0) var<uniform> tile: ShadowTile;
+
+struct ShadowVertex {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) material: u32,
+};
+
+@vertex
+fn vs_main(vertex: ShadowVertex) -> @builtin(position) vec4<f32> {
+    return tile.view_proj * vec4<f32>(vertex.position, 1.0);
+}
+
+// A triangle covering the viewport at depth 1 (drawn with depth compare Always).
+@vertex
+fn vs_clear(@builtin(vertex_index) index: u32) -> @builtin(position) vec4<f32> {
+    let uv = vec2<f32>(f32((index << 1u) & 2u), f32(index & 2u));
+    return vec4<f32>(uv * 2.0 - vec2<f32>(1.0), 1.0, 1.0);
+}
