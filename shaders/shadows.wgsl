@@ -1,15 +1,22 @@
 // The shadow atlas's records and its one PCF lookup (the talk: "index into shadow frustum
 // projection matrix; same PCF lookup code for all light types"). No bindings: the including pass
 // binds the atlas, a comparison sampler and the records (written by the `shadow_atlas` pass,
-// indexed by scene light) and passes them in.
+// indexed by scene light) and passes them in. Needs probes.wgsl (cube_face_sample_coords: a
+// point light's six faces are laid out like a probe's).
 
 struct ShadowCaster {
-    // World to the light's clip space (depth 0..1).
+    // World to the projector's clip space (depth 0..1); unused for a point light.
     view_proj: mat4x4<f32>,
-    // The tile in atlas uv: xy origin, zw size; zw = 0: the light casts no shadow.
+    // The tile in atlas uv: xy origin, zw size (a point light's face f is f tiles to the right
+    // of face 0); zw = 0: the light casts no shadow.
     rect: vec4<f32>,
-    // x: one atlas texel in uv; y: normal offset per metre from the light; z: depth bias.
+    // x: one atlas texel in uv; y: normal offset per metre from the light; z: depth bias;
+    // w: 1 for a point light's cube, 0 for a projector.
     filtering: vec4<f32>,
+    // A point light's cube: xyz its center, w unused.
+    center: vec4<f32>,
+    // The faces' near and far planes (metres).
+    depth_range: vec4<f32>,
 };
 
 // Fraction of the light reaching `position` (1 lit, 0 shadowed): a 3 x 3 grid of bilinear
@@ -18,20 +25,39 @@ struct ShadowCaster {
 fn shadow_pcf(atlas: texture_depth_2d, compare: sampler_comparison, caster: ShadowCaster, position: vec3<f32>, normal: vec3<f32>, light_position: vec3<f32>) -> f32 {
     let distance = length(light_position - position);
     let offset_position = position + normal * (caster.filtering.y * distance);
-    let clip = caster.view_proj * vec4<f32>(offset_position, 1.0);
-    if (clip.w <= 1e-6) {
-        return 1.0;
+    var origin = caster.rect.xy;
+    var tile_uv: vec2<f32>;
+    var reference: f32;
+    if (caster.filtering.w > 0.5) {
+        let d = offset_position - caster.center.xyz;
+        let face = cube_face_sample_coords(d);
+        origin.x += face.z * caster.rect.z;
+        tile_uv = face.xy;
+        // The faces' 90-degree projection: depth = far / (far - near) * (1 - near / z).
+        let z = max(abs(d.x), max(abs(d.y), abs(d.z)));
+        let near = caster.depth_range.x;
+        let far = caster.depth_range.y;
+        if (z >= far) {
+            return 1.0;
+        }
+        reference = far / (far - near) * (1.0 - near / max(z, near));
+    } else {
+        let clip = caster.view_proj * vec4<f32>(offset_position, 1.0);
+        if (clip.w <= 1e-6) {
+            return 1.0;
+        }
+        let ndc = clip.xyz / clip.w;
+        if (any(abs(ndc.xy) > vec2<f32>(1.0)) || ndc.z > 1.0) {
+            return 1.0;
+        }
+        tile_uv = ndc.xy * vec2<f32>(0.5, -0.5) + vec2<f32>(0.5);
+        reference = ndc.z;
     }
-    let ndc = clip.xyz / clip.w;
-    if (any(abs(ndc.xy) > vec2<f32>(1.0)) || ndc.z > 1.0) {
-        return 1.0;
-    }
+    reference -= caster.filtering.z;
     let texel = caster.filtering.x;
-    let tile_uv = ndc.xy * vec2<f32>(0.5, -0.5) + vec2<f32>(0.5);
-    let lowest = caster.rect.xy + vec2<f32>(1.5 * texel);
-    let highest = caster.rect.xy + caster.rect.zw - vec2<f32>(1.5 * texel);
-    let uv = clamp(caster.rect.xy + tile_uv * caster.rect.zw, lowest, highest);
-    let reference = ndc.z - caster.filtering.z;
+    let lowest = origin + vec2<f32>(1.5 * texel);
+    let highest = origin + caster.rect.zw - vec2<f32>(1.5 * texel);
+    let uv = clamp(origin + tile_uv * caster.rect.zw, lowest, highest);
     var lit = 0.0;
     for (var j = -1; j <= 1; j++) {
         for (var i = -1; i <= 1; i++) {

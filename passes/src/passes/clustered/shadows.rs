@@ -1,15 +1,16 @@
 //! `shadow_atlas`: the cached shadow atlas of the talk ("shadows are cached / packed into an
-//! atlas"; "light doesn't move? cache"). Each frame the `lights` most important projector lights
-//! (intensity over squared distance to the camera) hold one square tile of the Persistent depth
-//! atlas; a tile is re-rendered only when its light is new to the atlas or its matrix changed
-//! (`cached: false` re-renders every tile every frame: the reference). Writes the atlas
-//! (DepthWrite) and the shadow records (CopyDst buffer, `ShadowCaster` of shaders/shadows.wgsl,
-//! one per scene light, indexed by the scene index the light data carries in `axis_z.w`).
+//! atlas"; "light doesn't move? cache"). Each frame the most important lights (intensity over
+//! squared distance to the camera) hold tiles of the Persistent depth atlas: up to
+//! `point_lights` point lights six tiles each (a cube, faces laid out like the probes'), up to
+//! `projectors` projectors one tile each. The atlas is `tile`-texel tiles in rows; each row holds
+//! one point light's six faces, then projector tiles. A light's tiles are re-rendered only when
+//! it is new to the atlas or its shape changed (`cached: false` re-renders every tile every
+//! frame: the reference). Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer,
+//! `ShadowCaster` of shaders/shadows.wgsl, one per scene light, indexed by the scene index the
+//! light data carries in `axis_z.w`).
 //!
-//! Only projectors cast shadows: a projector is one frustum, one tile; the room's point lights
-//! are small boxes clipped by walls and would need six faces each. The room mesh is drawn as every
-//! room pass draws it (moving objects at time 0), so no geometry moves inside a tile; a tile whose
-//! light moves or changes shape is re-rendered because its matrix changes.
+//! The room mesh is drawn as every room pass draws it (moving objects at time 0), so no geometry
+//! moves inside a tile; only a light entering the atlas or changing shape dirties its tiles.
 
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -30,8 +31,10 @@ struct Params {
     scene: SceneParams,
     /// Keep tiles whose light did not change (false: render every tile every frame).
     cached: bool,
-    /// How many projector lights cast shadows (each holds one tile).
-    lights: u32,
+    /// How many point lights cast shadows (six tiles each, one atlas row each at most).
+    point_lights: Option<u32>,
+    /// How many projectors cast shadows (one tile each, after the cubes in each row).
+    projectors: Option<u32>,
     /// Tile edge in texels.
     tile: u32,
 }
@@ -41,8 +44,9 @@ impl Default for Params {
         Params {
             scene: SceneParams::default(),
             cached: true,
-            lights: 16,
-            tile: 512,
+            point_lights: None,
+            projectors: None,
+            tile: 256,
         }
     }
 }
@@ -54,15 +58,17 @@ pub struct ShadowCaster {
     pub view_proj: [[f32; 4]; 4],
     pub rect: [f32; 4],
     pub filtering: [f32; 4],
+    pub center: [f32; 4],
+    pub depth_range: [f32; 4],
 }
 
 /// What one frame of a `shadow_atlas` pass did.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ShadowFrameStats {
     pub frame: u64,
-    /// Lights holding a tile this frame.
-    pub casters: usize,
-    /// Tiles rendered this frame (the rest came from the cache).
+    /// Scene indices of the lights holding tiles this frame.
+    pub casters: Vec<usize>,
+    /// Tiles rendered this frame (a point light has six; the rest came from the cache).
     pub rendered_tiles: usize,
 }
 
@@ -77,6 +83,14 @@ pub fn take_stats() -> Vec<ShadowFrameStats> {
     STATS.with(|stats| std::mem::take(&mut *stats.borrow_mut()))
 }
 
+/// Tiles a light of this shape holds.
+pub fn tiles_of(shape: &LightShape) -> usize {
+    match shape {
+        LightShape::Point(_) => 6,
+        LightShape::Projector(_) => 1,
+    }
+}
+
 /// Near plane of every shadow frustum (metres).
 const SHADOW_NEAR: f32 = 0.1;
 /// Dynamic-offset stride of the per-tile matrices.
@@ -85,7 +99,7 @@ const TILE_STRIDE: u64 = 256;
 #[derive(Clone, Copy, PartialEq)]
 struct TileContent {
     light: usize,
-    view_proj: Mat4,
+    shape: LightShape,
 }
 
 struct Shadows {
@@ -99,11 +113,12 @@ struct Shadows {
     records_offset: u64,
     records_bytes: u64,
     cached: bool,
-    max_lights: usize,
     tile: u32,
     atlas_size: (u32, u32),
-    /// What each tile holds (None: free).
-    tiles: Vec<Option<TileContent>>,
+    columns: u32,
+    /// What each row's cube holds, and each projector tile (None: free).
+    cubes: Vec<Option<TileContent>>,
+    spots: Vec<Option<TileContent>>,
     /// False until the whole atlas has been cleared once.
     initialised: bool,
     resolution: (u32, u32),
@@ -116,9 +131,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let room = room::load(ctx, &params.scene)?;
     let format = super::attachment_format(ctx, Usage::DepthWrite, 0)?;
     let pass = ctx.graph.pass(ctx.pass);
-    let atlas_size = ctx
-        .graph
-        .pass(ctx.pass)
+    let atlas_size = pass
         .accesses
         .iter()
         .find(|a| a.usage == Usage::DepthWrite)
@@ -127,18 +140,21 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             _ => None,
         })
         .ok_or_else(|| ctx.error("shadow_atlas writes a depth texture"))?;
-    if params.tile == 0 || params.tile > atlas_size.0.min(atlas_size.1) {
+    if params.tile == 0 || params.tile * 6 > atlas_size.0 || params.tile > atlas_size.1 {
         return Err(ctx.error(format!(
-            "tile {} must be between 1 and the atlas's edge ({})",
-            params.tile,
-            atlas_size.0.min(atlas_size.1)
+            "tile {}: six tiles must fit across the {}x{} atlas",
+            params.tile, atlas_size.0, atlas_size.1
         )));
     }
-    let capacity = (atlas_size.0 / params.tile) * (atlas_size.1 / params.tile);
-    if params.lights > capacity {
+    let (columns, rows) = (atlas_size.0 / params.tile, atlas_size.1 / params.tile);
+    let spot_capacity = rows * (columns - 6);
+    let point_lights = params.point_lights.unwrap_or(rows);
+    let projectors = params.projectors.unwrap_or(spot_capacity);
+    if point_lights > rows || projectors > spot_capacity {
         return Err(ctx.error(format!(
-            "{} shadowed lights need {} tiles of {}, the {}x{} atlas holds {capacity}",
-            params.lights, params.lights, params.tile, atlas_size.0, atlas_size.1
+            "{point_lights} point lights and {projectors} projectors do not fit: tiles of {} make \
+             {rows} rows of {columns}, room for {rows} cubes and {spot_capacity} projectors",
+            params.tile
         )));
     }
     let records_bytes = (room.scene.lights.len() * std::mem::size_of::<ShadowCaster>()) as u64;
@@ -160,7 +176,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let layout = super::uniform_sampler_layout(ctx.device, ctx.name(), true, false);
     let pipeline = super::pipeline::room_pipeline(ctx, ctx.name(), &[&layout], format, true, None)?;
     let clear = clear_pipeline(ctx, &layout, format)?;
-    let records_offset = params.lights.max(1) as u64 * TILE_STRIDE;
+    let records_offset = (rows * columns).max(1) as u64 * TILE_STRIDE;
     let ring = (0..ctx.schedule.frames.max(1) + 1)
         .map(|slot| {
             let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -196,10 +212,11 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         records_offset,
         records_bytes,
         cached: params.cached,
-        max_lights: params.lights as usize,
         tile: params.tile,
         atlas_size,
-        tiles: vec![None; params.lights as usize],
+        columns,
+        cubes: vec![None; point_lights as usize],
+        spots: vec![None; projectors as usize],
         initialised: false,
         resolution: ctx.graph.resolution,
     }))
@@ -233,92 +250,143 @@ fn clear_pipeline(
         }))
 }
 
-/// The light's shadow frustum (projectors only).
-fn projector_view_proj(shape: &LightShape) -> Option<(Mat4, f32)> {
-    let LightShape::Projector(p) = shape else {
-        return None;
-    };
-    let basis = Mat3::from_quat(p.rotation);
-    let tan_x = p.tan_half_width.max(1e-4);
-    let tan_y = p.tan_half_height.max(1e-4);
-    let far = p.range.max(SHADOW_NEAR * 2.0);
-    // The light as a camera: fg-scene's right-handed view and 0..1-depth projection.
-    let camera = fg_scene::Camera::new(
-        p.apex,
-        p.apex + basis.z_axis,
-        basis.y_axis,
-        (2.0 * tan_y.atan()).to_degrees(),
-        tan_x / tan_y,
-        SHADOW_NEAR,
-        far,
-    )
-    .ok()?;
-    Some((super::gpu::view_proj(&camera), tan_x.max(tan_y)))
+/// The light's view-projection for one tile: a projector's frustum, or face `face` of a point
+/// light's cube (looking along `cube_face_basis(face)`, 90 degrees, as the probes are captured).
+fn tile_view_proj(shape: &LightShape, face: usize) -> Mat4 {
+    match shape {
+        LightShape::Projector(p) => {
+            let basis = Mat3::from_quat(p.rotation);
+            let tan_x = p.tan_half_width.max(1e-4);
+            let tan_y = p.tan_half_height.max(1e-4);
+            let projection = glam::camera::rh::proj::directx::perspective(
+                2.0 * tan_y.atan(),
+                tan_x / tan_y,
+                SHADOW_NEAR,
+                projector_far(shape),
+            );
+            let view =
+                glam::camera::rh::view::look_at_mat4(p.apex, p.apex + basis.z_axis, basis.y_axis);
+            projection * view
+        }
+        LightShape::Point(obb) => {
+            let projection = glam::camera::rh::proj::directx::perspective(
+                std::f32::consts::FRAC_PI_2,
+                1.0,
+                SHADOW_NEAR,
+                projector_far(shape),
+            );
+            let (forward, up) = super::probes::cube_face_basis(face);
+            projection * glam::camera::rh::view::look_at_mat4(obb.center, obb.center + forward, up)
+        }
+    }
+}
+
+/// Far plane of the light's tiles: where it stops lighting.
+fn projector_far(shape: &LightShape) -> f32 {
+    match shape {
+        LightShape::Projector(p) => p.range.max(SHADOW_NEAR * 2.0),
+        // The clipped box's corners are the furthest the light reaches.
+        LightShape::Point(obb) => obb.half_extents.length().max(SHADOW_NEAR * 2.0),
+    }
+}
+
+/// Where the light stands, for its importance.
+fn light_origin(shape: &LightShape) -> Vec3 {
+    match shape {
+        LightShape::Projector(p) => p.apex,
+        LightShape::Point(obb) => obb.center,
+    }
+}
+
+/// Whether the sphere at `center` of `radius` can touch the camera's view (a cone around the
+/// view direction as wide as the frustum's diagonal).
+fn in_view(camera: &fg_scene::Camera, center: Vec3, radius: f32) -> bool {
+    let to = center - camera.position();
+    let distance = to.length();
+    if distance <= radius {
+        return true;
+    }
+    let forward = (camera.target() - camera.position()).normalize_or_zero();
+    let tan_y = (camera.fov_y_radians() * 0.5).tan();
+    let diagonal = (tan_y * (1.0 + camera.aspect() * camera.aspect()).sqrt()).atan();
+    let angle = (to.dot(forward) / distance).clamp(-1.0, 1.0).acos();
+    angle <= diagonal + (radius / distance).min(1.0).asin()
+}
+
+/// Keeps the tiles of lights still `wanted`, frees the others, gives free tiles to new lights;
+/// returns the tiles (indices into `tiles`) to render.
+fn allocate(
+    tiles: &mut [Option<TileContent>],
+    wanted: &[TileContent],
+    keep_cache: bool,
+) -> Vec<usize> {
+    for tile in tiles.iter_mut() {
+        if let Some(content) = tile
+            && !wanted.iter().any(|w| w.light == content.light)
+        {
+            *tile = None;
+        }
+    }
+    let mut dirty = Vec::new();
+    for content in wanted {
+        let held = tiles
+            .iter()
+            .position(|t| t.is_some_and(|c| c.light == content.light));
+        let Some(slot) = held.or_else(|| tiles.iter().position(Option::is_none)) else {
+            continue;
+        };
+        if !keep_cache || tiles[slot] != Some(*content) {
+            dirty.push(slot);
+        }
+        tiles[slot] = Some(*content);
+    }
+    dirty
 }
 
 impl Shadows {
-    /// The `max_lights` projectors that matter most from `eye`, best first.
-    fn select(&self, eye: Vec3) -> Vec<usize> {
+    /// The `count` lights of one kind that matter most to `camera`, best first: in view, then by
+    /// power times the square of their reach over the squared distance (their screen coverage).
+    fn select(&self, camera: &fg_scene::Camera, point: bool, count: usize) -> Vec<TileContent> {
+        let eye = camera.position();
         let mut ranked: Vec<(f32, usize)> = self
             .room
             .scene
             .lights
             .iter()
             .enumerate()
-            .filter_map(|(index, light)| match light.shape {
-                LightShape::Projector(p) => {
-                    let power = light.intensity * light.color.max_element();
-                    Some((power / (1.0 + p.apex.distance_squared(eye)), index))
-                }
-                LightShape::Point(_) => None,
+            .filter(|(_, light)| matches!(light.shape, LightShape::Point(_)) == point)
+            .map(|(index, light)| {
+                let power = light.intensity * light.color.max_element();
+                let origin = light_origin(&light.shape);
+                let reach = projector_far(&light.shape);
+                let seen = if in_view(camera, origin, reach) {
+                    1.0
+                } else {
+                    1e-3
+                };
+                let distance2 = origin.distance_squared(eye);
+                (seen * power * reach * reach / (1.0 + distance2), index)
             })
             .collect();
         ranked.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         ranked
             .into_iter()
-            .take(self.max_lights)
-            .map(|(_, i)| i)
+            .take(count)
+            .map(|(_, light)| TileContent {
+                light,
+                shape: self.room.scene.lights[light].shape,
+            })
             .collect()
     }
 
-    fn tile_origin(&self, slot: usize) -> (u32, u32) {
-        let per_row = (self.atlas_size.0 / self.tile) as usize;
-        (
-            (slot % per_row) as u32 * self.tile,
-            (slot / per_row) as u32 * self.tile,
-        )
-    }
-
-    /// Assigns this frame's lights to tiles; returns the tiles to render.
-    fn allocate(&mut self, wanted: &[(usize, Mat4)]) -> Vec<usize> {
-        // Tiles of lights no longer wanted are free.
-        for tile in self.tiles.iter_mut() {
-            if let Some(content) = tile
-                && !wanted.iter().any(|(light, _)| *light == content.light)
-            {
-                *tile = None;
-            }
+    /// Atlas tile (column, row) of face `face` of cube `slot`, or of projector tile `slot`.
+    fn tile_cell(&self, cube: bool, slot: usize, face: usize) -> (u32, u32) {
+        if cube {
+            (face as u32, slot as u32)
+        } else {
+            let per_row = (self.columns - 6) as usize;
+            (6 + (slot % per_row) as u32, (slot / per_row) as u32)
         }
-        let mut dirty = Vec::new();
-        for &(light, view_proj) in wanted {
-            let content = TileContent { light, view_proj };
-            let held = self
-                .tiles
-                .iter()
-                .position(|t| t.is_some_and(|c| c.light == light));
-            let slot = match held {
-                Some(slot) => slot,
-                None => match self.tiles.iter().position(Option::is_none) {
-                    Some(slot) => slot,
-                    None => continue,
-                },
-            };
-            if !self.cached || !self.initialised || self.tiles[slot] != Some(content) {
-                dirty.push(slot);
-            }
-            self.tiles[slot] = Some(content);
-        }
-        dirty
     }
 }
 
@@ -332,45 +400,65 @@ impl Pass for Shadows {
         else {
             return;
         };
-        let eye = self.room.camera(inputs.frame, self.resolution).position();
-        let wanted: Vec<(usize, Mat4, f32)> = self
-            .select(eye)
-            .into_iter()
-            .filter_map(|light| {
-                projector_view_proj(&self.room.scene.lights[light].shape)
-                    .map(|(m, tan)| (light, m, tan))
-            })
-            .collect();
-        let pairs: Vec<(usize, Mat4)> = wanted.iter().map(|(l, m, _)| (*l, *m)).collect();
-        let dirty = self.allocate(&pairs);
+        let camera = self.room.camera(inputs.frame, self.resolution);
+        let keep_cache = self.cached && self.initialised;
+        let wanted_cubes = self.select(&camera, true, self.cubes.len());
+        let wanted_spots = self.select(&camera, false, self.spots.len());
+        let dirty_cubes = allocate(&mut self.cubes, &wanted_cubes, keep_cache);
+        let dirty_spots = allocate(&mut self.spots, &wanted_spots, keep_cache);
         let clear_all = !self.initialised;
         self.initialised = true;
 
-        // Tile matrices (dynamic offsets) and the records, into this frame's staging slot.
+        // Every held tile's matrix (dynamic offsets) and the records, into this frame's staging slot.
         let (staging, group) = &self.ring[(inputs.frame % self.ring.len() as u64) as usize];
         let mut bytes = vec![0u8; (self.records_offset + self.records_bytes) as usize];
         let mut records = vec![ShadowCaster::default(); self.room.scene.lights.len()];
         let texel = 1.0 / self.atlas_size.0.max(self.atlas_size.1) as f32;
-        for (slot, tile) in self.tiles.iter().enumerate() {
+        let tile_uv = [
+            self.tile as f32 / self.atlas_size.0 as f32,
+            self.tile as f32 / self.atlas_size.1 as f32,
+        ];
+        let held = self
+            .cubes
+            .iter()
+            .enumerate()
+            .map(|(slot, t)| (true, slot, t))
+            .chain(
+                self.spots
+                    .iter()
+                    .enumerate()
+                    .map(|(slot, t)| (false, slot, t)),
+            );
+        for (cube, slot, tile) in held {
             let Some(content) = tile else { continue };
-            let at = slot * TILE_STRIDE as usize;
-            bytes[at..at + 64]
-                .copy_from_slice(bytemuck::bytes_of(&content.view_proj.to_cols_array_2d()));
-            let tan = wanted
-                .iter()
-                .find(|(l, _, _)| *l == content.light)
-                .map_or(1.0, |w| w.2);
-            let (x, y) = self.tile_origin(slot);
+            for face in 0..if cube { 6 } else { 1 } {
+                let (column, row) = self.tile_cell(cube, slot, face);
+                let at = ((row * self.columns + column) as u64 * TILE_STRIDE) as usize;
+                let matrix = tile_view_proj(&content.shape, face).to_cols_array_2d();
+                bytes[at..at + 64].copy_from_slice(bytemuck::bytes_of(&matrix));
+            }
+            let (column, row) = self.tile_cell(cube, slot, 0);
+            let tan = match content.shape {
+                LightShape::Projector(p) => p.tan_half_width.max(p.tan_half_height),
+                LightShape::Point(_) => 1.0,
+            };
             records[content.light] = ShadowCaster {
-                view_proj: content.view_proj.to_cols_array_2d(),
+                view_proj: tile_view_proj(&content.shape, 0).to_cols_array_2d(),
                 rect: [
-                    x as f32 / self.atlas_size.0 as f32,
-                    y as f32 / self.atlas_size.1 as f32,
-                    self.tile as f32 / self.atlas_size.0 as f32,
-                    self.tile as f32 / self.atlas_size.1 as f32,
+                    column as f32 * tile_uv[0],
+                    row as f32 * tile_uv[1],
+                    tile_uv[0],
+                    tile_uv[1],
                 ],
                 // A tile texel spans 2 tan / tile metres per metre of distance: offset 1.5 of them.
-                filtering: [texel, 3.0 * tan / self.tile as f32, 2e-5, 0.0],
+                filtering: [
+                    texel,
+                    3.0 * tan / self.tile as f32,
+                    2e-5,
+                    if cube { 1.0 } else { 0.0 },
+                ],
+                center: light_origin(&content.shape).extend(0.0).to_array(),
+                depth_range: [SHADOW_NEAR, projector_far(&content.shape), 0.0, 0.0],
             };
         }
         let at = self.records_offset as usize;
@@ -407,12 +495,18 @@ impl Pass for Shadows {
             multiview_mask: None,
         });
         pass.set_vertex_buffer(0, self.vertices.slice(..));
-        for &slot in &dirty {
-            let (x, y) = self.tile_origin(slot);
+        let dirty_tiles: Vec<(u32, u32)> = dirty_cubes
+            .iter()
+            .flat_map(|&slot| (0..6).map(move |face| (true, slot, face)))
+            .chain(dirty_spots.iter().map(|&slot| (false, slot, 0)))
+            .map(|(cube, slot, face)| self.tile_cell(cube, slot, face))
+            .collect();
+        for &(column, row) in &dirty_tiles {
+            let (x, y) = (column * self.tile, row * self.tile);
             let size = self.tile as f32;
             pass.set_viewport(x as f32, y as f32, size, size, 0.0, 1.0);
             pass.set_scissor_rect(x, y, self.tile, self.tile);
-            let offset = (slot as u64 * TILE_STRIDE) as u32;
+            let offset = ((row * self.columns + column) as u64 * TILE_STRIDE) as u32;
             pass.set_bind_group(1, group, &[offset]);
             if !clear_all {
                 pass.set_pipeline(&self.clear);
@@ -422,11 +516,18 @@ impl Pass for Shadows {
             pass.draw(0..self.room.vertex_count(), 0..1);
         }
         drop(pass);
+        let casters = self
+            .cubes
+            .iter()
+            .chain(&self.spots)
+            .flatten()
+            .map(|t| t.light)
+            .collect();
         STATS.with(|stats| {
             stats.borrow_mut().push(ShadowFrameStats {
                 frame: inputs.frame,
-                casters: self.tiles.iter().flatten().count(),
-                rendered_tiles: dirty.len(),
+                casters,
+                rendered_tiles: dirty_tiles.len(),
             })
         });
     }
