@@ -119,16 +119,14 @@ const NO_COMPOSITE_EFFECTS: (&str, &str) = (
 );
 
 #[test]
-fn shadows_take_light_away_and_the_cached_atlas_renders_only_new_tiles_yet_equals_rerendering() {
-    let Some(gpu) = gpu(
-        "shadows_take_light_away_and_the_cached_atlas_renders_only_new_tiles_yet_equals_rerendering",
-    ) else {
+fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerendering() {
+    let Some(gpu) =
+        gpu("the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerendering")
+    else {
         return;
     };
     // One second of camera path per frame: the lights that matter most change between frames.
-    // 16 lights (12 point lights, 4 projectors): 8 cubes and every projector hold tiles, so
-    // most of the light is shadowable (with 256 lights the 24 casters give a few percent).
-    let (scene, moving) = scene_edit(Some(16), 1.0);
+    let (scene, moving) = scene_edit(None, 1.0);
     let lit = |extra: &[(&str, &str)]| {
         let mut edits = vec![(scene.as_str(), moving.as_str()), NO_COMPOSITE_EFFECTS];
         edits.extend_from_slice(extra);
@@ -144,23 +142,11 @@ fn shadows_take_light_away_and_the_cached_atlas_renders_only_new_tiles_yet_equal
         "hdr",
     );
     let rerendered_stats = take_stats();
-    let unshadowed = hdr(
-        &gpu,
-        &run(
-            &gpu,
-            &lit(&[(
-                r#"mode: "clustered""#,
-                r#"mode: "clustered", shadows: false"#,
-            )]),
-            frames,
-        ),
-        "hdr",
-    );
     take_stats();
 
     // The cache: every tile on the first frame (up to 8 point lights' cubes and 16 projectors:
     // the defaults), then only the tiles of lights new to the atlas.
-    let (scene_lights, _, _) = scene_and_camera(Some(16));
+    let (scene_lights, _, _) = scene_and_camera(None);
     let tiles = |lights: &mut dyn Iterator<Item = &usize>| -> usize {
         lights
             .map(|&l| tiles_of(&scene_lights.lights[l].shape))
@@ -211,28 +197,6 @@ fn shadows_take_light_away_and_the_cached_atlas_renders_only_new_tiles_yet_equal
         "the cached atlas shades differently from a re-rendered one"
     );
 
-    // Shadows only take light away, and take it from a good part of the picture.
-    let mut darker = 0;
-    for (shadowed, open) in cached.texels.iter().zip(&unshadowed.texels) {
-        for c in 0..3 {
-            assert!(
-                shadowed[c] <= open[c] * 1.001 + 1e-4,
-                "a shadowed pixel is brighter ({} > {})",
-                shadowed[c],
-                open[c]
-            );
-        }
-        if luminance(shadowed) < 0.9 * luminance(open) {
-            darker += 1;
-        }
-    }
-    let share = darker as f32 / cached.texels.len() as f32;
-    eprintln!(
-        "{:.1}% of pixels lose over 10% of their light to shadows",
-        100.0 * share
-    );
-    assert!(share > 0.03, "only {darker} pixels darkened by shadows");
-
     // A static camera: after the first frame nothing is re-rendered.
     let (scene, still) = scene_edit(None, 0.0);
     run(&gpu, &frame(&[(scene.as_str(), still.as_str())], &[]), 3);
@@ -243,6 +207,111 @@ fn shadows_take_light_away_and_the_cached_atlas_renders_only_new_tiles_yet_equal
             .map(|s| s.rendered_tiles)
             .collect::<Vec<_>>(),
         vec![8 * 6 + 16, 0, 0]
+    );
+    assert_clean(&gpu);
+}
+
+#[test]
+fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does() {
+    let Some(gpu) =
+        gpu("pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does")
+    else {
+        return;
+    };
+    let scene_file = (SCENE, r#"(file: "tests/scenes/shadow_room.ron")"#);
+    let lbuffer = |extra: &[(&str, &str)]| {
+        let mut edits = vec![scene_file, NO_COMPOSITE_EFFECTS];
+        edits.extend_from_slice(extra);
+        hdr(&gpu, &run(&gpu, &frame(&edits, &["hdr"]), 1), "hdr")
+    };
+    let shadowed = lbuffer(&[]);
+    let unshadowed = lbuffer(&[(
+        r#"mode: "clustered""#,
+        r#"mode: "clustered", shadows: false"#,
+    )]);
+    let stats = take_stats();
+    assert_eq!(stats[0].casters, vec![0, 1], "both lights hold tiles");
+    // Shadows only take light away ...
+    for (lit, open) in shadowed.texels.iter().zip(&unshadowed.texels) {
+        for c in 0..3 {
+            assert!(
+                lit[c] <= open[c] * 1.001 + 1e-4,
+                "a shadowed pixel is brighter ({} > {})",
+                lit[c],
+                open[c]
+            );
+        }
+    }
+    // ... from the pixels the CPU finds hidden: the camera ray's first box hit, within the point
+    // light's reach, with a box between it and the light; pixels in view of both lights keep it.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenes/shadow_room.ron");
+    let scene =
+        fg_scene::build_scene(&fg_scene::load_scene_desc(std::path::Path::new(path)).unwrap())
+            .unwrap();
+    let camera = scene
+        .camera_at(0.0, RESOLUTION.0 as f32 / RESOLUTION.1 as f32)
+        .unwrap();
+    let boxes = scene.boxes_at(0.0);
+    let fg_scene::LightShape::Point(point_light) = scene.lights[0].shape else {
+        panic!("light 0 of shadow_room.ron is a point light");
+    };
+    let fg_scene::LightShape::Projector(projector) = scene.lights[1].shape else {
+        panic!("light 1 of shadow_room.ron is a projector");
+    };
+    let to_world = (camera.projection_matrix() * camera.view_matrix()).inverse();
+    let mut hidden = Vec::new();
+    let mut seen = Vec::new();
+    for y in 0..RESOLUTION.1 {
+        for x in 0..RESOLUTION.0 {
+            let ndc = glam::Vec2::new(
+                (x as f32 + 0.5) / RESOLUTION.0 as f32 * 2.0 - 1.0,
+                1.0 - (y as f32 + 0.5) / RESOLUTION.1 as f32 * 2.0,
+            );
+            let ray = (
+                to_world.project_point3(ndc.extend(0.0)),
+                to_world.project_point3(ndc.extend(1.0)),
+            );
+            let Some((point, normal)) = first_hit(&boxes, ray.0, ray.1) else {
+                continue;
+            };
+            let center = point_light.center;
+            if point.distance(center) > 0.8 * point_light.half_extents.max_element()
+                || (center - point).dot(normal) < 0.3
+            {
+                continue;
+            }
+            let lifted = point + normal * 0.08;
+            let pixel = (y * RESOLUTION.0 + x) as usize;
+            let kept =
+                luminance(&shadowed.texels[pixel]) / luminance(&unshadowed.texels[pixel]).max(1e-6);
+            if !visible(&boxes, lifted, center) {
+                hidden.push(kept);
+            } else if visible(&boxes, lifted, projector.apex) {
+                seen.push(kept);
+            }
+        }
+    }
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
+    eprintln!(
+        "{} pixels hidden from the point light keep {:.3} of their light; {} in view of both lights keep {:.3}",
+        hidden.len(),
+        mean(&hidden),
+        seen.len(),
+        mean(&seen)
+    );
+    assert!(
+        hidden.len() >= 20 && seen.len() >= 20,
+        "too few pixels to compare"
+    );
+    assert!(
+        mean(&hidden) < 0.6,
+        "hidden pixels keep {} of their light",
+        mean(&hidden)
+    );
+    assert!(
+        mean(&seen) > 0.97,
+        "pixels in view of the lights keep only {}",
+        mean(&seen)
     );
     assert_clean(&gpu);
 }
@@ -260,6 +329,34 @@ fn scene_and_camera(lights: Option<u32>) -> (fg_scene::Scene, glam::Mat4, Vec3) 
         .unwrap();
     let view_proj = camera.projection_matrix() * camera.view_matrix();
     (scene.clone(), view_proj, camera.position())
+}
+
+/// The first box surface the segment from `from` to `to` meets, and its outward normal.
+fn first_hit(boxes: &[fg_scene::SceneBox], from: Vec3, to: Vec3) -> Option<(Vec3, Vec3)> {
+    let direction = to - from;
+    let inverse = direction.recip();
+    let mut best: Option<(f32, Vec3)> = None;
+    for b in boxes {
+        let t0 = (b.min - from) * inverse;
+        let t1 = (b.max - from) * inverse;
+        let near = t0.min(t1);
+        let entry = near.max_element();
+        let exit = t0.max(t1).min_element();
+        if entry <= exit && entry > 0.0 && best.is_none_or(|(t, _)| entry < t) {
+            // The entry face is the axis whose near slab was crossed last.
+            let axis = if entry == near.x {
+                0
+            } else if entry == near.y {
+                1
+            } else {
+                2
+            };
+            let mut normal = Vec3::ZERO;
+            normal[axis] = -direction[axis].signum();
+            best = Some((entry, normal));
+        }
+    }
+    best.map(|(t, normal)| (from + direction * t, normal))
 }
 
 /// Whether the segment from `eye` to `point` reaches it past every box (slab test).
@@ -562,30 +659,4 @@ fn debug_view_draws_world_normals_the_floor_green() {
         distinct.len()
     );
     assert_clean(&gpu);
-}
-
-#[test]
-fn zz_debug_atlas() {
-    let Some(gpu) = gpu("zz") else { return };
-    let executor = run(&gpu, &frame(&[], &[]), 1);
-    let (w, h, bytes) = read_raw(&gpu, &executor, "shadow_atlas", 4);
-    let depth: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
-    for row in 0..8 {
-        let mut line = String::new();
-        for col in 0..8 {
-            let mut lo = f32::MAX;
-            let mut hi = f32::MIN;
-            for y in row * 256..(row + 1) * 256 {
-                for x in col * 256..(col + 1) * 256 {
-                    let d = depth[(y * w as usize) + x];
-                    lo = lo.min(d);
-                    hi = hi.max(d);
-                }
-            }
-            line += &format!("[{lo:.3} {hi:.3}] ");
-        }
-        eprintln!("{line}");
-    }
-    let _ = h;
-    panic!("debug");
 }
