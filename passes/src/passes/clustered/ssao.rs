@@ -1,6 +1,7 @@
 //! `ssao`: half-resolution hemisphere ambient occlusion (shaders/ssao.wgsl) from the frame's view
 //! (uniform), depth and the G-buffer normals (sampled), into an r8unorm colour attachment (1 open,
-//! 0 occluded). Params: `radius` (metres), `strength`, `samples`, `bias` (metres).
+//! 0 occluded). Params: `radius` (metres, default 1), `strength` (1.5), `samples` (12), `bias`
+//! (metres, 0.02).
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
@@ -20,8 +21,8 @@ struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            radius: 0.5,
-            strength: 1.0,
+            radius: 1.0,
+            strength: 1.5,
             samples: 12,
             bias: 0.02,
         }
