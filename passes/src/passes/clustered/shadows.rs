@@ -140,7 +140,10 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             _ => None,
         })
         .ok_or_else(|| ctx.error("shadow_atlas writes a depth texture"))?;
-    if params.tile == 0 || params.tile * 6 > atlas_size.0 || params.tile > atlas_size.1 {
+    if params.tile == 0
+        || params.tile.saturating_mul(6) > atlas_size.0
+        || params.tile > atlas_size.1
+    {
         return Err(ctx.error(format!(
             "tile {}: six tiles must fit across the {}x{} atlas",
             params.tile, atlas_size.0, atlas_size.1
@@ -530,5 +533,62 @@ impl Pass for Shadows {
                 rendered_tiles: dirty_tiles.len(),
             })
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fg_scene::Obb;
+
+    fn light(index: usize, x: f32) -> TileContent {
+        TileContent {
+            light: index,
+            shape: LightShape::Point(Obb::from_min_max(
+                Vec3::new(x, 0.0, 0.0),
+                Vec3::new(x + 1.0, 1.0, 1.0),
+            )),
+        }
+    }
+
+    #[test]
+    fn the_record_matches_the_wgsl_struct() {
+        // shaders/shadows.wgsl's ShadowCaster: a mat4x4 and four vec4.
+        assert_eq!(std::mem::size_of::<ShadowCaster>(), 128);
+    }
+
+    #[test]
+    fn allocation_keeps_held_tiles_reuses_freed_ones_and_dirties_only_changes() {
+        let mut tiles = vec![None; 2];
+        // First frame without a cache: every wanted light is dirty.
+        assert_eq!(
+            allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], false),
+            vec![0, 1]
+        );
+        // Same lights, cached: nothing to render.
+        assert_eq!(
+            allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], true),
+            Vec::<usize>::new()
+        );
+        // Light 3 leaves, light 7 takes its tile; light 5 keeps tile 1.
+        assert_eq!(
+            allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], true),
+            vec![0]
+        );
+        assert_eq!(tiles[1].map(|t| t.light), Some(5));
+        // Light 5 moves: its tile is re-rendered.
+        assert_eq!(
+            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], true),
+            vec![1]
+        );
+        // More lights than tiles: the extra one gets none.
+        assert_eq!(
+            allocate(
+                &mut tiles,
+                &[light(5, 2.0), light(7, 0.0), light(9, 0.0)],
+                true
+            ),
+            Vec::<usize>::new()
+        );
     }
 }
