@@ -1,7 +1,8 @@
 //! GPU tests of the lit middle of the DOOM frame on tests/frames/doom_lit.ron (small images):
-//! shadows only take light away, and the cached atlas renders only the tiles of lights new to it
-//! yet equals re-rendering every tile; SSAO darkens the floor at the foot of crates against open
-//! floor; SSR is confident on the shiny floor, never on rough pixels nor before a history exists;
+//! the cached atlas renders only the tiles of lights new to it yet equals re-rendering every
+//! tile; in tests/scenes/shadow_room.ron the pixels a pillar hides from a shadowed light (found
+//! by a CPU ray cast) lose its light and the others keep it; SSAO darkens the floor at the foot
+//! of boxes against open floor; SSR is confident on the shiny floor, never on rough pixels nor before a history exists;
 //! the composite without reflections or fog leaves the L-buffer bit for bit, and its probe
 //! reflections reproduce the forward pass's; the debug view draws normals; wgpu and the Vulkan
 //! validation layer report nothing. Without an adapter they fail, saying how to get one, unless
@@ -386,8 +387,8 @@ fn pixel(view_proj: glam::Mat4, point: Vec3, size: (u32, u32)) -> Option<(u32, u
 }
 
 #[test]
-fn ssao_darkens_the_floor_at_the_foot_of_crates_against_open_floor() {
-    let Some(gpu) = gpu("ssao_darkens_the_floor_at_the_foot_of_crates_against_open_floor") else {
+fn ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor() {
+    let Some(gpu) = gpu("ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor") else {
         return;
     };
     let executor = run(&gpu, &frame(&[], &["ssao"]), 1);
@@ -401,9 +402,13 @@ fn ssao_darkens_the_floor_at_the_foot_of_crates_against_open_floor() {
         pixel(view_proj, point, (width, height))
             .map(|(x, y)| ao[(y * width + x) as usize] as f32 / 255.0)
     };
-    // Crates (material 3) stand on the floor: the floor just in front of each face is a crease.
+    // Pillars, crates and moving boxes (materials 2, 3, 4) stand on the floor: the floor just in
+    // front of each face is a crease.
     let mut creases = Vec::new();
-    for crate_box in boxes.iter().filter(|b| b.material == 3) {
+    for crate_box in boxes
+        .iter()
+        .filter(|b| (2..=4).contains(&b.material) && b.min.y.abs() < 0.01)
+    {
         let center = (crate_box.min + crate_box.max) * 0.5;
         for point in [
             Vec3::new(center.x, 0.0, crate_box.max.z + 0.06),
@@ -446,12 +451,12 @@ fn ssao_darkens_the_floor_at_the_foot_of_crates_against_open_floor() {
         "too few visible sample points"
     );
     assert!(
-        mean(&open) > 0.8,
+        mean(&open) > 0.9,
         "open floor is occluded ({})",
         mean(&open)
     );
     assert!(
-        mean(&creases) < mean(&open) - 0.05,
+        mean(&creases) < mean(&open) - 0.08,
         "creases {} are not darker than open floor {}",
         mean(&creases),
         mean(&open)
