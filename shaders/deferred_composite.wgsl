@@ -84,13 +84,10 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
         let fresnel = f0 + (max(vec3<f32>(1.0 - roughness), f0) - f0) * pow(1.0 - n_dot_v, 5.0);
         reflection *= fresnel;
         if (settings.switches.z != 0u) {
-            // A 4 x 4 box of the half-resolution AO: four bilinear taps a texel apart.
-            let half_texel = 1.0 / vec2<f32>(textureDimensions(ssao));
-            var ao = 0.0;
-            for (var k = 0u; k < 4u; k++) {
-                let offset = vec2<f32>(f32(k & 1u), f32(k >> 1u)) * 2.0 - vec2<f32>(1.0);
-                ao += textureSampleLevel(ssao, linear_sampler, in.uv + offset * half_texel, 0.0).r;
-            }
+            // The 2 x 2 half-resolution texels around the pixel in one gather: a box blur of the
+            // SSAO's per-pixel noise on its 2x upsample.
+            let ao4 = textureGather(0, ssao, linear_sampler, in.uv);
+            let ao = ao4.x + ao4.y + ao4.z + ao4.w;
             reflection *= specular_occlusion(n_dot_v, ao * 0.25, roughness);
         }
     }
