@@ -2,7 +2,8 @@
 // lighting function. The light layout, the cluster lists, the per-light BRDF and falloff and the
 // walk over a cell's lights live here so that every lit pass, fragment or compute, sums lights
 // the same way: shade_surface (clustered_lighting.wgsl) for surfaces, particle_light_atlas for
-// particles. Needs doom_view.wgsl (binding 0) and lighting.wgsl before it; binds 1..3.
+// particles. Needs doom_view.wgsl (binding 0) and lighting.wgsl before it; binds 1..3. The
+// including pass defines `shadow_visibility(light, surface) -> f32` (1 where it has no shadows).
 
 // Every light is lit through its clip volume: up to 6 planes, inside when dot(xyz, p) + w <= 0.
 struct ClusterLight {
@@ -11,7 +12,8 @@ struct ClusterLight {
     position: vec4<f32>,
     // rgb: colour times intensity; w: the point light's falloff radius or the projector's range.
     colour: vec4<f32>,
-    // Projector basis (axis_z: the direction); w of x and y: tangents of the half angles.
+    // Projector basis (axis_z: the direction); w of x and y: tangents of the half angles;
+    // w of z: the light's scene index (the shadow records are indexed by it).
     axis_x: vec4<f32>,
     axis_y: vec4<f32>,
     axis_z: vec4<f32>,
@@ -69,7 +71,10 @@ fn light_contribution(light: ClusterLight, s: Surface, v: vec3<f32>) -> vec3<f32
         let depth = clamp(1.0 - pow(z / reach, 4.0), 0.0, 1.0);
         attenuation *= edge * edge * (3.0 - 2.0 * edge) * depth * depth * 4.0;
     }
-    return ggx_lambert(s.normal, v, l, s.albedo, s.f0, s.roughness) * light.colour.rgb * attenuation;
+    if (attenuation <= 0.0) {
+        return vec3<f32>(0.0);
+    }
+    return ggx_lambert(s.normal, v, l, s.albedo, s.f0, s.roughness) * light.colour.rgb * (attenuation * shadow_visibility(light, s));
 }
 
 fn cell_of(frag: vec2<f32>, position: vec3<f32>) -> u32 {

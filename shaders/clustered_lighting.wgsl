@@ -4,9 +4,11 @@
 // mip from derivatives, artist order), then lights (per-item clip-volume early-out, GGX + Lambert
 // from lighting.wgsl), then probes (box-projected reflections from the cube-map array indexed by
 // probe id, diffuse indirect from the same cubes' small mips). Which path runs is a uniform value,
-// not a shader permutation. Needs doom_view.wgsl (binding 0) and lighting.wgsl before it, and the
-// including pass defines `probe_sample(layer_base, direction, lod) -> vec3<f32>`.
-// The lights (bindings 1..3, ClusterLight, Surface, direct_light) are in cluster_lights.wgsl, before it.
+// not a shader permutation. Needs doom_view.wgsl (binding 0), lighting.wgsl, probes.wgsl and
+// cluster_lights.wgsl (the lights: bindings 1..3, ClusterLight, Surface, direct_light) before
+// it, and the including pass defines `probe_sample(layer_base, direction, lod) -> vec3<f32>` and
+// `shadow_visibility(light, surface) -> f32` (the fraction of the light reaching the surface:
+// the opaque pass's PCF lookup into the shadow atlas, 1 for a pass without shadows).
 
 struct ClusterDecal {
     // The talk's M_decalProj = M_scale * M_decal^-1: world to [0, 1]^3 inside the box.
@@ -19,16 +21,6 @@ struct ClusterDecal {
     axis_z: vec4<f32>,
 };
 
-struct ClusterProbe {
-    // xyz: capture position; w: first cube-map layer of this probe (6 * probe id).
-    position: vec4<f32>,
-    // The influence box: center and half extents, and its axes.
-    center: vec4<f32>,
-    half_extents: vec4<f32>,
-    axis_x: vec4<f32>,
-    axis_y: vec4<f32>,
-    axis_z: vec4<f32>,
-};
 
 @group(0) @binding(4) var<storage, read> decal_data: array<ClusterDecal>;
 @group(0) @binding(5) var<storage, read> probe_data: array<ClusterProbe>;
@@ -50,7 +42,10 @@ const ITERATION_PER_LANE: u32 = 0u;
 const ITERATION_SCALARISED: u32 = 1u;
 
 struct Shaded {
+    // Everything but the probes' reflections.
     radiance: vec3<f32>,
+    // The probes' reflections (the opaque pass leaves them to the deferred composite when asked).
+    reflection: vec3<f32>,
     normal: vec3<f32>,
     f0: vec3<f32>,
     smoothness: f32,
@@ -149,61 +144,6 @@ fn apply_decal(index: u32, s: ptr<function, Surface>, dpdx_p: vec3<f32>, dpdy_p:
     (*s).normal = normalize(mix((*s).normal, decal_normal, a * side * side));
 }
 
-// Face frames of the cube maps (probe_capture renders face f looking along CUBE_FORWARD[f] with CUBE_UP[f]).
-fn cube_face_sample_coords(d: vec3<f32>) -> vec3<f32> {
-    let a = abs(d);
-    var face = 0u;
-    var forward = vec3<f32>(1.0, 0.0, 0.0);
-    var up = vec3<f32>(0.0, 1.0, 0.0);
-    if (a.x >= a.y && a.x >= a.z) {
-        face = select(1u, 0u, d.x > 0.0);
-        forward = vec3<f32>(sign(d.x), 0.0, 0.0);
-    } else if (a.y >= a.z) {
-        face = select(3u, 2u, d.y > 0.0);
-        forward = vec3<f32>(0.0, sign(d.y), 0.0);
-        up = vec3<f32>(0.0, 0.0, -sign(d.y));
-    } else {
-        face = select(5u, 4u, d.z > 0.0);
-        forward = vec3<f32>(0.0, 0.0, sign(d.z));
-    }
-    let right = normalize(cross(forward, up));
-    let depth = dot(d, forward);
-    let ndc = vec2<f32>(dot(d, right), dot(d, up)) / depth;
-    return vec3<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5, f32(face));
-}
-
-struct ProbeLight {
-    specular: vec3<f32>,
-    diffuse: vec3<f32>,
-    weight: f32,
-};
-
-fn add_probe(probe: ClusterProbe, s: Surface, r: vec3<f32>, acc: ptr<function, ProbeLight>) {
-    let rel = s.position - probe.center.xyz;
-    let local = vec3<f32>(dot(rel, probe.axis_x.xyz), dot(rel, probe.axis_y.xyz), dot(rel, probe.axis_z.xyz))
-        / max(probe.half_extents.xyz, vec3<f32>(1e-4));
-    let m = max(abs(local.x), max(abs(local.y), abs(local.z)));
-    if (m > 1.0 + 1e-4) {
-        return;
-    }
-    let weight = max(1.0 - m, 0.0) + 1e-3;
-    // Box projection: where the reflected ray leaves the influence box, seen from the capture point.
-    let rl = vec3<f32>(dot(r, probe.axis_x.xyz), dot(r, probe.axis_y.xyz), dot(r, probe.axis_z.xyz))
-        / max(probe.half_extents.xyz, vec3<f32>(1e-4));
-    let denominator = select(rl, vec3<f32>(1e-6), abs(rl) < vec3<f32>(1e-6));
-    let bound = select(vec3<f32>(-1.0), vec3<f32>(1.0), denominator > vec3<f32>(0.0));
-    let exit = max((bound - local) / denominator, vec3<f32>(0.0));
-    let hit = s.position + r * min(exit.x, min(exit.y, exit.z));
-    var direction = hit - probe.position.xyz;
-    if (dot(direction, direction) < 1e-6) {
-        direction = r;
-    }
-    let lod = s.roughness * 3.0;
-    (*acc).specular += probe_sample(u32(probe.position.w), normalize(direction), lod) * weight;
-    (*acc).diffuse += probe_sample(u32(probe.position.w), s.normal, 3.5) * weight;
-    (*acc).weight += weight;
-}
-
 // The one lighting function. `frag`: pixel position (for the cell); `eye`: camera position;
 // `use_probes`: false while the probes themselves are captured (they then get `ambient`).
 // `iteration`: ITERATION_PER_LANE or ITERATION_SCALARISED; `fast_path`: the single-cell fast path.
@@ -281,6 +221,7 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
             }
         }
         out.radiance = vec3<f32>(f32(light_count), f32(found), f32(truly));
+        out.reflection = vec3<f32>(0.0);
         return out;
     }
     var radiance = s.emissive + direct_light(s, v, offset, light_count, clustered, scalarised);
@@ -303,7 +244,7 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
                     break;
                 }
                 if (mine == index) {
-                    add_probe(probe_data[index], s, r, &acc);
+                    add_probe(probe_data[index], s.position, s.normal, s.roughness, r, &acc);
                     k++;
                 }
             }
@@ -313,7 +254,7 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
                 if (clustered) {
                     index = cluster_items[offset + k] >> 24u;
                 }
-                add_probe(probe_data[index], s, r, &acc);
+                add_probe(probe_data[index], s.position, s.normal, s.roughness, r, &acc);
             }
         }
         if (acc.weight > 0.0) {
@@ -321,7 +262,8 @@ fn shade_surface(surface: Surface, frag: vec2<f32>, eye: vec3<f32>, mode: u32, i
             indirect_specular = acc.specular / acc.weight;
         }
     }
-    radiance += indirect_diffuse * s.albedo * (vec3<f32>(1.0) - fresnel) + indirect_specular * fresnel;
+    radiance += indirect_diffuse * s.albedo * (vec3<f32>(1.0) - fresnel);
     out.radiance = radiance;
+    out.reflection = indirect_specular * fresnel;
     return out;
 }

@@ -3,7 +3,12 @@
 // the same light walk as every surface (direct_light, cluster_lights.wgsl), through the cell the
 // point projects to, or through every light when it is off screen (no cell holds it). Serialised
 // iteration is off, as in the talk ("disabled for particle lighting atlas generation").
-// Shadows: not sampled yet; they come when the shadow atlas data layout lands.
+// Shadows: not sampled yet (see shadow_visibility below).
+
+// No shadows on particles yet (the atlas is not bound here): every light reaches the card.
+fn shadow_visibility(light: ClusterLight, surface: Surface) -> f32 {
+    return 1.0;
+}
 
 @group(0) @binding(4) var particle_atlas: texture_storage_2d<rgba16float, write>;
 

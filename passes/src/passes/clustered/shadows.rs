@@ -1,0 +1,594 @@
+//! `shadow_atlas`: the cached shadow atlas of the talk ("shadows are cached / packed into an
+//! atlas"; "light doesn't move? cache"). Each frame the most important lights (intensity over
+//! squared distance to the camera) hold tiles of the Persistent depth atlas: up to
+//! `point_lights` point lights six tiles each (a cube, faces laid out like the probes'), up to
+//! `projectors` projectors one tile each. The atlas is `tile`-texel tiles in rows; each row holds
+//! one point light's six faces, then projector tiles. A light's tiles are re-rendered only when
+//! it is new to the atlas or its shape changed (`cached: false` re-renders every tile every
+//! frame: the reference). Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer,
+//! `ShadowCaster` of shaders/shadows.wgsl, one per scene light, indexed by the scene index the
+//! light data carries in `axis_z.w`).
+//!
+//! The room mesh is drawn as every room pass draws it (moving objects at time 0), so no geometry
+//! moves inside a tile; only a light entering the atlas or changing shape dirties its tiles.
+
+use std::cell::RefCell;
+use std::sync::Arc;
+
+use bytemuck::{Pod, Zeroable};
+use fg_graph::desc::Usage;
+use fg_graph::graph::ResourceKind;
+use fg_scene::LightShape;
+use glam::{Mat3, Mat4, Vec3};
+use serde::Deserialize;
+
+use super::room::{self, Room, SceneParams};
+use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct Params {
+    scene: SceneParams,
+    /// Keep tiles whose light did not change (false: render every tile every frame).
+    cached: bool,
+    /// How many point lights cast shadows (six tiles each, one atlas row each at most).
+    point_lights: Option<u32>,
+    /// How many projectors cast shadows (one tile each, after the cubes in each row).
+    projectors: Option<u32>,
+    /// Tile edge in texels.
+    tile: u32,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            scene: SceneParams::default(),
+            cached: true,
+            point_lights: None,
+            projectors: None,
+            tile: 256,
+        }
+    }
+}
+
+/// shaders/shadows.wgsl's `ShadowCaster`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct ShadowCaster {
+    pub view_proj: [[f32; 4]; 4],
+    pub rect: [f32; 4],
+    pub filtering: [f32; 4],
+    pub center: [f32; 4],
+    pub depth_range: [f32; 4],
+}
+
+/// What one frame of a `shadow_atlas` pass did.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ShadowFrameStats {
+    pub frame: u64,
+    /// Scene indices of the lights holding tiles this frame.
+    pub casters: Vec<usize>,
+    /// Tiles rendered this frame (a point light has six; the rest came from the cache).
+    pub rendered_tiles: usize,
+}
+
+thread_local! {
+    /// Every frame's stats of the `shadow_atlas` passes recorded on this thread (the executor
+    /// records on its caller's thread, so each test sees its own).
+    static STATS: RefCell<Vec<ShadowFrameStats>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Takes the stats recorded on this thread so far.
+pub fn take_stats() -> Vec<ShadowFrameStats> {
+    STATS.with(|stats| std::mem::take(&mut *stats.borrow_mut()))
+}
+
+/// Tiles a light of this shape holds.
+pub fn tiles_of(shape: &LightShape) -> usize {
+    match shape {
+        LightShape::Point(_) => 6,
+        LightShape::Projector(_) => 1,
+    }
+}
+
+/// Near plane of every shadow frustum (metres).
+const SHADOW_NEAR: f32 = 0.1;
+/// Dynamic-offset stride of the per-tile matrices.
+const TILE_STRIDE: u64 = 256;
+
+#[derive(Clone, Copy, PartialEq)]
+struct TileContent {
+    light: usize,
+    shape: LightShape,
+}
+
+struct Shadows {
+    room: Arc<Room>,
+    pipeline: wgpu::RenderPipeline,
+    clear: wgpu::RenderPipeline,
+    vertices: wgpu::Buffer,
+    queue: wgpu::Queue,
+    /// One staging buffer per frame slot: tile matrices, then the records copied to the graph buffer.
+    ring: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
+    records_offset: u64,
+    records_bytes: u64,
+    cached: bool,
+    tile: u32,
+    atlas_size: (u32, u32),
+    columns: u32,
+    /// What each row's cube holds, and each projector tile (None: free).
+    cubes: Vec<Option<TileContent>>,
+    spots: Vec<Option<TileContent>>,
+    /// False until the whole atlas has been cleared once.
+    initialised: bool,
+    resolution: (u32, u32),
+}
+
+pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    let params: Params = ctx.params()?;
+    ctx.expect(Usage::DepthWrite, 1)?;
+    ctx.expect(Usage::CopyDst, 1)?;
+    let room = room::load(ctx, &params.scene)?;
+    let format = super::attachment_format(ctx, Usage::DepthWrite, 0)?;
+    let pass = ctx.graph.pass(ctx.pass);
+    let atlas_size = pass
+        .accesses
+        .iter()
+        .find(|a| a.usage == Usage::DepthWrite)
+        .and_then(|a| match &ctx.graph.resource(a.resource).kind {
+            ResourceKind::Texture(t) => Some((t.width, t.height)),
+            _ => None,
+        })
+        .ok_or_else(|| ctx.error("shadow_atlas writes a depth texture"))?;
+    if params.tile == 0
+        || params.tile.saturating_mul(6) > atlas_size.0
+        || params.tile > atlas_size.1
+    {
+        return Err(ctx.error(format!(
+            "tile {}: six tiles must fit across the {}x{} atlas",
+            params.tile, atlas_size.0, atlas_size.1
+        )));
+    }
+    let (columns, rows) = (atlas_size.0 / params.tile, atlas_size.1 / params.tile);
+    let spot_capacity = rows * (columns - 6);
+    let point_lights = params.point_lights.unwrap_or(rows);
+    let projectors = params.projectors.unwrap_or(spot_capacity);
+    if point_lights > rows || projectors > spot_capacity {
+        return Err(ctx.error(format!(
+            "{point_lights} point lights and {projectors} projectors do not fit: tiles of {} make \
+             {rows} rows of {columns}, room for {rows} cubes and {spot_capacity} projectors",
+            params.tile
+        )));
+    }
+    let records_bytes = (room.scene.lights.len() * std::mem::size_of::<ShadowCaster>()) as u64;
+    let have = pass
+        .accesses
+        .iter()
+        .find(|a| a.usage == Usage::CopyDst)
+        .map(|a| match &ctx.graph.resource(a.resource).kind {
+            ResourceKind::Buffer { bytes } => *bytes,
+            _ => 0,
+        })
+        .unwrap_or(0);
+    if have < records_bytes {
+        return Err(ctx.error(format!(
+            "the shadow records buffer has {have} bytes, the scene's {} lights need {records_bytes}",
+            room.scene.lights.len()
+        )));
+    }
+    let layout = super::uniform_sampler_layout(ctx.device, ctx.name(), true, false);
+    let pipeline = super::pipeline::room_pipeline(ctx, ctx.name(), &[&layout], format, true, None)?;
+    let clear = clear_pipeline(ctx, &layout, format)?;
+    let records_offset = (rows * columns).max(1) as u64 * TILE_STRIDE;
+    let ring = (0..ctx.schedule.frames.max(1) + 1)
+        .map(|slot| {
+            let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(&format!("{} staging {slot}", ctx.name())),
+                size: records_offset + records_bytes.max(4),
+                usage: wgpu::BufferUsages::UNIFORM
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(ctx.name()),
+                layout: &layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &buffer,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(64),
+                    }),
+                }],
+            });
+            (buffer, group)
+        })
+        .collect();
+    Ok(Box::new(Shadows {
+        vertices: room.vertex_buffer(ctx.device, ctx.name()),
+        room,
+        pipeline,
+        clear,
+        queue: ctx.queue.clone(),
+        ring,
+        records_offset,
+        records_bytes,
+        cached: params.cached,
+        tile: params.tile,
+        atlas_size,
+        columns,
+        cubes: vec![None; point_lights as usize],
+        spots: vec![None; projectors as usize],
+        initialised: false,
+        resolution: ctx.graph.resolution,
+    }))
+}
+
+/// Resets the viewport's tile to the far plane: a triangle at depth 1, compared Always.
+fn clear_pipeline(
+    ctx: &SetupContext<'_>,
+    layout: &wgpu::BindGroupLayout,
+    format: wgpu::TextureFormat,
+) -> Result<wgpu::RenderPipeline, SetupError> {
+    let mut depth = super::super::depth_state(format, true);
+    depth.depth_compare = Some(wgpu::CompareFunction::Always);
+    Ok(ctx
+        .device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(&format!("{} clear tile", ctx.name())),
+            layout: Some(&super::layout(ctx, &[layout])),
+            vertex: wgpu::VertexState {
+                module: ctx.shader_module()?,
+                entry_point: Some("vs_clear"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: Some(depth),
+            multisample: Default::default(),
+            fragment: None,
+            multiview_mask: None,
+            cache: None,
+        }))
+}
+
+/// The light's view-projection for one tile: a projector's frustum, or face `face` of a point
+/// light's cube (looking along `cube_face_basis(face)`, 90 degrees, as the probes are captured).
+fn tile_view_proj(shape: &LightShape, face: usize) -> Mat4 {
+    match shape {
+        LightShape::Projector(p) => {
+            let basis = Mat3::from_quat(p.rotation);
+            let tan_x = p.tan_half_width.max(1e-4);
+            let tan_y = p.tan_half_height.max(1e-4);
+            let projection = glam::camera::rh::proj::directx::perspective(
+                2.0 * tan_y.atan(),
+                tan_x / tan_y,
+                SHADOW_NEAR,
+                projector_far(shape),
+            );
+            let view =
+                glam::camera::rh::view::look_at_mat4(p.apex, p.apex + basis.z_axis, basis.y_axis);
+            projection * view
+        }
+        LightShape::Point(obb) => {
+            let projection = glam::camera::rh::proj::directx::perspective(
+                std::f32::consts::FRAC_PI_2,
+                1.0,
+                SHADOW_NEAR,
+                projector_far(shape),
+            );
+            let (forward, up) = super::probes::cube_face_basis(face);
+            projection * glam::camera::rh::view::look_at_mat4(obb.center, obb.center + forward, up)
+        }
+    }
+}
+
+/// Far plane of the light's tiles: where it stops lighting.
+fn projector_far(shape: &LightShape) -> f32 {
+    match shape {
+        LightShape::Projector(p) => p.range.max(SHADOW_NEAR * 2.0),
+        // The clipped box's corners are the furthest the light reaches.
+        LightShape::Point(obb) => obb.half_extents.length().max(SHADOW_NEAR * 2.0),
+    }
+}
+
+/// Where the light stands, for its importance.
+fn light_origin(shape: &LightShape) -> Vec3 {
+    match shape {
+        LightShape::Projector(p) => p.apex,
+        LightShape::Point(obb) => obb.center,
+    }
+}
+
+/// Whether the sphere at `center` of `radius` can touch the camera's view (a cone around the
+/// view direction as wide as the frustum's diagonal).
+fn in_view(camera: &fg_scene::Camera, center: Vec3, radius: f32) -> bool {
+    let to = center - camera.position();
+    let distance = to.length();
+    if distance <= radius {
+        return true;
+    }
+    let forward = (camera.target() - camera.position()).normalize_or_zero();
+    let tan_y = (camera.fov_y_radians() * 0.5).tan();
+    let diagonal = (tan_y * (1.0 + camera.aspect() * camera.aspect()).sqrt()).atan();
+    let angle = (to.dot(forward) / distance).clamp(-1.0, 1.0).acos();
+    angle <= diagonal + (radius / distance).min(1.0).asin()
+}
+
+/// Keeps the tiles of lights still `wanted`, frees the others, gives free tiles to new lights;
+/// returns the tiles (indices into `tiles`) to render.
+fn allocate(
+    tiles: &mut [Option<TileContent>],
+    wanted: &[TileContent],
+    keep_cache: bool,
+) -> Vec<usize> {
+    for tile in tiles.iter_mut() {
+        if let Some(content) = tile
+            && !wanted.iter().any(|w| w.light == content.light)
+        {
+            *tile = None;
+        }
+    }
+    let mut dirty = Vec::new();
+    for content in wanted {
+        let held = tiles
+            .iter()
+            .position(|t| t.is_some_and(|c| c.light == content.light));
+        let Some(slot) = held.or_else(|| tiles.iter().position(Option::is_none)) else {
+            continue;
+        };
+        if !keep_cache || tiles[slot] != Some(*content) {
+            dirty.push(slot);
+        }
+        tiles[slot] = Some(*content);
+    }
+    dirty
+}
+
+impl Shadows {
+    /// The `count` lights of one kind that matter most to `camera`, best first: in view, then by
+    /// power times the square of their reach over the squared distance (their screen coverage).
+    fn select(&self, camera: &fg_scene::Camera, point: bool, count: usize) -> Vec<TileContent> {
+        let eye = camera.position();
+        let mut ranked: Vec<(f32, usize)> = self
+            .room
+            .scene
+            .lights
+            .iter()
+            .enumerate()
+            .filter(|(_, light)| matches!(light.shape, LightShape::Point(_)) == point)
+            .map(|(index, light)| {
+                let power = light.intensity * light.color.max_element();
+                let origin = light_origin(&light.shape);
+                let reach = projector_far(&light.shape);
+                let seen = if in_view(camera, origin, reach) {
+                    1.0
+                } else {
+                    1e-3
+                };
+                let distance2 = origin.distance_squared(eye);
+                (seen * power * reach * reach / (1.0 + distance2), index)
+            })
+            .collect();
+        ranked.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        ranked
+            .into_iter()
+            .take(count)
+            .map(|(_, light)| TileContent {
+                light,
+                shape: self.room.scene.lights[light].shape,
+            })
+            .collect()
+    }
+
+    /// Atlas tile (column, row) of face `face` of cube `slot`, or of projector tile `slot`.
+    fn tile_cell(&self, cube: bool, slot: usize, face: usize) -> (u32, u32) {
+        if cube {
+            (face as u32, slot as u32)
+        } else {
+            let per_row = (self.columns - 6) as usize;
+            (6 + (slot % per_row) as u32, (slot / per_row) as u32)
+        }
+    }
+}
+
+impl Pass for Shadows {
+    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        let Some(atlas) = inputs.nth(Usage::DepthWrite, 0).and_then(|b| b.view()) else {
+            return;
+        };
+        let Some((records_buffer, records_at, records_size)) =
+            inputs.nth(Usage::CopyDst, 0).and_then(|b| b.buffer())
+        else {
+            return;
+        };
+        let camera = self.room.camera(inputs.frame, self.resolution);
+        let keep_cache = self.cached && self.initialised;
+        let wanted_cubes = self.select(&camera, true, self.cubes.len());
+        let wanted_spots = self.select(&camera, false, self.spots.len());
+        let dirty_cubes = allocate(&mut self.cubes, &wanted_cubes, keep_cache);
+        let dirty_spots = allocate(&mut self.spots, &wanted_spots, keep_cache);
+        let clear_all = !self.initialised;
+        self.initialised = true;
+
+        // Every held tile's matrix (dynamic offsets) and the records, into this frame's staging slot.
+        let (staging, group) = &self.ring[(inputs.frame % self.ring.len() as u64) as usize];
+        let mut bytes = vec![0u8; (self.records_offset + self.records_bytes) as usize];
+        let mut records = vec![ShadowCaster::default(); self.room.scene.lights.len()];
+        let texel = 1.0 / self.atlas_size.0.max(self.atlas_size.1) as f32;
+        let tile_uv = [
+            self.tile as f32 / self.atlas_size.0 as f32,
+            self.tile as f32 / self.atlas_size.1 as f32,
+        ];
+        let held = self
+            .cubes
+            .iter()
+            .enumerate()
+            .map(|(slot, t)| (true, slot, t))
+            .chain(
+                self.spots
+                    .iter()
+                    .enumerate()
+                    .map(|(slot, t)| (false, slot, t)),
+            );
+        for (cube, slot, tile) in held {
+            let Some(content) = tile else { continue };
+            for face in 0..if cube { 6 } else { 1 } {
+                let (column, row) = self.tile_cell(cube, slot, face);
+                let at = ((row * self.columns + column) as u64 * TILE_STRIDE) as usize;
+                let matrix = tile_view_proj(&content.shape, face).to_cols_array_2d();
+                bytes[at..at + 64].copy_from_slice(bytemuck::bytes_of(&matrix));
+            }
+            let (column, row) = self.tile_cell(cube, slot, 0);
+            let tan = match content.shape {
+                LightShape::Projector(p) => p.tan_half_width.max(p.tan_half_height),
+                LightShape::Point(_) => 1.0,
+            };
+            records[content.light] = ShadowCaster {
+                view_proj: tile_view_proj(&content.shape, 0).to_cols_array_2d(),
+                rect: [
+                    column as f32 * tile_uv[0],
+                    row as f32 * tile_uv[1],
+                    tile_uv[0],
+                    tile_uv[1],
+                ],
+                // A tile texel spans 2 tan / tile metres per metre of distance: offset 1.5 of them.
+                filtering: [
+                    texel,
+                    3.0 * tan / self.tile as f32,
+                    2e-5,
+                    if cube { 1.0 } else { 0.0 },
+                ],
+                center: light_origin(&content.shape).extend(0.0).to_array(),
+                depth_range: [SHADOW_NEAR, projector_far(&content.shape), 0.0, 0.0],
+            };
+        }
+        let at = self.records_offset as usize;
+        bytes[at..].copy_from_slice(bytemuck::cast_slice(&records));
+        self.queue.write_buffer(staging, 0, &bytes);
+        let length = self.records_bytes.min(records_size) / 4 * 4;
+        if length > 0 {
+            encoder.copy_buffer_to_buffer(
+                staging,
+                self.records_offset,
+                records_buffer,
+                records_at,
+                length,
+            );
+        }
+
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(inputs.label),
+            color_attachments: &[],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: atlas,
+                depth_ops: Some(wgpu::Operations {
+                    load: if clear_all {
+                        wgpu::LoadOp::Clear(1.0)
+                    } else {
+                        wgpu::LoadOp::Load
+                    },
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        let dirty_tiles: Vec<(u32, u32)> = dirty_cubes
+            .iter()
+            .flat_map(|&slot| (0..6).map(move |face| (true, slot, face)))
+            .chain(dirty_spots.iter().map(|&slot| (false, slot, 0)))
+            .map(|(cube, slot, face)| self.tile_cell(cube, slot, face))
+            .collect();
+        for &(column, row) in &dirty_tiles {
+            let (x, y) = (column * self.tile, row * self.tile);
+            let size = self.tile as f32;
+            pass.set_viewport(x as f32, y as f32, size, size, 0.0, 1.0);
+            pass.set_scissor_rect(x, y, self.tile, self.tile);
+            let offset = ((row * self.columns + column) as u64 * TILE_STRIDE) as u32;
+            pass.set_bind_group(1, group, &[offset]);
+            if !clear_all {
+                pass.set_pipeline(&self.clear);
+                pass.draw(0..3, 0..1);
+            }
+            pass.set_pipeline(&self.pipeline);
+            pass.draw(0..self.room.vertex_count(), 0..1);
+        }
+        drop(pass);
+        let casters = self
+            .cubes
+            .iter()
+            .chain(&self.spots)
+            .flatten()
+            .map(|t| t.light)
+            .collect();
+        STATS.with(|stats| {
+            stats.borrow_mut().push(ShadowFrameStats {
+                frame: inputs.frame,
+                casters,
+                rendered_tiles: dirty_tiles.len(),
+            })
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fg_scene::Obb;
+
+    fn light(index: usize, x: f32) -> TileContent {
+        TileContent {
+            light: index,
+            shape: LightShape::Point(Obb::from_min_max(
+                Vec3::new(x, 0.0, 0.0),
+                Vec3::new(x + 1.0, 1.0, 1.0),
+            )),
+        }
+    }
+
+    #[test]
+    fn the_record_matches_the_wgsl_struct() {
+        // shaders/shadows.wgsl's ShadowCaster: a mat4x4 and four vec4.
+        assert_eq!(std::mem::size_of::<ShadowCaster>(), 128);
+    }
+
+    #[test]
+    fn allocation_keeps_held_tiles_reuses_freed_ones_and_dirties_only_changes() {
+        let mut tiles = vec![None; 2];
+        // First frame without a cache: every wanted light is dirty.
+        assert_eq!(
+            allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], false),
+            vec![0, 1]
+        );
+        // Same lights, cached: nothing to render.
+        assert_eq!(
+            allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], true),
+            Vec::<usize>::new()
+        );
+        // Light 3 leaves, light 7 takes its tile; light 5 keeps tile 1.
+        assert_eq!(
+            allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], true),
+            vec![0]
+        );
+        assert_eq!(tiles[1].map(|t| t.light), Some(5));
+        // Light 5 moves: its tile is re-rendered.
+        assert_eq!(
+            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], true),
+            vec![1]
+        );
+        // More lights than tiles: the extra one gets none.
+        assert_eq!(
+            allocate(
+                &mut tiles,
+                &[light(5, 2.0), light(7, 0.0), light(9, 0.0)],
+                true
+            ),
+            Vec::<usize>::new()
+        );
+    }
+}
