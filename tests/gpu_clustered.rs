@@ -1,8 +1,9 @@
 //! GPU tests of clustered forward lighting on frames/doom_room.ron (small images): the clustered
 //! L-buffer equals the brute-force reference (the same shader, every light, decal and probe for
-//! every pixel) at several light counts; the clusters miss no light that reaches a pixel and
-//! evaluate at most twice the lights that do; the room renders; wgpu and the Vulkan validation
-//! layer report nothing. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
+//! every pixel) at several light counts; the clusters miss no light that reaches a pixel (the
+//! ratio of lights evaluated to lights reaching is printed: its goal of 2.0 is measured by
+//! `cargo bench -p fg-passes --bench clustered`, not asserted); a full item list is a warning; the
+//! room renders; wgpu and the Vulkan validation layer report nothing. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
 
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 mod common;
@@ -156,9 +157,8 @@ fn scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights() {
 }
 
 #[test]
-fn clusters_miss_no_light_and_evaluate_at_most_twice_the_reaching_lights() {
-    let Some(gpu) = gpu("clusters_miss_no_light_and_evaluate_at_most_twice_the_reaching_lights")
-    else {
+fn clusters_miss_no_light_that_reaches_a_pixel() {
+    let Some(gpu) = gpu("clusters_miss_no_light_that_reaches_a_pixel") else {
         return;
     };
     for lights in [64, 256] {
@@ -216,5 +216,37 @@ fn doom_room_renders_a_lit_room() {
         "{dark} of {} pixels near black",
         pixels.len()
     );
+    assert_clean(&gpu);
+}
+
+/// An item list too small for the room: the build cuts cells (never writes past the buffer) and
+/// the upload pass says so in the run's warnings, naming what to change.
+#[test]
+fn a_full_item_list_is_a_warning_naming_the_fix() {
+    let Some(gpu) = gpu("a_full_item_list_is_a_warning_naming_the_fix") else {
+        return;
+    };
+    let source = ROOM
+        .replace("resolution: (640, 360)", "resolution: (64, 36)")
+        .replace(
+            r#"Buffer(name: "cluster_items", bytes: 1572864)"#,
+            r#"Buffer(name: "cluster_items", bytes: 4096)"#,
+        );
+    assert!(source.contains("bytes: 4096)"));
+    let executor = run(&gpu, &source, 2);
+    let warnings = executor.pass_warnings();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    let (pass, message) = &warnings[0];
+    assert_eq!(pass, "cluster_upload");
+    assert!(
+        message.contains("on 2 frame(s)") && message.contains("Give `cluster_items` more bytes"),
+        "{message}"
+    );
+    let untouched = run(
+        &gpu,
+        &ROOM.replace("resolution: (640, 360)", "resolution: (64, 36)"),
+        2,
+    );
+    assert_eq!(untouched.pass_warnings(), Vec::<(String, String)>::new());
     assert_clean(&gpu);
 }

@@ -8,7 +8,7 @@
 //! schedule's unrolled frames), and the pass records copies from it: the upload happens in the
 //! encoder, at the pass's place in the schedule, exactly as its CopyDst accesses declare.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
@@ -47,9 +47,6 @@ impl Default for Params {
     }
 }
 
-/// The stats of the last cluster build of every `cluster_upload` pass, for tests and benches.
-pub static LAST_STATS: Mutex<Option<ClusterStats>> = Mutex::new(None);
-
 struct Upload {
     room: Arc<Room>,
     items: ClusterItems,
@@ -61,6 +58,15 @@ struct Upload {
     parts: [u64; 6],
     scratch: Vec<u8>,
     jitter: bool,
+    /// Frames whose cluster build left something out, and the first such frame's stats.
+    drops: Option<Drops>,
+}
+
+/// What the cluster build had to leave out (limits, invalid volumes), for the run's warnings.
+struct Drops {
+    frames: u64,
+    first_frame: u64,
+    first: ClusterStats,
 }
 
 const DESTINATIONS: [&str; 6] = [
@@ -134,6 +140,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         parts,
         scratch: Vec::new(),
         jitter: params.jitter,
+        drops: None,
     }))
 }
 
@@ -193,9 +200,33 @@ impl Pass for Upload {
                 encoder.copy_buffer_to_buffer(staging, self.parts[k], buffer, offset, length);
             }
         }
-        if let Ok(mut last) = LAST_STATS.lock() {
-            *last = Some(clusters.stats);
+        if clusters.stats.anything_dropped() {
+            let drops = self.drops.get_or_insert(Drops {
+                frames: 0,
+                first_frame: inputs.frame,
+                first: clusters.stats,
+            });
+            drops.frames += 1;
         }
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        let Some(drops) = &self.drops else {
+            return Vec::new();
+        };
+        let kinds = drops.first.kinds();
+        let sum = |field: fn(&fg_scene::KindStats) -> usize| kinds.iter().map(field).sum::<usize>();
+        let [lights, decals, probes] = kinds.map(|kind| kind.cell_references_dropped);
+        vec![format!(
+            "the cluster build left items out on {} frame(s); on frame {}: {lights} light, {decals} \
+             decal and {probes} probe references past the per-cell limit or the item list's \
+             capacity, {} items past the 4096 / 4096 / 256 index limits, {} items with a NaN or \
+             infinite volume. Give `cluster_items` more bytes or use a finer grid",
+            drops.frames,
+            drops.first_frame,
+            sum(|kind| kind.dropped_over_limit),
+            sum(|kind| kind.invalid),
+        )]
     }
 }
 
