@@ -79,6 +79,40 @@ fn pipeline_layout(
     })
 }
 
+/// A pipeline that draws a vertex-buffer-less triangle or quad (`vertex_entry`) and shades it
+/// with `fs_main` into `targets`, without depth: the fullscreen and atlas passes.
+fn fullscreen_pipeline(
+    ctx: &crate::registry::SetupContext<'_>,
+    layout: &wgpu::PipelineLayout,
+    vertex_entry: &str,
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> Result<wgpu::RenderPipeline, crate::registry::SetupError> {
+    let module = ctx.shader_module()?;
+    Ok(ctx
+        .device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(ctx.name()),
+            layout: Some(layout),
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some(vertex_entry),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        }))
+}
+
 /// The depth test every depth pass uses: writing passes test `Less` (pre-Z), reading passes
 /// test `LessEqual` without writing (shading against a laid-down depth).
 fn depth_state(format: wgpu::TextureFormat, write: bool) -> wgpu::DepthStencilState {

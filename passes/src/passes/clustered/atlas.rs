@@ -77,30 +77,12 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             }),
         }],
     });
-    let module = ctx.shader_module()?;
-    let pipeline = ctx
-        .device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(ctx.name()),
-            layout: Some(&super::layout(ctx, &[&group_layout])),
-            vertex: wgpu::VertexState {
-                module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(format.into()), Some(format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+    let pipeline = super::super::fullscreen_pipeline(
+        ctx,
+        &super::layout(ctx, &[&group_layout]),
+        "vs_main",
+        &[Some(format.into()), Some(format.into())],
+    )?;
     Ok(Box::new(Atlas {
         pipeline,
         group,

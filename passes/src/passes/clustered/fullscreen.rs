@@ -12,31 +12,13 @@ pub(super) fn pipeline(
     settings: Option<&wgpu::BindGroupLayout>,
     target: wgpu::ColorTargetState,
 ) -> Result<wgpu::RenderPipeline, SetupError> {
-    let module = ctx.shader_module()?;
     let own: Vec<&wgpu::BindGroupLayout> = settings.into_iter().collect();
-    Ok(ctx
-        .device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(ctx.name()),
-            layout: Some(&super::layout(ctx, &own)),
-            vertex: wgpu::VertexState {
-                module,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(target)],
-            }),
-            multiview_mask: None,
-            cache: None,
-        }))
+    super::super::fullscreen_pipeline(
+        ctx,
+        &super::layout(ctx, &own),
+        "vs_fullscreen",
+        &[Some(target)],
+    )
 }
 
 /// Group 1's layout and one bind group per settings variant (a uniform and a linear sampler).

@@ -39,31 +39,13 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         target_texel: [1.0 / width as f32, 1.0 / height as f32, 0.0, 0.0],
     };
     let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
-    let module = ctx.shader_module()?;
     let target = super::format_of(ctx, Usage::ColorAttachment, 0)?;
-    let pipeline = ctx
-        .device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(ctx.name()),
-            layout: Some(&super::layout(ctx, &own)),
-            vertex: wgpu::VertexState {
-                module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(target.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+    let pipeline = super::super::fullscreen_pipeline(
+        ctx,
+        &super::layout(ctx, &own),
+        "vs_main",
+        &[Some(target.into())],
+    )?;
     Ok(Box::new(Downsample { pipeline, own }))
 }
 
