@@ -6,11 +6,22 @@ use serde::Deserialize;
 
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
+/// The display curve of shaders/tonemap_operator.wgsl, shared with `tonemap_upsample`.
 #[derive(Debug, Default, Deserialize)]
-enum Operator {
+pub(super) enum Operator {
     #[default]
     Reinhard,
     Aces,
+}
+
+impl Operator {
+    /// The shader's `operator` value.
+    pub(super) fn code(&self) -> u32 {
+        match self {
+            Operator::Reinhard => 0,
+            Operator::Aces => 1,
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -45,10 +56,7 @@ struct Tonemap {
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::StorageWrite, 1)?;
-    let operator = match params.operator {
-        Operator::Reinhard => 0,
-        Operator::Aces => 1,
-    };
+    let operator = params.operator.code();
     let settings = Settings {
         exposure: params.exposure,
         operator,

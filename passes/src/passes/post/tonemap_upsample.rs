@@ -14,12 +14,7 @@ use serde::Deserialize;
 
 use crate::registry::{Pass, SetupContext, SetupError};
 
-#[derive(Debug, Default, Deserialize)]
-enum Operator {
-    #[default]
-    Reinhard,
-    Aces,
-}
+use super::super::tonemap::Operator;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -68,10 +63,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     }
     let settings = Settings {
         exposure,
-        curve: match params.operator {
-            Operator::Reinhard => 0,
-            Operator::Aces => 1,
-        },
+        curve: params.operator.code(),
         bloom_strength,
         pad: 0.0,
     };
