@@ -3,19 +3,30 @@
 // the same light walk as every surface (direct_light, cluster_lights.wgsl), through the cell the
 // point projects to, or through every light when it is off screen (no cell holds it). Serialised
 // iteration is off, as in the talk ("disabled for particle lighting atlas generation").
-// Shadows: not sampled yet (see shadow_visibility below).
+// Shadows: the opaque pass's PCF lookup into the shadow atlas (shadow_visibility below).
 
-// No shadows on particles yet (the atlas is not bound here): every light reaches the card.
+@group(0) @binding(4) var shadow_atlas: texture_depth_2d;
+@group(0) @binding(5) var<storage, read> shadow_casters: array<ShadowCaster>;
+@group(1) @binding(4) var shadow_compare: sampler_comparison;
+
+// The same PCF lookup as the opaque surfaces: a card point behind a pillar is in its shadow.
 fn shadow_visibility(light: ClusterLight, surface: Surface) -> f32 {
-    return 1.0;
+    if (settings.counts.y == 0u) {
+        return 1.0;
+    }
+    let caster = shadow_casters[u32(light.axis_z.w)];
+    if (caster.rect.z <= 0.0) {
+        return 1.0;
+    }
+    return shadow_pcf(shadow_atlas, shadow_compare, caster, surface.position, surface.normal, light.position.xyz);
 }
 
-@group(0) @binding(4) var particle_atlas: texture_storage_2d<rgba16float, write>;
+@group(0) @binding(6) var particle_atlas: texture_storage_2d<rgba16float, write>;
 
 struct AtlasSettings {
     // rgb: light from everything but the clustered lights (no probes here); w unused.
     ambient: vec4<f32>,
-    // x: emitters.
+    // x: emitters; y: 1 when shadows are sampled.
     counts: vec4<u32>,
 };
 

@@ -1,7 +1,8 @@
 // Shared by the post and effects kinds (particle_light_atlas, particles, downsample, glass, taa,
 // bloom, tonemap_upsample, ui_compose): their own @group(1) has one layout (passes/src/passes/post/mod.rs):
 // binding 0 the pass's settings (declared by each shader), 1 the frame clock, 2 a linear clamp
-// sampler, 3 the pass's storage data (declared by the shaders that have some).
+// sampler, 3 the pass's storage data (declared by the shaders that have some), 4 the shadow
+// lookup's comparison sampler (declared by particle_light_atlas, the one kind that has it).
 
 struct FrameClock {
     // Frames since the run started.

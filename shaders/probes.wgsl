@@ -1,7 +1,7 @@
-// Environment probes (the talk: "cube map array, index via probe ID"): the probe record, the
-// cube-face addressing probe_capture renders and every reader samples, and the box-projected
-// lookup shared by the forward pass (shade_surface) and the deferred composite. No bindings: the
-// including pass defines `probe_sample(layer_base, direction, lod) -> vec3<f32>`.
+// Environment probes (the talk: "cube map array, index via probe ID"): the probe record and the
+// box-projected lookup shared by the forward pass (shade_surface) and the deferred composite.
+// No bindings: needs cube_faces.wgsl before it, and the including pass defines
+// `probe_sample(layer_base, direction, lod) -> vec3<f32>`.
 
 struct ClusterProbe {
     // xyz: capture position; w: first cube-map layer of this probe (6 * probe id).
@@ -13,29 +13,6 @@ struct ClusterProbe {
     axis_y: vec4<f32>,
     axis_z: vec4<f32>,
 };
-
-// Face frames of the cube maps (probe_capture renders face f looking along CUBE_FORWARD[f] with CUBE_UP[f]).
-fn cube_face_sample_coords(d: vec3<f32>) -> vec3<f32> {
-    let a = abs(d);
-    var face = 0u;
-    var forward = vec3<f32>(1.0, 0.0, 0.0);
-    var up = vec3<f32>(0.0, 1.0, 0.0);
-    if (a.x >= a.y && a.x >= a.z) {
-        face = select(1u, 0u, d.x > 0.0);
-        forward = vec3<f32>(sign(d.x), 0.0, 0.0);
-    } else if (a.y >= a.z) {
-        face = select(3u, 2u, d.y > 0.0);
-        forward = vec3<f32>(0.0, sign(d.y), 0.0);
-        up = vec3<f32>(0.0, 0.0, -sign(d.y));
-    } else {
-        face = select(5u, 4u, d.z > 0.0);
-        forward = vec3<f32>(0.0, 0.0, sign(d.z));
-    }
-    let right = normalize(cross(forward, up));
-    let depth = dot(d, forward);
-    let ndc = vec2<f32>(dot(d, right), dot(d, up)) / depth;
-    return vec3<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5, f32(face));
-}
 
 struct ProbeLight {
     specular: vec3<f32>,

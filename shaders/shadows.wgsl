@@ -1,8 +1,8 @@
 // The shadow atlas's records and its one PCF lookup (the talk: "index into shadow frustum
 // projection matrix; same PCF lookup code for all light types"). No bindings: the including pass
 // binds the atlas, a comparison sampler and the records (written by the `shadow_atlas` pass,
-// indexed by scene light) and passes them in. Needs probes.wgsl (cube_face_sample_coords: a
-// point light's six faces are laid out like a probe's).
+// indexed by scene light) and passes them in. Needs cube_faces.wgsl (a point light's six faces
+// are laid out like a probe's).
 
 struct ShadowCaster {
     // World to the projector's clip space (depth 0..1); unused for a point light.

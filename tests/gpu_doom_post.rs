@@ -648,3 +648,38 @@ fn bad_post_params_are_errors_at_their_pass() {
     );
     assert_eq!(line(error.span().start), line(expected), "{error}");
 }
+
+/// Particle lighting goes through the same shadow lookup as the room: with shadows the atlas is
+/// nowhere brighter than without them, and the cards of emitters standing in a shadowed light's
+/// shadow are darker.
+#[test]
+fn particle_lighting_is_shadowed_like_the_room() {
+    let Some(gpu) = gpu("particle_lighting_is_shadowed_like_the_room") else {
+        return;
+    };
+    let shadowed = frame(&["particle_atlas"], &[]);
+    let start = shadowed.find(r#"kind: "particle_light_atlas","#).unwrap();
+    let params = start + shadowed[start..].find("params: (").unwrap() + "params: (".len();
+    let mut unshadowed = shadowed.clone();
+    unshadowed.insert_str(params, "shadows: false, ");
+    let atlas = |source: &str| hdr(&gpu, &run(&gpu, source, 2), "particle_atlas");
+    let (with, without) = (atlas(&shadowed), atlas(&unshadowed));
+    let (mut brighter, mut darker, mut lit) = (0, 0, 0);
+    for (a, b) in with.texels.iter().zip(&without.texels) {
+        let (a, b) = (luminance(a), luminance(b));
+        if b > 1e-4 {
+            lit += 1;
+        }
+        if a > b * 1.001 + 1e-5 {
+            brighter += 1;
+        }
+        if a < b * 0.95 {
+            darker += 1;
+        }
+    }
+    eprintln!("{lit} lit atlas texels: {darker} darker with shadows, {brighter} brighter");
+    assert!(lit > 1000, "only {lit} atlas texels lit");
+    assert_eq!(brighter, 0, "shadows brightened {brighter} atlas texels");
+    assert!(darker > 0, "no atlas texel is in a shadow");
+    assert_clean(&gpu);
+}

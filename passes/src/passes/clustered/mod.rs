@@ -39,9 +39,11 @@ pub(super) const VIEW: &str = include_str!("../../../../shaders/doom_view.wgsl")
 pub(super) const LIGHTING: &str = include_str!("../../../../shaders/lighting.wgsl");
 pub(super) const CLUSTER_LIGHTS: &str = include_str!("../../../../shaders/cluster_lights.wgsl");
 const CLUSTERED: &str = include_str!("../../../../shaders/clustered_lighting.wgsl");
-const PROBES: &str = include_str!("../../../../shaders/probes.wgsl");
+/// Cube-face addressing, needed by PROBES and SHADOWS.
+pub(super) const CUBE_FACES: &str = include_str!("../../../../shaders/cube_faces.wgsl");
+pub(super) const PROBES: &str = include_str!("../../../../shaders/probes.wgsl");
 const FULLSCREEN: &str = include_str!("../../../../shaders/fullscreen.wgsl");
-const SHADOWS: &str = include_str!("../../../../shaders/shadows.wgsl");
+pub(super) const SHADOWS: &str = include_str!("../../../../shaders/shadows.wgsl");
 
 pub fn kinds() -> Vec<Kind> {
     vec![
@@ -70,6 +72,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 LIGHTING,
+                CUBE_FACES,
                 PROBES,
                 CLUSTER_LIGHTS,
                 CLUSTERED,
@@ -82,6 +85,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 LIGHTING,
+                CUBE_FACES,
                 PROBES,
                 SHADOWS,
                 CLUSTER_LIGHTS,
@@ -113,6 +117,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 FULLSCREEN,
+                CUBE_FACES,
                 PROBES,
                 include_str!("../../../../shaders/deferred_composite.wgsl"),
             ],

@@ -124,13 +124,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         });
     let layout = settings_layout(ctx.device, ctx.name());
     let sampler = super::linear_sampler(ctx.device, ctx.name());
-    let shadow_sampler = ctx.device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("shadow comparison"),
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        compare: Some(wgpu::CompareFunction::LessEqual),
-        ..Default::default()
-    });
+    let shadow_sampler = super::shadows::comparison_sampler(ctx.device);
     let settings = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some(ctx.name()),
         layout: &layout,

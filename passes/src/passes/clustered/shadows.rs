@@ -536,6 +536,17 @@ impl Pass for Shadows {
     }
 }
 
+/// The sampler of the one PCF lookup (shaders/shadows.wgsl): bilinear depth comparisons.
+pub(crate) fn comparison_sampler(device: &wgpu::Device) -> wgpu::Sampler {
+    device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("shadow comparison"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        compare: Some(wgpu::CompareFunction::LessEqual),
+        ..Default::default()
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

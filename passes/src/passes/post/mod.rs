@@ -26,7 +26,7 @@ use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
 
-use super::clustered::{CLUSTER_LIGHTS, LIGHTING as CLUSTERED_LIGHTING, VIEW};
+use super::clustered::{CLUSTER_LIGHTS, CUBE_FACES, LIGHTING as CLUSTERED_LIGHTING, SHADOWS, VIEW};
 use crate::registry::{Kind, Pass, PassInputs, SetupContext, SetupError};
 
 const POST: &str = include_str!("../../../../shaders/post_common.wgsl");
@@ -39,6 +39,8 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 CLUSTERED_LIGHTING,
+                CUBE_FACES,
+                SHADOWS,
                 CLUSTER_LIGHTS,
                 POST,
                 PARTICLE,
@@ -123,6 +125,24 @@ struct OwnGroup {
 
 impl OwnGroup {
     fn new(ctx: &SetupContext<'_>, settings: &[u8], storage: Option<&[u8]>) -> OwnGroup {
+        OwnGroup::build(ctx, settings, storage, false)
+    }
+
+    /// With the shadow lookup's comparison sampler at binding 4 (shaders/shadows.wgsl).
+    fn with_shadow_sampler(
+        ctx: &SetupContext<'_>,
+        settings: &[u8],
+        storage: Option<&[u8]>,
+    ) -> OwnGroup {
+        OwnGroup::build(ctx, settings, storage, true)
+    }
+
+    fn build(
+        ctx: &SetupContext<'_>,
+        settings: &[u8],
+        storage: Option<&[u8]>,
+        shadow_sampler: bool,
+    ) -> OwnGroup {
         use wgpu::util::DeviceExt;
         let device = ctx.device;
         let label = format!("{} own", ctx.name());
@@ -156,6 +176,14 @@ impl OwnGroup {
                     has_dynamic_offset: false,
                     min_binding_size: None,
                 },
+                count: None,
+            });
+        }
+        if shadow_sampler {
+            entries.push(wgpu::BindGroupLayoutEntry {
+                binding: 4,
+                visibility: stages,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
                 count: None,
             });
         }
@@ -219,6 +247,14 @@ impl OwnGroup {
             group_entries.push(wgpu::BindGroupEntry {
                 binding: 3,
                 resource: storage.as_entire_binding(),
+            });
+        }
+        let comparison =
+            shadow_sampler.then(|| crate::passes::clustered::shadows::comparison_sampler(device));
+        if let Some(comparison) = &comparison {
+            group_entries.push(wgpu::BindGroupEntry {
+                binding: 4,
+                resource: wgpu::BindingResource::Sampler(comparison),
             });
         }
         let group = device.create_bind_group(&wgpu::BindGroupDescriptor {

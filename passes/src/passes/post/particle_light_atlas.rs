@@ -4,8 +4,9 @@
 //! the surfaces (`direct_light`, shaders/cluster_lights.wgsl), so particle lighting costs the
 //! same at any screen resolution. `particles` reads the tiles.
 //!
-//! Reads: view (uniform), cluster offsets, cluster items, light data (storage); writes the atlas
-//! (storage). Shadows are not sampled: they come when the shadow atlas data layout lands.
+//! Reads: view (uniform), cluster offsets, cluster items, light data (storage), the shadow atlas
+//! (sampled) and its records (storage); writes the atlas (storage). Shadows are the opaque
+//! pass's PCF lookup, through the records the `shadow_atlas` pass writes.
 
 use std::sync::Arc;
 
@@ -24,6 +25,8 @@ struct Params {
     scene: SceneParams,
     /// Light from everything but the clustered lights (the probes are not read here).
     ambient: (f32, f32, f32),
+    /// Sample the shadow atlas (off: every light reaches every card point).
+    shadows: bool,
 }
 
 impl Default for Params {
@@ -31,6 +34,7 @@ impl Default for Params {
         Params {
             scene: SceneParams::default(),
             ambient: (0.03, 0.03, 0.035),
+            shadows: true,
         }
     }
 }
@@ -52,7 +56,8 @@ struct ParticleLightAtlas {
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::Uniform, 1)?;
-    ctx.expect(Usage::StorageRead, 3)?;
+    ctx.expect(Usage::StorageRead, 4)?;
+    ctx.expect(Usage::Sampled, 1)?;
     ctx.expect(Usage::StorageWrite, 1)?;
     let room = room::load(ctx, &params.scene)?;
     let (atlas, _) = super::texture_access(ctx, Usage::StorageWrite, 0)?;
@@ -63,9 +68,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     }
     let settings = Settings {
         ambient: [r, g, b, 0.0],
-        counts: [emitters.len() as u32, 0, 0, 0],
+        counts: [emitters.len() as u32, u32::from(params.shadows), 0, 0],
     };
-    let own = OwnGroup::new(
+    let own = OwnGroup::with_shadow_sampler(
         ctx,
         bytemuck::bytes_of(&settings),
         Some(bytemuck::cast_slice(&emitters)),
