@@ -65,7 +65,9 @@ fn main() {
     for chain in (1..=40).chain([100, 190, 400]) {
         digest(&format!("fan_chain({chain})"), &fan_chain(chain));
     }
-    for passes in [1, 2, 3, 5, 8, 13, 21, 34, 55, 89, 100, 144, 200, 377, 610, 1000] {
+    for passes in [
+        1, 2, 3, 5, 8, 13, 21, 34, 55, 89, 100, 144, 200, 377, 610, 1000,
+    ] {
         for seed in 0..12 {
             for frames_in_flight in [1, 2] {
                 for async_compute in [0.0, 0.3, 0.6] {

@@ -40,44 +40,75 @@ pub fn alias(
         if members.is_empty() {
             continue;
         }
+        let intervals: Vec<Interval> = members
+            .iter()
+            .map(|&i| Interval {
+                first: instances[i].first as u32,
+                last: instances[i].last as u32,
+                bytes: instances[i].bytes,
+            })
+            .collect();
         let offsets = if no_alias {
             let mut cursor = 0;
-            members
+            intervals
                 .iter()
-                .map(|&i| {
+                .map(|m| {
                     let at = cursor;
-                    cursor = align(cursor + instances[i].bytes);
+                    cursor = align(cursor + m.bytes);
                     at
                 })
                 .collect()
         } else {
-            best_placement(instances, &members)
+            best_placement(&intervals)
         };
         let heap = heaps.len() as u32;
-        let mut bytes = 0;
         for (&i, &offset) in members.iter().zip(&offsets) {
             placements[i] = Some(Placement { heap, offset });
-            bytes = bytes.max(offset + instances[i].bytes);
         }
-        heaps.push(Heap { kind, bytes });
+        heaps.push(Heap {
+            kind,
+            bytes: top(&intervals, &offsets),
+        });
     }
     (heaps, placements)
+}
+
+/// One member of a heap: its live interval in submission order and its size, copied out of
+/// the instance list so that the placement loops read one small array.
+#[derive(Clone, Copy, Debug)]
+struct Interval {
+    first: u32,
+    last: u32,
+    bytes: u64,
 }
 
 fn align(v: u64) -> u64 {
     v.div_ceil(ALIGNMENT) * ALIGNMENT
 }
 
-/// For each member, the members alive at the same time as it. O(n log n + overlaps).
-fn overlaps(instances: &[Instance], members: &[usize]) -> Adjacency<u32> {
-    let mut by_first: Vec<usize> = (0..members.len()).collect();
-    by_first.sort_unstable_by_key(|&k| (instances[members[k]].first, k));
+/// The heap size a placement needs.
+fn top(members: &[Interval], offsets: &[u64]) -> u64 {
+    members
+        .iter()
+        .zip(offsets)
+        .map(|(m, &o)| o + m.bytes)
+        .max()
+        .unwrap_or(0)
+}
+
+/// For each member, the members alive at the same time as it. Members come in instance
+/// order, which is first-use order ([`super::lifetimes`] numbers instances so), so the ones
+/// overlapping a member are the run after it that starts before it ends.
+/// O(n + overlaps).
+fn overlaps(members: &[Interval]) -> Adjacency<u32> {
+    debug_assert!(members.windows(2).all(|w| w[0].first <= w[1].first));
     let mut pairs = Vec::new();
-    for (n, &a) in by_first.iter().enumerate() {
-        let last = instances[members[a]].last;
-        for &b in by_first[n + 1..]
+    for (a, m) in members.iter().enumerate() {
+        for (b, _) in members
             .iter()
-            .take_while(|&&b| instances[members[b]].first <= last)
+            .enumerate()
+            .skip(a + 1)
+            .take_while(|(_, other)| other.first <= m.last)
         {
             pairs.push((a as u32, b as u32));
             pairs.push((b as u32, a as u32));
@@ -89,40 +120,51 @@ fn overlaps(instances: &[Instance], members: &[usize]) -> Adjacency<u32> {
 /// Tries orders until one meets the heap's lower bound: (small heaps only) largest first,
 /// largest size x duration, longest; then first use; then, for the smallest heaps, seeded
 /// random orders.
-fn best_placement(instances: &[Instance], members: &[usize]) -> Vec<u64> {
-    let top = |offsets: &[u64]| {
+fn best_placement(members: &[Interval]) -> Vec<u64> {
+    if members.len() > GREEDY_BY_SIZE_LIMIT {
+        return place_by_first_use(members);
+    }
+    let bound = super::lifetimes::peak_bytes(
         members
             .iter()
-            .zip(offsets)
-            .map(|(&i, &o)| o + instances[i].bytes)
-            .max()
-            .unwrap_or(0)
-    };
-    if members.len() > GREEDY_BY_SIZE_LIMIT {
-        return place_by_first_use(instances, members);
-    }
-    let bound = super::lifetimes::peak_bytes(members.iter().map(|&i| &instances[i]));
-    let overlaps = overlaps(instances, members);
-    let duration = |k: usize| (instances[members[k]].last - instances[members[k]].first + 1) as u64;
-    let bytes = |k: usize| instances[members[k]].bytes;
-    let keys: [&dyn Fn(usize) -> u64; 3] = [&bytes, &|k| bytes(k) * duration(k), &duration];
-    let mut best: Option<Vec<u64>> = None;
+            .map(|m| (m.first as usize, m.last as usize, m.bytes)),
+    );
+    let overlaps = overlaps(members);
+    let duration = |m: &Interval| (m.last - m.first + 1) as u64;
+    let keys: [&dyn Fn(&Interval) -> u64; 3] =
+        [&|m| m.bytes, &|m| m.bytes * duration(m), &duration];
+    let mut best: Option<(Vec<u64>, u64)> = None;
     let mut sequence: Vec<usize> = (0..members.len()).collect();
+    // Each order sorts by (key descending, first use, member): packed into one u128 per
+    // member (the key complemented, so that ascending order is descending key), the sort
+    // compares integers instead of calling back into the key.
+    let mut packed: Vec<u128> = Vec::with_capacity(members.len());
     for key in keys {
-        sequence
-            .sort_unstable_by_key(|&k| (std::cmp::Reverse(key(k)), instances[members[k]].first, k));
-        let offsets = place_in_sequence(instances, members, &overlaps, &sequence);
-        if best.as_ref().is_none_or(|b| top(&offsets) < top(b)) {
-            best = Some(offsets);
+        packed.clear();
+        packed.extend(
+            members
+                .iter()
+                .enumerate()
+                .map(|(k, m)| ((!key(m) as u128) << 64) | ((m.first as u128) << 32) | k as u128),
+        );
+        packed.sort_unstable();
+        for (slot, &p) in sequence.iter_mut().zip(&packed) {
+            *slot = p as u32 as usize;
         }
-        if let Some(b) = best.take_if(|b| top(b) <= bound) {
+        let offsets = place_in_sequence(members, &overlaps, &sequence);
+        let height = top(members, &offsets);
+        if best.as_ref().is_none_or(|(_, b)| height < *b) {
+            best = Some((offsets, height));
+        }
+        if let Some((b, _)) = best.take_if(|(_, b)| *b <= bound) {
             return b;
         }
     }
-    let by_first_use = place_by_first_use(instances, members);
-    let mut best = match best {
-        Some(b) if top(&b) <= top(&by_first_use) => b,
-        _ => by_first_use,
+    let by_first_use = place_by_first_use(members);
+    let by_first_use_height = top(members, &by_first_use);
+    let (mut best, mut best_height) = match best {
+        Some((b, height)) if height <= by_first_use_height => (b, height),
+        _ => (by_first_use, by_first_use_height),
     };
     // Small heaps that still miss the bound (alternating chains, where every greedy order
     // stacks the long instances on one offset) get seeded random orders: cheap at this size,
@@ -130,15 +172,17 @@ fn best_placement(instances: &[Instance], members: &[usize]) -> Vec<u64> {
     if members.len() <= SHUFFLED_LIMIT {
         let mut rng = crate::synth::Rng::new(members.len() as u64);
         for _ in 0..SHUFFLES {
-            if top(&best) <= bound {
+            if best_height <= bound {
                 break;
             }
             for i in (1..sequence.len()).rev() {
                 sequence.swap(i, rng.below(i + 1));
             }
-            let offsets = place_in_sequence(instances, members, &overlaps, &sequence);
-            if top(&offsets) < top(&best) {
+            let offsets = place_in_sequence(members, &overlaps, &sequence);
+            let height = top(members, &offsets);
+            if height < best_height {
                 best = offsets;
+                best_height = height;
             }
         }
     }
@@ -161,11 +205,10 @@ fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
     cursor
 }
 
-/// First fit, placing `members[k]` for each k of `sequence` in turn, against the placed
+/// First fit, placing member k for each k of `sequence` in turn, against the placed
 /// members alive at the same time. O(overlaps log overlaps).
 fn place_in_sequence(
-    instances: &[Instance],
-    members: &[usize],
+    members: &[Interval],
     overlaps: &Adjacency<u32>,
     sequence: &[usize],
 ) -> Vec<u64> {
@@ -177,31 +220,29 @@ fn place_in_sequence(
         for &p in overlaps.of(k) {
             let p = p as usize;
             if placed[p] {
-                taken.push((offsets[p], offsets[p] + instances[members[p]].bytes));
+                taken.push((offsets[p], offsets[p] + members[p].bytes));
             }
         }
-        offsets[k] = first_fit(&mut taken, instances[members[k]].bytes);
+        offsets[k] = first_fit(&mut taken, members[k].bytes);
         placed[k] = true;
     }
     offsets
 }
 
-fn place_by_first_use(instances: &[Instance], members: &[usize]) -> Vec<u64> {
-    let mut sequence: Vec<usize> = (0..members.len()).collect();
-    sequence.sort_unstable_by_key(|&k| (instances[members[k]].first, k));
+/// First fit in first-use order (the members' own order), against the members still alive.
+fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
     let mut offsets = vec![0; members.len()];
     let mut alive: Vec<usize> = Vec::new();
     let mut taken = Vec::new();
-    for k in sequence {
-        let i = &instances[members[k]];
-        alive.retain(|&p| instances[members[p]].last >= i.first);
+    for (k, m) in members.iter().enumerate() {
+        alive.retain(|&p| members[p].last >= m.first);
         taken.clear();
         taken.extend(
             alive
                 .iter()
-                .map(|&p| (offsets[p], offsets[p] + instances[members[p]].bytes)),
+                .map(|&p| (offsets[p], offsets[p] + members[p].bytes)),
         );
-        offsets[k] = first_fit(&mut taken, i.bytes);
+        offsets[k] = first_fit(&mut taken, m.bytes);
         alive.push(k);
     }
     offsets
@@ -213,10 +254,8 @@ fn place_by_first_use(instances: &[Instance], members: &[usize]) -> Vec<u64> {
 /// `(start, end, owner)` is updated in first-use order.
 pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
     let mut preds: Vec<(u32, InstanceId)> = Vec::new();
-    let mut placed: Vec<usize> = (0..instances.len())
-        .filter(|&i| instances[i].placement.is_some())
-        .collect();
-    placed.sort_unstable_by_key(|&i| (instances[i].first, i));
+    // Instances are numbered in first-use order, so this is the update order.
+    let placed = (0..instances.len()).filter(|&i| instances[i].placement.is_some());
     let mut heaps: Vec<Vec<(u64, u64, usize)>> = Vec::new();
     let mut replacement: Vec<(u64, u64, usize)> = Vec::with_capacity(3);
     for i in placed {

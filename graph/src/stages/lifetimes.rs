@@ -70,27 +70,30 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
 }
 
 /// Over every submission index, the largest sum of bytes of transient instances alive there
-/// (first access <= index <= last access). O(n log n).
+/// (first access <= index <= last access). O(n + submissions).
 pub fn transient_lower_bound(graph: &Graph, instances: &[Instance]) -> u64 {
     peak_bytes(
         instances
             .iter()
-            .filter(|i| graph.resource(i.resource).is_transient()),
+            .filter(|i| graph.resource(i.resource).is_transient())
+            .map(|i| (i.first, i.last, i.bytes)),
     )
 }
 
-/// The largest sum of bytes of `instances` alive at one submission index.
-pub fn peak_bytes<'a>(instances: impl Iterator<Item = &'a Instance>) -> u64 {
-    let mut events: Vec<(usize, i64)> = Vec::new();
-    for i in instances {
-        events.push((i.first, i.bytes as i64));
-        events.push((i.last + 1, -(i.bytes as i64)));
+/// The largest sum of bytes of `(first, last, bytes)` intervals alive at one submission
+/// index: a prefix sum over per-index deltas (submission indices are dense, so no sort).
+pub fn peak_bytes(intervals: impl Iterator<Item = (usize, usize, u64)> + Clone) -> u64 {
+    let Some(end) = intervals.clone().map(|(_, last, _)| last + 2).max() else {
+        return 0;
+    };
+    let mut delta = vec![0i64; end];
+    for (first, last, bytes) in intervals {
+        delta[first] += bytes as i64;
+        delta[last + 1] -= bytes as i64;
     }
-    // At equal index, frees (negative) apply before allocations: [first, last] is inclusive.
-    events.sort_unstable();
     let (mut live, mut peak) = (0i64, 0i64);
-    for (_, delta) in events {
-        live += delta;
+    for d in delta {
+        live += d;
         peak = peak.max(live);
     }
     peak as u64
