@@ -71,6 +71,9 @@ pub struct Graph {
     /// own touches of one sub-resource in its access order): the
     /// index cull and unroll walk instead of re-expanding access ranges.
     pub touches: Vec<Touch>,
+    /// Where each resource's touches start in `touches` (one more entry than resources), so
+    /// that [`Graph::touches_of`] is a slice, not a search.
+    pub touch_start: Vec<u32>,
 }
 
 /// One pass touching one sub-resource.
@@ -92,8 +95,9 @@ pub enum TouchKind {
 
 /// Builds [`Graph::touches`]: generated pass by pass, then bucketed by resource (counting
 /// sort) and, within a resource of several sub-resources, stably sorted by sub-resource, so
-/// passes stay in declaration order. O(touches), two allocations.
-pub fn touches(resources: &[Resource], passes: &[Pass]) -> Vec<Touch> {
+/// passes stay in declaration order. Returns the touches and where each resource's start.
+/// O(touches), three allocations.
+pub fn touches(resources: &[Resource], passes: &[Pass]) -> (Vec<Touch>, Vec<u32>) {
     let mut start = vec![0usize; resources.len() + 1];
     for pass in passes {
         for access in &pass.accesses {
@@ -137,7 +141,7 @@ pub fn touches(resources: &[Resource], passes: &[Pass]) -> Vec<Touch> {
             touches[start[r]..start[r + 1]].sort_by_key(|t| t.sub);
         }
     }
-    touches
+    (touches, start.into_iter().map(|s| s as u32).collect())
 }
 
 /// Runs of `touches` with one (resource, sub-resource), in order.
@@ -371,9 +375,8 @@ impl Graph {
 
     /// The touches of one resource, sorted by (sub-resource, pass).
     pub fn touches_of(&self, resource: ResourceId) -> &[Touch] {
-        let start = self.touches.partition_point(|t| t.resource < resource);
-        let end = self.touches.partition_point(|t| t.resource <= resource);
-        &self.touches[start..end]
+        let r = resource.index();
+        &self.touches[self.touch_start[r] as usize..self.touch_start[r + 1] as usize]
     }
 
     pub fn resource_by_name(&self, name: &str) -> Option<ResourceId> {

@@ -39,7 +39,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
     if !errors.is_empty() {
         return Err(errors);
     }
-    let touches = touches(&resources, &passes);
+    let (touches, touch_start) = touches(&resources, &passes);
     check_reads_have_writers(&resources, &passes, &touches, &mut errors);
     check_outputs_written(desc, map, &resources, &passes, &outputs, &mut errors);
     let deps = derive_deps(&touches);
@@ -56,6 +56,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         outputs,
         deps,
         touches,
+        touch_start,
     })
 }
 

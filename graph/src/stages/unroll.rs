@@ -65,6 +65,10 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
     let preds_same = Adjacency::from_pairs(per_frame, &edges);
     let cross = cross_frame_deps(graph, order, &position);
 
+    let queue_of: Vec<usize> = order
+        .iter()
+        .map(|&p| queue_index(graph.pass(p).queue))
+        .collect();
     let node = |frame: u32, pos: usize| frame as usize * per_frame + pos;
     let mut end = vec![0u64; frames as usize * per_frame];
     let mut start = vec![0u64; frames as usize * per_frame];
@@ -74,8 +78,8 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         let gate = frame
             .checked_sub(graph.frames_in_flight)
             .map_or(0, |f| frame_end[f as usize]);
-        for (pos, &pass) in order.iter().enumerate() {
-            let q = queue_index(graph.pass(pass).queue);
+        for pos in 0..per_frame {
+            let q = queue_of[pos];
             let mut t = queue_free[q].max(gate);
             for &p in preds_same.of(pos) {
                 t = t.max(end[node(frame, p as usize)]);
@@ -92,13 +96,17 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
             frame_end[frame as usize] = frame_end[frame as usize].max(t + 1);
         }
     }
-    let mut nodes: Vec<usize> = (0..start.len()).collect();
-    nodes.sort_unstable_by_key(|&n| {
-        let pos = n % per_frame;
-        (start[n], queue_index(graph.pass(order[pos]).queue), n)
-    });
-    let slots = nodes
+    // Submission order is by (start, queue). A queue's starts strictly increase (it runs one
+    // unit-cost pass at a time), so each (start, queue) holds at most one node: a counting
+    // sort into those cells is the sort.
+    let cells = start.iter().max().map_or(0, |&t| 2 * (t as usize + 1));
+    let mut by_start = vec![usize::MAX; cells];
+    for (n, &t) in start.iter().enumerate() {
+        by_start[2 * t as usize + queue_of[n % per_frame]] = n;
+    }
+    let slots = by_start
         .into_iter()
+        .filter(|&n| n != usize::MAX)
         .map(|n| {
             let pass = order[n % per_frame];
             Slot {
