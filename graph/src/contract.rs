@@ -117,7 +117,7 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
             let r = graph.resource(instance.resource);
             Resource {
                 id: id.clone(),
-                resource: r.name.clone(),
+                resource: r.name.to_string(),
                 frame: match instance.copy {
                     InstanceCopy::Frame(f) => Some(f),
                     _ => None,
@@ -147,7 +147,7 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
         .enumerate()
         .map(|(index, s)| Submission {
             index,
-            pass: graph.pass(s.pass).name.clone(),
+            pass: graph.pass(s.pass).name.to_string(),
             frame: s.frame,
             queue: queue_name(s.queue).to_string(),
             waits: s
@@ -201,7 +201,7 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
             .culled
             .iter()
             .map(|c| Culled {
-                pass: graph.pass(c.pass).name.clone(),
+                pass: graph.pass(c.pass).name.to_string(),
                 reason: c.reason.to_string(),
             })
             .collect(),

@@ -32,6 +32,7 @@
 use std::ops::Range;
 
 use crate::desc::{Lifetime, Queue, Usage};
+pub use crate::name::Name;
 use crate::texel::TexelFormat;
 
 /// Index of a pass in [`Graph::passes`] (declaration order).
@@ -151,7 +152,7 @@ pub fn per_subresource(touches: &[Touch]) -> impl Iterator<Item = &[Touch]> {
 
 #[derive(Clone, Debug)]
 pub struct Resource {
-    pub name: String,
+    pub name: Name,
     pub kind: ResourceKind,
     pub lifetime: Lifetime,
     pub span: Span,
@@ -223,8 +224,8 @@ impl Resource {
 
 #[derive(Clone, Debug)]
 pub struct Pass {
-    pub name: String,
-    pub kind: String,
+    pub name: Name,
+    pub kind: Name,
     pub queue: Queue,
     /// Reads then writes, in the order the description lists them.
     pub accesses: Vec<Access>,

@@ -11,6 +11,7 @@ pub mod emit;
 pub mod error;
 pub mod graph;
 pub mod hb;
+pub mod name;
 pub mod parse;
 pub mod schedule;
 pub mod simulate;

@@ -143,7 +143,7 @@ impl Schedule {
         let name = &graph.resource(instance.resource).name;
         match instance.copy {
             InstanceCopy::Frame(f) => format!("{name}@{f}"),
-            InstanceCopy::Single => name.clone(),
+            InstanceCopy::Single => name.to_string(),
             InstanceCopy::History(k) => format!("{name}[{k}]"),
         }
     }

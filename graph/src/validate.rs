@@ -9,8 +9,8 @@ use std::hash::{BuildHasherDefault, Hasher};
 use crate::desc::{AccessDesc, FrameDesc, Lifetime, Queue, ResourceDesc, SizeDesc, Usage};
 use crate::error::{ErrorKind as K, GraphError};
 use crate::graph::{
-    Access, Dep, Graph, Params, Pass, Resource, ResourceId, ResourceKind, Texture, Touch,
-    TouchKind, per_subresource, queue_name, touches, usage_name, usage_writes,
+    Access, Dep, Graph, Name, Params, Pass, PassId, Resource, ResourceId, ResourceKind, Texture,
+    Touch, TouchKind, per_subresource, queue_name, touches, usage_name, usage_writes,
 };
 use crate::parse::SourceMap;
 use crate::texel;
@@ -255,7 +255,7 @@ fn resolve_resources(
             }
         };
         resources.push(Resource {
-            name: name.to_string(),
+            name: Name::new(name),
             kind,
             lifetime,
             span: spans.field("name"),
@@ -341,8 +341,8 @@ fn resolve_passes(
                 })
             });
         passes.push(Pass {
-            name: pass.name.clone(),
-            kind: pass.kind.clone(),
+            name: Name::new(&pass.name),
+            kind: Name::new(&pass.kind),
             queue: pass.queue,
             accesses,
             params,
@@ -518,7 +518,7 @@ fn check_access(
 
 fn resolve_range(
     pass: &str,
-    name: &str,
+    name: &Name,
     what: &str,
     range: Option<(u32, u32)>,
     total: u32,
@@ -706,7 +706,12 @@ fn check_outputs_written(
 /// The dependency rules of the IR (see [`crate::graph`]), per sub-resource. A run of touches
 /// is sorted by pass, so writers come in declaration order.
 fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
-    let mut deps = Vec::new();
+    // Each dependency packed as `to, from, previous` in one u64, whose integer order is
+    // `Dep`'s derived order: sorting integers is several times cheaper than sorting structs.
+    let pack = |to: PassId, from: PassId, previous: bool| {
+        ((to.0 as u64) << 33) | ((from.0 as u64) << 1) | previous as u64
+    };
+    let mut packed = Vec::new();
     for run in per_subresource(touches) {
         let mut writers = run
             .iter()
@@ -716,24 +721,23 @@ fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
             continue;
         };
         for next in writers {
-            deps.push(Dep {
-                to: next,
-                from: last,
-                previous: false,
-            });
+            packed.push(pack(next, last, false));
             last = next;
         }
         for t in run.iter().filter(|t| t.kind != TouchKind::Write) {
-            deps.push(Dep {
-                to: t.pass,
-                from: last,
-                previous: t.kind == TouchKind::Previous,
-            });
+            packed.push(pack(t.pass, last, t.kind == TouchKind::Previous));
         }
     }
-    deps.sort_unstable();
-    deps.dedup();
-    deps
+    packed.sort_unstable();
+    packed.dedup();
+    packed
+        .into_iter()
+        .map(|p| Dep {
+            to: PassId((p >> 33) as u32),
+            from: PassId((p >> 1) as u32),
+            previous: p & 1 == 1,
+        })
+        .collect()
 }
 
 /// Kahn's algorithm decides; only a cyclic graph pays for petgraph's SCCs to name the cycle.

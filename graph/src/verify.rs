@@ -619,7 +619,7 @@ fn check_accesses(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
                 let r = graph.resource(a.resource);
                 let instance = match r.lifetime {
                     Lifetime::Transient => format!("{}@{f}", r.name),
-                    Lifetime::Persistent | Lifetime::Imported => r.name.clone(),
+                    Lifetime::Persistent | Lifetime::Imported => r.name.to_string(),
                     Lifetime::History if a.previous => format!("{}[{}]", r.name, (f + 1) % 2),
                     Lifetime::History => format!("{}[{}]", r.name, f % 2),
                 };

@@ -140,8 +140,8 @@ pub fn unknown_kinds(graph: &Graph, registry: &Registry) -> Vec<UnknownKind> {
         .iter()
         .filter(|pass| registry.kind(&pass.kind).is_none())
         .map(|pass| UnknownKind {
-            pass: pass.name.clone(),
-            kind: pass.kind.clone(),
+            pass: pass.name.to_string(),
+            kind: pass.kind.to_string(),
             span: pass.span.clone(),
         })
         .collect()
@@ -152,7 +152,7 @@ pub fn check_bindings_with(graph: &Graph, registry: &Registry) -> Vec<BindingErr
     let mut errors = Vec::new();
     for pass in &graph.passes {
         let error = |span: Span, problem| BindingError {
-            pass: pass.name.clone(),
+            pass: pass.name.to_string(),
             span,
             problem,
         };
@@ -166,7 +166,7 @@ pub fn check_bindings_with(graph: &Graph, registry: &Registry) -> Vec<BindingErr
                 errors.push(error(
                     pass.span.clone(),
                     Problem::Shader {
-                        kind: pass.kind.clone(),
+                        kind: pass.kind.to_string(),
                         message,
                     },
                 ));
@@ -193,7 +193,7 @@ pub fn check_bindings_with(graph: &Graph, registry: &Registry) -> Vec<BindingErr
         }
         for (index, access) in accesses.iter().enumerate() {
             if !bindings.iter().any(|b| b.binding as usize == index) {
-                let resource = graph.resource(access.resource).name.clone();
+                let resource = graph.resource(access.resource).name.to_string();
                 let problem = Problem::Unbound {
                     binding: index as u32,
                     resource,
@@ -237,7 +237,7 @@ fn check_one(graph: &Graph, binding: &ShaderBinding, access: &Access) -> Option<
         (BindingType::StorageTexture { write: true, .. }, Usage::StorageReadWrite) => is_texture,
         _ => false,
     };
-    let resource_name = resource.name.clone();
+    let resource_name = resource.name.to_string();
     if !fits {
         return Some(Problem::Mismatch {
             binding: binding.binding,

@@ -184,9 +184,9 @@ impl Executor {
             let pass = graph.pass(id);
             let Some(kind) = registry.kind(&pass.kind) else {
                 return Err(SetupError::UnknownKind {
-                    pass: pass.name.clone(),
+                    pass: pass.name.to_string(),
                     span: pass.span.clone(),
-                    kind: pass.kind.clone(),
+                    kind: pass.kind.to_string(),
                     known: registry.names().join(", "),
                 }
                 .into());

@@ -83,7 +83,7 @@ impl SetupContext<'_> {
                 let end = params.offset
                     + fg_graph::error::offset_of(&params.text, e.span.end.line, e.span.end.col);
                 SetupError::Params {
-                    pass: pass.name.clone(),
+                    pass: pass.name.to_string(),
                     span: start..end.max(start),
                     message: e.code.to_string(),
                 }
@@ -119,7 +119,7 @@ impl SetupContext<'_> {
     pub fn error(&self, message: impl Into<String>) -> SetupError {
         let pass = self.graph.pass(self.pass);
         SetupError::Pass {
-            pass: pass.name.clone(),
+            pass: pass.name.to_string(),
             span: pass.span.clone(),
             message: message.into(),
         }

@@ -227,8 +227,8 @@ pub fn report(
                 (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
             };
             PassTimes {
-                pass: pass.name.clone(),
-                kind: pass.kind.clone(),
+                pass: pass.name.to_string(),
+                kind: pass.kind.to_string(),
                 queue: queue_name(pass.queue),
                 gpu_ms: of_pass(&gpu),
                 cpu_record_ms: of_pass(&record).unwrap_or(0.0),

@@ -253,7 +253,8 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
 /// those must happen before its first access. Per heap, a sorted list of disjoint segments
 /// `(start, end, owner)` is updated in first-use order.
 pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
-    let mut preds: Vec<(u32, InstanceId)> = Vec::new();
+    // (instance, owner) packed in one u64 each, so that sorting compares integers.
+    let mut preds: Vec<u64> = Vec::new();
     // Instances are numbered in first-use order, so this is the update order.
     let placed = (0..instances.len()).filter(|&i| instances[i].placement.is_some());
     let mut heaps: Vec<Vec<(u64, u64, usize)>> = Vec::new();
@@ -279,7 +280,7 @@ pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
                 .count();
         replacement.clear();
         for &(s, _, owner) in &segments[first..last] {
-            preds.push((i as u32, InstanceId(owner as u32)));
+            preds.push(((i as u64) << 32) | owner as u64);
             if s < start {
                 replacement.push((s, start, owner));
             }
@@ -294,5 +295,9 @@ pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
     }
     preds.sort_unstable();
     preds.dedup();
-    Adjacency::from_pairs(instances.len(), &preds)
+    let pairs: Vec<(u32, InstanceId)> = preds
+        .into_iter()
+        .map(|p| ((p >> 32) as u32, InstanceId(p as u32)))
+        .collect();
+    Adjacency::from_pairs(instances.len(), &pairs)
 }
