@@ -516,6 +516,9 @@ fn check_access(
     })
 }
 
+/// A `(base, count)` range checked against `total`; absent means all of it. Inlined: the
+/// usual access names no range, and only a bad one pays for building the error.
+#[inline]
 fn resolve_range(
     pass: &str,
     name: &Name,
@@ -529,21 +532,29 @@ fn resolve_range(
         return (0, total);
     };
     if count == 0 || base.checked_add(count).is_none_or(|end| end > total) {
-        errors.push(
-            GraphError::new(
-                K::BadRange,
-                format!(
-                    "pass '{pass}' accesses {what} ({base}, {count}) of '{name}', which has {total}"
-                ),
-            )
-            .at(spans.field(what), "out of range")
-            .help(format!(
-                "a range is (base, count) with count >= 1 and base + count <= {total}"
-            )),
-        );
+        errors.push(bad_range(pass, name, what, (base, count), total, spans));
         return (0, total);
     }
     (base, count)
+}
+
+#[cold]
+fn bad_range(
+    pass: &str,
+    name: &Name,
+    what: &str,
+    (base, count): (u32, u32),
+    total: u32,
+    spans: &crate::parse::ItemSpans,
+) -> GraphError {
+    GraphError::new(
+        K::BadRange,
+        format!("pass '{pass}' accesses {what} ({base}, {count}) of '{name}', which has {total}"),
+    )
+    .at(spans.field(what), "out of range")
+    .help(format!(
+        "a range is (base, count) with count >= 1 and base + count <= {total}"
+    ))
 }
 
 fn check_overlaps(

@@ -41,7 +41,9 @@ pub fn barriers(
     clocks: &Clocks,
 ) -> Vec<Vec<Barrier>> {
     let (base, total) = subresource_slots(graph, instances);
-    let mut tracks = vec![Track::default(); total];
+    // Built in place: cloning a default track (its SmallVec) per slot costs more.
+    let mut tracks = Vec::with_capacity(total);
+    tracks.resize_with(total, Track::default);
     let mut out = Vec::with_capacity(accesses.len());
     // Per sub-resource of the current access: the old state if it needs a barrier.
     let mut needed: Vec<Option<State>> = Vec::new();

@@ -54,7 +54,9 @@ pub fn sync(
         .map(|i| graph.resource(i.resource).layers())
         .collect();
     let (base, total) = subresource_slots(graph, instances);
-    let mut tracks = vec![Track::default(); total];
+    // Built in place: cloning a default track (its SmallVec) per slot costs more.
+    let mut tracks = Vec::with_capacity(total);
+    tracks.resize_with(total, Track::default);
     let queues: Vec<usize> = unrolled
         .slots
         .iter()
@@ -165,9 +167,18 @@ pub(crate) fn subresource_slots(graph: &Graph, instances: &[Instance]) -> (Vec<u
     (base, total)
 }
 
-/// Sub-resource indices `mip * layers + layer` an access covers.
+/// Sub-resource indices `mip * layers + layer` an access covers, mip-major. One counter over
+/// the rectangle, so the usual single sub-resource is one step (a nested `flat_map` is not).
 pub(crate) fn subresources(a: &InstanceAccess, layer_count: u32) -> impl Iterator<Item = usize> {
-    let (mb, mc) = a.mips;
-    let (lb, lc) = a.layers;
-    (mb..mb + mc).flat_map(move |m| (lb..lb + lc).map(move |l| (m * layer_count + l) as usize))
+    let (mip_base, mip_count) = a.mips;
+    let (layer_base, layers) = a.layers;
+    let start = (mip_base * layer_count + layer_base) as usize;
+    let (layers, stride) = (layers as usize, layer_count as usize);
+    (0..mip_count as usize * layers).map(move |k| {
+        if layers == 1 {
+            start + k * stride
+        } else {
+            start + (k / layers) * stride + k % layers
+        }
+    })
 }
