@@ -261,14 +261,29 @@ impl Access {
         usage_writes(self.usage)
     }
 
-    /// Sub-resource indices covered, for a resource with `layer_count` layers.
-    pub fn subresources(&self, layer_count: u32) -> impl Iterator<Item = usize> + '_ {
-        let (mip_base, mip_count) = self.mips;
-        let (layer_base, layers) = self.layers;
-        (mip_base..mip_base + mip_count).flat_map(move |mip| {
-            (layer_base..layer_base + layers).map(move |layer| (mip * layer_count + layer) as usize)
-        })
+    /// Sub-resource indices covered, for a resource with `layer_count` layers, mip-major.
+    pub fn subresources(&self, layer_count: u32) -> impl Iterator<Item = usize> + use<> {
+        subresource_rectangle(self.mips, self.layers, layer_count)
     }
+}
+
+/// Sub-resource indices `mip * layer_count + layer` of a `(base, count)` mips x layers
+/// rectangle, mip-major. One counter over the rectangle, so the usual single sub-resource is
+/// one step (a nested `flat_map` is not).
+pub fn subresource_rectangle(
+    (mip_base, mip_count): (u32, u32),
+    (layer_base, layers): (u32, u32),
+    layer_count: u32,
+) -> impl Iterator<Item = usize> {
+    let start = (mip_base * layer_count + layer_base) as usize;
+    let (layers, stride) = (layers as usize, layer_count as usize);
+    (0..mip_count as usize * layers).map(move |k| {
+        if layers == 1 {
+            start + k * stride
+        } else {
+            start + (k / layers) * stride + k % layers
+        }
+    })
 }
 
 /// `to` runs after `from`. `previous` dependencies cross a frame (a read of last frame's History

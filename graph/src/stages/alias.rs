@@ -291,7 +291,7 @@ pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
         {
             replacement.push((end, e, owner));
         }
-        segments.splice(first..last, replacement.iter().copied());
+        replace_range(segments, first..last, &replacement);
     }
     preds.sort_unstable();
     preds.dedup();
@@ -300,4 +300,38 @@ pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
         .map(|p| ((p >> 32) as u32, InstanceId(p as u32)))
         .collect();
     Adjacency::from_pairs(instances.len(), &pairs)
+}
+
+/// `items[range] = with`, shifting the tail once: `Vec::splice`'s general machinery costs more
+/// than the move itself for the one to three segments replaced here.
+fn replace_range<T: Copy>(items: &mut Vec<T>, range: std::ops::Range<usize>, with: &[T]) {
+    let (removed, added) = (range.len(), with.len());
+    let tail = range.end..items.len();
+    if added > removed {
+        let grow = added - removed;
+        items.resize(items.len() + grow, with[0]);
+        items.copy_within(tail, range.end + grow);
+    } else {
+        items.copy_within(tail, range.start + added);
+        items.truncate(items.len() - (removed - added));
+    }
+    items[range.start..range.start + added].copy_from_slice(with);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replace_range_grows_shrinks_and_keeps_the_tail() {
+        let mut items = vec![1, 2, 3, 4, 5];
+        replace_range(&mut items, 1..2, &[7, 8, 9]);
+        assert_eq!(items, [1, 7, 8, 9, 3, 4, 5]);
+        replace_range(&mut items, 1..5, &[6]);
+        assert_eq!(items, [1, 6, 4, 5]);
+        replace_range(&mut items, 4..4, &[0]);
+        assert_eq!(items, [1, 6, 4, 5, 0]);
+        replace_range(&mut items, 0..2, &[2, 3]);
+        assert_eq!(items, [2, 3, 4, 5, 0]);
+    }
 }

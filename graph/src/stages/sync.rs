@@ -167,18 +167,7 @@ pub(crate) fn subresource_slots(graph: &Graph, instances: &[Instance]) -> (Vec<u
     (base, total)
 }
 
-/// Sub-resource indices `mip * layers + layer` an access covers, mip-major. One counter over
-/// the rectangle, so the usual single sub-resource is one step (a nested `flat_map` is not).
+/// Sub-resource indices `mip * layers + layer` an access covers, mip-major.
 pub(crate) fn subresources(a: &InstanceAccess, layer_count: u32) -> impl Iterator<Item = usize> {
-    let (mip_base, mip_count) = a.mips;
-    let (layer_base, layers) = a.layers;
-    let start = (mip_base * layer_count + layer_base) as usize;
-    let (layers, stride) = (layers as usize, layer_count as usize);
-    (0..mip_count as usize * layers).map(move |k| {
-        if layers == 1 {
-            start + k * stride
-        } else {
-            start + (k / layers) * stride + k % layers
-        }
-    })
+    crate::graph::subresource_rectangle(a.mips, a.layers, layer_count)
 }
