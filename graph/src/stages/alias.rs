@@ -253,8 +253,10 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
 /// those must happen before its first access. Per heap, a sorted list of disjoint segments
 /// `(start, end, owner)` is updated in first-use order.
 pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
-    // (instance, owner) packed in one u64 each, so that sorting compares integers.
-    let mut preds: Vec<u64> = Vec::new();
+    let mut pairs: Vec<(u32, InstanceId)> = Vec::new();
+    // One instance's owners; pairs come out grouped by instance, in instance order, so only
+    // each small group needs sorting.
+    let mut owners: Vec<u32> = Vec::new();
     // Instances are numbered in first-use order, so this is the update order.
     let placed = (0..instances.len()).filter(|&i| instances[i].placement.is_some());
     let mut heaps: Vec<Vec<(u64, u64, usize)>> = Vec::new();
@@ -279,8 +281,9 @@ pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
                 .take_while(|&&(s, _, _)| s < end)
                 .count();
         replacement.clear();
+        owners.clear();
         for &(s, _, owner) in &segments[first..last] {
-            preds.push(((i as u64) << 32) | owner as u64);
+            owners.push(owner as u32);
             if s < start {
                 replacement.push((s, start, owner));
             }
@@ -292,13 +295,10 @@ pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
             replacement.push((end, e, owner));
         }
         replace_range(segments, first..last, &replacement);
+        owners.sort_unstable();
+        owners.dedup();
+        pairs.extend(owners.iter().map(|&owner| (i as u32, InstanceId(owner))));
     }
-    preds.sort_unstable();
-    preds.dedup();
-    let pairs: Vec<(u32, InstanceId)> = preds
-        .into_iter()
-        .map(|p| ((p >> 32) as u32, InstanceId(p as u32)))
-        .collect();
     Adjacency::from_pairs(instances.len(), &pairs)
 }
 
