@@ -78,8 +78,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         let gate = frame
             .checked_sub(graph.frames_in_flight)
             .map_or(0, |f| frame_end[f as usize]);
-        for pos in 0..per_frame {
-            let q = queue_of[pos];
+        for (pos, &q) in queue_of.iter().enumerate() {
             let mut t = queue_free[q].max(gate);
             for &p in preds_same.of(pos) {
                 t = t.max(end[node(frame, p as usize)]);
@@ -102,7 +101,9 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
     let cells = start.iter().max().map_or(0, |&t| 2 * (t as usize + 1));
     let mut by_start = vec![usize::MAX; cells];
     for (n, &t) in start.iter().enumerate() {
-        by_start[2 * t as usize + queue_of[n % per_frame]] = n;
+        let cell = 2 * t as usize + queue_of[n % per_frame];
+        debug_assert_eq!(by_start[cell], usize::MAX, "one node per (start, queue)");
+        by_start[cell] = n;
     }
     let slots = by_start
         .into_iter()
