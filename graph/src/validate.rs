@@ -41,7 +41,14 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
     }
     let (touches, touch_start) = touches(&resources, &passes);
     check_reads_have_writers(&resources, &passes, &touches, &mut errors);
-    check_outputs_written(desc, map, &resources, &passes, &outputs, &mut errors);
+    check_outputs_written(
+        desc,
+        map,
+        &resources,
+        (&touches, &touch_start),
+        &outputs,
+        &mut errors,
+    );
     let deps = derive_deps(&touches);
     check_acyclic(&resources, &passes, &deps, &mut errors);
     if !errors.is_empty() {
@@ -684,18 +691,20 @@ fn resolve_outputs(
     outputs
 }
 
+/// An output needs a writer: one of its touches (the index, not a walk over every pass).
 fn check_outputs_written(
     desc: &FrameDesc,
     map: &SourceMap,
     resources: &[Resource],
-    passes: &[Pass],
+    (touches, touch_start): (&[Touch], &[u32]),
     outputs: &[ResourceId],
     errors: &mut Vec<GraphError>,
 ) {
     for (i, &out) in outputs.iter().enumerate() {
-        let written = passes
+        let r = out.index();
+        let written = touches[touch_start[r] as usize..touch_start[r + 1] as usize]
             .iter()
-            .any(|p| p.accesses.iter().any(|a| a.resource == out && a.is_write()));
+            .any(|t| t.kind == TouchKind::Write);
         if !written {
             let name = &resources[out.index()].name;
             errors.push(
