@@ -25,40 +25,41 @@ const fn depth(name: &'static str, bytes_per_texel: u32) -> TexelFormat {
     }
 }
 
-/// Every format a frame may name, sorted by name. D32 counts 4 bytes, depth24plus 4,
+/// Every format a frame may name, sorted by (name length, name): [`lookup`]'s binary search
+/// then mostly compares lengths, not strings. D32 counts 4 bytes, depth24plus 4,
 /// depth24plus-stencil8 4 (as drivers store it packed).
 pub const FORMATS: &[TexelFormat] = &[
-    color("bgra8unorm", 4),
-    color("bgra8unorm-srgb", 4),
-    depth("depth16unorm", 2),
-    depth("depth24plus", 4),
-    depth("depth24plus-stencil8", 4),
-    depth("depth32float", 4),
-    color("r16float", 2),
-    color("r16uint", 2),
-    color("r32float", 4),
-    color("r32uint", 4),
     color("r8uint", 1),
+    color("r16uint", 2),
+    color("r32uint", 4),
     color("r8unorm", 1),
-    color("rg11b10ufloat", 4),
-    color("rg16float", 4),
-    color("rg32float", 8),
+    color("r16float", 2),
+    color("r32float", 4),
     color("rg32uint", 8),
     color("rg8unorm", 2),
-    color("rgb10a2unorm", 4),
-    color("rgba16float", 8),
-    color("rgba32float", 16),
+    color("rg16float", 4),
+    color("rg32float", 8),
+    color("bgra8unorm", 4),
     color("rgba32uint", 16),
     color("rgba8unorm", 4),
+    depth("depth24plus", 4),
+    color("rgba16float", 8),
+    color("rgba32float", 16),
+    depth("depth16unorm", 2),
+    depth("depth32float", 4),
+    color("rgb10a2unorm", 4),
+    color("rg11b10ufloat", 4),
+    color("bgra8unorm-srgb", 4),
     color("rgba8unorm-srgb", 4),
+    depth("depth24plus-stencil8", 4),
 ];
 
 /// Looks a format up by name; case, `-` and `_` are ignored, so `Rgba16Float`, `rgba16float` and
 /// `Rgba8UnormSrgb` all work.
 pub fn lookup(name: &str) -> Option<TexelFormat> {
-    // FORMATS is sorted by name, so the usual spelling is a binary search.
+    // The usual spelling is exact: a binary search in FORMATS' (length, name) order.
     let exact = FORMATS
-        .binary_search_by(|f| f.name.cmp(name))
+        .binary_search_by(|f| f.name.len().cmp(&name.len()).then_with(|| f.name.cmp(name)))
         .ok()
         .map(|i| FORMATS[i]);
     exact.or_else(|| FORMATS.iter().copied().find(|f| same_name(f.name, name)))
@@ -80,8 +81,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn formats_are_sorted_for_binary_search() {
-        assert!(FORMATS.windows(2).all(|w| w[0].name < w[1].name));
+    fn formats_are_sorted_by_length_then_name_for_binary_search() {
+        let key = |f: &TexelFormat| (f.name.len(), f.name);
+        assert!(FORMATS.windows(2).all(|w| key(&w[0]) < key(&w[1])));
     }
 
     #[test]

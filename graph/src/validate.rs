@@ -145,6 +145,13 @@ impl Hasher for Fnv {
     }
 }
 
+/// The format names, alphabetically, for the unknown-format help.
+fn format_names() -> Vec<&'static str> {
+    let mut names: Vec<&str> = texel::FORMATS.iter().map(|f| f.name).collect();
+    names.sort_unstable();
+    names
+}
+
 fn duplicate(
     what: &str,
     name: &str,
@@ -180,14 +187,16 @@ fn resolve_resources(
                         .at(spans.field("format"), "not a texture format")
                         .help(format!(
                             "use a wgpu format name: {}",
-                            texel::FORMATS
-                                .iter()
-                                .map(|f| f.name)
-                                .collect::<Vec<_>>()
-                                .join(", ")
+                            format_names().join(", ")
                         )),
                     );
-                    texel::FORMATS[0]
+                    // Any format does once the error is reported; the alphabetically first
+                    // keeps any later message about this texture as it always read.
+                    texel::FORMATS
+                        .iter()
+                        .copied()
+                        .min_by_key(|f| f.name)
+                        .expect("formats exist")
                 });
                 let (width, height) = match t.size {
                     SizeDesc::Absolute(w, h) => (w, h),
