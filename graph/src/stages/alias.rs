@@ -30,13 +30,17 @@ pub fn alias(
 ) -> (Vec<Heap>, Vec<Option<Placement>>) {
     let mut placements = vec![None; instances.len()];
     let mut heaps = Vec::new();
-    for kind in [HeapKind::Textures, HeapKind::Buffers] {
-        let members: Vec<usize> = (0..instances.len())
-            .filter(|&i| {
-                let r = graph.resource(instances[i].resource);
-                r.is_transient() && (r.is_texture() == (kind == HeapKind::Textures))
-            })
-            .collect();
+    // Transient instances split by heap in one pass, in instance order.
+    let (mut textures, mut buffers) = (Vec::new(), Vec::new());
+    for (i, instance) in instances.iter().enumerate() {
+        let r = graph.resource(instance.resource);
+        match (r.is_transient(), r.is_texture()) {
+            (true, true) => textures.push(i),
+            (true, false) => buffers.push(i),
+            (false, _) => {}
+        }
+    }
+    for (kind, members) in [(HeapKind::Textures, textures), (HeapKind::Buffers, buffers)] {
         if members.is_empty() {
             continue;
         }
@@ -102,7 +106,7 @@ fn top(members: &[Interval], offsets: &[u64]) -> u64 {
 /// O(n + overlaps).
 fn overlaps(members: &[Interval]) -> Adjacency<u32> {
     debug_assert!(members.windows(2).all(|w| w[0].first <= w[1].first));
-    let mut pairs = Vec::new();
+    let mut pairs = Vec::with_capacity(2 * members.len());
     for (a, m) in members.iter().enumerate() {
         for (b, _) in members
             .iter()
