@@ -740,7 +740,8 @@ fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
     let pack = |to: PassId, from: PassId, previous: bool| {
         ((to.0 as u64) << 33) | ((from.0 as u64) << 1) | previous as u64
     };
-    let mut packed = Vec::new();
+    // Each touch adds at most one dependency.
+    let mut packed = Vec::with_capacity(touches.len());
     for run in per_subresource(touches) {
         let mut writers = run
             .iter()

@@ -13,7 +13,7 @@ pub const NO_PATH_TO_OUTPUT: &str = "no path to an output";
 /// `live[p]` for every pass. O(touches log touches).
 pub fn cull(graph: &Graph) -> Vec<bool> {
     let mut live = vec![false; graph.passes.len()];
-    let mut stack: Vec<usize> = Vec::new();
+    let mut stack: Vec<usize> = Vec::with_capacity(graph.passes.len());
     let need =
         |(resource, sub): (ResourceId, usize), live: &mut Vec<bool>, stack: &mut Vec<usize>| {
             let touches = graph.touches_of(resource);

@@ -22,7 +22,8 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
     // copy of a Persistent or Imported resource, k for History copy k.
     let slots = unrolled.frames.max(2) as usize;
     let mut ids: Vec<u32> = vec![u32::MAX; graph.resources.len() * slots];
-    let mut instances: Vec<Instance> = Vec::new();
+    // One instance per resource is the usual count (a single frame): room for that up front.
+    let mut instances: Vec<Instance> = Vec::with_capacity(graph.resources.len());
     let mut accesses = Vec::with_capacity(unrolled.slots.len());
     for (index, slot) in unrolled.slots.iter().enumerate() {
         let pass = graph.pass(slot.pass);
