@@ -32,6 +32,7 @@
 use std::ops::Range;
 
 use crate::desc::{Lifetime, Queue, Usage};
+pub use crate::name::Name;
 use crate::texel::TexelFormat;
 
 /// Index of a pass in [`Graph::passes`] (declaration order).
@@ -71,6 +72,9 @@ pub struct Graph {
     /// own touches of one sub-resource in its access order): the
     /// index cull and unroll walk instead of re-expanding access ranges.
     pub touches: Vec<Touch>,
+    /// Where each resource's touches start in `touches` (one more entry than resources), so
+    /// that [`Graph::touches_of`] is a slice, not a search.
+    pub touch_start: Vec<u32>,
 }
 
 /// One pass touching one sub-resource.
@@ -92,8 +96,9 @@ pub enum TouchKind {
 
 /// Builds [`Graph::touches`]: generated pass by pass, then bucketed by resource (counting
 /// sort) and, within a resource of several sub-resources, stably sorted by sub-resource, so
-/// passes stay in declaration order. O(touches), two allocations.
-pub fn touches(resources: &[Resource], passes: &[Pass]) -> Vec<Touch> {
+/// passes stay in declaration order. Returns the touches and where each resource's start.
+/// O(touches), three allocations.
+pub fn touches(resources: &[Resource], passes: &[Pass]) -> (Vec<Touch>, Vec<u32>) {
     let mut start = vec![0usize; resources.len() + 1];
     for pass in passes {
         for access in &pass.accesses {
@@ -137,7 +142,7 @@ pub fn touches(resources: &[Resource], passes: &[Pass]) -> Vec<Touch> {
             touches[start[r]..start[r + 1]].sort_by_key(|t| t.sub);
         }
     }
-    touches
+    (touches, start.into_iter().map(|s| s as u32).collect())
 }
 
 /// Runs of `touches` with one (resource, sub-resource), in order.
@@ -147,7 +152,7 @@ pub fn per_subresource(touches: &[Touch]) -> impl Iterator<Item = &[Touch]> {
 
 #[derive(Clone, Debug)]
 pub struct Resource {
-    pub name: String,
+    pub name: Name,
     pub kind: ResourceKind,
     pub lifetime: Lifetime,
     pub span: Span,
@@ -219,8 +224,8 @@ impl Resource {
 
 #[derive(Clone, Debug)]
 pub struct Pass {
-    pub name: String,
-    pub kind: String,
+    pub name: Name,
+    pub kind: Name,
     pub queue: Queue,
     /// Reads then writes, in the order the description lists them.
     pub accesses: Vec<Access>,
@@ -256,14 +261,29 @@ impl Access {
         usage_writes(self.usage)
     }
 
-    /// Sub-resource indices covered, for a resource with `layer_count` layers.
-    pub fn subresources(&self, layer_count: u32) -> impl Iterator<Item = usize> + '_ {
-        let (mip_base, mip_count) = self.mips;
-        let (layer_base, layers) = self.layers;
-        (mip_base..mip_base + mip_count).flat_map(move |mip| {
-            (layer_base..layer_base + layers).map(move |layer| (mip * layer_count + layer) as usize)
-        })
+    /// Sub-resource indices covered, for a resource with `layer_count` layers, mip-major.
+    pub fn subresources(&self, layer_count: u32) -> impl Iterator<Item = usize> + use<> {
+        subresource_rectangle(self.mips, self.layers, layer_count)
     }
+}
+
+/// Sub-resource indices `mip * layer_count + layer` of a `(base, count)` mips x layers
+/// rectangle, mip-major. One counter over the rectangle, so the usual single sub-resource is
+/// one step (a nested `flat_map` is not).
+pub fn subresource_rectangle(
+    (mip_base, mip_count): (u32, u32),
+    (layer_base, layers): (u32, u32),
+    layer_count: u32,
+) -> impl Iterator<Item = usize> {
+    let start = (mip_base * layer_count + layer_base) as usize;
+    let (layers, stride) = (layers as usize, layer_count as usize);
+    (0..mip_count as usize * layers).map(move |k| {
+        if layers == 1 {
+            start + k * stride
+        } else {
+            start + (k / layers) * stride + k % layers
+        }
+    })
 }
 
 /// `to` runs after `from`. `previous` dependencies cross a frame (a read of last frame's History
@@ -371,9 +391,8 @@ impl Graph {
 
     /// The touches of one resource, sorted by (sub-resource, pass).
     pub fn touches_of(&self, resource: ResourceId) -> &[Touch] {
-        let start = self.touches.partition_point(|t| t.resource < resource);
-        let end = self.touches.partition_point(|t| t.resource <= resource);
-        &self.touches[start..end]
+        let r = resource.index();
+        &self.touches[self.touch_start[r] as usize..self.touch_start[r + 1] as usize]
     }
 
     pub fn resource_by_name(&self, name: &str) -> Option<ResourceId> {

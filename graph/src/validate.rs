@@ -9,8 +9,8 @@ use std::hash::{BuildHasherDefault, Hasher};
 use crate::desc::{AccessDesc, FrameDesc, Lifetime, Queue, ResourceDesc, SizeDesc, Usage};
 use crate::error::{ErrorKind as K, GraphError};
 use crate::graph::{
-    Access, Dep, Graph, Params, Pass, Resource, ResourceId, ResourceKind, Texture, Touch,
-    TouchKind, per_subresource, queue_name, touches, usage_name, usage_writes,
+    Access, Dep, Graph, Name, Params, Pass, PassId, Resource, ResourceId, ResourceKind, Texture,
+    Touch, TouchKind, per_subresource, queue_name, touches, usage_name, usage_writes,
 };
 use crate::parse::SourceMap;
 use crate::texel;
@@ -39,9 +39,16 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
     if !errors.is_empty() {
         return Err(errors);
     }
-    let touches = touches(&resources, &passes);
+    let (touches, touch_start) = touches(&resources, &passes);
     check_reads_have_writers(&resources, &passes, &touches, &mut errors);
-    check_outputs_written(desc, map, &resources, &passes, &outputs, &mut errors);
+    check_outputs_written(
+        desc,
+        map,
+        &resources,
+        (&touches, &touch_start),
+        &outputs,
+        &mut errors,
+    );
     let deps = derive_deps(&touches);
     check_acyclic(&resources, &passes, &deps, &mut errors);
     if !errors.is_empty() {
@@ -56,6 +63,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         outputs,
         deps,
         touches,
+        touch_start,
     })
 }
 
@@ -137,6 +145,13 @@ impl Hasher for Fnv {
     }
 }
 
+/// The format names, alphabetically, for the unknown-format help.
+fn format_names() -> Vec<&'static str> {
+    let mut names: Vec<&str> = texel::FORMATS.iter().map(|f| f.name).collect();
+    names.sort_unstable();
+    names
+}
+
 fn duplicate(
     what: &str,
     name: &str,
@@ -172,14 +187,16 @@ fn resolve_resources(
                         .at(spans.field("format"), "not a texture format")
                         .help(format!(
                             "use a wgpu format name: {}",
-                            texel::FORMATS
-                                .iter()
-                                .map(|f| f.name)
-                                .collect::<Vec<_>>()
-                                .join(", ")
+                            format_names().join(", ")
                         )),
                     );
-                    texel::FORMATS[0]
+                    // Any format does once the error is reported; the alphabetically first
+                    // keeps any later message about this texture as it always read.
+                    texel::FORMATS
+                        .iter()
+                        .copied()
+                        .min_by_key(|f| f.name)
+                        .expect("formats exist")
                 });
                 let (width, height) = match t.size {
                     SizeDesc::Absolute(w, h) => (w, h),
@@ -254,7 +271,7 @@ fn resolve_resources(
             }
         };
         resources.push(Resource {
-            name: name.to_string(),
+            name: Name::new(name),
             kind,
             lifetime,
             span: spans.field("name"),
@@ -340,8 +357,8 @@ fn resolve_passes(
                 })
             });
         passes.push(Pass {
-            name: pass.name.clone(),
-            kind: pass.kind.clone(),
+            name: Name::new(&pass.name),
+            kind: Name::new(&pass.kind),
             queue: pass.queue,
             accesses,
             params,
@@ -515,9 +532,12 @@ fn check_access(
     })
 }
 
+/// A `(base, count)` range checked against `total`; absent means all of it. Inlined: the
+/// usual access names no range, and only a bad one pays for building the error.
+#[inline]
 fn resolve_range(
     pass: &str,
-    name: &str,
+    name: &Name,
     what: &str,
     range: Option<(u32, u32)>,
     total: u32,
@@ -528,21 +548,29 @@ fn resolve_range(
         return (0, total);
     };
     if count == 0 || base.checked_add(count).is_none_or(|end| end > total) {
-        errors.push(
-            GraphError::new(
-                K::BadRange,
-                format!(
-                    "pass '{pass}' accesses {what} ({base}, {count}) of '{name}', which has {total}"
-                ),
-            )
-            .at(spans.field(what), "out of range")
-            .help(format!(
-                "a range is (base, count) with count >= 1 and base + count <= {total}"
-            )),
-        );
+        errors.push(bad_range(pass, name, what, (base, count), total, spans));
         return (0, total);
     }
     (base, count)
+}
+
+#[cold]
+fn bad_range(
+    pass: &str,
+    name: &Name,
+    what: &str,
+    (base, count): (u32, u32),
+    total: u32,
+    spans: &crate::parse::ItemSpans,
+) -> GraphError {
+    GraphError::new(
+        K::BadRange,
+        format!("pass '{pass}' accesses {what} ({base}, {count}) of '{name}', which has {total}"),
+    )
+    .at(spans.field(what), "out of range")
+    .help(format!(
+        "a range is (base, count) with count >= 1 and base + count <= {total}"
+    ))
 }
 
 fn check_overlaps(
@@ -672,18 +700,20 @@ fn resolve_outputs(
     outputs
 }
 
+/// An output needs a writer: one of its touches (the index, not a walk over every pass).
 fn check_outputs_written(
     desc: &FrameDesc,
     map: &SourceMap,
     resources: &[Resource],
-    passes: &[Pass],
+    (touches, touch_start): (&[Touch], &[u32]),
     outputs: &[ResourceId],
     errors: &mut Vec<GraphError>,
 ) {
     for (i, &out) in outputs.iter().enumerate() {
-        let written = passes
+        let r = out.index();
+        let written = touches[touch_start[r] as usize..touch_start[r + 1] as usize]
             .iter()
-            .any(|p| p.accesses.iter().any(|a| a.resource == out && a.is_write()));
+            .any(|t| t.kind == TouchKind::Write);
         if !written {
             let name = &resources[out.index()].name;
             errors.push(
@@ -705,7 +735,13 @@ fn check_outputs_written(
 /// The dependency rules of the IR (see [`crate::graph`]), per sub-resource. A run of touches
 /// is sorted by pass, so writers come in declaration order.
 fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
-    let mut deps = Vec::new();
+    // Each dependency packed as `to, from, previous` in one u64, whose integer order is
+    // `Dep`'s derived order: sorting integers is several times cheaper than sorting structs.
+    let pack = |to: PassId, from: PassId, previous: bool| {
+        ((to.0 as u64) << 33) | ((from.0 as u64) << 1) | previous as u64
+    };
+    // Each touch adds at most one dependency.
+    let mut packed = Vec::with_capacity(touches.len());
     for run in per_subresource(touches) {
         let mut writers = run
             .iter()
@@ -715,24 +751,23 @@ fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
             continue;
         };
         for next in writers {
-            deps.push(Dep {
-                to: next,
-                from: last,
-                previous: false,
-            });
+            packed.push(pack(next, last, false));
             last = next;
         }
         for t in run.iter().filter(|t| t.kind != TouchKind::Write) {
-            deps.push(Dep {
-                to: t.pass,
-                from: last,
-                previous: t.kind == TouchKind::Previous,
-            });
+            packed.push(pack(t.pass, last, t.kind == TouchKind::Previous));
         }
     }
-    deps.sort_unstable();
-    deps.dedup();
-    deps
+    packed.sort_unstable();
+    packed.dedup();
+    packed
+        .into_iter()
+        .map(|p| Dep {
+            to: PassId((p >> 33) as u32),
+            from: PassId((p >> 1) as u32),
+            previous: p & 1 == 1,
+        })
+        .collect()
 }
 
 /// Kahn's algorithm decides; only a cyclic graph pays for petgraph's SCCs to name the cycle.

@@ -22,7 +22,8 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
     // copy of a Persistent or Imported resource, k for History copy k.
     let slots = unrolled.frames.max(2) as usize;
     let mut ids: Vec<u32> = vec![u32::MAX; graph.resources.len() * slots];
-    let mut instances: Vec<Instance> = Vec::new();
+    // One instance per resource is the usual count (a single frame): room for that up front.
+    let mut instances: Vec<Instance> = Vec::with_capacity(graph.resources.len());
     let mut accesses = Vec::with_capacity(unrolled.slots.len());
     for (index, slot) in unrolled.slots.iter().enumerate() {
         let pass = graph.pass(slot.pass);
@@ -70,27 +71,30 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
 }
 
 /// Over every submission index, the largest sum of bytes of transient instances alive there
-/// (first access <= index <= last access). O(n log n).
+/// (first access <= index <= last access). O(n + submissions).
 pub fn transient_lower_bound(graph: &Graph, instances: &[Instance]) -> u64 {
     peak_bytes(
         instances
             .iter()
-            .filter(|i| graph.resource(i.resource).is_transient()),
+            .filter(|i| graph.resource(i.resource).is_transient())
+            .map(|i| (i.first, i.last, i.bytes)),
     )
 }
 
-/// The largest sum of bytes of `instances` alive at one submission index.
-pub fn peak_bytes<'a>(instances: impl Iterator<Item = &'a Instance>) -> u64 {
-    let mut events: Vec<(usize, i64)> = Vec::new();
-    for i in instances {
-        events.push((i.first, i.bytes as i64));
-        events.push((i.last + 1, -(i.bytes as i64)));
+/// The largest sum of bytes of `(first, last, bytes)` intervals alive at one submission
+/// index: a prefix sum over per-index deltas (submission indices are dense, so no sort).
+pub fn peak_bytes(intervals: impl Iterator<Item = (usize, usize, u64)> + Clone) -> u64 {
+    let Some(end) = intervals.clone().map(|(_, last, _)| last + 2).max() else {
+        return 0;
+    };
+    let mut delta = vec![0i64; end];
+    for (first, last, bytes) in intervals {
+        delta[first] += bytes as i64;
+        delta[last + 1] -= bytes as i64;
     }
-    // At equal index, frees (negative) apply before allocations: [first, last] is inclusive.
-    events.sort_unstable();
     let (mut live, mut peak) = (0i64, 0i64);
-    for (_, delta) in events {
-        live += delta;
+    for d in delta {
+        live += d;
         peak = peak.max(live);
     }
     peak as u64

@@ -54,7 +54,9 @@ pub fn sync(
         .map(|i| graph.resource(i.resource).layers())
         .collect();
     let (base, total) = subresource_slots(graph, instances);
-    let mut tracks = vec![Track::default(); total];
+    // Built in place: cloning a default track (its SmallVec) per slot costs more.
+    let mut tracks = Vec::with_capacity(total);
+    tracks.resize_with(total, Track::default);
     let queues: Vec<usize> = unrolled
         .slots
         .iter()
@@ -165,9 +167,7 @@ pub(crate) fn subresource_slots(graph: &Graph, instances: &[Instance]) -> (Vec<u
     (base, total)
 }
 
-/// Sub-resource indices `mip * layers + layer` an access covers.
+/// Sub-resource indices `mip * layers + layer` an access covers, mip-major.
 pub(crate) fn subresources(a: &InstanceAccess, layer_count: u32) -> impl Iterator<Item = usize> {
-    let (mb, mc) = a.mips;
-    let (lb, lc) = a.layers;
-    (mb..mb + mc).flat_map(move |m| (lb..lb + lc).map(move |l| (m * layer_count + l) as usize))
+    crate::graph::subresource_rectangle(a.mips, a.layers, layer_count)
 }
