@@ -278,7 +278,7 @@ impl Executor {
                 let name = &self.graph.passes[id].name;
                 pass.warnings()
                     .into_iter()
-                    .map(move |message| (name.clone(), message))
+                    .map(move |message| (name.to_string(), message))
             })
             .collect()
     }
