@@ -25,6 +25,29 @@ fn text(output: &Output) -> (String, String) {
     (unwrap(&output.stdout), unwrap(&output.stderr))
 }
 
+/// Every frame that ships (frames/ and the teaching frames in frames/learn/) compiles, verifies
+/// and, for the kinds the library has, binds exactly what it declares: a pass kind added to the
+/// library must not silently break a frame that used the same name.
+#[test]
+fn check_passes_every_shipped_frame() {
+    let mut files: Vec<String> = ["frames", "frames/learn"]
+        .iter()
+        .flat_map(|dir| {
+            std::fs::read_dir(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir))
+                .unwrap()
+                .map(move |entry| format!("{dir}/{}", entry.unwrap().file_name().to_string_lossy()))
+        })
+        .filter(|name| name.ends_with(".ron"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    for file in &files {
+        let output = fgc(&["check", file]);
+        let (stdout, stderr) = text(&output);
+        assert!(output.status.success(), "{file}: {stdout}\n{stderr}");
+    }
+}
+
 #[test]
 fn check_passes_the_minimal_frame() {
     let output = fgc(&["check", "frames/minimal.ron"]);
