@@ -59,7 +59,6 @@ const KIND_CELL_LIMIT: [usize; KIND_COUNT] = [
     pack::MAX_CELL_DECALS,
     pack::MAX_CELL_PROBES,
 ];
-const NOT_PACKED: u16 = u16::MAX;
 
 /// What happened to one kind of item.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -371,54 +370,16 @@ fn cell_inside_all_planes(terms: [Vec4; 2], tolerance: Vec4) -> bool {
     !(terms[0].cmpgt(tolerance).any() || terms[1].cmpgt(tolerance).any())
 }
 
-/// Hits of one slice: `(cell within the slice, item index)` per kind, in increasing item order.
-/// Items whose candidate slices include each slice, per kind, in increasing item order (CSR).
-/// Only packed items are bucketed.
-struct SliceBuckets {
-    starts: Vec<usize>,
+/// One kind's packed items (packed index = position) and what the slice jobs read of them.
+#[derive(Default)]
+struct PackedKind {
+    /// Packed index -> item index (the output's `packed_*` list).
     items: Vec<u32>,
-}
-
-fn bucket_by_slice(
-    prepared: &[Option<PreparedItem>],
-    remap: &[u16],
-    slice_count: usize,
-    candidates: CandidateCells,
-) -> SliceBuckets {
-    let slice_span = |item_index: usize| -> Option<(u32, u32)> {
-        if remap[item_index] == NOT_PACKED {
-            return None;
-        }
-        match candidates {
-            CandidateCells::Everything => Some((0, slice_count as u32 - 1)),
-            CandidateCells::ScreenRectangle => prepared[item_index]
-                .as_ref()
-                .and_then(|item| item.range)
-                .map(|range| range.slice),
-        }
-    };
-    let mut starts = vec![0usize; slice_count + 1];
-    for item_index in 0..prepared.len() {
-        if let Some((first, last)) = slice_span(item_index) {
-            for slice in first..=last {
-                starts[slice as usize + 1] += 1;
-            }
-        }
-    }
-    for slice in 0..slice_count {
-        starts[slice + 1] += starts[slice];
-    }
-    let mut fill = starts.clone();
-    let mut items = vec![0u32; starts[slice_count]];
-    for item_index in 0..prepared.len() {
-        if let Some((first, last)) = slice_span(item_index) {
-            for slice in first..=last {
-                items[fill[slice as usize]] = item_index as u32;
-                fill[slice as usize] += 1;
-            }
-        }
-    }
-    SliceBuckets { starts, items }
+    importance: Vec<f32>,
+    /// First candidate slice and further slices per packed item: slice `s` is a candidate
+    /// when `s - first` (wrapping) is at most `further`, one compare.
+    first_slice: Vec<u32>,
+    further_slices: Vec<u32>,
 }
 
 /// NDC ranges of every column and row, computed once per build.
@@ -432,9 +393,7 @@ struct SliceInputs<'a> {
     geometry: &'a GridGeometry,
     tables: &'a CellTables,
     prepared: &'a [&'a [Option<PreparedItem>]; KIND_COUNT],
-    buckets: &'a [SliceBuckets; KIND_COUNT],
-    remap: &'a [Vec<u16>; KIND_COUNT],
-    packed_importance: &'a [Vec<f32>; KIND_COUNT],
+    packed: &'a [PackedKind; KIND_COUNT],
     cell_limits: [usize; KIND_COUNT],
     candidates: CandidateCells,
 }
@@ -505,6 +464,7 @@ impl KindScratch {
 struct SliceScratch {
     kinds: [KindScratch; KIND_COUNT],
     cell_list: Vec<u16>,
+    slice_items: Vec<u16>,
 }
 
 thread_local! {
@@ -519,7 +479,13 @@ thread_local! {
 /// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
 /// cells from each end up to the first kept one are tested; those between are kept untested,
 /// with exactly the result of testing them.
-fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, scratch: &mut KindScratch) -> u64 {
+fn rasterise_kind(
+    slice: u32,
+    kind: usize,
+    inputs: &SliceInputs,
+    scratch: &mut KindScratch,
+    slice_items: &mut Vec<u16>,
+) -> u64 {
     let geometry = inputs.geometry;
     let [dim_x, dim_y, _] = geometry.dims;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
@@ -532,15 +498,31 @@ fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, scratch: &mut K
         y: (0, dim_y - 1),
         slice: (slice, slice),
     };
-    let bucket = &inputs.buckets[kind];
-    let mut cell_tests = 0u64;
-    for &item_index in
-        &bucket.items[bucket.starts[slice as usize]..bucket.starts[slice as usize + 1]]
+    // The packed items whose slice span holds this slice, in packed order: a bit mask per 32
+    // items, then its set bits (no branch per item: which items reach a slice is unpredictable).
+    let packed_kind = &inputs.packed[kind];
+    slice_items.clear();
+    for (chunk, (firsts, furthers)) in packed_kind
+        .first_slice
+        .chunks(32)
+        .zip(packed_kind.further_slices.chunks(32))
+        .enumerate()
     {
-        let Some(item) = &inputs.prepared[kind][item_index as usize] else {
-            continue;
+        let mut mask = 0u32;
+        for (bit, (first, further)) in firsts.iter().zip(furthers).enumerate() {
+            mask |= u32::from(slice.wrapping_sub(*first) <= *further) << bit;
+        }
+        while mask != 0 {
+            slice_items.push((chunk * 32) as u16 + mask.trailing_zeros() as u16);
+            mask &= mask - 1;
+        }
+    }
+    let mut cell_tests = 0u64;
+    for &packed in slice_items.iter() {
+        let item_index = packed_kind.items[usize::from(packed)] as usize;
+        let Some(item) = &inputs.prepared[kind][item_index] else {
+            continue; // never: only prepared items are packed
         };
-        let packed = inputs.remap[kind][item_index as usize];
         let range = match inputs.candidates {
             CandidateCells::Everything => full,
             CandidateCells::ScreenRectangle => item.range.unwrap_or(full),
@@ -590,12 +572,16 @@ fn build_slice(slice: u32, inputs: &SliceInputs) -> SliceOutput {
 
 fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch) -> SliceOutput {
     let cells_per_slice = (inputs.geometry.dims[0] * inputs.geometry.dims[1]) as usize;
-    let SliceScratch { kinds, cell_list } = scratch;
+    let SliceScratch {
+        kinds,
+        cell_list,
+        slice_items,
+    } = scratch;
     let mut cell_tests = 0;
     for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
         kind_scratch.reset(cells_per_slice);
-        if !inputs.packed_importance[kind].is_empty() {
-            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch);
+        if !inputs.packed[kind].items.is_empty() {
+            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch, slice_items);
         }
         // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
         kind_scratch.overflow.sort_by_key(|(cell, _)| *cell);
@@ -633,7 +619,7 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
                 }
                 if found[kind] > kept[kind] {
                     references_dropped[kind] += found[kind] - kept[kind];
-                    keep_most_important(cell_list, kept[kind], &inputs.packed_importance[kind]);
+                    keep_most_important(cell_list, kept[kind], &inputs.packed[kind].importance);
                     over_limit = true;
                 }
                 &cell_list[..kept[kind]]
@@ -686,29 +672,29 @@ fn build(
 
     // 2. Candidates: items in view (every finite item for brute force); past the index limit keep
     //    the most important. Packed order is item order, so decal sort order survives.
-    let mut remap: [Vec<u16>; KIND_COUNT] = Default::default();
-    let mut packed_items: [Vec<u32>; KIND_COUNT] = Default::default();
-    let mut packed_importance: [Vec<f32>; KIND_COUNT] = Default::default();
+    let slice_count = geometry.dims[2] as usize;
+    let mut packed: [PackedKind; KIND_COUNT] = Default::default();
     let mut kind_stats = [KindStats::default(); KIND_COUNT];
     for kind in 0..KIND_COUNT {
         let is_candidate =
             |item: &PreparedItem| candidates == CandidateCells::Everything || item.range.is_some();
-        let mut visible: Vec<u32> = (0..kinds[kind].len() as u32)
-            .filter(|item| {
-                prepared[kind][*item as usize]
-                    .as_ref()
-                    .is_some_and(is_candidate)
-            })
-            .collect();
-        let importance = |item: u32| {
-            prepared[kind][item as usize]
-                .as_ref()
-                .map_or(0.0, |prepared| prepared.importance)
-        };
         let statistics = &mut kind_stats[kind];
         statistics.given = kinds[kind].len();
-        statistics.invalid = prepared[kind].iter().filter(|item| item.is_none()).count();
+        let mut visible: Vec<u32> = Vec::with_capacity(kinds[kind].len());
+        for (item, prepared_item) in prepared[kind].iter().enumerate() {
+            match prepared_item {
+                None => statistics.invalid += 1,
+                Some(prepared_item) if is_candidate(prepared_item) => visible.push(item as u32),
+                Some(_) => {}
+            }
+        }
         statistics.not_visible = statistics.given - statistics.invalid - visible.len();
+        let prepared_of = |item: u32| {
+            prepared[kind][item as usize]
+                .as_ref()
+                .expect("only prepared items are candidates")
+        };
+        let importance = |item: u32| prepared_of(item).importance;
         if visible.len() > KIND_INDEX_LIMIT[kind] {
             statistics.dropped_over_limit = visible.len() - KIND_INDEX_LIMIT[kind];
             visible.sort_by(|left, right| {
@@ -720,20 +706,23 @@ fn build(
             visible.sort_unstable();
         }
         statistics.packed = visible.len();
-        let mut kind_remap = vec![NOT_PACKED; kinds[kind].len()];
-        for (packed, item) in visible.iter().enumerate() {
-            kind_remap[*item as usize] = packed as u16;
-        }
-        packed_importance[kind] = visible.iter().map(|item| importance(*item)).collect();
-        remap[kind] = kind_remap;
-        packed_items[kind] = visible;
+        let slice_span = |item: u32| match (candidates, prepared_of(item).range) {
+            (CandidateCells::ScreenRectangle, Some(range)) => {
+                (range.slice.0, range.slice.1 - range.slice.0)
+            }
+            _ => (0, slice_count as u32 - 1),
+        };
+        let (first_slice, further_slices) = visible.iter().map(|item| slice_span(*item)).unzip();
+        packed[kind] = PackedKind {
+            importance: visible.iter().map(|item| importance(*item)).collect(),
+            first_slice,
+            further_slices,
+            items: visible,
+        };
     }
 
     // 3. One job per depth slice: rasterise within the rectangle and depth bounds, refine with
     //    the planes, sort, limit and pack.
-    let slice_count = geometry.dims[2] as usize;
-    let buckets = [0, 1, 2]
-        .map(|kind| bucket_by_slice(prepared[kind], &remap[kind], slice_count, candidates));
     let tables = CellTables {
         columns: (0..geometry.dims[0])
             .map(|x| geometry.column_ndc(x))
@@ -745,9 +734,7 @@ fn build(
         geometry: &geometry,
         tables: &tables,
         prepared: &prepared,
-        buckets: &buckets,
-        remap: &remap,
-        packed_importance: &packed_importance,
+        packed: &packed,
         cell_limits: KIND_CELL_LIMIT.map(|limit| limit.min(row_limit)),
         candidates,
     };
@@ -798,7 +785,7 @@ fn build(
                         .collect();
                     if list.len() > room {
                         kind_stats[kind].cell_references_dropped += list.len() - room;
-                        keep_most_important(&mut list, room, &packed_importance[kind]);
+                        keep_most_important(&mut list, room, &packed[kind].importance);
                         list.truncate(room);
                     }
                     cell_lists[kind] = list;
@@ -831,7 +818,7 @@ fn build(
     stats.item_rows = item_rows.len();
     stats.max_rows_in_cell = max_rows_in_cell;
     [stats.lights, stats.decals, stats.probes] = kind_stats;
-    let [packed_lights, packed_decals, packed_probes] = packed_items;
+    let [packed_lights, packed_decals, packed_probes] = packed.map(|kind| kind.items);
     Clusters {
         geometry,
         offsets,
