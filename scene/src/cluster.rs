@@ -29,7 +29,7 @@ use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
 use crate::pack::{self, UnpackedCell};
 use crate::volume::ConvexVolume;
-use glam::{Vec3, Vec4};
+use glam::Vec4;
 use rayon::prelude::*;
 
 /// The items of one view, each as a world-space convex volume. Decals must be given in artist
@@ -200,6 +200,16 @@ struct ClipPlanes {
     constant: [Vec4; 2],
 }
 
+impl ClipPlanes {
+    /// The planes of an item that is never tested (every lane `0·p - 1`).
+    const NEVER_TESTED: ClipPlanes = ClipPlanes {
+        x: [Vec4::ZERO; 2],
+        y: [Vec4::ZERO; 2],
+        inverse_depth: [Vec4::ZERO; 2],
+        constant: [Vec4::NEG_ONE; 2],
+    };
+}
+
 #[derive(Clone, Copy, Debug)]
 struct PreparedItem {
     planes: ClipPlanes,
@@ -220,35 +230,51 @@ struct ViewContext<'a> {
 /// `x = x_ndc·depth/scale_x`, `y = y_ndc·depth/scale_y`, `z = -depth`, the plane's value divided by
 /// `depth` is `(n.x/scale_x)·x_ndc + (n.y/scale_y)·y_ndc + d·s - n.z`. Dividing by depth > 0
 /// keeps the sign, so inside/outside is unchanged for everything in front of the camera.
+///
+/// Four planes per `Vec4` lane set: each lane runs the scalar formula's operations in the same
+/// order (`R n` as `x_axis·n.x + y_axis·n.y + z_axis·n.z`, then the dot product with `t`), so
+/// the result is bit for bit the per-plane one.
 fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
-    let mut lanes = [[0.0f32; 8]; 4];
-    lanes[3] = [-1.0; 8];
-    let rotation = glam::Mat3::from_mat4(context.world_to_view);
-    let translation = context.world_to_view.w_axis.truncate();
-    let (inverse_scale_x, inverse_scale_y) = (
-        1.0 / context.geometry.scale_x,
-        1.0 / context.geometry.scale_y,
-    );
-    for (slot, plane) in volume.planes().iter().enumerate() {
-        // The view matrix is rigid: a unit world plane (n, d) is (R n, d - R n · t) in view space.
-        let normal = rotation * plane.truncate();
-        let offset = plane.w - normal.dot(translation);
-        lanes[0][slot] = normal.x * inverse_scale_x;
-        lanes[1][slot] = normal.y * inverse_scale_y;
-        lanes[2][slot] = offset;
-        lanes[3][slot] = -normal.z;
-    }
-    let split = |values: &[f32; 8]| {
-        [
-            Vec4::from_slice(&values[..4]),
-            Vec4::from_slice(&values[4..]),
-        ]
+    let view = &context.world_to_view;
+    let (rotation_x, rotation_y, rotation_z) = (view.x_axis, view.y_axis, view.z_axis);
+    let translation = view.w_axis;
+    let inverse_scale_x = 1.0 / context.geometry.scale_x;
+    let inverse_scale_y = 1.0 / context.geometry.scale_y;
+    let plane_count = f32::from(volume.plane_count.min(6));
+    let planes = &volume.planes;
+    let half = |first: usize, group: [Vec4; 4]| {
+        // Columns nx, ny, nz, w of four planes.
+        let columns = glam::Mat4::from_cols(group[0], group[1], group[2], group[3]).transpose();
+        let (n_x, n_y, n_z, w) = (
+            columns.x_axis,
+            columns.y_axis,
+            columns.z_axis,
+            columns.w_axis,
+        );
+        let along = |axis: usize| {
+            Vec4::splat(rotation_x[axis]) * n_x
+                + Vec4::splat(rotation_y[axis]) * n_y
+                + Vec4::splat(rotation_z[axis]) * n_z
+        };
+        let (normal_x, normal_y, normal_z) = (along(0), along(1), along(2));
+        let offset =
+            w - (normal_x * translation.x + normal_y * translation.y + normal_z * translation.z);
+        // Lanes past the volume's planes hold 0·p - 1.
+        let used = (Vec4::new(0.0, 1.0, 2.0, 3.0) + first as f32).cmplt(Vec4::splat(plane_count));
+        (
+            Vec4::select(used, normal_x * inverse_scale_x, Vec4::ZERO),
+            Vec4::select(used, normal_y * inverse_scale_y, Vec4::ZERO),
+            Vec4::select(used, offset, Vec4::ZERO),
+            Vec4::select(used, -normal_z, Vec4::NEG_ONE),
+        )
     };
+    let low = half(0, [planes[0], planes[1], planes[2], planes[3]]);
+    let high = half(4, [planes[4], planes[5], Vec4::ZERO, Vec4::ZERO]);
     ClipPlanes {
-        x: split(&lanes[0]),
-        y: split(&lanes[1]),
-        inverse_depth: split(&lanes[2]),
-        constant: split(&lanes[3]),
+        x: [low.0, high.0],
+        y: [low.1, high.1],
+        inverse_depth: [low.2, high.2],
+        constant: [low.3, high.3],
     }
 }
 
@@ -256,26 +282,31 @@ fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
 /// bounds cover, with the rectangle's share of the screen, or `None` when nothing is in view.
 fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRange, f32)> {
     let geometry = context.geometry;
-    let mut view_corners = [Vec3::ZERO; 8];
-    for (slot, corner) in volume.corners().iter().enumerate() {
-        view_corners[slot] = context.world_to_view.transform_point3(*corner);
-    }
     let corner_count = volume.corners().len();
+    let view = &context.world_to_view;
     // (x_ndc, y_ndc, depth) bounds in one vector each: corners are finite (checked by the
     // caller), so the plain SIMD min/max is exact.
-    let (mut low, mut high) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    let scale = Vec3::new(geometry.scale_x, geometry.scale_y, 1.0);
-    let mut include = |point: Vec3| {
+    let (mut low, mut high) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
+    let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
+    let mut include = |point: Vec4| {
         let depth = (-point.z).max(context.near);
-        let mut projected = scale * point * (1.0 / depth);
-        projected.z = depth;
+        // A lane select, not `with_z`: writing one lane goes through memory.
+        let projected = Vec4::select(
+            glam::BVec4A::new(false, false, true, false),
+            Vec4::splat(depth),
+            scale * point * (1.0 / depth),
+        );
         low = low.min(projected);
         high = high.max(projected);
     };
+    let mut view_corners = [Vec4::ZERO; 8];
     let mut corners_in_front = 0;
-    for corner in &view_corners[..corner_count] {
-        if -corner.z >= context.near {
-            include(*corner);
+    for (view_corner, corner) in view_corners.iter_mut().zip(volume.corners()) {
+        // `transform_point3`'s operations in its order, on whole SIMD columns (w unused).
+        *view_corner = view.w_axis
+            + (view.z_axis * corner.z + (view.y_axis * corner.y + view.x_axis * corner.x));
+        if -view_corner.z >= context.near {
+            include(*view_corner);
             corners_in_front += 1;
         }
     }
@@ -287,13 +318,16 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
         volume.edges
     };
     for [from, to] in edges {
-        let (start, end) = (view_corners[*from as usize], view_corners[*to as usize]);
+        let (start, end) = (
+            view_corners[*from as usize].truncate(),
+            view_corners[*to as usize].truncate(),
+        );
         let (start_depth, end_depth) = (-start.z, -end.z);
         if (start_depth < context.near) != (end_depth < context.near) {
             let blend = (context.near - start_depth) / (end_depth - start_depth);
             let mut crossing = start.lerp(end, blend);
             crossing.z = -context.near;
-            include(crossing);
+            include(crossing.extend(1.0));
         }
     }
     let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
@@ -306,18 +340,21 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
     }
     // Widen by a hair so a corner exactly on a cell border keeps both cells.
     const NDC_MARGIN: f32 = 1e-4;
-    let [dim_x, dim_y, _] = geometry.dims;
-    let to_cell = |ndc_from_left: f32, dim: u32| -> u32 {
-        (ndc_from_left * 0.5 * dim as f32).clamp(0.0, (dim - 1) as f32) as u32
-    };
-    let x = (
-        to_cell(min_ndc[0] - NDC_MARGIN + 1.0, dim_x),
-        to_cell(max_ndc[0] + NDC_MARGIN + 1.0, dim_x),
+    // The four cell bounds at once: (first x, last x, first y, last y), each
+    // `(ndc from the left or top) · dim / 2` clamped into the grid (max then min is the clamp).
+    let [dim_x, dim_y, _] = geometry.dims.map(|dim| dim as f32);
+    let from_left_or_top = Vec4::new(
+        min_ndc[0] - NDC_MARGIN + 1.0,
+        max_ndc[0] + NDC_MARGIN + 1.0,
+        1.0 - max_ndc[1] - NDC_MARGIN,
+        1.0 - min_ndc[1] + NDC_MARGIN,
     );
-    let y = (
-        to_cell(1.0 - max_ndc[1] - NDC_MARGIN, dim_y),
-        to_cell(1.0 - min_ndc[1] + NDC_MARGIN, dim_y),
-    );
+    let dims = Vec4::new(dim_x, dim_x, dim_y, dim_y);
+    let cells = (from_left_or_top * 0.5 * dims)
+        .max(Vec4::ZERO)
+        .min(dims - 1.0)
+        .as_uvec4();
+    let (x, y) = ((cells.x, cells.y), (cells.z, cells.w));
     let depth_margin = |depth: f32| depth * 1e-5 + SEPARATION_TOLERANCE_METRES;
     let slice = (
         geometry.slice_of_depth(min_depth - depth_margin(min_depth)),
@@ -329,14 +366,23 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
     Some((CellRange { x, y, slice }, coverage.max(0.0)))
 }
 
-fn prepare_item(volume: &ConvexVolume, context: &ViewContext) -> Option<PreparedItem> {
+fn prepare_item(
+    volume: &ConvexVolume,
+    context: &ViewContext,
+    candidates: CandidateCells,
+) -> Option<PreparedItem> {
     if !volume.is_finite() {
         return None;
     }
-    let planes = clip_planes(volume, context);
     let (range, importance) = match screen_range(volume, context) {
         Some((range, coverage)) => (Some(range), coverage),
         None => (None, 0.0),
+    };
+    // The fast build never tests an item out of view, so it skips that item's planes.
+    let planes = if range.is_some() || candidates == CandidateCells::Everything {
+        clip_planes(volume, context)
+    } else {
+        ClipPlanes::NEVER_TESTED
     };
     Some(PreparedItem {
         planes,
@@ -663,7 +709,7 @@ fn build(
     let all_prepared: Vec<Option<PreparedItem>> = all_volumes
         .par_iter()
         .with_min_len(32)
-        .map(|volume| prepare_item(volume, &context))
+        .map(|volume| prepare_item(volume, &context, candidates))
         .collect();
     let (lights_prepared, rest) = all_prepared.split_at(items.lights.len());
     let (decals_prepared, probes_prepared) = rest.split_at(items.decals.len());

@@ -8,7 +8,7 @@
 //! it may keep a cell the exact test rejects (a false positive) but must never drop one the exact
 //! test keeps (a miss).
 
-use glam::{DMat4, DVec3, Mat3, Quat, Vec3, Vec4};
+use glam::{DMat4, DVec3, Mat3, Quat, Vec3, Vec3A, Vec4};
 use serde::{Deserialize, Serialize};
 
 /// An oriented box: `center`, `half_extents` along the box's local axes, and `rotation` taking the
@@ -106,8 +106,12 @@ impl ConvexVolume {
 
     /// True when every corner and plane is a finite number (a NaN item is skipped, not built).
     pub fn is_finite(&self) -> bool {
-        self.corners().iter().all(|corner| corner.is_finite())
-            && self.planes().iter().all(|plane| plane.is_finite())
+        // `x·0` is zero for every finite `x` and NaN otherwise, so one sum checks every number
+        // without a branch each (the cluster build checks every item of every view).
+        let corners = (self.corners().iter())
+            .fold(Vec3A::ZERO, |sum, corner| sum + Vec3A::from(*corner) * 0.0);
+        let planes = (self.planes().iter()).fold(Vec4::ZERO, |sum, plane| sum + *plane * 0.0);
+        corners.cmpeq(Vec3A::ZERO).all() && planes.cmpeq(Vec4::ZERO).all()
     }
 
     /// Center and radius of a sphere holding every corner (used for importance and candidate
