@@ -450,6 +450,10 @@ struct SliceOutput {
     rows: Vec<u32>,
     cells_over_row_limit: usize,
     references_dropped: [usize; KIND_COUNT],
+    /// References kept per kind and the largest row count, so the usual (within capacity)
+    /// build needs no pass over the offsets for its stats.
+    references: [usize; KIND_COUNT],
+    max_rows_in_cell: usize,
     cell_tests: u64,
 }
 
@@ -636,6 +640,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     let mut rows = Vec::new();
     let mut cells_over_row_limit = 0;
     let mut references_dropped = [0usize; KIND_COUNT];
+    let mut references = [0usize; KIND_COUNT];
+    let mut max_rows_in_cell = 0;
     let mut overflow_cursors = [0usize; KIND_COUNT];
     for cell in 0..cells_per_slice {
         let found = [0, 1, 2].map(|kind| kinds[kind].counts[cell] as usize);
@@ -677,6 +683,10 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
             }
         }
         cells_over_row_limit += usize::from(over_limit);
+        for (references, kept) in references.iter_mut().zip(kept) {
+            *references += kept;
+        }
+        max_rows_in_cell = max_rows_in_cell.max(row_count);
         cells.push((first_row as u32, kept.map(|count| count as u16)));
     }
     SliceOutput {
@@ -684,6 +694,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         rows,
         cells_over_row_limit,
         references_dropped,
+        references,
+        max_rows_in_cell,
         cell_tests,
     }
 }
@@ -726,45 +738,66 @@ fn build(
             |item: &PreparedItem| candidates == CandidateCells::Everything || item.range.is_some();
         let statistics = &mut kind_stats[kind];
         statistics.given = kinds[kind].len();
-        let mut visible: Vec<u32> = Vec::with_capacity(kinds[kind].len());
-        for (item, prepared_item) in prepared[kind].iter().enumerate() {
-            match prepared_item {
-                None => statistics.invalid += 1,
-                Some(prepared_item) if is_candidate(prepared_item) => visible.push(item as u32),
-                Some(_) => {}
-            }
-        }
-        statistics.not_visible = statistics.given - statistics.invalid - visible.len();
-        let prepared_of = |item: u32| {
-            prepared[kind][item as usize]
-                .as_ref()
-                .expect("only prepared items are candidates")
-        };
-        let importance = |item: u32| prepared_of(item).importance;
-        if visible.len() > KIND_INDEX_LIMIT[kind] {
-            statistics.dropped_over_limit = visible.len() - KIND_INDEX_LIMIT[kind];
-            visible.sort_by(|left, right| {
-                importance(*right)
-                    .total_cmp(&importance(*left))
-                    .then(left.cmp(right))
-            });
-            visible.truncate(KIND_INDEX_LIMIT[kind]);
-            visible.sort_unstable();
-        }
-        statistics.packed = visible.len();
-        let slice_span = |item: u32| match (candidates, prepared_of(item).range) {
+        let slice_span = |item: &PreparedItem| match (candidates, item.range) {
             (CandidateCells::ScreenRectangle, Some(range)) => {
                 (range.slice.0, range.slice.1 - range.slice.0)
             }
             _ => (0, slice_count as u32 - 1),
         };
-        let (first_slice, further_slices) = visible.iter().map(|item| slice_span(*item)).unzip();
-        packed[kind] = PackedKind {
-            importance: visible.iter().map(|item| importance(*item)).collect(),
-            first_slice,
-            further_slices,
-            items: visible,
+        // One pass over the prepared items (they are large; the packed lists are small).
+        let count = prepared[kind].len();
+        let mut kind_packed = PackedKind {
+            items: Vec::with_capacity(count),
+            importance: Vec::with_capacity(count),
+            first_slice: Vec::with_capacity(count),
+            further_slices: Vec::with_capacity(count),
         };
+        for (item, prepared_item) in prepared[kind].iter().enumerate() {
+            match prepared_item {
+                None => statistics.invalid += 1,
+                Some(prepared_item) if is_candidate(prepared_item) => {
+                    let (first, further) = slice_span(prepared_item);
+                    kind_packed.items.push(item as u32);
+                    kind_packed.importance.push(prepared_item.importance);
+                    kind_packed.first_slice.push(first);
+                    kind_packed.further_slices.push(further);
+                }
+                Some(_) => {}
+            }
+        }
+        let visible_count = kind_packed.items.len();
+        statistics.not_visible = statistics.given - statistics.invalid - visible_count;
+        if visible_count > KIND_INDEX_LIMIT[kind] {
+            // Rare: keep the most important, then rebuild the lists in item order.
+            statistics.dropped_over_limit = visible_count - KIND_INDEX_LIMIT[kind];
+            let prepared_of = |item: u32| {
+                prepared[kind][item as usize]
+                    .as_ref()
+                    .expect("only prepared items are candidates")
+            };
+            let mut visible = kind_packed.items;
+            visible.sort_by(|left, right| {
+                prepared_of(*right)
+                    .importance
+                    .total_cmp(&prepared_of(*left).importance)
+                    .then(left.cmp(right))
+            });
+            visible.truncate(KIND_INDEX_LIMIT[kind]);
+            visible.sort_unstable();
+            let (first_slice, further_slices) = (visible.iter())
+                .map(|item| slice_span(prepared_of(*item)))
+                .unzip();
+            kind_packed = PackedKind {
+                importance: (visible.iter())
+                    .map(|item| prepared_of(*item).importance)
+                    .collect(),
+                first_slice,
+                further_slices,
+                items: visible,
+            };
+        }
+        statistics.packed = kind_packed.items.len();
+        packed[kind] = kind_packed;
     }
 
     // 3. One job per depth slice: rasterise within the rectangle and depth bounds, refine with
@@ -854,12 +887,21 @@ fn build(
     }
 
     let mut max_rows_in_cell = 0;
-    for entry in &offsets {
-        let entry = pack::unpack_offset_entry(*entry);
-        max_rows_in_cell = max_rows_in_cell.max(entry.row_count() as usize);
-        kind_stats[KIND_LIGHT].cell_references += usize::from(entry.light_count);
-        kind_stats[KIND_DECAL].cell_references += usize::from(entry.decal_count);
-        kind_stats[KIND_PROBE].cell_references += usize::from(entry.probe_count);
+    if total_rows <= capacity {
+        for slice in &slices {
+            max_rows_in_cell = max_rows_in_cell.max(slice.max_rows_in_cell);
+            for (statistics, references) in kind_stats.iter_mut().zip(slice.references) {
+                statistics.cell_references += references;
+            }
+        }
+    } else {
+        for entry in &offsets {
+            let entry = pack::unpack_offset_entry(*entry);
+            max_rows_in_cell = max_rows_in_cell.max(entry.row_count() as usize);
+            kind_stats[KIND_LIGHT].cell_references += usize::from(entry.light_count);
+            kind_stats[KIND_DECAL].cell_references += usize::from(entry.decal_count);
+            kind_stats[KIND_PROBE].cell_references += usize::from(entry.probe_count);
+        }
     }
     stats.item_rows = item_rows.len();
     stats.max_rows_in_cell = max_rows_in_cell;
