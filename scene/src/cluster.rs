@@ -288,8 +288,8 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
     // caller), so the plain SIMD min/max is exact.
     let (mut low, mut high) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
     let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
-    let mut include = |point: Vec4| {
-        let depth = (-point.z).max(context.near);
+    // `depth` is `max(-z, near)`: `-z` for a corner in front, `near` for a crossing.
+    let mut include = |point: Vec4, depth: f32| {
         // A lane select, not `with_z`: writing one lane goes through memory.
         let projected = Vec4::select(
             glam::BVec4A::new(false, false, true, false),
@@ -305,8 +305,9 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
         // `transform_point3`'s operations in its order, on whole SIMD columns (w unused).
         *view_corner = view.w_axis
             + (view.z_axis * corner.z + (view.y_axis * corner.y + view.x_axis * corner.x));
-        if -view_corner.z >= context.near {
-            include(*view_corner);
+        let depth = -view_corner.z;
+        if depth >= context.near {
+            include(*view_corner, depth);
             corners_in_front += 1;
         }
     }
@@ -327,7 +328,7 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
             let blend = (context.near - start_depth) / (end_depth - start_depth);
             let mut crossing = start.lerp(end, blend);
             crossing.z = -context.near;
-            include(crossing.extend(1.0));
+            include(crossing.extend(1.0), context.near);
         }
     }
     let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
@@ -501,6 +502,20 @@ impl KindScratch {
         self.counts[cell] += 1;
     }
 
+    /// Appends `packed` to every cell of a run (one row's kept cells).
+    fn append_run(&mut self, cells: std::ops::Range<usize>, packed: u16) {
+        let first = cells.start;
+        for (cell, count) in (first..).zip(&mut self.counts[cells]) {
+            let slot = *count as usize;
+            if slot < DIRECT_ENTRIES_PER_CELL {
+                self.lists[cell * DIRECT_ENTRIES_PER_CELL + slot] = packed;
+            } else {
+                self.overflow.push((cell as u32, packed));
+            }
+            *count += 1;
+        }
+    }
+
     /// The entries of `cell` held in its fixed-size list.
     fn direct(&self, cell: usize) -> &[u16] {
         let start = cell * DIRECT_ENTRIES_PER_CELL;
@@ -604,10 +619,11 @@ fn rasterise_kind(
                 continue;
             };
             let last = (first + 1..columns.len()).rev().find(kept).unwrap_or(first);
-            for column in first..=last {
-                debug_assert!(kept(&column), "the kept cells of a row are contiguous");
-                scratch.append(row_first_cell + column, packed);
-            }
+            debug_assert!(
+                (first..last + 1).all(|column| kept(&column)),
+                "the kept cells of a row are contiguous"
+            );
+            scratch.append_run(row_first_cell + first..row_first_cell + last + 1, packed);
         }
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
     }
