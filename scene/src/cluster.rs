@@ -424,7 +424,8 @@ struct PackedKind {
     items: Vec<u32>,
     importance: Vec<f32>,
     /// First candidate slice and further slices per packed item: slice `s` is a candidate
-    /// when `s - first` (wrapping) is at most `further`, one compare.
+    /// when `s - first` (wrapping) is at most `further`, one compare. Padded to a multiple of
+    /// 32 with spans that hold no slice.
     first_slice: Vec<u32>,
     further_slices: Vec<u32>,
 }
@@ -569,13 +570,14 @@ fn rasterise_kind(
     slice_items.clear();
     for (chunk, (firsts, furthers)) in packed_kind
         .first_slice
-        .chunks(32)
-        .zip(packed_kind.further_slices.chunks(32))
+        .chunks_exact(32)
+        .zip(packed_kind.further_slices.chunks_exact(32))
         .enumerate()
     {
+        // Whole chunks (the spans are padded) of a fixed length, so the compares vectorise.
         let mut mask = 0u32;
-        for (bit, (first, further)) in firsts.iter().zip(furthers).enumerate() {
-            mask |= u32::from(slice.wrapping_sub(*first) <= *further) << bit;
+        for bit in 0..32 {
+            mask |= u32::from(slice.wrapping_sub(firsts[bit]) <= furthers[bit]) << bit;
         }
         while mask != 0 {
             slice_items.push((chunk * 32) as u16 + mask.trailing_zeros() as u16);
@@ -813,6 +815,9 @@ fn build(
             };
         }
         statistics.packed = kind_packed.items.len();
+        let padded = kind_packed.items.len().next_multiple_of(32);
+        kind_packed.first_slice.resize(padded, u32::MAX);
+        kind_packed.further_slices.resize(padded, 0);
         packed[kind] = kind_packed;
     }
 
