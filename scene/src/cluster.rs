@@ -29,7 +29,7 @@ use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
 use crate::pack::{self, UnpackedCell};
 use crate::volume::ConvexVolume;
-use glam::{Vec3, Vec4};
+use glam::Vec4;
 use rayon::prelude::*;
 
 /// The items of one view, each as a world-space convex volume. Decals must be given in artist
@@ -59,7 +59,6 @@ const KIND_CELL_LIMIT: [usize; KIND_COUNT] = [
     pack::MAX_CELL_DECALS,
     pack::MAX_CELL_PROBES,
 ];
-const NOT_PACKED: u16 = u16::MAX;
 
 /// What happened to one kind of item.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -201,6 +200,16 @@ struct ClipPlanes {
     constant: [Vec4; 2],
 }
 
+impl ClipPlanes {
+    /// The planes of an item that is never tested (every lane `0·p - 1`).
+    const NEVER_TESTED: ClipPlanes = ClipPlanes {
+        x: [Vec4::ZERO; 2],
+        y: [Vec4::ZERO; 2],
+        inverse_depth: [Vec4::ZERO; 2],
+        constant: [Vec4::NEG_ONE; 2],
+    };
+}
+
 #[derive(Clone, Copy, Debug)]
 struct PreparedItem {
     planes: ClipPlanes,
@@ -221,35 +230,51 @@ struct ViewContext<'a> {
 /// `x = x_ndc·depth/scale_x`, `y = y_ndc·depth/scale_y`, `z = -depth`, the plane's value divided by
 /// `depth` is `(n.x/scale_x)·x_ndc + (n.y/scale_y)·y_ndc + d·s - n.z`. Dividing by depth > 0
 /// keeps the sign, so inside/outside is unchanged for everything in front of the camera.
+///
+/// Four planes per `Vec4` lane set: each lane runs the scalar formula's operations in the same
+/// order (`R n` as `x_axis·n.x + y_axis·n.y + z_axis·n.z`, then the dot product with `t`), so
+/// the result is bit for bit the per-plane one.
 fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
-    let mut lanes = [[0.0f32; 8]; 4];
-    lanes[3] = [-1.0; 8];
-    let rotation = glam::Mat3::from_mat4(context.world_to_view);
-    let translation = context.world_to_view.w_axis.truncate();
-    let (inverse_scale_x, inverse_scale_y) = (
-        1.0 / context.geometry.scale_x,
-        1.0 / context.geometry.scale_y,
-    );
-    for (slot, plane) in volume.planes().iter().enumerate() {
-        // The view matrix is rigid: a unit world plane (n, d) is (R n, d - R n · t) in view space.
-        let normal = rotation * plane.truncate();
-        let offset = plane.w - normal.dot(translation);
-        lanes[0][slot] = normal.x * inverse_scale_x;
-        lanes[1][slot] = normal.y * inverse_scale_y;
-        lanes[2][slot] = offset;
-        lanes[3][slot] = -normal.z;
-    }
-    let split = |values: &[f32; 8]| {
-        [
-            Vec4::from_slice(&values[..4]),
-            Vec4::from_slice(&values[4..]),
-        ]
+    let view = &context.world_to_view;
+    let (rotation_x, rotation_y, rotation_z) = (view.x_axis, view.y_axis, view.z_axis);
+    let translation = view.w_axis;
+    let inverse_scale_x = 1.0 / context.geometry.scale_x;
+    let inverse_scale_y = 1.0 / context.geometry.scale_y;
+    let plane_count = f32::from(volume.plane_count.min(6));
+    let planes = &volume.planes;
+    let half = |first: usize, group: [Vec4; 4]| {
+        // Columns nx, ny, nz, w of four planes.
+        let columns = glam::Mat4::from_cols(group[0], group[1], group[2], group[3]).transpose();
+        let (n_x, n_y, n_z, w) = (
+            columns.x_axis,
+            columns.y_axis,
+            columns.z_axis,
+            columns.w_axis,
+        );
+        let along = |axis: usize| {
+            Vec4::splat(rotation_x[axis]) * n_x
+                + Vec4::splat(rotation_y[axis]) * n_y
+                + Vec4::splat(rotation_z[axis]) * n_z
+        };
+        let (normal_x, normal_y, normal_z) = (along(0), along(1), along(2));
+        let offset =
+            w - (normal_x * translation.x + normal_y * translation.y + normal_z * translation.z);
+        // Lanes past the volume's planes hold 0·p - 1.
+        let used = (Vec4::new(0.0, 1.0, 2.0, 3.0) + first as f32).cmplt(Vec4::splat(plane_count));
+        (
+            Vec4::select(used, normal_x * inverse_scale_x, Vec4::ZERO),
+            Vec4::select(used, normal_y * inverse_scale_y, Vec4::ZERO),
+            Vec4::select(used, offset, Vec4::ZERO),
+            Vec4::select(used, -normal_z, Vec4::NEG_ONE),
+        )
     };
+    let low = half(0, [planes[0], planes[1], planes[2], planes[3]]);
+    let high = half(4, [planes[4], planes[5], Vec4::ZERO, Vec4::ZERO]);
     ClipPlanes {
-        x: split(&lanes[0]),
-        y: split(&lanes[1]),
-        inverse_depth: split(&lanes[2]),
-        constant: split(&lanes[3]),
+        x: [low.0, high.0],
+        y: [low.1, high.1],
+        inverse_depth: [low.2, high.2],
+        constant: [low.3, high.3],
     }
 }
 
@@ -257,26 +282,32 @@ fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
 /// bounds cover, with the rectangle's share of the screen, or `None` when nothing is in view.
 fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRange, f32)> {
     let geometry = context.geometry;
-    let mut view_corners = [Vec3::ZERO; 8];
-    for (slot, corner) in volume.corners().iter().enumerate() {
-        view_corners[slot] = context.world_to_view.transform_point3(*corner);
-    }
     let corner_count = volume.corners().len();
+    let view = &context.world_to_view;
     // (x_ndc, y_ndc, depth) bounds in one vector each: corners are finite (checked by the
     // caller), so the plain SIMD min/max is exact.
-    let (mut low, mut high) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    let scale = Vec3::new(geometry.scale_x, geometry.scale_y, 1.0);
-    let mut include = |point: Vec3| {
-        let depth = (-point.z).max(context.near);
-        let mut projected = scale * point * (1.0 / depth);
-        projected.z = depth;
+    let (mut low, mut high) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
+    let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
+    // `depth` is `max(-z, near)`: `-z` for a corner in front, `near` for a crossing.
+    let mut include = |point: Vec4, depth: f32| {
+        // A lane select, not `with_z`: writing one lane goes through memory.
+        let projected = Vec4::select(
+            glam::BVec4A::new(false, false, true, false),
+            Vec4::splat(depth),
+            scale * point * (1.0 / depth),
+        );
         low = low.min(projected);
         high = high.max(projected);
     };
+    let mut view_corners = [Vec4::ZERO; 8];
     let mut corners_in_front = 0;
-    for corner in &view_corners[..corner_count] {
-        if -corner.z >= context.near {
-            include(*corner);
+    for (view_corner, corner) in view_corners.iter_mut().zip(volume.corners()) {
+        // `transform_point3`'s operations in its order, on whole SIMD columns (w unused).
+        *view_corner = view.w_axis
+            + (view.z_axis * corner.z + (view.y_axis * corner.y + view.x_axis * corner.x));
+        let depth = -view_corner.z;
+        if depth >= context.near {
+            include(*view_corner, depth);
             corners_in_front += 1;
         }
     }
@@ -288,13 +319,16 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
         volume.edges
     };
     for [from, to] in edges {
-        let (start, end) = (view_corners[*from as usize], view_corners[*to as usize]);
+        let (start, end) = (
+            view_corners[*from as usize].truncate(),
+            view_corners[*to as usize].truncate(),
+        );
         let (start_depth, end_depth) = (-start.z, -end.z);
         if (start_depth < context.near) != (end_depth < context.near) {
             let blend = (context.near - start_depth) / (end_depth - start_depth);
             let mut crossing = start.lerp(end, blend);
             crossing.z = -context.near;
-            include(crossing);
+            include(crossing.extend(1.0), context.near);
         }
     }
     let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
@@ -307,18 +341,21 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
     }
     // Widen by a hair so a corner exactly on a cell border keeps both cells.
     const NDC_MARGIN: f32 = 1e-4;
-    let [dim_x, dim_y, _] = geometry.dims;
-    let to_cell = |ndc_from_left: f32, dim: u32| -> u32 {
-        (ndc_from_left * 0.5 * dim as f32).clamp(0.0, (dim - 1) as f32) as u32
-    };
-    let x = (
-        to_cell(min_ndc[0] - NDC_MARGIN + 1.0, dim_x),
-        to_cell(max_ndc[0] + NDC_MARGIN + 1.0, dim_x),
+    // The four cell bounds at once: (first x, last x, first y, last y), each
+    // `(ndc from the left or top) · dim / 2` clamped into the grid (max then min is the clamp).
+    let [dim_x, dim_y, _] = geometry.dims.map(|dim| dim as f32);
+    let from_left_or_top = Vec4::new(
+        min_ndc[0] - NDC_MARGIN + 1.0,
+        max_ndc[0] + NDC_MARGIN + 1.0,
+        1.0 - max_ndc[1] - NDC_MARGIN,
+        1.0 - min_ndc[1] + NDC_MARGIN,
     );
-    let y = (
-        to_cell(1.0 - max_ndc[1] - NDC_MARGIN, dim_y),
-        to_cell(1.0 - min_ndc[1] + NDC_MARGIN, dim_y),
-    );
+    let dims = Vec4::new(dim_x, dim_x, dim_y, dim_y);
+    let cells = (from_left_or_top * 0.5 * dims)
+        .max(Vec4::ZERO)
+        .min(dims - 1.0)
+        .as_uvec4();
+    let (x, y) = ((cells.x, cells.y), (cells.z, cells.w));
     let depth_margin = |depth: f32| depth * 1e-5 + SEPARATION_TOLERANCE_METRES;
     let slice = (
         geometry.slice_of_depth(min_depth - depth_margin(min_depth)),
@@ -330,14 +367,23 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRan
     Some((CellRange { x, y, slice }, coverage.max(0.0)))
 }
 
-fn prepare_item(volume: &ConvexVolume, context: &ViewContext) -> Option<PreparedItem> {
+fn prepare_item(
+    volume: &ConvexVolume,
+    context: &ViewContext,
+    candidates: CandidateCells,
+) -> Option<PreparedItem> {
     if !volume.is_finite() {
         return None;
     }
-    let planes = clip_planes(volume, context);
     let (range, importance) = match screen_range(volume, context) {
         Some((range, coverage)) => (Some(range), coverage),
         None => (None, 0.0),
+    };
+    // The fast build never tests an item out of view, so it skips that item's planes.
+    let planes = if range.is_some() || candidates == CandidateCells::Everything {
+        clip_planes(volume, context)
+    } else {
+        ClipPlanes::NEVER_TESTED
     };
     Some(PreparedItem {
         planes,
@@ -371,54 +417,17 @@ fn cell_inside_all_planes(terms: [Vec4; 2], tolerance: Vec4) -> bool {
     !(terms[0].cmpgt(tolerance).any() || terms[1].cmpgt(tolerance).any())
 }
 
-/// Hits of one slice: `(cell within the slice, item index)` per kind, in increasing item order.
-/// Items whose candidate slices include each slice, per kind, in increasing item order (CSR).
-/// Only packed items are bucketed.
-struct SliceBuckets {
-    starts: Vec<usize>,
+/// One kind's packed items (packed index = position) and what the slice jobs read of them.
+#[derive(Default)]
+struct PackedKind {
+    /// Packed index -> item index (the output's `packed_*` list).
     items: Vec<u32>,
-}
-
-fn bucket_by_slice(
-    prepared: &[Option<PreparedItem>],
-    remap: &[u16],
-    slice_count: usize,
-    candidates: CandidateCells,
-) -> SliceBuckets {
-    let slice_span = |item_index: usize| -> Option<(u32, u32)> {
-        if remap[item_index] == NOT_PACKED {
-            return None;
-        }
-        match candidates {
-            CandidateCells::Everything => Some((0, slice_count as u32 - 1)),
-            CandidateCells::ScreenRectangle => prepared[item_index]
-                .as_ref()
-                .and_then(|item| item.range)
-                .map(|range| range.slice),
-        }
-    };
-    let mut starts = vec![0usize; slice_count + 1];
-    for item_index in 0..prepared.len() {
-        if let Some((first, last)) = slice_span(item_index) {
-            for slice in first..=last {
-                starts[slice as usize + 1] += 1;
-            }
-        }
-    }
-    for slice in 0..slice_count {
-        starts[slice + 1] += starts[slice];
-    }
-    let mut fill = starts.clone();
-    let mut items = vec![0u32; starts[slice_count]];
-    for item_index in 0..prepared.len() {
-        if let Some((first, last)) = slice_span(item_index) {
-            for slice in first..=last {
-                items[fill[slice as usize]] = item_index as u32;
-                fill[slice as usize] += 1;
-            }
-        }
-    }
-    SliceBuckets { starts, items }
+    importance: Vec<f32>,
+    /// First candidate slice and further slices per packed item: slice `s` is a candidate
+    /// when `s - first` (wrapping) is at most `further`, one compare. Padded to a multiple of
+    /// 32 with spans that hold no slice.
+    first_slice: Vec<u32>,
+    further_slices: Vec<u32>,
 }
 
 /// NDC ranges of every column and row, computed once per build.
@@ -432,9 +441,7 @@ struct SliceInputs<'a> {
     geometry: &'a GridGeometry,
     tables: &'a CellTables,
     prepared: &'a [&'a [Option<PreparedItem>]; KIND_COUNT],
-    buckets: &'a [SliceBuckets; KIND_COUNT],
-    remap: &'a [Vec<u16>; KIND_COUNT],
-    packed_importance: &'a [Vec<f32>; KIND_COUNT],
+    packed: &'a [PackedKind; KIND_COUNT],
     cell_limits: [usize; KIND_COUNT],
     candidates: CandidateCells,
 }
@@ -445,6 +452,10 @@ struct SliceOutput {
     rows: Vec<u32>,
     cells_over_row_limit: usize,
     references_dropped: [usize; KIND_COUNT],
+    /// References kept per kind and the largest row count, so the usual (within capacity)
+    /// build needs no pass over the offsets for its stats.
+    references: [usize; KIND_COUNT],
+    max_rows_in_cell: usize,
     cell_tests: u64,
 }
 
@@ -492,6 +503,20 @@ impl KindScratch {
         self.counts[cell] += 1;
     }
 
+    /// Appends `packed` to every cell of a run (one row's kept cells).
+    fn append_run(&mut self, cells: std::ops::Range<usize>, packed: u16) {
+        let first = cells.start;
+        for (cell, count) in (first..).zip(&mut self.counts[cells]) {
+            let slot = *count as usize;
+            if slot < DIRECT_ENTRIES_PER_CELL {
+                self.lists[cell * DIRECT_ENTRIES_PER_CELL + slot] = packed;
+            } else {
+                self.overflow.push((cell as u32, packed));
+            }
+            *count += 1;
+        }
+    }
+
     /// The entries of `cell` held in its fixed-size list.
     fn direct(&self, cell: usize) -> &[u16] {
         let start = cell * DIRECT_ENTRIES_PER_CELL;
@@ -505,6 +530,7 @@ impl KindScratch {
 struct SliceScratch {
     kinds: [KindScratch; KIND_COUNT],
     cell_list: Vec<u16>,
+    slice_items: Vec<u16>,
 }
 
 thread_local! {
@@ -519,7 +545,13 @@ thread_local! {
 /// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
 /// cells from each end up to the first kept one are tested; those between are kept untested,
 /// with exactly the result of testing them.
-fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, scratch: &mut KindScratch) -> u64 {
+fn rasterise_kind(
+    slice: u32,
+    kind: usize,
+    inputs: &SliceInputs,
+    scratch: &mut KindScratch,
+    slice_items: &mut Vec<u16>,
+) -> u64 {
     let geometry = inputs.geometry;
     let [dim_x, dim_y, _] = geometry.dims;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
@@ -532,15 +564,32 @@ fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, scratch: &mut K
         y: (0, dim_y - 1),
         slice: (slice, slice),
     };
-    let bucket = &inputs.buckets[kind];
-    let mut cell_tests = 0u64;
-    for &item_index in
-        &bucket.items[bucket.starts[slice as usize]..bucket.starts[slice as usize + 1]]
+    // The packed items whose slice span holds this slice, in packed order: a bit mask per 32
+    // items, then its set bits (no branch per item: which items reach a slice is unpredictable).
+    let packed_kind = &inputs.packed[kind];
+    slice_items.clear();
+    for (chunk, (firsts, furthers)) in packed_kind
+        .first_slice
+        .chunks_exact(32)
+        .zip(packed_kind.further_slices.chunks_exact(32))
+        .enumerate()
     {
-        let Some(item) = &inputs.prepared[kind][item_index as usize] else {
-            continue;
+        // Whole chunks (the spans are padded) of a fixed length, so the compares vectorise.
+        let mut mask = 0u32;
+        for bit in 0..32 {
+            mask |= u32::from(slice.wrapping_sub(firsts[bit]) <= furthers[bit]) << bit;
+        }
+        while mask != 0 {
+            slice_items.push((chunk * 32) as u16 + mask.trailing_zeros() as u16);
+            mask &= mask - 1;
+        }
+    }
+    let mut cell_tests = 0u64;
+    for &packed in slice_items.iter() {
+        let item_index = packed_kind.items[usize::from(packed)] as usize;
+        let Some(item) = &inputs.prepared[kind][item_index] else {
+            continue; // never: only prepared items are packed
         };
-        let packed = inputs.remap[kind][item_index as usize];
         let range = match inputs.candidates {
             CandidateCells::Everything => full,
             CandidateCells::ScreenRectangle => item.range.unwrap_or(full),
@@ -572,10 +621,11 @@ fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, scratch: &mut K
                 continue;
             };
             let last = (first + 1..columns.len()).rev().find(kept).unwrap_or(first);
-            for column in first..=last {
-                debug_assert!(kept(&column), "the kept cells of a row are contiguous");
-                scratch.append(row_first_cell + column, packed);
-            }
+            debug_assert!(
+                (first..last + 1).all(|column| kept(&column)),
+                "the kept cells of a row are contiguous"
+            );
+            scratch.append_run(row_first_cell + first..row_first_cell + last + 1, packed);
         }
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
     }
@@ -590,12 +640,16 @@ fn build_slice(slice: u32, inputs: &SliceInputs) -> SliceOutput {
 
 fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch) -> SliceOutput {
     let cells_per_slice = (inputs.geometry.dims[0] * inputs.geometry.dims[1]) as usize;
-    let SliceScratch { kinds, cell_list } = scratch;
+    let SliceScratch {
+        kinds,
+        cell_list,
+        slice_items,
+    } = scratch;
     let mut cell_tests = 0;
     for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
         kind_scratch.reset(cells_per_slice);
-        if !inputs.packed_importance[kind].is_empty() {
-            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch);
+        if !inputs.packed[kind].items.is_empty() {
+            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch, slice_items);
         }
         // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
         kind_scratch.overflow.sort_by_key(|(cell, _)| *cell);
@@ -604,6 +658,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     let mut rows = Vec::new();
     let mut cells_over_row_limit = 0;
     let mut references_dropped = [0usize; KIND_COUNT];
+    let mut references = [0usize; KIND_COUNT];
+    let mut max_rows_in_cell = 0;
     let mut overflow_cursors = [0usize; KIND_COUNT];
     for cell in 0..cells_per_slice {
         let found = [0, 1, 2].map(|kind| kinds[kind].counts[cell] as usize);
@@ -633,7 +689,7 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
                 }
                 if found[kind] > kept[kind] {
                     references_dropped[kind] += found[kind] - kept[kind];
-                    keep_most_important(cell_list, kept[kind], &inputs.packed_importance[kind]);
+                    keep_most_important(cell_list, kept[kind], &inputs.packed[kind].importance);
                     over_limit = true;
                 }
                 &cell_list[..kept[kind]]
@@ -645,6 +701,10 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
             }
         }
         cells_over_row_limit += usize::from(over_limit);
+        for (references, kept) in references.iter_mut().zip(kept) {
+            *references += kept;
+        }
+        max_rows_in_cell = max_rows_in_cell.max(row_count);
         cells.push((first_row as u32, kept.map(|count| count as u16)));
     }
     SliceOutput {
@@ -652,6 +712,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         rows,
         cells_over_row_limit,
         references_dropped,
+        references,
+        max_rows_in_cell,
         cell_tests,
     }
 }
@@ -677,7 +739,7 @@ fn build(
     let all_prepared: Vec<Option<PreparedItem>> = all_volumes
         .par_iter()
         .with_min_len(32)
-        .map(|volume| prepare_item(volume, &context))
+        .map(|volume| prepare_item(volume, &context, candidates))
         .collect();
     let (lights_prepared, rest) = all_prepared.split_at(items.lights.len());
     let (decals_prepared, probes_prepared) = rest.split_at(items.decals.len());
@@ -686,54 +748,81 @@ fn build(
 
     // 2. Candidates: items in view (every finite item for brute force); past the index limit keep
     //    the most important. Packed order is item order, so decal sort order survives.
-    let mut remap: [Vec<u16>; KIND_COUNT] = Default::default();
-    let mut packed_items: [Vec<u32>; KIND_COUNT] = Default::default();
-    let mut packed_importance: [Vec<f32>; KIND_COUNT] = Default::default();
+    let slice_count = geometry.dims[2] as usize;
+    let mut packed: [PackedKind; KIND_COUNT] = Default::default();
     let mut kind_stats = [KindStats::default(); KIND_COUNT];
     for kind in 0..KIND_COUNT {
         let is_candidate =
             |item: &PreparedItem| candidates == CandidateCells::Everything || item.range.is_some();
-        let mut visible: Vec<u32> = (0..kinds[kind].len() as u32)
-            .filter(|item| {
-                prepared[kind][*item as usize]
-                    .as_ref()
-                    .is_some_and(is_candidate)
-            })
-            .collect();
-        let importance = |item: u32| {
-            prepared[kind][item as usize]
-                .as_ref()
-                .map_or(0.0, |prepared| prepared.importance)
-        };
         let statistics = &mut kind_stats[kind];
         statistics.given = kinds[kind].len();
-        statistics.invalid = prepared[kind].iter().filter(|item| item.is_none()).count();
-        statistics.not_visible = statistics.given - statistics.invalid - visible.len();
-        if visible.len() > KIND_INDEX_LIMIT[kind] {
-            statistics.dropped_over_limit = visible.len() - KIND_INDEX_LIMIT[kind];
+        let slice_span = |item: &PreparedItem| match (candidates, item.range) {
+            (CandidateCells::ScreenRectangle, Some(range)) => {
+                (range.slice.0, range.slice.1 - range.slice.0)
+            }
+            _ => (0, slice_count as u32 - 1),
+        };
+        // One pass over the prepared items (they are large; the packed lists are small).
+        let count = prepared[kind].len();
+        let mut kind_packed = PackedKind {
+            items: Vec::with_capacity(count),
+            importance: Vec::with_capacity(count),
+            first_slice: Vec::with_capacity(count),
+            further_slices: Vec::with_capacity(count),
+        };
+        for (item, prepared_item) in prepared[kind].iter().enumerate() {
+            match prepared_item {
+                None => statistics.invalid += 1,
+                Some(prepared_item) if is_candidate(prepared_item) => {
+                    let (first, further) = slice_span(prepared_item);
+                    kind_packed.items.push(item as u32);
+                    kind_packed.importance.push(prepared_item.importance);
+                    kind_packed.first_slice.push(first);
+                    kind_packed.further_slices.push(further);
+                }
+                Some(_) => {}
+            }
+        }
+        let visible_count = kind_packed.items.len();
+        statistics.not_visible = statistics.given - statistics.invalid - visible_count;
+        if visible_count > KIND_INDEX_LIMIT[kind] {
+            // Rare: keep the most important, then rebuild the lists in item order.
+            statistics.dropped_over_limit = visible_count - KIND_INDEX_LIMIT[kind];
+            let prepared_of = |item: u32| {
+                prepared[kind][item as usize]
+                    .as_ref()
+                    .expect("only prepared items are candidates")
+            };
+            let mut visible = kind_packed.items;
             visible.sort_by(|left, right| {
-                importance(*right)
-                    .total_cmp(&importance(*left))
+                prepared_of(*right)
+                    .importance
+                    .total_cmp(&prepared_of(*left).importance)
                     .then(left.cmp(right))
             });
             visible.truncate(KIND_INDEX_LIMIT[kind]);
             visible.sort_unstable();
+            let (first_slice, further_slices) = (visible.iter())
+                .map(|item| slice_span(prepared_of(*item)))
+                .unzip();
+            kind_packed = PackedKind {
+                importance: (visible.iter())
+                    .map(|item| prepared_of(*item).importance)
+                    .collect(),
+                first_slice,
+                further_slices,
+                items: visible,
+            };
         }
-        statistics.packed = visible.len();
-        let mut kind_remap = vec![NOT_PACKED; kinds[kind].len()];
-        for (packed, item) in visible.iter().enumerate() {
-            kind_remap[*item as usize] = packed as u16;
-        }
-        packed_importance[kind] = visible.iter().map(|item| importance(*item)).collect();
-        remap[kind] = kind_remap;
-        packed_items[kind] = visible;
+        statistics.packed = kind_packed.items.len();
+        let padded = kind_packed.items.len().next_multiple_of(32);
+        kind_packed.first_slice.resize(padded, u32::MAX);
+        kind_packed.further_slices.resize(padded, 0);
+        packed[kind] = kind_packed;
     }
 
     // 3. One job per depth slice: rasterise within the rectangle and depth bounds, refine with
     //    the planes, sort, limit and pack.
-    let slice_count = geometry.dims[2] as usize;
-    let buckets = [0, 1, 2]
-        .map(|kind| bucket_by_slice(prepared[kind], &remap[kind], slice_count, candidates));
     let tables = CellTables {
         columns: (0..geometry.dims[0])
             .map(|x| geometry.column_ndc(x))
@@ -745,9 +834,7 @@ fn build(
         geometry: &geometry,
         tables: &tables,
         prepared: &prepared,
-        buckets: &buckets,
-        remap: &remap,
-        packed_importance: &packed_importance,
+        packed: &packed,
         cell_limits: KIND_CELL_LIMIT.map(|limit| limit.min(row_limit)),
         candidates,
     };
@@ -798,7 +885,7 @@ fn build(
                         .collect();
                     if list.len() > room {
                         kind_stats[kind].cell_references_dropped += list.len() - room;
-                        keep_most_important(&mut list, room, &packed_importance[kind]);
+                        keep_most_important(&mut list, room, &packed[kind].importance);
                         list.truncate(room);
                     }
                     cell_lists[kind] = list;
@@ -821,17 +908,26 @@ fn build(
     }
 
     let mut max_rows_in_cell = 0;
-    for entry in &offsets {
-        let entry = pack::unpack_offset_entry(*entry);
-        max_rows_in_cell = max_rows_in_cell.max(entry.row_count() as usize);
-        kind_stats[KIND_LIGHT].cell_references += usize::from(entry.light_count);
-        kind_stats[KIND_DECAL].cell_references += usize::from(entry.decal_count);
-        kind_stats[KIND_PROBE].cell_references += usize::from(entry.probe_count);
+    if total_rows <= capacity {
+        for slice in &slices {
+            max_rows_in_cell = max_rows_in_cell.max(slice.max_rows_in_cell);
+            for (statistics, references) in kind_stats.iter_mut().zip(slice.references) {
+                statistics.cell_references += references;
+            }
+        }
+    } else {
+        for entry in &offsets {
+            let entry = pack::unpack_offset_entry(*entry);
+            max_rows_in_cell = max_rows_in_cell.max(entry.row_count() as usize);
+            kind_stats[KIND_LIGHT].cell_references += usize::from(entry.light_count);
+            kind_stats[KIND_DECAL].cell_references += usize::from(entry.decal_count);
+            kind_stats[KIND_PROBE].cell_references += usize::from(entry.probe_count);
+        }
     }
     stats.item_rows = item_rows.len();
     stats.max_rows_in_cell = max_rows_in_cell;
     [stats.lights, stats.decals, stats.probes] = kind_stats;
-    let [packed_lights, packed_decals, packed_probes] = packed_items;
+    let [packed_lights, packed_decals, packed_probes] = packed.map(|kind| kind.items);
     Clusters {
         geometry,
         offsets,
