@@ -1,5 +1,5 @@
-// forward: every light of the list on every pixel, against the pre-pass depth (equal test, no
-// writes), through the shared GGX + Lambert BRDF of lighting.wgsl. The terrain is one material.
+// forward: every light of the list on every pixel, against the pre-pass depth (less-equal
+// test, no writes), through the shared GGX + Lambert BRDF of lighting.wgsl. The terrain is one material.
 
 @group(0) @binding(0) var<storage, read> list: LightList;
 

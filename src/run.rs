@@ -62,9 +62,16 @@ pub fn run(args: &RunArgs) -> miette::Result<()> {
     let registry = Registry::builtin();
     let source = read(&args.file)?;
     let mut executor = build(&gpu, &registry, args, &source)?;
-    render(&gpu, &mut executor, args, args.frames)?;
+    let validation_errors = render(&gpu, &mut executor, args, args.frames)?;
     if args.watch {
         watch(&gpu, &registry, args, executor)?;
+    }
+    if validation_errors > 0 {
+        // The image and report are written, but a frame wgpu refused is not a correct frame.
+        miette::bail!(
+            "{validation_errors} wgpu validation error(s) while rendering {} (listed in its report)",
+            args.file.display()
+        );
     }
     Ok(())
 }
@@ -132,8 +139,14 @@ fn located(path: &str, source: &str, error: ExecError) -> miette::Report {
     }
 }
 
-/// Renders `frames` frames, then writes the image, report and trace.
-fn render(gpu: &Gpu, executor: &mut Executor, args: &RunArgs, frames: u32) -> miette::Result<()> {
+/// Renders `frames` frames, then writes the image, report and trace; returns how many wgpu
+/// validation errors the device has recorded.
+fn render(
+    gpu: &Gpu,
+    executor: &mut Executor,
+    args: &RunArgs,
+    frames: u32,
+) -> miette::Result<usize> {
     let per_repetition = executor.schedule.frames.max(1);
     let bar = (frames > per_repetition * 4).then(|| {
         let bar = indicatif::ProgressBar::new(frames as u64);
@@ -161,12 +174,13 @@ fn render(gpu: &Gpu, executor: &mut Executor, args: &RunArgs, frames: u32) -> mi
     write_outputs(gpu, executor, &measurements, &args.out)
 }
 
+/// Writes the image, report and trace; returns the number of validation errors reported.
 fn write_outputs(
     gpu: &Gpu,
     executor: &Executor,
     measurements: &Measurements,
     out: &Path,
-) -> miette::Result<()> {
+) -> miette::Result<usize> {
     std::fs::create_dir_all(out)
         .into_diagnostic()
         .wrap_err_with(|| format!("cannot create {}", out.display()))?;
@@ -211,7 +225,7 @@ fn write_outputs(
     for path in written {
         println!("wrote {}", path.display());
     }
-    Ok(())
+    Ok(run_report.validation_errors.len())
 }
 
 fn print_summary(r: &fg_passes::report::RunReport) {

@@ -600,8 +600,8 @@ fn ui_writes_only_its_hud_regions() {
 /// Bad parameters are errors that name the pass and point into the frame file, never panics:
 /// a dynamic resolution the passes cannot render yet, and a value of the wrong type.
 #[test]
-fn bad_post_params_are_errors_at_their_pass() {
-    let Some(gpu) = gpu("bad_post_params_are_errors_at_their_pass") else {
+fn bad_params_are_errors_at_their_pass() {
+    let Some(gpu) = gpu("bad_params_are_errors_at_their_pass") else {
         return;
     };
     let setup_error = |source: &str| {
@@ -647,6 +647,39 @@ fn bad_post_params_are_errors_at_their_pass() {
         "{error}"
     );
     assert_eq!(line(error.span().start), line(expected), "{error}");
+
+    // A grid whose cell count overflows 32 bits is the grid's error, not an overflow.
+    let huge_grid = frame(&[], &[("grid: (16, 8, 24)", "grid: (65536, 65537, 1)")]);
+    let message = setup_error(&huge_grid).to_string();
+    assert!(
+        message.contains("grid:") && message.contains("cells"),
+        "{message}"
+    );
+    // Shadow tiles below 16 texels are refused before any staging is sized for them.
+    let tiny_tiles = frame(&[], &[("cached: true", "cached: true, tile: 1")]);
+    let message = setup_error(&tiny_tiles).to_string();
+    assert!(message.contains("at least 16 texels"), "{message}");
+    // A kind that takes no params refuses them at their line instead of ignoring them.
+    let stray = frame(
+        &[],
+        &[(
+            r#"kind: "downsample","#,
+            r#"kind: "downsample", params: (radius: 2),"#,
+        )],
+    );
+    let error = setup_error(&stray);
+    assert!(
+        matches!(error, fg_passes::SetupError::Params { .. }),
+        "{error}"
+    );
+    assert_eq!(
+        line_of(&stray, error.span().start),
+        line_of(&stray, stray.find("radius: 2").unwrap())
+    );
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset].lines().count()
 }
 
 /// Particle lighting goes through the same shadow lookup as the room: with shadows the atlas is

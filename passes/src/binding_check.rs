@@ -6,8 +6,8 @@
 //! the usage, and a declared storage write the shader only reads. It needs no GPU: `fgc check` runs it.
 //!
 //! A pass whose kind the registry does not have is not checked (a frame may describe passes before
-//! the library implements them: doom.ron does); [`unknown_kinds`] lists them, and the executor
-//! refuses to run one.
+//! the library implements them, as the teaching frames in frames/learn/ do); [`unknown_kinds`]
+//! lists them, and the executor refuses to run one.
 
 use fg_graph::desc::Usage;
 use fg_graph::graph::{Access, Graph, ResourceKind, Span, usage_name};
@@ -65,6 +65,17 @@ pub enum Problem {
         usage: &'static str,
     },
     #[error(
+        "its shader binds @group(0) @binding({binding}) `{name}` as {ty}, but '{resource}' has {layers} layer(s), which bind as {expected}"
+    )]
+    ViewDimension {
+        binding: u32,
+        name: String,
+        ty: String,
+        resource: String,
+        layers: u32,
+        expected: &'static str,
+    },
+    #[error(
         "its shader's `{name}` (@binding({binding})) is {shader_format:?}, but '{resource}' is {format}"
     )]
     Format {
@@ -90,6 +101,9 @@ impl Problem {
             Problem::NeverWritten { .. } => "declare it storage_read, or write it in the shader",
             Problem::Format { .. } => {
                 "make the texture_storage_2d format match the resource's format"
+            }
+            Problem::ViewDimension { .. } => {
+                "a texture with more than one layer binds as a _2d_array view, one with a single layer as _2d: change the WGSL type or the resource's layers"
             }
         }
     }
@@ -247,6 +261,26 @@ fn check_one(graph: &Graph, binding: &ShaderBinding, access: &Access) -> Option<
             usage,
         });
     }
+    // The executor binds a texture of more than one layer as an array view (layout.rs).
+    if let (
+        BindingType::SampledTexture { arrayed, .. } | BindingType::StorageTexture { arrayed, .. },
+        ResourceKind::Texture(texture),
+    ) = (&binding.ty, &resource.kind)
+        && *arrayed != (texture.layers > 1)
+    {
+        return Some(Problem::ViewDimension {
+            binding: binding.binding,
+            name: binding.name.clone(),
+            ty: binding.ty.to_string(),
+            resource: resource_name,
+            layers: texture.layers,
+            expected: if texture.layers > 1 {
+                "an array view (_2d_array)"
+            } else {
+                "a single view (_2d)"
+            },
+        });
+    }
     if let (BindingType::StorageTexture { format, .. }, ResourceKind::Texture(texture)) =
         (&binding.ty, &resource.kind)
         && crate::formats::storage_format(texture.format.name) != Some(*format)
@@ -369,6 +403,41 @@ mod tests {
         assert!(matches!(
             &check(wgsl, FRAME)[..],
             [Problem::Format { binding: 1, .. }]
+        ));
+    }
+
+    #[test]
+    fn a_layered_texture_must_bind_as_an_array_view_and_a_single_layer_one_must_not() {
+        let single = r#"@group(0) @binding(0) var src: texture_2d<f32>;
+            @group(0) @binding(1) var dst: texture_storage_2d<rgba8unorm, write>;
+            @compute @workgroup_size(1) fn main() { textureStore(dst, vec2(0u), textureLoad(src, vec2(0u), 0)); }"#;
+        let layered = FRAME.replace(
+            r#"format: "rgba16float", lifetime: Imported"#,
+            r#"format: "rgba16float", layers: 2, lifetime: Imported"#,
+        );
+        assert!(
+            matches!(
+                &check(single, &layered)[..],
+                [Problem::ViewDimension {
+                    binding: 0,
+                    layers: 2,
+                    ..
+                }]
+            ),
+            "{:?}",
+            check(single, &layered)
+        );
+        let array = r#"@group(0) @binding(0) var src: texture_2d_array<f32>;
+            @group(0) @binding(1) var dst: texture_storage_2d<rgba8unorm, write>;
+            @compute @workgroup_size(1) fn main() { textureStore(dst, vec2(0u), textureLoad(src, vec2(0u), 0, 0)); }"#;
+        assert_eq!(check(array, &layered), []);
+        assert!(matches!(
+            &check(array, FRAME)[..],
+            [Problem::ViewDimension {
+                binding: 0,
+                layers: 1,
+                ..
+            }]
         ));
     }
 

@@ -34,7 +34,7 @@ pub fn resource_layout(
                 _ => wgpu::TextureViewDimension::D2,
             };
             let ty = match &binding.ty {
-                BindingType::SampledTexture { depth } => wgpu::BindingType::Texture {
+                BindingType::SampledTexture { depth, .. } => wgpu::BindingType::Texture {
                     sample_type: if *depth {
                         wgpu::TextureSampleType::Depth
                     } else {

@@ -96,6 +96,15 @@ impl SetupContext<'_> {
             })
     }
 
+    /// Refuses any `params`: for kinds that take none, so a misspelt or misplaced parameter is an
+    /// error at its line, not silently ignored.
+    pub fn no_params(&self) -> Result<(), SetupError> {
+        #[derive(Default, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct NoParams {}
+        self.params::<NoParams>().map(|_| ())
+    }
+
     /// The shader module; an error for a kind that has none.
     pub fn shader_module(&self) -> Result<&wgpu::ShaderModule, SetupError> {
         self.shader

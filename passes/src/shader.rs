@@ -30,13 +30,16 @@ pub struct ShaderBinding {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum BindingType {
+    /// `arrayed`: a `_array` view (what a texture with more than one layer binds as).
     SampledTexture {
         depth: bool,
+        arrayed: bool,
     },
     StorageTexture {
         format: naga::StorageFormat,
         read: bool,
         write: bool,
+        arrayed: bool,
     },
     UniformBuffer,
     StorageBuffer {
@@ -49,19 +52,25 @@ pub enum BindingType {
 impl std::fmt::Display for BindingType {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            BindingType::SampledTexture { depth: false } => f.write_str("texture_2d"),
-            BindingType::SampledTexture { depth: true } => f.write_str("texture_depth_2d"),
+            BindingType::SampledTexture { depth, arrayed } => write!(
+                f,
+                "texture{}_2d{}",
+                if *depth { "_depth" } else { "" },
+                if *arrayed { "_array" } else { "" }
+            ),
             BindingType::StorageTexture {
                 format,
                 read,
                 write,
+                arrayed,
             } => {
                 let access = match (read, write) {
                     (true, true) => "read_write",
                     (true, false) => "read",
                     _ => "write",
                 };
-                write!(f, "texture_storage_2d<{format:?}, {access}>")
+                let array = if *arrayed { "_array" } else { "" };
+                write!(f, "texture_storage_2d{array}<{format:?}, {access}>")
             }
             BindingType::UniformBuffer => f.write_str("var<uniform>"),
             BindingType::StorageBuffer { read_only: true } => f.write_str("var<storage, read>"),
@@ -123,26 +132,36 @@ pub fn reflect(module: &naga::Module) -> Vec<ShaderBinding> {
                     AddressSpace::Handle,
                     TypeInner::Image {
                         class: ImageClass::Sampled { .. },
+                        arrayed,
                         ..
                     },
-                ) => BindingType::SampledTexture { depth: false },
+                ) => BindingType::SampledTexture {
+                    depth: false,
+                    arrayed: *arrayed,
+                },
                 (
                     AddressSpace::Handle,
                     TypeInner::Image {
                         class: ImageClass::Depth { .. },
+                        arrayed,
                         ..
                     },
-                ) => BindingType::SampledTexture { depth: true },
+                ) => BindingType::SampledTexture {
+                    depth: true,
+                    arrayed: *arrayed,
+                },
                 (
                     AddressSpace::Handle,
                     TypeInner::Image {
                         class: ImageClass::Storage { format, access },
+                        arrayed,
                         ..
                     },
                 ) => BindingType::StorageTexture {
                     format: *format,
                     read: access.contains(StorageAccess::LOAD),
                     write: access.contains(StorageAccess::STORE),
+                    arrayed: *arrayed,
                 },
                 (_, TypeInner::Sampler { .. }) => BindingType::Other("sampler".into()),
                 _ => BindingType::Other("an unsupported binding".into()),

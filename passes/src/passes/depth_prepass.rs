@@ -11,6 +11,7 @@ struct DepthPrepass {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    ctx.no_params()?;
     ctx.expect(Usage::DepthWrite, 1)?;
     let format = super::forward::attachment_format(ctx, Usage::DepthWrite)?;
     let pipeline = ctx

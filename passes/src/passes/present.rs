@@ -13,6 +13,7 @@ struct Present {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    ctx.no_params()?;
     let accesses = &ctx.graph.pass(ctx.pass).accesses;
     let presents = accesses
         .iter()

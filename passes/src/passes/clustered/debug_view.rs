@@ -10,6 +10,7 @@ struct DebugView {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    ctx.no_params()?;
     ctx.expect(Usage::ColorAttachment, 1)?;
     ctx.expect(Usage::Sampled, 1)?;
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;

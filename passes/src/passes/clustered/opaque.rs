@@ -1,5 +1,5 @@
 //! `forward_opaque`: the room's forward opaque pass. One shader (shaders/doom_opaque.wgsl around
-//! the one lighting function `shade_surface`), depth-tested (equal) against prez; three targets:
+//! the one lighting function `shade_surface`), depth-tested (less-equal, no writes) against prez; three targets:
 //! HDR L-buffer, normals, specular + smoothness. `mode` is a uniform switch of that shader:
 //! `clustered` (the cell's lists), `brute_force` (the reference: every light, decal and probe for
 //! every pixel) or `count` (debug: lights evaluated / found / truly reaching, into the L-buffer).

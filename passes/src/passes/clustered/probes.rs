@@ -1,6 +1,6 @@
 //! `probe_capture`: on the pass's first frame, renders the room from every environment probe into
 //! its six faces of the Persistent cube-map array (layer `6 * probe + face`, faces looking along
-//! +X -X +Y -Y +Z -Z as `cube_face_sample_coords` in shaders/clustered_lighting.wgsl reads them),
+//! +X -X +Y -Y +Z -Z as `cube_face_sample_coords` in shaders/cube_faces.wgsl reads them),
 //! shaded by the same `shade_surface` as the opaque pass (every light and decal, no probes), then
 //! box-filters the mip chain the opaque pass reads for rough reflections and diffuse light.
 
@@ -164,7 +164,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         false,
         Some(&[Some(format.into())]),
     )?;
-    // Depth first, so the shading pass lights each texel once (Equal test, no overdraw).
+    // Depth first, so the shading pass lights each texel once (less-equal test, no overdraw).
     let depth_only = super::pipeline::room_pipeline(
         ctx,
         &format!("{} depth", ctx.name()),

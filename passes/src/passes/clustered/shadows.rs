@@ -93,6 +93,9 @@ pub fn tiles_of(shape: &LightShape) -> usize {
 
 /// Near plane of every shadow frustum (metres).
 const SHADOW_NEAR: f32 = 0.1;
+/// The smallest tile the atlas accepts (texels on a side).
+const MIN_TILE: u32 = 16;
+
 /// Dynamic-offset stride of the per-tile matrices.
 const TILE_STRIDE: u64 = 256;
 
@@ -140,12 +143,14 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             _ => None,
         })
         .ok_or_else(|| ctx.error("shadow_atlas writes a depth texture"))?;
-    if params.tile == 0
+    // Below 16 texels a tile is useless, and the per-tile staging (a matrix slot per tile)
+    // would grow without bound.
+    if params.tile < MIN_TILE
         || params.tile.saturating_mul(6) > atlas_size.0
         || params.tile > atlas_size.1
     {
         return Err(ctx.error(format!(
-            "tile {}: six tiles must fit across the {}x{} atlas",
+            "tile {}: it must be at least {MIN_TILE} texels, and six tiles must fit across the {}x{} atlas",
             params.tile, atlas_size.0, atlas_size.1
         )));
     }

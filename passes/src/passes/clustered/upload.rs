@@ -94,7 +94,10 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         })
         .collect::<Result<_, _>>()?;
     let (x, y, z) = params.grid;
-    let cells = (x * y * z) as u64;
+    // The grid is checked first: its cell count may not even fit a u32.
+    let grid = GridConfig::new([x, y, z], params.near_extended, params.far_extended)
+        .map_err(|e| ctx.error(format!("grid: {e}")))?;
+    let cells = grid.cell_count() as u64;
     let needed = [
         std::mem::size_of::<View>() as u64,
         cells * 8,
@@ -110,8 +113,6 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             )));
         }
     }
-    let grid = GridConfig::new([x, y, z], params.near_extended, params.far_extended)
-        .map_err(|e| ctx.error(format!("grid: {e}")))?;
     let capacity = (sizes[2] / 4).min(u64::from(grid.item_list_capacity())) as u32;
     let grid = grid.with_item_list_capacity(capacity);
     let mut parts = [0u64; 6];

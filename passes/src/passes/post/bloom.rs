@@ -16,7 +16,7 @@ use crate::registry::{Pass, SetupContext, SetupError};
 struct Params {
     /// Luminance above which light blooms (only the excess does).
     threshold: f32,
-    /// Gaussian sigma in bloom texels (the kernel is 9x9: sigma beyond ~2 is cut).
+    /// Gaussian sigma in bloom texels, up to 2 (the kernel is 9x9: a wider one would be cut).
     sigma: f32,
 }
 
@@ -40,7 +40,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::Sampled, 1)?;
     ctx.expect(Usage::StorageWrite, 1)?;
     let threshold = super::check_param(ctx, "threshold", params.threshold, 0.0..=1e4)?;
-    let sigma = super::check_param(ctx, "sigma", params.sigma, 0.1..=8.0)?;
+    let sigma = super::check_param(ctx, "sigma", params.sigma, 0.1..=2.0)?;
     let settings = Settings {
         threshold: [threshold, sigma, 0.0, 0.0],
     };

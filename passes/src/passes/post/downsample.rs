@@ -22,6 +22,7 @@ struct Downsample {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    ctx.no_params()?;
     ctx.expect(Usage::Sampled, 1)?;
     ctx.expect(Usage::ColorAttachment, 1)?;
     let pass = ctx.graph.pass(ctx.pass);

@@ -3,9 +3,10 @@
 //! the current 3x3 neighbourhood's YCoCg colour box (variance clip), blended with the current
 //! frame. The first frame of a run has no history and passes the current frame through.
 //!
-//! The camera is not jittered (prez and opaque render pixel centres every frame), so on a static
-//! camera TAA converges to the un-anti-aliased image; it removes flicker but adds no sub-pixel
-//! samples yet.
+//! Sub-pixel samples come from `cluster_upload`'s `jitter` (Halton 2,3 over 8 frames, on in
+//! frames/doom.ron): every pass that renders through the view is jittered, so on a static camera
+//! TAA accumulates eight sample positions per pixel. Without jitter it converges to the
+//! un-anti-aliased image and only removes flicker.
 //!
 //! Reads: the composed scene, velocity, depth, last frame's history (all sampled); writes this
 //! frame's history (storage).
@@ -47,13 +48,17 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let blend = super::check_param(ctx, "blend", params.blend, 0.0..=1.0)?;
     let gamma = super::check_param(ctx, "gamma", params.gamma, 0.0..=100.0)?;
     let pass = ctx.graph.pass(ctx.pass);
-    let reads_previous = pass
+    // The shader reads the history as its fourth sampled texture, and only that one may be last
+    // frame's copy.
+    let previous: Vec<bool> = pass
         .accesses
         .iter()
-        .any(|a| a.usage == Usage::Sampled && a.previous);
-    if !reads_previous {
+        .filter(|a| a.usage == Usage::Sampled)
+        .map(|a| a.previous)
+        .collect();
+    if previous != [false, false, false, true] {
         return Err(ctx.error(
-            "a 'taa' pass reads last frame's history: its fourth sampled read needs `previous: true`",
+            "a 'taa' pass reads last frame's history: its fourth sampled read, and only that one, needs `previous: true`",
         ));
     }
     let settings = Settings {
