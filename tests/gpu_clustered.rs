@@ -250,3 +250,40 @@ fn a_full_item_list_is_a_warning_naming_the_fix() {
     assert_eq!(untouched.pass_warnings(), Vec::<(String, String)>::new());
     assert_clean(&gpu);
 }
+
+/// Every room pass of a frame draws one scene: an opaque pass told to use 64 lights while the
+/// upload builds the clusters of 256 would index lights that are not there, so it is refused,
+/// naming both passes.
+#[test]
+fn room_passes_that_disagree_on_the_scene_are_refused() {
+    let Some(gpu) = gpu("room_passes_that_disagree_on_the_scene_are_refused") else {
+        return;
+    };
+    let opaque = ROOM.find(r#"kind: "forward_opaque","#).unwrap();
+    let scene = opaque + ROOM[opaque..].find(SCENE).unwrap();
+    let mut source = ROOM.replace("resolution: (640, 360)", "resolution: (64, 36)");
+    let scene = scene - (ROOM.len() - source.len());
+    source.replace_range(
+        scene..scene + SCENE.len(),
+        r#"(file: "scene/scenes/doom_room.ron", lights: Some(64))"#,
+    );
+    let compiled = fg_graph::compile_source("doom_room.ron", &source, &Default::default())
+        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+    let error = match Executor::new(
+        &gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        &fg_passes::Registry::builtin(),
+        &ExecOptions::default(),
+    ) {
+        Ok(_) => panic!("disagreeing scenes were accepted"),
+        Err(error) => error.to_string(),
+    };
+    assert!(
+        error.contains("'opaque'")
+            && error.contains("lights Some(64)")
+            && error.contains("draws one scene"),
+        "{error}"
+    );
+    assert_clean(&gpu);
+}

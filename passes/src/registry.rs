@@ -67,6 +67,10 @@ pub struct SetupContext<'a> {
     /// Layout of `@group(0)`, when the shader binds graph resources.
     pub resource_layout: Option<&'a wgpu::BindGroupLayout>,
     pub scene: &'a Scene,
+    /// The first room scene a pass of this frame loaded: `(pass, what it loaded)`. Every room pass
+    /// of a frame must draw the same scene (shadow records, cluster lists and the camera are
+    /// indexed by it), which `passes::clustered::room::load` checks against this.
+    pub room_scene: &'a std::cell::OnceCell<(String, String)>,
 }
 
 impl SetupContext<'_> {

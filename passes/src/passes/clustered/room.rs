@@ -70,9 +70,24 @@ fn resolve(path: &str) -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join(path)
 }
 
-/// Loads (or finds in the cache) the scene the pass's params name.
+/// Loads (or finds in the cache) the scene the pass's params name; refuses a scene other than the
+/// one the frame's first room pass loaded.
 pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, SetupError> {
     let path = resolve(&params.file);
+    let loaded = format!(
+        "{} (lights {:?}, decals {:?}, seconds_per_frame {})",
+        params.file, params.lights, params.decals, params.seconds_per_frame
+    );
+    let (first_pass, first) = ctx
+        .room_scene
+        .get_or_init(|| (ctx.name().to_string(), loaded.clone()));
+    if *first != loaded {
+        return Err(ctx.error(format!(
+            "it draws the scene {loaded}, but pass '{first_pass}' draws {first}: every room pass \
+             of a frame draws one scene (the cluster lists, shadow records and camera are shared), \
+             so give them the same `scene` params"
+        )));
+    }
     let key = (path.clone(), params.lights, params.decals);
     let cached = CACHE.lock().ok().and_then(|cache| {
         cache
