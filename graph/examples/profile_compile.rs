@@ -84,6 +84,7 @@ fn stages(desc: &fg_graph::desc::FrameDesc, reps: usize) {
         let lifetimes::Lifetimes {
             mut instances,
             accesses,
+            table,
         } = lifetimes::lifetimes(&graph, &unrolled);
         t[4] += s.elapsed().as_secs_f64();
         let s = Instant::now();
@@ -96,15 +97,10 @@ fn stages(desc: &fg_graph::desc::FrameDesc, reps: usize) {
         let preds = alias::memory_predecessors(&instances);
         t[9] += s.elapsed().as_secs_f64();
         let s = Instant::now();
-        let sync = sync::sync(&graph, &unrolled, &instances, &accesses, &preds);
+        let sync = sync::sync(&unrolled, &accesses, &table, &preds);
         t[6] += s.elapsed().as_secs_f64();
         let s = Instant::now();
-        std::hint::black_box(barriers::barriers(
-            &graph,
-            &instances,
-            &accesses,
-            &sync.clocks,
-        ));
+        std::hint::black_box(barriers::barriers(&accesses, &table, &sync.clocks));
         t[7] += s.elapsed().as_secs_f64();
         let s = Instant::now();
         std::hint::black_box(fg_graph::compile(&graph, &Default::default()).unwrap());

@@ -158,8 +158,9 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
                     signal: w.signal,
                 })
                 .collect(),
-            barriers: s
+            barriers: schedule
                 .barriers
+                .of(index)
                 .iter()
                 .map(|b| {
                     let (mips, layers) = extent(b.instance);
@@ -172,8 +173,9 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
                     }
                 })
                 .collect(),
-            accesses: s
+            accesses: schedule
                 .accesses
+                .of(index)
                 .iter()
                 .map(|a| {
                     let (mips, layers) = extent(a.instance);

@@ -4,11 +4,11 @@
 //! -> the [`stages`] -> [`Schedule`] -> {[`contract`] (JSON/RON), [`emit`] (DOT), [`verify`],
 //! [`simulate`]}. Each stage is a pure function in its own file.
 
-pub mod adjacency;
 pub mod contract;
 pub mod desc;
 pub mod emit;
 pub mod error;
+pub mod flat_lists;
 pub mod graph;
 pub mod hb;
 pub mod name;
@@ -91,28 +91,21 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
     let lifetimes::Lifetimes {
         mut instances,
         accesses,
+        table,
     } = lifetimes::lifetimes(graph, &unrolled);
     let (heaps, placements) = alias::alias(graph, &instances, options.no_alias);
     for (instance, placement) in instances.iter_mut().zip(placements) {
         instance.placement = placement;
     }
     let memory_predecessors = alias::memory_predecessors(&instances);
-    let sync = sync::sync(
-        graph,
-        &unrolled,
-        &instances,
-        &accesses,
-        &memory_predecessors,
-    );
-    let barriers = barriers::barriers(graph, &instances, &accesses, &sync.clocks);
+    let sync = sync::sync(&unrolled, &accesses, &table, &memory_predecessors);
+    let barriers = barriers::barriers(&accesses, &table, &sync.clocks);
 
     let submissions: Vec<Submission> = unrolled
         .slots
         .iter()
-        .zip(accesses)
-        .zip(barriers)
         .enumerate()
-        .map(|(s, ((slot, accesses), barriers))| Submission {
+        .map(|(s, slot)| Submission {
             pass: slot.pass,
             frame: slot.frame,
             queue: slot.queue,
@@ -123,8 +116,6 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
                 })
                 .into_iter()
                 .collect(),
-            barriers,
-            accesses,
             signal: sync.signals[s],
         })
         .collect();
@@ -142,7 +133,7 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
         passes: order.len(),
         culled: culled.len(),
         submissions: submissions.len(),
-        barriers: submissions.iter().map(|s| s.barriers.len()).sum(),
+        barriers: barriers.items().len(),
         cross_queue_waits: submissions.iter().map(|s| s.waits.len()).sum(),
         transient_bytes_unaliased: instances.iter().filter(transient).map(|i| i.bytes).sum(),
         transient_bytes_aliased: heaps.iter().map(|h| h.bytes).sum(),
@@ -154,6 +145,8 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
         instances,
         heaps,
         submissions,
+        barriers,
+        accesses,
         culled,
         stats,
     };

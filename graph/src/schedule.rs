@@ -7,6 +7,7 @@
 //! submissions in that order; a [`Wait`] holds a submission until the other queue's n-th signal.
 
 use crate::desc::{Queue, Usage};
+use crate::flat_lists::FlatLists;
 use crate::graph::{Graph, PassId, ResourceId};
 
 /// Index into [`Schedule::instances`].
@@ -26,6 +27,10 @@ pub struct Schedule {
     pub instances: Vec<Instance>,
     pub heaps: Vec<Heap>,
     pub submissions: Vec<Submission>,
+    /// Per submission (by index), the barriers it records before its work.
+    pub barriers: FlatLists<Barrier>,
+    /// Per submission (by index), its pass's accesses resolved to instances, in declared order.
+    pub accesses: FlatLists<InstanceAccess>,
     pub culled: Vec<Culled>,
     pub stats: Stats,
 }
@@ -79,8 +84,6 @@ pub struct Submission {
     pub frame: u32,
     pub queue: Queue,
     pub waits: Vec<Wait>,
-    pub barriers: Vec<Barrier>,
-    pub accesses: Vec<InstanceAccess>,
     /// After this submission its queue has signalled this many times; `None` when nothing waits on it.
     pub signal: Option<u32>,
 }
@@ -151,8 +154,8 @@ impl Schedule {
     /// Barriers per frame, in frame order.
     pub fn barriers_per_frame(&self) -> Vec<usize> {
         let mut counts = vec![0; self.frames as usize];
-        for s in &self.submissions {
-            counts[s.frame as usize] += s.barriers.len();
+        for (s, submission) in self.submissions.iter().enumerate() {
+            counts[submission.frame as usize] += self.barriers.of(s).len();
         }
         counts
     }

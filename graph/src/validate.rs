@@ -781,7 +781,7 @@ fn is_acyclic(n: usize, deps: &[Dep]) -> bool {
     for &(_, to) in &edges {
         indegree[to as usize] += 1;
     }
-    let successors = crate::adjacency::Adjacency::from_pairs(n, &edges);
+    let successors = crate::flat_lists::FlatLists::from_pairs(n, &edges);
     let mut ready: Vec<usize> = (0..n).filter(|&p| indegree[p] == 0).collect();
     let mut seen = 0;
     while let Some(p) = ready.pop() {

@@ -451,7 +451,7 @@ fn prepare(
         .accesses
         .iter()
         .filter_map(|declared| {
-            let access = submission.accesses.iter().find(|a| {
+            let access = schedule.accesses.of(s).iter().find(|a| {
                 schedule.instance(a.instance).resource == declared.resource
                     && a.usage == declared.usage
                     && a.mips == declared.mips
@@ -489,8 +489,9 @@ fn prepare(
             }))
         });
     let mut seen = Vec::new();
-    let acquired = submission
+    let acquired = schedule
         .accesses
+        .of(s)
         .iter()
         .filter(|a| {
             let instance = schedule.instance(a.instance);

@@ -124,13 +124,11 @@ pub fn plan_textures(graph: &Graph, schedule: &Schedule, no_alias: bool) -> Text
             busy.push(Reverse((instance.last, texture)));
         }
     }
-    for submission in &schedule.submissions {
-        for access in &submission.accesses {
-            if let Some(texture) = plan.texture_of[access.instance.index()] {
-                let usages = &mut plan.textures[texture].usages;
-                if !usages.contains(&access.usage) {
-                    usages.push(access.usage);
-                }
+    for access in schedule.accesses.items() {
+        if let Some(texture) = plan.texture_of[access.instance.index()] {
+            let usages = &mut plan.textures[texture].usages;
+            if !usages.contains(&access.usage) {
+                usages.push(access.usage);
             }
         }
     }

@@ -59,7 +59,7 @@ pub fn to_dot(graph: &Graph, schedule: &Schedule) -> String {
     let mut last_writer: HashMap<InstanceId, usize> = HashMap::new();
     for (s, sub) in schedule.submissions.iter().enumerate() {
         let mut drawn = Vec::new();
-        for a in &sub.accesses {
+        for a in schedule.accesses.of(s) {
             if let Some(&w) = last_writer.get(&a.instance)
                 && w != s
                 && !drawn.contains(&(w, a.instance))
@@ -80,7 +80,7 @@ pub fn to_dot(graph: &Graph, schedule: &Schedule) -> String {
                 );
             }
         }
-        for a in sub.accesses.iter().filter(|a| a.write) {
+        for a in schedule.accesses.of(s).iter().filter(|a| a.write) {
             last_writer.insert(a.instance, s);
         }
     }

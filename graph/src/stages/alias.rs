@@ -15,7 +15,7 @@
 //! overlaps can grow as n^2), largest first (the classic greedy by size), largest size x
 //! duration first, and longest first.
 
-use crate::adjacency::Adjacency;
+use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
 use crate::schedule::{Heap, HeapKind, Instance, InstanceId, Placement};
 
@@ -104,7 +104,7 @@ fn top(members: &[Interval], offsets: &[u64]) -> u64 {
 /// order, which is first-use order ([`super::lifetimes`] numbers instances so), so the ones
 /// overlapping a member are the run after it that starts before it ends.
 /// O(n + overlaps).
-fn overlaps(members: &[Interval]) -> Adjacency<u32> {
+fn overlaps(members: &[Interval]) -> FlatLists<u32> {
     debug_assert!(members.windows(2).all(|w| w[0].first <= w[1].first));
     let mut pairs = Vec::with_capacity(2 * members.len());
     for (a, m) in members.iter().enumerate() {
@@ -118,7 +118,7 @@ fn overlaps(members: &[Interval]) -> Adjacency<u32> {
             pairs.push((b as u32, a as u32));
         }
     }
-    Adjacency::from_pairs(members.len(), &pairs)
+    FlatLists::from_pairs(members.len(), &pairs)
 }
 
 /// Tries orders until one meets the heap's lower bound: (small heaps only) largest first,
@@ -213,7 +213,7 @@ fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
 /// members alive at the same time. O(overlaps log overlaps).
 fn place_in_sequence(
     members: &[Interval],
-    overlaps: &Adjacency<u32>,
+    overlaps: &FlatLists<u32>,
     sequence: &[usize],
 ) -> Vec<u64> {
     let mut offsets = vec![0; members.len()];
@@ -256,7 +256,7 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
 /// instance already follows: the last owners of each byte range it covers. Every access of
 /// those must happen before its first access. Per heap, a sorted list of disjoint segments
 /// `(start, end, owner)` is updated in first-use order.
-pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
+pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
     let mut pairs: Vec<(u32, InstanceId)> = Vec::new();
     // One instance's owners; pairs come out grouped by instance, in instance order, so only
     // each small group needs sorting.
@@ -303,7 +303,7 @@ pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
         owners.dedup();
         pairs.extend(owners.iter().map(|&owner| (i as u32, InstanceId(owner))));
     }
-    Adjacency::from_pairs(instances.len(), &pairs)
+    FlatLists::from_pairs(instances.len(), &pairs)
 }
 
 /// `items[range] = with`, shifting the tail once: `Vec::splice`'s general machinery costs more

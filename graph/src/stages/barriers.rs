@@ -15,10 +15,10 @@
 use crate::desc::Usage;
 use smallvec::SmallVec;
 
-use crate::graph::Graph;
+use crate::flat_lists::FlatLists;
 use crate::hb::Clocks;
-use crate::schedule::{Barrier, Instance, InstanceAccess, State};
-use crate::stages::sync::{subresource_slots, subresources};
+use crate::schedule::{Barrier, InstanceAccess, State};
+use crate::stages::lifetimes::SubresourceTable;
 
 #[derive(Clone, Default)]
 struct Track {
@@ -35,27 +35,22 @@ struct Track {
 }
 
 pub fn barriers(
-    graph: &Graph,
-    instances: &[Instance],
-    accesses: &[Vec<InstanceAccess>],
+    accesses: &FlatLists<InstanceAccess>,
+    table: &SubresourceTable,
     clocks: &Clocks,
-) -> Vec<Vec<Barrier>> {
-    let (base, total) = subresource_slots(graph, instances);
-    // Built in place: cloning a default track (its SmallVec) per slot costs more.
-    let mut tracks = Vec::with_capacity(total);
-    tracks.resize_with(total, Track::default);
-    let mut out = Vec::with_capacity(accesses.len());
+) -> FlatLists<Barrier> {
+    // Built in place: cloning a default track (its SmallVec) per entry costs more.
+    let mut tracks = Vec::with_capacity(table.total());
+    tracks.resize_with(table.total(), Track::default);
+    let mut barriers = FlatLists::with_capacity(accesses.lists(), accesses.items().len());
     // Per sub-resource of the current access: the old state if it needs a barrier.
     let mut needed: Vec<Option<State>> = Vec::new();
     for (s, list) in accesses.iter().enumerate() {
         let q = clocks.queue[s];
-        let mut barriers = Vec::with_capacity(list.len());
         for a in list {
-            let i = a.instance.index();
-            let layer_count = graph.resource(instances[i].resource).layers();
             needed.clear();
-            for sub in subresources(a, layer_count) {
-                let t = &tracks[base[i] + sub];
+            for entry in table.of(a) {
+                let t = &tracks[entry];
                 let fenced = |e: usize| {
                     t.last_barrier[q]
                         .is_some_and(|(b, to)| to == a.usage && b != e && clocks.hb(e, b))
@@ -88,8 +83,8 @@ pub fn barriers(
             } else {
                 rectangles(a, &needed, &mut barriers);
             }
-            for (sub, need) in subresources(a, layer_count).zip(&needed) {
-                let t = &mut tracks[base[i] + sub];
+            for (entry, need) in table.of(a).zip(&needed) {
+                let t = &mut tracks[entry];
                 if need.is_some() {
                     t.last_barrier[q] = Some((s, a.usage));
                 }
@@ -114,15 +109,15 @@ pub fn barriers(
                 }
             }
         }
-        out.push(barriers);
+        barriers.end_list();
     }
-    out
+    barriers
 }
 
 /// Barriers for an access whose sub-resources differ in what they need (`needed` is in
-/// [`subresources`] order: mip-major): per mip, runs of layers with one old state; the same
+/// [`SubresourceTable::of`] order: mip-major): per mip, runs of layers with one old state; the same
 /// runs on consecutive mips merge.
-fn rectangles(a: &InstanceAccess, needed: &[Option<State>], barriers: &mut Vec<Barrier>) {
+fn rectangles(a: &InstanceAccess, needed: &[Option<State>], barriers: &mut FlatLists<Barrier>) {
     let (mip_base, mip_count) = a.mips;
     let (layer_base, layers) = a.layers;
     let runs_of = |m: u32| {
@@ -160,7 +155,7 @@ fn flush(
     runs: &[(State, u32, u32)],
     mip_start: u32,
     mip_end: u32,
-    barriers: &mut Vec<Barrier>,
+    barriers: &mut FlatLists<Barrier>,
 ) {
     for &(from, layer, count) in runs {
         barriers.push(Barrier {

@@ -6,6 +6,7 @@
 //! last submission that touches it.
 
 use crate::desc::Lifetime;
+use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
 use crate::schedule::{Instance, InstanceAccess, InstanceCopy, InstanceId};
 use crate::stages::unroll::Unrolled;
@@ -14,7 +15,44 @@ use crate::stages::unroll::Unrolled;
 pub struct Lifetimes {
     pub instances: Vec<Instance>,
     /// Per submission, its pass's accesses resolved to instances, in declared order.
-    pub accesses: Vec<Vec<InstanceAccess>>,
+    pub accesses: FlatLists<InstanceAccess>,
+    pub table: SubresourceTable,
+}
+
+/// One flat table for every sub-resource of every instance, in instance order: sync and
+/// barriers keep one track per entry, and share this layout instead of each building it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SubresourceTable {
+    /// Per instance, where its sub-resources start.
+    base: Vec<u32>,
+    /// Per instance, its resource's layer count (sub-resource `mip * layers + layer`).
+    layers: Vec<u32>,
+    /// Entries in the table.
+    total: usize,
+}
+
+impl SubresourceTable {
+    fn push(&mut self, resource: &crate::graph::Resource) {
+        self.base.push(self.total as u32);
+        self.layers.push(resource.layers());
+        self.total += resource.subresource_count();
+    }
+
+    pub fn total(&self) -> usize {
+        self.total
+    }
+
+    pub fn instances(&self) -> usize {
+        self.base.len()
+    }
+
+    /// The table entries an access covers, mip-major.
+    pub fn of(&self, a: &InstanceAccess) -> impl Iterator<Item = usize> + use<> {
+        let i = a.instance.index();
+        let base = self.base[i] as usize;
+        crate::graph::subresource_rectangle(a.mips, a.layers, self.layers[i])
+            .map(move |sub| base + sub)
+    }
 }
 
 pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
@@ -24,10 +62,19 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
     let mut ids: Vec<u32> = vec![u32::MAX; graph.resources.len() * slots];
     // One instance per resource is the usual count (a single frame): room for that up front.
     let mut instances: Vec<Instance> = Vec::with_capacity(graph.resources.len());
-    let mut accesses = Vec::with_capacity(unrolled.slots.len());
+    let total: usize = unrolled
+        .slots
+        .iter()
+        .map(|slot| graph.pass(slot.pass).accesses.len())
+        .sum();
+    let mut accesses = FlatLists::with_capacity(unrolled.slots.len(), total);
+    let mut table = SubresourceTable {
+        base: Vec::with_capacity(graph.resources.len()),
+        layers: Vec::with_capacity(graph.resources.len()),
+        total: 0,
+    };
     for (index, slot) in unrolled.slots.iter().enumerate() {
         let pass = graph.pass(slot.pass);
-        let mut list = Vec::with_capacity(pass.accesses.len());
         for access in &pass.accesses {
             let resource = graph.resource(access.resource);
             let copy = match resource.lifetime {
@@ -51,10 +98,11 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
                     last: index,
                     placement: None,
                 });
+                table.push(resource);
             }
             let id = InstanceId(ids[key]);
             instances[id.index()].last = index;
-            list.push(InstanceAccess {
+            accesses.push(InstanceAccess {
                 instance: id,
                 usage: access.usage,
                 mips: access.mips,
@@ -62,11 +110,12 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
                 write: access.is_write(),
             });
         }
-        accesses.push(list);
+        accesses.end_list();
     }
     Lifetimes {
         instances,
         accesses,
+        table,
     }
 }
 

@@ -6,8 +6,8 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use crate::adjacency::Adjacency;
 use crate::error::{ErrorKind, GraphError};
+use crate::flat_lists::FlatLists;
 use crate::graph::{Graph, PassId};
 
 /// Live passes in execution order. Validation has ruled out cycles.
@@ -23,7 +23,7 @@ pub fn order(graph: &Graph, live: &[bool]) -> Vec<PassId> {
         indegree[dep.to.index()] += 1;
         edges.push((dep.from.0, dep.to));
     }
-    let successors = Adjacency::from_pairs(n, &edges);
+    let successors = FlatLists::from_pairs(n, &edges);
     let mut ready: BinaryHeap<Reverse<PassId>> = (0..n)
         .filter(|&p| live[p] && indegree[p] == 0)
         .map(|p| Reverse(PassId(p as u32)))

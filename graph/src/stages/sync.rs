@@ -12,12 +12,13 @@
 //! Memory that [`super::alias`] hands from one transient instance to another is a hazard too:
 //! the new owner's first access on a queue waits for the old owner's last access on the other.
 
-use crate::adjacency::Adjacency;
+use crate::flat_lists::FlatLists;
 use smallvec::SmallVec;
 
-use crate::graph::{Graph, queue_index};
+use crate::graph::queue_index;
 use crate::hb::Clocks;
-use crate::schedule::{Instance, InstanceAccess, InstanceId};
+use crate::schedule::{InstanceAccess, InstanceId};
+use crate::stages::lifetimes::SubresourceTable;
 use crate::stages::unroll::Unrolled;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -41,22 +42,16 @@ struct Track {
 }
 
 pub fn sync(
-    graph: &Graph,
     unrolled: &Unrolled,
-    instances: &[Instance],
-    accesses: &[Vec<InstanceAccess>],
-    memory_predecessors: &Adjacency<InstanceId>,
+    accesses: &FlatLists<InstanceAccess>,
+    table: &SubresourceTable,
+    memory_predecessors: &FlatLists<InstanceId>,
 ) -> Sync {
     let n = unrolled.slots.len();
     // One track per sub-resource of every instance, laid out flat.
-    let layers: Vec<u32> = instances
-        .iter()
-        .map(|i| graph.resource(i.resource).layers())
-        .collect();
-    let (base, total) = subresource_slots(graph, instances);
-    // Built in place: cloning a default track (its SmallVec) per slot costs more.
-    let mut tracks = Vec::with_capacity(total);
-    tracks.resize_with(total, Track::default);
+    // Built in place: cloning a default track (its SmallVec) per entry costs more.
+    let mut tracks = Vec::with_capacity(table.total());
+    tracks.resize_with(table.total(), Track::default);
     let queues: Vec<usize> = unrolled
         .slots
         .iter()
@@ -71,12 +66,12 @@ pub fn sync(
     let mut last_on_queue: [Option<usize>; 2] = [None, None];
     let mut count = [0u32; 2];
     // Per instance and queue, the last submission that accessed it so far.
-    let mut last_access: Vec<[Option<usize>; 2]> = vec![[None, None]; instances.len()];
+    let mut last_access: Vec<[Option<usize>; 2]> = vec![[None, None]; table.instances()];
     for s in 0..n {
         let q = queues[s];
         let mut clock = last_on_queue[q].map_or([0, 0], |p| clocks.clock[p]);
         let mut need: Option<usize> = None;
-        for a in &accesses[s] {
+        for a in accesses.of(s) {
             // Reused memory: on first touching an instance from this queue, everything the
             // previous owners did on the other queue must be done.
             if last_access[a.instance.index()][q].is_none() {
@@ -84,9 +79,8 @@ pub fn sync(
                     need = need.max(last_access[owner.index()][1 - q]);
                 }
             }
-            let layer_count = layers[a.instance.index()];
-            for sub in subresources(a, layer_count) {
-                let track = &tracks[base[a.instance.index()] + sub];
+            for entry in table.of(a) {
+                let track = &tracks[entry];
                 let writes = a.write || track.state != Some(a.usage);
                 let conflicting = track.last_write.into_iter().chain(
                     track
@@ -107,10 +101,9 @@ pub fn sync(
             let other = clocks.clock[w];
             clock = [clock[0].max(other[0]), clock[1].max(other[1])];
         }
-        for a in &accesses[s] {
-            let layer_count = layers[a.instance.index()];
-            for sub in subresources(a, layer_count) {
-                let track = &mut tracks[base[a.instance.index()] + sub];
+        for a in accesses.of(s) {
+            for entry in table.of(a) {
+                let track = &mut tracks[entry];
                 let writes = a.write || track.state != Some(a.usage);
                 track.state = Some(a.usage);
                 if writes {
@@ -127,7 +120,7 @@ pub fn sync(
                 }
             }
         }
-        for a in &accesses[s] {
+        for a in accesses.of(s) {
             last_access[a.instance.index()][q] = Some(s);
         }
         clock[q] = count[q] + 1;
@@ -154,20 +147,4 @@ pub fn sync(
         signals,
         clocks,
     }
-}
-
-/// Where each instance's sub-resources start in one flat table, and the table's length.
-pub(crate) fn subresource_slots(graph: &Graph, instances: &[Instance]) -> (Vec<usize>, usize) {
-    let mut base = Vec::with_capacity(instances.len());
-    let mut total = 0;
-    for instance in instances {
-        base.push(total);
-        total += graph.resource(instance.resource).subresource_count();
-    }
-    (base, total)
-}
-
-/// Sub-resource indices `mip * layers + layer` an access covers, mip-major.
-pub(crate) fn subresources(a: &InstanceAccess, layer_count: u32) -> impl Iterator<Item = usize> {
-    crate::graph::subresource_rectangle(a.mips, a.layers, layer_count)
 }

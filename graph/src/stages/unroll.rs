@@ -13,8 +13,8 @@
 //! - History: frame f's last writer runs before frame f+1's `previous` readers, and frame f+2's
 //!   first writer (same copy) runs after frame f's accesses and frame f+1's `previous` readers.
 
-use crate::adjacency::Adjacency;
 use crate::desc::{Lifetime, Queue};
+use crate::flat_lists::FlatLists;
 use crate::graph::{Graph, PassId, TouchKind, per_subresource, queue_index};
 
 /// One pass of one frame, in submission order.
@@ -62,7 +62,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
             edges.push((to as u32, from as u32));
         }
     }
-    let preds_same = Adjacency::from_pairs(per_frame, &edges);
+    let preds_same = FlatLists::from_pairs(per_frame, &edges);
     let cross = cross_frame_deps(graph, order, &position);
 
     let queue_of: Vec<usize> = order
@@ -121,7 +121,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
 }
 
 /// For each position in the frame order, `(frames back, position)` of the passes it must follow.
-fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Adjacency<(u32, u32)> {
+fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> FlatLists<(u32, u32)> {
     // (position, (frames back, position it must follow))
     let mut cross: Vec<(u32, (u32, u32))> = Vec::new();
     let (mut writers, mut readers, mut previous) = (Vec::new(), Vec::new(), Vec::new());
@@ -164,5 +164,5 @@ fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Adja
     }
     cross.sort_unstable();
     cross.dedup();
-    Adjacency::from_pairs(order.len(), &cross)
+    FlatLists::from_pairs(order.len(), &cross)
 }
