@@ -772,6 +772,10 @@ fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
 
 /// Kahn's algorithm decides; only a cyclic graph pays for petgraph's SCCs to name the cycle.
 fn is_acyclic(n: usize, deps: &[Dep]) -> bool {
+    // The usual graph is declared in an order it can run in: every dependency points forward.
+    if deps.iter().all(|d| d.previous || d.from < d.to) {
+        return true;
+    }
     let mut indegree = vec![0u32; n];
     let edges: Vec<(u32, u32)> = deps
         .iter()
