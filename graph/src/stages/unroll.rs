@@ -70,7 +70,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         .map(|&p| queue_index(graph.pass(p).queue))
         .collect();
     let node = |frame: u32, pos: usize| frame as usize * per_frame + pos;
-    let mut end = vec![0u64; frames as usize * per_frame];
+    // Every pass takes one unit of time, so a node ends at its start + 1.
     let mut start = vec![0u64; frames as usize * per_frame];
     let mut queue_free = [0u64; 2];
     let mut frame_end = vec![0u64; frames as usize];
@@ -81,16 +81,15 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         for (pos, &q) in queue_of.iter().enumerate() {
             let mut t = queue_free[q].max(gate);
             for &p in preds_same.of(pos) {
-                t = t.max(end[node(frame, p as usize)]);
+                t = t.max(start[node(frame, p as usize)] + 1);
             }
             for &(back, p) in cross.of(pos) {
                 if let Some(f) = frame.checked_sub(back) {
-                    t = t.max(end[node(f, p as usize)]);
+                    t = t.max(start[node(f, p as usize)] + 1);
                 }
             }
             let n = node(frame, pos);
             start[n] = t;
-            end[n] = t + 1;
             queue_free[q] = t + 1;
             frame_end[frame as usize] = frame_end[frame as usize].max(t + 1);
         }
