@@ -4,6 +4,7 @@
 //! Dependency derivation (and so the cycle check) runs only once names and ranges are sound.
 
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::desc::{AccessDesc, FrameDesc, Lifetime, Queue, ResourceDesc, SizeDesc, Usage};
@@ -97,10 +98,12 @@ impl<'a> NameIndex<'a> {
         let mut map = HashMap::with_capacity_and_hasher(names.len(), BuildHasherDefault::default());
         let mut duplicates = Vec::new();
         for (index, name) in names.enumerate() {
-            if let Some(&first) = map.get(name) {
-                duplicates.push((first as usize, index));
-            } else {
-                map.insert(name, index as u32);
+            // One hash per name: the entry both finds a duplicate and inserts a new name.
+            match map.entry(name) {
+                Entry::Occupied(first) => duplicates.push((*first.get() as usize, index)),
+                Entry::Vacant(slot) => {
+                    slot.insert(index as u32);
+                }
             }
         }
         NameIndex { map, duplicates }
