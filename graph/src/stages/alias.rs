@@ -257,53 +257,53 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
 /// those must happen before its first access. Per heap, a sorted list of disjoint segments
 /// `(start, end, owner)` is updated in first-use order.
 pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
-    let mut pairs: Vec<(u32, InstanceId)> = Vec::new();
-    // One instance's owners; pairs come out grouped by instance, in instance order, so only
-    // each small group needs sorting.
-    let mut owners: Vec<u32> = Vec::new();
-    // Instances are numbered in first-use order, so this is the update order.
-    let placed = (0..instances.len()).filter(|&i| instances[i].placement.is_some());
+    // Instances are numbered in first-use order, so this is the update order, and each
+    // instance's list is complete when its turn ends: the lists are filled in order.
+    let mut predecessors = FlatLists::with_capacity(instances.len(), instances.len());
     let mut heaps: Vec<Vec<(u64, u64, usize)>> = Vec::new();
+    // One instance's owners, and the segments that replace the ones it covers.
+    let mut owners: Vec<u32> = Vec::new();
     let mut replacement: Vec<(u64, u64, usize)> = Vec::with_capacity(3);
-    for i in placed {
-        let Some(p) = instances[i].placement else {
-            continue;
-        };
-        let (start, end) = (p.offset, p.offset + instances[i].bytes);
-        if start == end {
-            continue;
-        }
-        if heaps.len() <= p.heap as usize {
-            heaps.resize_with(p.heap as usize + 1, Vec::new);
-        }
-        let segments = &mut heaps[p.heap as usize];
-        // Segments are disjoint and sorted, so their ends are sorted too.
-        let first = segments.partition_point(|&(_, e, _)| e <= start);
-        let last = first
-            + segments[first..]
-                .iter()
-                .take_while(|&&(s, _, _)| s < end)
-                .count();
-        replacement.clear();
-        owners.clear();
-        for &(s, _, owner) in &segments[first..last] {
-            owners.push(owner as u32);
-            if s < start {
-                replacement.push((s, start, owner));
+    for (i, instance) in instances.iter().enumerate() {
+        if let Some(p) = instance.placement
+            && instance.bytes > 0
+        {
+            if heaps.len() <= p.heap as usize {
+                heaps.resize_with(p.heap as usize + 1, Vec::new);
+            }
+            let segments = &mut heaps[p.heap as usize];
+            let (start, end) = (p.offset, p.offset + instance.bytes);
+            // Segments are disjoint and sorted, so their ends are sorted too.
+            let first = segments.partition_point(|&(_, e, _)| e <= start);
+            let last = first
+                + segments[first..]
+                    .iter()
+                    .take_while(|&&(s, _, _)| s < end)
+                    .count();
+            replacement.clear();
+            owners.clear();
+            for &(s, _, owner) in &segments[first..last] {
+                owners.push(owner as u32);
+                if s < start {
+                    replacement.push((s, start, owner));
+                }
+            }
+            replacement.push((start, end, i));
+            if let Some(&(_, e, owner)) = segments[first..last].last()
+                && e > end
+            {
+                replacement.push((end, e, owner));
+            }
+            replace_range(segments, first..last, &replacement);
+            owners.sort_unstable();
+            owners.dedup();
+            for &owner in &owners {
+                predecessors.push(InstanceId(owner));
             }
         }
-        replacement.push((start, end, i));
-        if let Some(&(_, e, owner)) = segments[first..last].last()
-            && e > end
-        {
-            replacement.push((end, e, owner));
-        }
-        replace_range(segments, first..last, &replacement);
-        owners.sort_unstable();
-        owners.dedup();
-        pairs.extend(owners.iter().map(|&owner| (i as u32, InstanceId(owner))));
+        predecessors.end_list();
     }
-    FlatLists::from_pairs(instances.len(), &pairs)
+    predecessors
 }
 
 /// `items[range] = with`, shifting the tail once: `Vec::splice`'s general machinery costs more
