@@ -23,15 +23,16 @@ use crate::stages::lifetimes::SubresourceTable;
 #[derive(Clone, Default)]
 struct Track {
     state: State,
-    last_write: Option<usize>,
+    // Submissions as u32 keep a track small: there is one per sub-resource of every instance.
+    last_write: Option<u32>,
     /// The last read that changed the state (its barrier transitioned the layout): later
     /// accesses on its queue follow the transition in queue order, those on the other queue
     /// need an acquire barrier after it.
-    last_transition: Option<usize>,
+    last_transition: Option<u32>,
     /// Reads since the last write: (submission, usage).
-    reads: SmallVec<[(usize, Usage); 2]>,
+    reads: SmallVec<[(u32, Usage); 2]>,
     /// Per queue, the latest barrier on this sub-resource: (submission, to).
-    last_barrier: [Option<(usize, Usage)>; 2],
+    last_barrier: [Option<(u32, Usage)>; 2],
 }
 
 pub fn barriers(
@@ -51,14 +52,15 @@ pub fn barriers(
             needed.clear();
             for entry in table.of(a) {
                 let t = &tracks[entry];
-                let fenced = |e: usize| {
-                    t.last_barrier[q]
-                        .is_some_and(|(b, to)| to == a.usage && b != e && clocks.hb(e, b))
+                let fenced = |e: u32| {
+                    t.last_barrier[q].is_some_and(|(b, to)| {
+                        to == a.usage && b != e && clocks.hb(e as usize, b as usize)
+                    })
                 };
                 let conflicting = t
                     .last_write
                     .into_iter()
-                    .chain(t.last_transition.filter(|&e| clocks.queue[e] != q))
+                    .chain(t.last_transition.filter(|&e| clocks.queue[e as usize] != q))
                     .chain(
                         t.reads
                             .iter()
@@ -83,6 +85,7 @@ pub fn barriers(
             } else {
                 rectangles(a, &needed, &mut barriers);
             }
+            let s = s as u32;
             for (entry, need) in table.of(a).zip(&needed) {
                 let t = &mut tracks[entry];
                 if need.is_some() {
@@ -101,7 +104,7 @@ pub fn barriers(
                 } else if let Some(r) = t
                     .reads
                     .iter_mut()
-                    .find(|(r, u)| clocks.queue[*r] == q && *u == a.usage)
+                    .find(|(r, u)| clocks.queue[*r as usize] == q && *u == a.usage)
                 {
                     r.0 = s;
                 } else {

@@ -36,9 +36,10 @@ struct Track {
     state: Option<crate::desc::Usage>,
     /// The last write, or the last access that changed the state (a transition is a write to
     /// the layout: every later access must come after it).
-    last_write: Option<usize>,
+    last_write: Option<u32>,
     /// Reads since the last write: (submission, usage), one per queue and usage, latest kept.
-    reads: SmallVec<[(usize, crate::desc::Usage); 2]>,
+    /// Submissions as u32 keep a track small: there is one per sub-resource of every instance.
+    reads: SmallVec<[(u32, crate::desc::Usage); 2]>,
 }
 
 pub fn sync(
@@ -82,13 +83,17 @@ pub fn sync(
             for entry in table.of(a) {
                 let track = &tracks[entry];
                 let writes = a.write || track.state != Some(a.usage);
-                let conflicting = track.last_write.into_iter().chain(
-                    track
-                        .reads
-                        .iter()
-                        .filter(|(_, u)| writes || *u != a.usage)
-                        .map(|(r, _)| *r),
-                );
+                let conflicting = track
+                    .last_write
+                    .into_iter()
+                    .chain(
+                        track
+                            .reads
+                            .iter()
+                            .filter(|(_, u)| writes || *u != a.usage)
+                            .map(|(r, _)| *r),
+                    )
+                    .map(|e| e as usize);
                 for earlier in conflicting.filter(|&e| queues[e] != q) {
                     need = need.max(Some(earlier));
                 }
@@ -107,16 +112,16 @@ pub fn sync(
                 let writes = a.write || track.state != Some(a.usage);
                 track.state = Some(a.usage);
                 if writes {
-                    track.last_write = Some(s);
+                    track.last_write = Some(s as u32);
                     track.reads.clear();
                 } else if let Some(r) = track
                     .reads
                     .iter_mut()
-                    .find(|(r, u)| queues[*r] == q && *u == a.usage)
+                    .find(|(r, u)| queues[*r as usize] == q && *u == a.usage)
                 {
-                    r.0 = s;
+                    r.0 = s as u32;
                 } else {
-                    track.reads.push((s, a.usage));
+                    track.reads.push((s as u32, a.usage));
                 }
             }
         }
