@@ -135,16 +135,16 @@ pub fn sync(
         count[q] += 1;
         last_on_queue[q] = Some(s);
     }
+    // Mark the submissions something waits on, then number each queue's marks in order.
     let mut signals = vec![None; n];
-    let mut signalled = vec![false; n];
     for w in waits.iter().flatten() {
-        signalled[*w] = true;
+        signals[*w] = Some(0);
     }
     let mut counter = [0u32; 2];
-    for s in 0..n {
-        if signalled[s] {
+    for (s, signal) in signals.iter_mut().enumerate() {
+        if signal.is_some() {
             counter[queues[s]] += 1;
-            signals[s] = Some(counter[queues[s]]);
+            *signal = Some(counter[queues[s]]);
         }
     }
     Sync {

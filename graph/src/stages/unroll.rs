@@ -63,7 +63,12 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         }
     }
     let preds_same = FlatLists::from_pairs(per_frame, &edges);
-    let cross = cross_frame_deps(graph, order, &position);
+    // Cross-frame dependencies only ever point 1 or 2 frames back: a single frame has none.
+    let cross = if frames > 1 {
+        cross_frame_deps(graph, order, &position)
+    } else {
+        FlatLists::from_pairs(per_frame, &[])
+    };
 
     let queue_of: Vec<usize> = order
         .iter()
