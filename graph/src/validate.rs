@@ -4,6 +4,7 @@
 //! Dependency derivation (and so the cycle check) runs only once names and ranges are sound.
 
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::desc::{AccessDesc, FrameDesc, Lifetime, Queue, ResourceDesc, SizeDesc, Usage};
@@ -97,10 +98,12 @@ impl<'a> NameIndex<'a> {
         let mut map = HashMap::with_capacity_and_hasher(names.len(), BuildHasherDefault::default());
         let mut duplicates = Vec::new();
         for (index, name) in names.enumerate() {
-            if let Some(&first) = map.get(name) {
-                duplicates.push((first as usize, index));
-            } else {
-                map.insert(name, index as u32);
+            // One hash per name: the entry both finds a duplicate and inserts a new name.
+            match map.entry(name) {
+                Entry::Occupied(first) => duplicates.push((*first.get() as usize, index)),
+                Entry::Vacant(slot) => {
+                    slot.insert(index as u32);
+                }
             }
         }
         NameIndex { map, duplicates }
@@ -772,6 +775,10 @@ fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
 
 /// Kahn's algorithm decides; only a cyclic graph pays for petgraph's SCCs to name the cycle.
 fn is_acyclic(n: usize, deps: &[Dep]) -> bool {
+    // The usual graph is declared in an order it can run in: every dependency points forward.
+    if deps.iter().all(|d| d.previous || d.from < d.to) {
+        return true;
+    }
     let mut indegree = vec![0u32; n];
     let edges: Vec<(u32, u32)> = deps
         .iter()
@@ -781,7 +788,7 @@ fn is_acyclic(n: usize, deps: &[Dep]) -> bool {
     for &(_, to) in &edges {
         indegree[to as usize] += 1;
     }
-    let successors = crate::adjacency::Adjacency::from_pairs(n, &edges);
+    let successors = crate::flat_lists::FlatLists::from_pairs(n, &edges);
     let mut ready: Vec<usize> = (0..n).filter(|&p| indegree[p] == 0).collect();
     let mut seen = 0;
     while let Some(p) = ready.pop() {

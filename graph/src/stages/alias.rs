@@ -15,7 +15,7 @@
 //! overlaps can grow as n^2), largest first (the classic greedy by size), largest size x
 //! duration first, and longest first.
 
-use crate::adjacency::Adjacency;
+use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
 use crate::schedule::{Heap, HeapKind, Instance, InstanceId, Placement};
 
@@ -104,7 +104,7 @@ fn top(members: &[Interval], offsets: &[u64]) -> u64 {
 /// order, which is first-use order ([`super::lifetimes`] numbers instances so), so the ones
 /// overlapping a member are the run after it that starts before it ends.
 /// O(n + overlaps).
-fn overlaps(members: &[Interval]) -> Adjacency<u32> {
+fn overlaps(members: &[Interval]) -> FlatLists<u32> {
     debug_assert!(members.windows(2).all(|w| w[0].first <= w[1].first));
     let mut pairs = Vec::with_capacity(2 * members.len());
     for (a, m) in members.iter().enumerate() {
@@ -118,7 +118,7 @@ fn overlaps(members: &[Interval]) -> Adjacency<u32> {
             pairs.push((b as u32, a as u32));
         }
     }
-    Adjacency::from_pairs(members.len(), &pairs)
+    FlatLists::from_pairs(members.len(), &pairs)
 }
 
 /// Tries orders until one meets the heap's lower bound: (small heaps only) largest first,
@@ -213,7 +213,7 @@ fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
 /// members alive at the same time. O(overlaps log overlaps).
 fn place_in_sequence(
     members: &[Interval],
-    overlaps: &Adjacency<u32>,
+    overlaps: &FlatLists<u32>,
     sequence: &[usize],
 ) -> Vec<u64> {
     let mut offsets = vec![0; members.len()];
@@ -256,54 +256,54 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
 /// instance already follows: the last owners of each byte range it covers. Every access of
 /// those must happen before its first access. Per heap, a sorted list of disjoint segments
 /// `(start, end, owner)` is updated in first-use order.
-pub fn memory_predecessors(instances: &[Instance]) -> Adjacency<InstanceId> {
-    let mut pairs: Vec<(u32, InstanceId)> = Vec::new();
-    // One instance's owners; pairs come out grouped by instance, in instance order, so only
-    // each small group needs sorting.
-    let mut owners: Vec<u32> = Vec::new();
-    // Instances are numbered in first-use order, so this is the update order.
-    let placed = (0..instances.len()).filter(|&i| instances[i].placement.is_some());
+pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
+    // Instances are numbered in first-use order, so this is the update order, and each
+    // instance's list is complete when its turn ends: the lists are filled in order.
+    let mut predecessors = FlatLists::with_capacity(instances.len(), instances.len());
     let mut heaps: Vec<Vec<(u64, u64, usize)>> = Vec::new();
+    // One instance's owners, and the segments that replace the ones it covers.
+    let mut owners: Vec<u32> = Vec::new();
     let mut replacement: Vec<(u64, u64, usize)> = Vec::with_capacity(3);
-    for i in placed {
-        let Some(p) = instances[i].placement else {
-            continue;
-        };
-        let (start, end) = (p.offset, p.offset + instances[i].bytes);
-        if start == end {
-            continue;
-        }
-        if heaps.len() <= p.heap as usize {
-            heaps.resize_with(p.heap as usize + 1, Vec::new);
-        }
-        let segments = &mut heaps[p.heap as usize];
-        // Segments are disjoint and sorted, so their ends are sorted too.
-        let first = segments.partition_point(|&(_, e, _)| e <= start);
-        let last = first
-            + segments[first..]
-                .iter()
-                .take_while(|&&(s, _, _)| s < end)
-                .count();
-        replacement.clear();
-        owners.clear();
-        for &(s, _, owner) in &segments[first..last] {
-            owners.push(owner as u32);
-            if s < start {
-                replacement.push((s, start, owner));
+    for (i, instance) in instances.iter().enumerate() {
+        if let Some(p) = instance.placement
+            && instance.bytes > 0
+        {
+            if heaps.len() <= p.heap as usize {
+                heaps.resize_with(p.heap as usize + 1, Vec::new);
+            }
+            let segments = &mut heaps[p.heap as usize];
+            let (start, end) = (p.offset, p.offset + instance.bytes);
+            // Segments are disjoint and sorted, so their ends are sorted too.
+            let first = segments.partition_point(|&(_, e, _)| e <= start);
+            let last = first
+                + segments[first..]
+                    .iter()
+                    .take_while(|&&(s, _, _)| s < end)
+                    .count();
+            replacement.clear();
+            owners.clear();
+            for &(s, _, owner) in &segments[first..last] {
+                owners.push(owner as u32);
+                if s < start {
+                    replacement.push((s, start, owner));
+                }
+            }
+            replacement.push((start, end, i));
+            if let Some(&(_, e, owner)) = segments[first..last].last()
+                && e > end
+            {
+                replacement.push((end, e, owner));
+            }
+            replace_range(segments, first..last, &replacement);
+            owners.sort_unstable();
+            owners.dedup();
+            for &owner in &owners {
+                predecessors.push(InstanceId(owner));
             }
         }
-        replacement.push((start, end, i));
-        if let Some(&(_, e, owner)) = segments[first..last].last()
-            && e > end
-        {
-            replacement.push((end, e, owner));
-        }
-        replace_range(segments, first..last, &replacement);
-        owners.sort_unstable();
-        owners.dedup();
-        pairs.extend(owners.iter().map(|&owner| (i as u32, InstanceId(owner))));
+        predecessors.end_list();
     }
-    Adjacency::from_pairs(instances.len(), &pairs)
+    predecessors
 }
 
 /// `items[range] = with`, shifting the tail once: `Vec::splice`'s general machinery costs more

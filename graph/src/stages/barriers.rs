@@ -15,55 +15,52 @@
 use crate::desc::Usage;
 use smallvec::SmallVec;
 
-use crate::graph::Graph;
+use crate::flat_lists::FlatLists;
 use crate::hb::Clocks;
-use crate::schedule::{Barrier, Instance, InstanceAccess, State};
-use crate::stages::sync::{subresource_slots, subresources};
+use crate::schedule::{Barrier, InstanceAccess, State};
+use crate::stages::lifetimes::SubresourceTable;
 
 #[derive(Clone, Default)]
 struct Track {
     state: State,
-    last_write: Option<usize>,
+    // Submissions as u32 keep a track small: there is one per sub-resource of every instance.
+    last_write: Option<u32>,
     /// The last read that changed the state (its barrier transitioned the layout): later
     /// accesses on its queue follow the transition in queue order, those on the other queue
     /// need an acquire barrier after it.
-    last_transition: Option<usize>,
+    last_transition: Option<u32>,
     /// Reads since the last write: (submission, usage).
-    reads: SmallVec<[(usize, Usage); 2]>,
+    reads: SmallVec<[(u32, Usage); 2]>,
     /// Per queue, the latest barrier on this sub-resource: (submission, to).
-    last_barrier: [Option<(usize, Usage)>; 2],
+    last_barrier: [Option<(u32, Usage)>; 2],
 }
 
 pub fn barriers(
-    graph: &Graph,
-    instances: &[Instance],
-    accesses: &[Vec<InstanceAccess>],
+    accesses: &FlatLists<InstanceAccess>,
+    table: &SubresourceTable,
     clocks: &Clocks,
-) -> Vec<Vec<Barrier>> {
-    let (base, total) = subresource_slots(graph, instances);
-    // Built in place: cloning a default track (its SmallVec) per slot costs more.
-    let mut tracks = Vec::with_capacity(total);
-    tracks.resize_with(total, Track::default);
-    let mut out = Vec::with_capacity(accesses.len());
+) -> FlatLists<Barrier> {
+    // Built in place: cloning a default track (its SmallVec) per entry costs more.
+    let mut tracks = Vec::with_capacity(table.total());
+    tracks.resize_with(table.total(), Track::default);
+    let mut barriers = FlatLists::with_capacity(accesses.lists(), accesses.items().len());
     // Per sub-resource of the current access: the old state if it needs a barrier.
     let mut needed: Vec<Option<State>> = Vec::new();
     for (s, list) in accesses.iter().enumerate() {
         let q = clocks.queue[s];
-        let mut barriers = Vec::with_capacity(list.len());
         for a in list {
-            let i = a.instance.index();
-            let layer_count = graph.resource(instances[i].resource).layers();
             needed.clear();
-            for sub in subresources(a, layer_count) {
-                let t = &tracks[base[i] + sub];
-                let fenced = |e: usize| {
-                    t.last_barrier[q]
-                        .is_some_and(|(b, to)| to == a.usage && b != e && clocks.hb(e, b))
+            for entry in table.of(a) {
+                let t = &tracks[entry];
+                let fenced = |e: u32| {
+                    t.last_barrier[q].is_some_and(|(b, to)| {
+                        to == a.usage && b != e && clocks.hb(e as usize, b as usize)
+                    })
                 };
                 let conflicting = t
                     .last_write
                     .into_iter()
-                    .chain(t.last_transition.filter(|&e| clocks.queue[e] != q))
+                    .chain(t.last_transition.filter(|&e| clocks.queue[e as usize] != q))
                     .chain(
                         t.reads
                             .iter()
@@ -88,8 +85,9 @@ pub fn barriers(
             } else {
                 rectangles(a, &needed, &mut barriers);
             }
-            for (sub, need) in subresources(a, layer_count).zip(&needed) {
-                let t = &mut tracks[base[i] + sub];
+            let s = s as u32;
+            for (entry, need) in table.of(a).zip(&needed) {
+                let t = &mut tracks[entry];
                 if need.is_some() {
                     t.last_barrier[q] = Some((s, a.usage));
                 }
@@ -106,7 +104,7 @@ pub fn barriers(
                 } else if let Some(r) = t
                     .reads
                     .iter_mut()
-                    .find(|(r, u)| clocks.queue[*r] == q && *u == a.usage)
+                    .find(|(r, u)| clocks.queue[*r as usize] == q && *u == a.usage)
                 {
                     r.0 = s;
                 } else {
@@ -114,15 +112,15 @@ pub fn barriers(
                 }
             }
         }
-        out.push(barriers);
+        barriers.end_list();
     }
-    out
+    barriers
 }
 
 /// Barriers for an access whose sub-resources differ in what they need (`needed` is in
-/// [`subresources`] order: mip-major): per mip, runs of layers with one old state; the same
+/// [`SubresourceTable::of`] order: mip-major): per mip, runs of layers with one old state; the same
 /// runs on consecutive mips merge.
-fn rectangles(a: &InstanceAccess, needed: &[Option<State>], barriers: &mut Vec<Barrier>) {
+fn rectangles(a: &InstanceAccess, needed: &[Option<State>], barriers: &mut FlatLists<Barrier>) {
     let (mip_base, mip_count) = a.mips;
     let (layer_base, layers) = a.layers;
     let runs_of = |m: u32| {
@@ -160,7 +158,7 @@ fn flush(
     runs: &[(State, u32, u32)],
     mip_start: u32,
     mip_end: u32,
-    barriers: &mut Vec<Barrier>,
+    barriers: &mut FlatLists<Barrier>,
 ) {
     for &(from, layer, count) in runs {
         barriers.push(Barrier {

@@ -13,8 +13,8 @@
 //! - History: frame f's last writer runs before frame f+1's `previous` readers, and frame f+2's
 //!   first writer (same copy) runs after frame f's accesses and frame f+1's `previous` readers.
 
-use crate::adjacency::Adjacency;
 use crate::desc::{Lifetime, Queue};
+use crate::flat_lists::FlatLists;
 use crate::graph::{Graph, PassId, TouchKind, per_subresource, queue_index};
 
 /// One pass of one frame, in submission order.
@@ -62,15 +62,20 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
             edges.push((to as u32, from as u32));
         }
     }
-    let preds_same = Adjacency::from_pairs(per_frame, &edges);
-    let cross = cross_frame_deps(graph, order, &position);
+    let preds_same = FlatLists::from_pairs(per_frame, &edges);
+    // Cross-frame dependencies only ever point 1 or 2 frames back: a single frame has none.
+    let cross = if frames > 1 {
+        cross_frame_deps(graph, order, &position)
+    } else {
+        FlatLists::from_pairs(per_frame, &[])
+    };
 
     let queue_of: Vec<usize> = order
         .iter()
         .map(|&p| queue_index(graph.pass(p).queue))
         .collect();
     let node = |frame: u32, pos: usize| frame as usize * per_frame + pos;
-    let mut end = vec![0u64; frames as usize * per_frame];
+    // Every pass takes one unit of time, so a node ends at its start + 1.
     let mut start = vec![0u64; frames as usize * per_frame];
     let mut queue_free = [0u64; 2];
     let mut frame_end = vec![0u64; frames as usize];
@@ -81,16 +86,15 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         for (pos, &q) in queue_of.iter().enumerate() {
             let mut t = queue_free[q].max(gate);
             for &p in preds_same.of(pos) {
-                t = t.max(end[node(frame, p as usize)]);
+                t = t.max(start[node(frame, p as usize)] + 1);
             }
             for &(back, p) in cross.of(pos) {
                 if let Some(f) = frame.checked_sub(back) {
-                    t = t.max(end[node(f, p as usize)]);
+                    t = t.max(start[node(f, p as usize)] + 1);
                 }
             }
             let n = node(frame, pos);
             start[n] = t;
-            end[n] = t + 1;
             queue_free[q] = t + 1;
             frame_end[frame as usize] = frame_end[frame as usize].max(t + 1);
         }
@@ -121,7 +125,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
 }
 
 /// For each position in the frame order, `(frames back, position)` of the passes it must follow.
-fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Adjacency<(u32, u32)> {
+fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> FlatLists<(u32, u32)> {
     // (position, (frames back, position it must follow))
     let mut cross: Vec<(u32, (u32, u32))> = Vec::new();
     let (mut writers, mut readers, mut previous) = (Vec::new(), Vec::new(), Vec::new());
@@ -164,5 +168,5 @@ fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Adja
     }
     cross.sort_unstable();
     cross.dedup();
-    Adjacency::from_pairs(order.len(), &cross)
+    FlatLists::from_pairs(order.len(), &cross)
 }
