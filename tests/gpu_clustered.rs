@@ -36,21 +36,7 @@ fn room_frame(resolution: (u32, u32), lights: u32, mode: &str) -> String {
 }
 
 fn run(gpu: &Gpu, source: &str, frames: u32) -> Executor {
-    let compiled = fg_graph::compile_source("doom_room.ron", source, &Default::default())
-        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
-    let mut executor = Executor::new(
-        gpu,
-        &compiled.graph,
-        &compiled.schedule,
-        &fg_passes::Registry::builtin(),
-        &ExecOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let mut left = frames;
-    while left > 0 {
-        left -= executor.run_repetition(left).frames;
-    }
-    executor
+    common::run(gpu, "doom_room.ron", source, frames)
 }
 
 fn lbuffer(gpu: &Gpu, resolution: (u32, u32), lights: u32, mode: &str, frames: u32) -> HdrImage {
@@ -197,25 +183,7 @@ fn doom_room_renders_a_lit_room() {
     let executor = run(&gpu, &source, 3);
     let image = executor.read_output("backbuffer").unwrap();
     assert_eq!((image.width, image.height), (192, 108));
-    let pixels: Vec<&[u8]> = image.pixels.chunks_exact(4).collect();
-    let lit = pixels
-        .iter()
-        .filter(|p| p[0].max(p[1]).max(p[2]) > 60)
-        .count();
-    let dark = pixels
-        .iter()
-        .filter(|p| p[0].max(p[1]).max(p[2]) < 20)
-        .count();
-    assert!(
-        lit > pixels.len() / 5,
-        "only {lit} of {} pixels lit",
-        pixels.len()
-    );
-    assert!(
-        dark < pixels.len() / 2,
-        "{dark} of {} pixels near black",
-        pixels.len()
-    );
+    common::assert_lit(&image);
     assert_clean(&gpu);
 }
 

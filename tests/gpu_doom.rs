@@ -7,12 +7,10 @@
 //!
 //! FGC_BLESS=1 rewrites tests/reference/doom.png from the current rendering.
 
-use std::path::Path;
-
 mod common;
 
 use common::{assert_clean, gpu};
-use fg_passes::{ExecOptions, Executor, Gpu, Registry, RgbaImage};
+use fg_passes::{ExecOptions, Executor, Gpu};
 
 const DOOM: &str = include_str!("../frames/doom.ron");
 const REFERENCE: &str = "tests/reference/doom.png";
@@ -35,20 +33,8 @@ fn run(
     exec: ExecOptions,
     frames: u32,
 ) -> Executor {
-    let compiled = fg_graph::compile_source("frames/doom.ron", source, &options)
-        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
-    let mut executor = Executor::new(
-        gpu,
-        &compiled.graph,
-        &compiled.schedule,
-        &Registry::builtin(),
-        &exec,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let mut left = frames;
-    while left > 0 {
-        left -= executor.run_repetition(left).frames;
-    }
+    let mut executor = common::executor(gpu, "frames/doom.ron", source, &options, &exec);
+    common::advance(&mut executor, frames);
     executor
 }
 
@@ -66,40 +52,13 @@ fn doom_frame_renders_the_lit_room_and_matches_its_reference() {
     );
     let image = executor.read_output("backbuffer").unwrap();
     assert_eq!((image.width, image.height), (256, 144));
-    let pixels: Vec<&[u8]> = image.pixels.chunks_exact(4).collect();
-    let lit = pixels
-        .iter()
-        .filter(|p| p[0].max(p[1]).max(p[2]) > 60)
-        .count();
-    let dark = pixels
-        .iter()
-        .filter(|p| p[0].max(p[1]).max(p[2]) < 20)
-        .count();
-    assert!(
-        lit > pixels.len() / 5,
-        "only {lit} of {} pixels lit",
-        pixels.len()
-    );
-    assert!(
-        dark < pixels.len() / 2,
-        "{dark} of {} pixels near black",
-        pixels.len()
-    );
+    common::assert_lit(&image);
     assert_eq!(
         executor.pass_warnings(),
         Vec::<(String, String)>::new(),
         "the default frame leaves nothing out"
     );
-    if std::env::var("FGC_BLESS").as_deref() == Ok("1") {
-        image.save_png(Path::new(REFERENCE)).unwrap();
-    }
-    let reference = RgbaImage::load_png(Path::new(REFERENCE))
-        .expect("tests/reference/doom.png (FGC_BLESS=1 writes it)");
-    let error = image.flip_mean(&reference).unwrap();
-    assert!(
-        error < FLIP_TOLERANCE,
-        "mean FLIP {error} against {REFERENCE} (tolerance {FLIP_TOLERANCE})"
-    );
+    common::assert_matches_reference(&image, REFERENCE, FLIP_TOLERANCE);
     assert_clean(&gpu);
 }
 

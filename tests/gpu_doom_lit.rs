@@ -14,7 +14,7 @@ use common::{assert_clean, gpu};
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 use fg_passes::passes::clustered::shadows::{ShadowFrameStats, take_stats, tiles_of};
-use fg_passes::{ExecOptions, Executor, Gpu};
+use fg_passes::{Executor, Gpu};
 use glam::Vec3;
 
 const LIT: &str = include_str!("frames/doom_lit.ron");
@@ -63,25 +63,7 @@ fn scene_edit(lights: Option<u32>, seconds_per_frame: f32) -> (String, String) {
 }
 
 fn run(gpu: &Gpu, source: &str, frames: u32) -> Executor {
-    let compiled = fg_graph::compile_source("doom_lit.ron", source, &Default::default())
-        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
-    let mut executor = Executor::new(
-        gpu,
-        &compiled.graph,
-        &compiled.schedule,
-        &fg_passes::Registry::builtin(),
-        &ExecOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    advance(&mut executor, frames);
-    executor
-}
-
-fn advance(executor: &mut Executor, frames: u32) {
-    let mut left = frames;
-    while left > 0 {
-        left -= executor.run_repetition(left).frames;
-    }
+    common::run(gpu, "doom_lit.ron", source, frames)
 }
 
 /// The bytes of the single-instance texture `name`, rows packed.
@@ -477,7 +459,7 @@ fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_hist
         first.texels.iter().all(|t| t[3] == 0.0),
         "SSR is confident on the first frame, before any history"
     );
-    advance(&mut executor, 2);
+    common::advance(&mut executor, 2);
     let traced = hdr(&gpu, &executor, "ssr");
     let (width, _, specular) = read_raw(&gpu, &executor, "specular", 4);
     let mut rough = 0;

@@ -50,21 +50,7 @@ fn frame(imported: &[&str], edits: &[(&str, &str)]) -> String {
 }
 
 fn run(gpu: &Gpu, source: &str, frames: u32) -> Executor {
-    let compiled = fg_graph::compile_source("doom_post.ron", source, &Default::default())
-        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
-    let mut executor = Executor::new(
-        gpu,
-        &compiled.graph,
-        &compiled.schedule,
-        &fg_passes::Registry::builtin(),
-        &ExecOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let mut left = frames;
-    while left > 0 {
-        left -= executor.run_repetition(left.min(1)).frames;
-    }
-    executor
+    common::run(gpu, "doom_post.ron", source, frames)
 }
 
 /// The scene file with its `emitters` / `glass` lists replaced, written to a temporary file.

@@ -4,8 +4,6 @@
 //!
 //! FGC_BLESS=1 rewrites tests/reference/minimal.png from the current rendering.
 
-use std::path::Path;
-
 mod common;
 
 use common::{assert_clean, gpu};
@@ -19,19 +17,8 @@ const REFERENCE: &str = "tests/reference/minimal.png";
 const FLIP_TOLERANCE: f32 = 0.02;
 
 fn render(gpu: &Gpu, options: fg_graph::Options, exec: ExecOptions, frames: u32) -> RgbaImage {
-    let compiled = fg_graph::compile_source("frames/minimal.ron", MINIMAL, &options).unwrap();
-    let mut executor = Executor::new(
-        gpu,
-        &compiled.graph,
-        &compiled.schedule,
-        &Registry::builtin(),
-        &exec,
-    )
-    .unwrap();
-    let mut left = frames;
-    while left > 0 {
-        left -= executor.run_repetition(left).frames;
-    }
+    let mut executor = common::executor(gpu, "frames/minimal.ron", MINIMAL, &options, &exec);
+    common::advance(&mut executor, frames);
     executor.read_output("backbuffer").unwrap()
 }
 
@@ -51,16 +38,7 @@ fn minimal_renders_and_matches_its_reference() {
         lit > 256 * 144 / 10,
         "only {lit} lit pixels: the lights did not reach the terrain"
     );
-    if std::env::var("FGC_BLESS").as_deref() == Ok("1") {
-        image.save_png(Path::new(REFERENCE)).unwrap();
-    }
-    let reference = RgbaImage::load_png(Path::new(REFERENCE))
-        .expect("tests/reference/minimal.png (FGC_BLESS=1 writes it)");
-    let error = image.flip_mean(&reference).unwrap();
-    assert!(
-        error < FLIP_TOLERANCE,
-        "mean FLIP {error} against {REFERENCE} (tolerance {FLIP_TOLERANCE})"
-    );
+    common::assert_matches_reference(&image, REFERENCE, FLIP_TOLERANCE);
     assert_clean(&gpu);
 }
 

@@ -31,3 +31,78 @@ pub fn assert_clean(gpu: &Gpu) {
         "Vulkan validation-layer errors"
     );
 }
+
+/// Compiles `source` (called `name` in its errors) and sets up its executor on `gpu`; a frame
+/// that does not compile or set up fails the test with its reports.
+#[allow(dead_code)] // each test binary uses its own part of this module
+pub fn executor(
+    gpu: &Gpu,
+    name: &str,
+    source: &str,
+    options: &fg_graph::Options,
+    exec: &fg_passes::ExecOptions,
+) -> fg_passes::Executor {
+    let compiled = fg_graph::compile_source(name, source, options)
+        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+    fg_passes::Executor::new(
+        gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        &fg_passes::Registry::builtin(),
+        exec,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs `frames` more frames, a whole repetition of the schedule at a time.
+#[allow(dead_code)]
+pub fn advance(executor: &mut fg_passes::Executor, frames: u32) {
+    let mut left = frames;
+    while left > 0 {
+        left -= executor.run_repetition(left).frames;
+    }
+}
+
+/// [`executor`] with the default options, after `frames` frames.
+#[allow(dead_code)]
+pub fn run(gpu: &Gpu, name: &str, source: &str, frames: u32) -> fg_passes::Executor {
+    let mut executor = executor(gpu, name, source, &Default::default(), &Default::default());
+    advance(&mut executor, frames);
+    executor
+}
+
+/// A rendered game frame: more than a fifth of its pixels lit, less than half near black.
+#[allow(dead_code)]
+pub fn assert_lit(image: &fg_passes::RgbaImage) {
+    let pixels: Vec<&[u8]> = image.pixels.chunks_exact(4).collect();
+    let brightest = |p: &&[u8]| p[0].max(p[1]).max(p[2]);
+    let lit = pixels.iter().filter(|p| brightest(p) > 60).count();
+    let dark = pixels.iter().filter(|p| brightest(p) < 20).count();
+    assert!(
+        lit > pixels.len() / 5,
+        "only {lit} of {} pixels lit",
+        pixels.len()
+    );
+    assert!(
+        dark < pixels.len() / 2,
+        "{dark} of {} pixels near black",
+        pixels.len()
+    );
+}
+
+/// `image` against the PNG at `reference` (mean FLIP below `tolerance`); FGC_BLESS=1 rewrites
+/// the reference from `image` first.
+#[allow(dead_code)]
+pub fn assert_matches_reference(image: &fg_passes::RgbaImage, reference: &str, tolerance: f32) {
+    let path = std::path::Path::new(reference);
+    if std::env::var("FGC_BLESS").as_deref() == Ok("1") {
+        image.save_png(path).unwrap();
+    }
+    let expected = fg_passes::RgbaImage::load_png(path)
+        .unwrap_or_else(|e| panic!("{reference} (FGC_BLESS=1 writes it): {e}"));
+    let error = image.flip_mean(&expected).unwrap();
+    assert!(
+        error < tolerance,
+        "mean FLIP {error} against {reference} (tolerance {tolerance})"
+    );
+}
