@@ -25,8 +25,8 @@ const fn depth(name: &'static str, bytes_per_texel: u32) -> TexelFormat {
     }
 }
 
-/// Every format a frame may name, sorted by (name length, name): [`lookup`]'s binary search
-/// then mostly compares lengths, not strings. D32 counts 4 bytes, depth24plus 4,
+/// Every format a frame may name, sorted by (name length, name): [`BY_LENGTH`] finds a
+/// length's formats in one step. D32 counts 4 bytes, depth24plus 4,
 /// depth24plus-stencil8 4 (as drivers store it packed).
 pub const FORMATS: &[TexelFormat] = &[
     color("r8uint", 1),
@@ -54,15 +54,41 @@ pub const FORMATS: &[TexelFormat] = &[
     depth("depth24plus-stencil8", 4),
 ];
 
+/// The longest name in [`FORMATS`] (a longer one fails the build in [`by_length`]).
+const LONGEST_NAME: usize = 20;
+
+/// Per name length, the range of [`FORMATS`] with names that long: the exact lookup then
+/// compares the name with at most three others.
+const BY_LENGTH: [(u8, u8); LONGEST_NAME + 1] = by_length();
+
+const fn by_length() -> [(u8, u8); LONGEST_NAME + 1] {
+    let mut table = [(0, 0); LONGEST_NAME + 1];
+    let mut i = 0;
+    while i < FORMATS.len() {
+        let len = FORMATS[i].name.len();
+        // FORMATS is sorted by length, so a length's first entry opens its range.
+        if table[len].1 == 0 {
+            table[len].0 = i as u8;
+        }
+        table[len].1 = i as u8 + 1;
+        i += 1;
+    }
+    table
+}
+
 /// Looks a format up by name; case, `-` and `_` are ignored, so `Rgba16Float`, `rgba16float` and
 /// `Rgba8UnormSrgb` all work.
 pub fn lookup(name: &str) -> Option<TexelFormat> {
-    // The usual spelling is exact: a binary search in FORMATS' (length, name) order.
-    let exact = FORMATS
-        .binary_search_by(|f| f.name.len().cmp(&name.len()).then_with(|| f.name.cmp(name)))
-        .ok()
-        .map(|i| FORMATS[i]);
-    exact.or_else(|| FORMATS.iter().copied().find(|f| same_name(f.name, name)))
+    // The usual spelling is exact: only the formats of the name's length can match, and the
+    // first byte rules most of those out without a string compare.
+    let exact = BY_LENGTH.get(name.len()).and_then(|&(start, end)| {
+        FORMATS[start as usize..end as usize]
+            .iter()
+            .find(|f| f.name.as_bytes()[0] == name.as_bytes()[0] && f.name == name)
+    });
+    exact
+        .copied()
+        .or_else(|| FORMATS.iter().copied().find(|f| same_name(f.name, name)))
 }
 
 /// Equal ignoring ASCII case, `-` and `_`; no allocation (this runs for every texture).
@@ -84,6 +110,15 @@ mod tests {
     fn formats_are_sorted_by_length_then_name_for_binary_search() {
         let key = |f: &TexelFormat| (f.name.len(), f.name);
         assert!(FORMATS.windows(2).all(|w| key(&w[0]) < key(&w[1])));
+    }
+
+    #[test]
+    fn every_format_is_found_by_its_own_name() {
+        for f in FORMATS {
+            assert_eq!(lookup(f.name), Some(*f));
+        }
+        assert!(lookup("").is_none());
+        assert!(lookup("depth24plus-stencil8-and-more").is_none());
     }
 
     #[test]
