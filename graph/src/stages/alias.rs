@@ -100,25 +100,34 @@ fn top(members: &[Interval], offsets: &[u64]) -> u64 {
         .unwrap_or(0)
 }
 
-/// For each member, the members alive at the same time as it. Members come in instance
-/// order, which is first-use order ([`super::lifetimes`] numbers instances so), so the ones
-/// overlapping a member are the run after it that starts before it ends.
-/// O(n + overlaps).
+/// For each member, the members alive at the same time as it, ascending. Members come in
+/// instance order, which is first-use order ([`super::lifetimes`] numbers instances so), so
+/// the later ones overlapping a member are the run after it that starts before it ends, and
+/// the earlier ones are those still alive at its start. The lists are filled in order, with
+/// no pair list to sort into them. O(n + overlaps).
 fn overlaps(members: &[Interval]) -> FlatLists<u32> {
     debug_assert!(members.windows(2).all(|w| w[0].first <= w[1].first));
-    let mut pairs = Vec::with_capacity(2 * members.len());
+    let mut lists = FlatLists::with_capacity(members.len(), 2 * members.len());
+    // Earlier members alive at the current one's start, ascending: starts ascend, so one that
+    // ended before this start has ended before every later start too.
+    let mut alive: Vec<u32> = Vec::new();
     for (a, m) in members.iter().enumerate() {
+        alive.retain(|&p| members[p as usize].last >= m.first);
+        for &p in &alive {
+            lists.push(p);
+        }
         for (b, _) in members
             .iter()
             .enumerate()
             .skip(a + 1)
             .take_while(|(_, other)| other.first <= m.last)
         {
-            pairs.push((a as u32, b as u32));
-            pairs.push((b as u32, a as u32));
+            lists.push(b as u32);
         }
+        lists.end_list();
+        alive.push(a as u32);
     }
-    FlatLists::from_pairs(members.len(), &pairs)
+    lists
 }
 
 /// Tries orders until one meets the heap's lower bound: (small heaps only) largest first,
@@ -325,6 +334,29 @@ fn replace_range<T: Copy>(items: &mut Vec<T>, range: std::ops::Range<usize>, wit
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overlaps_list_every_member_alive_at_the_same_time_ascending() {
+        let spans = [(0, 3), (1, 1), (2, 6), (4, 4), (5, 9), (7, 8), (10, 10)];
+        let members: Vec<Interval> = spans
+            .iter()
+            .map(|&(first, last)| Interval {
+                first,
+                last,
+                bytes: 1,
+            })
+            .collect();
+        let lists = overlaps(&members);
+        for (a, m) in members.iter().enumerate() {
+            let expected: Vec<u32> = (0..members.len() as u32)
+                .filter(|&b| {
+                    let o = &members[b as usize];
+                    b as usize != a && o.first <= m.last && m.first <= o.last
+                })
+                .collect();
+            assert_eq!(lists.of(a), expected, "member {a}");
+        }
+    }
 
     #[test]
     fn replace_range_grows_shrinks_and_keeps_the_tail() {
