@@ -30,8 +30,9 @@ pub fn alias(
 ) -> (Vec<Heap>, Vec<Option<Placement>>) {
     let mut placements = vec![None; instances.len()];
     let mut heaps = Vec::new();
-    // Transient instances split by heap in one pass, in instance order.
-    let (mut textures, mut buffers) = (Vec::new(), Vec::new());
+    // Transient instances split by heap in one pass, in instance order; textures are most of
+    // a frame, so their list is sized once up front.
+    let (mut textures, mut buffers) = (Vec::with_capacity(instances.len()), Vec::new());
     for (i, instance) in instances.iter().enumerate() {
         let r = graph.resource(instance.resource);
         match (r.is_transient(), r.is_texture()) {
@@ -110,7 +111,7 @@ fn overlaps(members: &[Interval]) -> FlatLists<u32> {
     let mut lists = FlatLists::with_capacity(members.len(), 2 * members.len());
     // Earlier members alive at the current one's start, ascending: starts ascend, so one that
     // ended before this start has ended before every later start too.
-    let mut alive: Vec<u32> = Vec::new();
+    let mut alive: Vec<u32> = Vec::with_capacity(members.len());
     for (a, m) in members.iter().enumerate() {
         alive.retain(|&p| members[p as usize].last >= m.first);
         for &p in &alive {
@@ -227,7 +228,9 @@ fn place_in_sequence(
 ) -> Vec<u64> {
     let mut offsets = vec![0; members.len()];
     let mut placed = vec![false; members.len()];
-    let mut taken = Vec::new();
+    // Sized for the longest overlap list, so that `taken` never grows inside the loop.
+    let most = overlaps.iter().map(<[u32]>::len).max().unwrap_or(0);
+    let mut taken = Vec::with_capacity(most);
     for &k in sequence {
         taken.clear();
         for &p in overlaps.of(k) {
