@@ -78,8 +78,12 @@ fn late_dependency<'g>(graph: &'g Graph, live: &[bool]) -> Option<&'g Dep> {
 }
 
 fn live_in_declaration_order(live: &[bool]) -> Vec<PassId> {
-    (0..live.len())
-        .filter(|&p| live[p])
-        .map(|p| PassId(p as u32))
-        .collect()
+    // Sized for every pass: a filtered collect would grow the list step by step.
+    let mut order = Vec::with_capacity(live.len());
+    order.extend(
+        (0..live.len())
+            .filter(|&p| live[p])
+            .map(|p| PassId(p as u32)),
+    );
+    order
 }

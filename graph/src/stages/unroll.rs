@@ -109,18 +109,16 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         debug_assert_eq!(by_start[cell], usize::MAX, "one node per (start, queue)");
         by_start[cell] = n;
     }
-    let slots = by_start
-        .into_iter()
-        .filter(|&n| n != usize::MAX)
-        .map(|n| {
-            let pass = order[n % per_frame];
-            Slot {
-                pass,
-                frame: (n / per_frame) as u32,
-                queue: graph.pass(pass).queue,
-            }
-        })
-        .collect();
+    // Every node has a cell: sized once, where a filtered collect would grow step by step.
+    let mut slots = Vec::with_capacity(start.len());
+    slots.extend(by_start.into_iter().filter(|&n| n != usize::MAX).map(|n| {
+        let pass = order[n % per_frame];
+        Slot {
+            pass,
+            frame: (n / per_frame) as u32,
+            queue: graph.pass(pass).queue,
+        }
+    }));
     Unrolled { frames, slots }
 }
 
