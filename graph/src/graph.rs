@@ -99,10 +99,10 @@ pub enum TouchKind {
 /// passes stay in declaration order. Returns the touches and where each resource's start.
 /// O(touches), three allocations.
 pub fn touches(resources: &[Resource], passes: &[Pass]) -> (Vec<Touch>, Vec<u32>) {
-    let mut start = vec![0usize; resources.len() + 1];
+    let mut start = vec![0u32; resources.len() + 1];
     for pass in passes {
         for access in &pass.accesses {
-            start[access.resource.index() + 1] += (access.mips.1 * access.layers.1) as usize;
+            start[access.resource.index() + 1] += access.mips.1 * access.layers.1;
         }
     }
     for r in 0..resources.len() {
@@ -114,8 +114,9 @@ pub fn touches(resources: &[Resource], passes: &[Pass]) -> (Vec<Touch>, Vec<u32>
         pass: PassId(0),
         kind: TouchKind::Read,
     };
-    let mut touches = vec![filler; start[resources.len()]];
-    let mut cursor = start.clone();
+    let mut touches = vec![filler; start[resources.len()] as usize];
+    // Each resource's start serves as its cursor while filling (no second array); the
+    // advanced cursors are the next resources' starts, shifted back after.
     for (index, pass) in passes.iter().enumerate() {
         for access in &pass.accesses {
             let kind = if access.previous {
@@ -127,22 +128,24 @@ pub fn touches(resources: &[Resource], passes: &[Pass]) -> (Vec<Touch>, Vec<u32>
             };
             let r = access.resource.index();
             for sub in access.subresources(resources[r].layers()) {
-                touches[cursor[r]] = Touch {
+                touches[start[r] as usize] = Touch {
                     resource: access.resource,
                     sub: sub as u32,
                     pass: PassId(index as u32),
                     kind,
                 };
-                cursor[r] += 1;
+                start[r] += 1;
             }
         }
     }
+    start.copy_within(..resources.len(), 1);
+    start[0] = 0;
     for (r, resource) in resources.iter().enumerate() {
         if resource.subresource_count() > 1 {
-            touches[start[r]..start[r + 1]].sort_by_key(|t| t.sub);
+            touches[start[r] as usize..start[r + 1] as usize].sort_by_key(|t| t.sub);
         }
     }
-    (touches, start.into_iter().map(|s| s as u32).collect())
+    (touches, start)
 }
 
 /// Runs of `touches` with one (resource, sub-resource), in order.
