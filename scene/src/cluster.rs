@@ -744,9 +744,10 @@ fn build(
     let mut stats = ClusterStats::default();
 
     // 1. Prepare every item of every kind in one parallel pass.
-    let all_volumes: Vec<&ConvexVolume> = kinds.iter().flat_map(|volumes| volumes.iter()).collect();
-    let all_prepared: Vec<Option<PreparedItem>> = all_volumes
-        .par_iter()
+    // Chained parallel iterators, not a serial list of all the volumes first.
+    let all_prepared: Vec<Option<PreparedItem>> = (items.lights.par_iter())
+        .chain(items.decals.par_iter())
+        .chain(items.probes.par_iter())
         .with_min_len(32)
         .map(|volume| prepare_item(volume, &context, candidates))
         .collect();
