@@ -621,7 +621,12 @@ fn rasterise_kind<const EVERYTHING: bool>(
             let Some(first) = (0..columns.len()).find(kept) else {
                 continue;
             };
-            let last = (first + 1..columns.len()).rev().find(kept).unwrap_or(first);
+            // From the right down to the first kept cell (known kept, so not tested again); a
+            // plain loop, which compiles tighter than `rev().find`.
+            let mut last = columns.len() - 1;
+            while last > first && !kept(&last) {
+                last -= 1;
+            }
             debug_assert!(
                 (first..last + 1).all(|column| kept(&column)),
                 "the kept cells of a row are contiguous"
