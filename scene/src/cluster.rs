@@ -669,7 +669,16 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         kind_scratch.overflow.sort_by_key(|(cell, _)| *cell);
     }
     let mut cells = Vec::with_capacity(cells_per_slice);
-    let mut rows = Vec::new();
+    // Every cell has at most as many rows as entries found, so this never reallocates (a sum
+    // over the counts costs far less than the growth copies).
+    let found_entries: usize = (kinds.iter())
+        .map(|kind_scratch| {
+            (kind_scratch.counts.iter())
+                .map(|count| *count as usize)
+                .sum::<usize>()
+        })
+        .sum();
+    let mut rows = Vec::with_capacity(found_entries);
     let mut cells_over_row_limit = 0;
     let mut references_dropped = [0usize; KIND_COUNT];
     let mut references = [0usize; KIND_COUNT];
@@ -684,7 +693,7 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         }
         let kept = [0, 1, 2].map(|kind| found[kind].min(inputs.cell_limits[kind]));
         let row_count = kept.iter().copied().max().unwrap_or(0);
-        rows.resize(first_row + row_count, 0u32);
+        rows.extend(std::iter::repeat_n(0u32, row_count)); // tighter than `resize`
         let cell_rows = &mut rows[first_row..];
         let mut over_limit = false;
         for kind in 0..KIND_COUNT {
