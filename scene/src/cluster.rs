@@ -545,7 +545,7 @@ thread_local! {
 /// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
 /// cells from each end up to the first kept one are tested; those between are kept untested,
 /// with exactly the result of testing them.
-fn rasterise_kind<const EVERYTHING: bool>(
+fn rasterise_kind(
     slice: u32,
     kind: usize,
     inputs: &SliceInputs,
@@ -590,10 +590,9 @@ fn rasterise_kind<const EVERYTHING: bool>(
         let Some(item) = &inputs.prepared[kind][item_index] else {
             continue; // never: only prepared items are packed
         };
-        let range = if EVERYTHING {
-            full
-        } else {
-            item.range.unwrap_or(full)
+        let range = match inputs.candidates {
+            CandidateCells::Everything => full,
+            CandidateCells::ScreenRectangle => item.range.unwrap_or(full),
         };
         let slice_terms = slice_terms(&item.planes, inverse_depth_low, inverse_depth_high);
         let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
@@ -609,7 +608,7 @@ fn rasterise_kind<const EVERYTHING: bool>(
                 )
             };
             let row_first_cell = dim_x as usize * y + x_first;
-            if EVERYTHING {
+            if inputs.candidates == CandidateCells::Everything {
                 // The baseline tests every cell.
                 for column in 0..columns.len() {
                     if kept(&column) {
@@ -655,15 +654,7 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
         kind_scratch.reset(cells_per_slice);
         if !inputs.packed[kind].items.is_empty() {
-            // One copy of the hot loop per mode, so the fast one carries no baseline branches.
-            cell_tests += match inputs.candidates {
-                CandidateCells::ScreenRectangle => {
-                    rasterise_kind::<false>(slice, kind, inputs, kind_scratch, slice_items)
-                }
-                CandidateCells::Everything => {
-                    rasterise_kind::<true>(slice, kind, inputs, kind_scratch, slice_items)
-                }
-            };
+            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch, slice_items);
         }
         // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
         kind_scratch.overflow.sort_by_key(|(cell, _)| *cell);
