@@ -545,7 +545,7 @@ thread_local! {
 /// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
 /// cells from each end up to the first kept one are tested; those between are kept untested,
 /// with exactly the result of testing them.
-fn rasterise_kind(
+fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
     slice: u32,
     kind: usize,
     inputs: &SliceInputs,
@@ -553,6 +553,14 @@ fn rasterise_kind(
     slice_items: &mut Vec<u16>,
 ) -> u64 {
     let geometry = inputs.geometry;
+    // The fast build's copy knows its mode. The baseline's reads it at run time as it always
+    // has (`black_box` keeps the compiler from specialising it), so its cost stays the
+    // reference the fast build is measured against.
+    let candidates = if SCREEN_RECTANGLE {
+        CandidateCells::ScreenRectangle
+    } else {
+        std::hint::black_box(inputs.candidates)
+    };
     let [dim_x, dim_y, _] = geometry.dims;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
     let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
@@ -590,7 +598,7 @@ fn rasterise_kind(
         let Some(item) = &inputs.prepared[kind][item_index] else {
             continue; // never: only prepared items are packed
         };
-        let range = match inputs.candidates {
+        let range = match candidates {
             CandidateCells::Everything => full,
             CandidateCells::ScreenRectangle => item.range.unwrap_or(full),
         };
@@ -608,7 +616,7 @@ fn rasterise_kind(
                 )
             };
             let row_first_cell = dim_x as usize * y + x_first;
-            if inputs.candidates == CandidateCells::Everything {
+            if candidates == CandidateCells::Everything {
                 // The baseline tests every cell.
                 for column in 0..columns.len() {
                     if kept(&column) {
@@ -654,7 +662,12 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
         kind_scratch.reset(cells_per_slice);
         if !inputs.packed[kind].items.is_empty() {
-            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch, slice_items);
+            // A copy of the hot loop for the fast build, free of the baseline's branches.
+            cell_tests += if inputs.candidates == CandidateCells::ScreenRectangle {
+                rasterise_kind::<true>(slice, kind, inputs, kind_scratch, slice_items)
+            } else {
+                rasterise_kind::<false>(slice, kind, inputs, kind_scratch, slice_items)
+            };
         }
         // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
         kind_scratch.overflow.sort_by_key(|(cell, _)| *cell);
