@@ -545,7 +545,7 @@ thread_local! {
 /// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
 /// cells from each end up to the first kept one are tested; those between are kept untested,
 /// with exactly the result of testing them.
-fn rasterise_kind(
+fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
     slice: u32,
     kind: usize,
     inputs: &SliceInputs,
@@ -553,6 +553,14 @@ fn rasterise_kind(
     slice_items: &mut Vec<u16>,
 ) -> u64 {
     let geometry = inputs.geometry;
+    // The fast build's copy knows its mode. The baseline's reads it at run time as it always
+    // has (`black_box` keeps the compiler from specialising it), so its cost stays the
+    // reference the fast build is measured against.
+    let candidates = if SCREEN_RECTANGLE {
+        CandidateCells::ScreenRectangle
+    } else {
+        std::hint::black_box(inputs.candidates)
+    };
     let [dim_x, dim_y, _] = geometry.dims;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
     let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
@@ -590,7 +598,7 @@ fn rasterise_kind(
         let Some(item) = &inputs.prepared[kind][item_index] else {
             continue; // never: only prepared items are packed
         };
-        let range = match inputs.candidates {
+        let range = match candidates {
             CandidateCells::Everything => full,
             CandidateCells::ScreenRectangle => item.range.unwrap_or(full),
         };
@@ -608,7 +616,7 @@ fn rasterise_kind(
                 )
             };
             let row_first_cell = dim_x as usize * y + x_first;
-            if inputs.candidates == CandidateCells::Everything {
+            if candidates == CandidateCells::Everything {
                 // The baseline tests every cell.
                 for column in 0..columns.len() {
                     if kept(&column) {
@@ -620,7 +628,12 @@ fn rasterise_kind(
             let Some(first) = (0..columns.len()).find(kept) else {
                 continue;
             };
-            let last = (first + 1..columns.len()).rev().find(kept).unwrap_or(first);
+            // From the right down to the first kept cell (known kept, so not tested again); a
+            // plain loop, which compiles tighter than `rev().find`.
+            let mut last = columns.len() - 1;
+            while last > first && !kept(&last) {
+                last -= 1;
+            }
             debug_assert!(
                 (first..last + 1).all(|column| kept(&column)),
                 "the kept cells of a row are contiguous"
@@ -649,13 +662,27 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
         kind_scratch.reset(cells_per_slice);
         if !inputs.packed[kind].items.is_empty() {
-            cell_tests += rasterise_kind(slice, kind, inputs, kind_scratch, slice_items);
+            // A copy of the hot loop for the fast build, free of the baseline's branches.
+            cell_tests += if inputs.candidates == CandidateCells::ScreenRectangle {
+                rasterise_kind::<true>(slice, kind, inputs, kind_scratch, slice_items)
+            } else {
+                rasterise_kind::<false>(slice, kind, inputs, kind_scratch, slice_items)
+            };
         }
         // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
         kind_scratch.overflow.sort_by_key(|(cell, _)| *cell);
     }
     let mut cells = Vec::with_capacity(cells_per_slice);
-    let mut rows = Vec::new();
+    // Every cell has at most as many rows as entries found, so this never reallocates (a sum
+    // over the counts costs far less than the growth copies).
+    let found_entries: usize = (kinds.iter())
+        .map(|kind_scratch| {
+            (kind_scratch.counts.iter())
+                .map(|count| *count as usize)
+                .sum::<usize>()
+        })
+        .sum();
+    let mut rows = Vec::with_capacity(found_entries);
     let mut cells_over_row_limit = 0;
     let mut references_dropped = [0usize; KIND_COUNT];
     let mut references = [0usize; KIND_COUNT];
@@ -670,7 +697,7 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         }
         let kept = [0, 1, 2].map(|kind| found[kind].min(inputs.cell_limits[kind]));
         let row_count = kept.iter().copied().max().unwrap_or(0);
-        rows.resize(first_row + row_count, 0u32);
+        rows.extend(std::iter::repeat_n(0u32, row_count)); // tighter than `resize`
         let cell_rows = &mut rows[first_row..];
         let mut over_limit = false;
         for kind in 0..KIND_COUNT {
@@ -735,9 +762,10 @@ fn build(
     let mut stats = ClusterStats::default();
 
     // 1. Prepare every item of every kind in one parallel pass.
-    let all_volumes: Vec<&ConvexVolume> = kinds.iter().flat_map(|volumes| volumes.iter()).collect();
-    let all_prepared: Vec<Option<PreparedItem>> = all_volumes
-        .par_iter()
+    // Chained parallel iterators, not a serial list of all the volumes first.
+    let all_prepared: Vec<Option<PreparedItem>> = (items.lights.par_iter())
+        .chain(items.decals.par_iter())
+        .chain(items.probes.par_iter())
         .with_min_len(32)
         .map(|volume| prepare_item(volume, &context, candidates))
         .collect();
