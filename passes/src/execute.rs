@@ -193,6 +193,22 @@ impl Executor {
                 .into());
             };
             let checked = registry.shader(kind.name).ok().flatten();
+            if let Some(checked) = &checked
+                && checked.needs_subgroups
+                && !device.features().contains(wgpu::Features::SUBGROUP)
+            {
+                return Err(SetupError::Pass {
+                    pass: pass.name.to_string(),
+                    span: pass.span.clone(),
+                    message: format!(
+                        "kind '{}' uses subgroup operations, which this adapter does not offer \
+                         (wgpu::Features::SUBGROUP); run on an adapter that has them (lavapipe \
+                         and current desktop GPUs do)",
+                        kind.name
+                    ),
+                }
+                .into());
+            }
             if let Some(checked) = &checked {
                 modules.entry(kind.name).or_insert_with(|| {
                     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {

@@ -16,6 +16,8 @@ pub struct CheckedShader {
     pub bindings: Vec<ShaderBinding>,
     /// The stages of the module's entry points.
     pub stages: wgpu::ShaderStages,
+    /// The module uses subgroup operations: it needs wgpu::Features::SUBGROUP on the device.
+    pub needs_subgroups: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -94,6 +96,15 @@ pub fn check_shader(label: &str, source: &str) -> Result<CheckedShader, String> 
         .validate(&module)
         .map_err(|e| e.emit_to_string_with_path(source, label))?;
     let bindings = reflect(&module);
+    // Whatever fails to validate without the subgroup capabilities uses subgroup operations.
+    let needs_subgroups = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all()
+            - naga::valid::Capabilities::SUBGROUP
+            - naga::valid::Capabilities::SUBGROUP_BARRIER,
+    )
+    .validate(&module)
+    .is_err();
     let stages = module
         .entry_points
         .iter()
@@ -111,6 +122,7 @@ pub fn check_shader(label: &str, source: &str) -> Result<CheckedShader, String> 
         info,
         bindings,
         stages,
+        needs_subgroups,
     })
 }
 
@@ -281,6 +293,23 @@ mod tests {
             BindingType::StorageBuffer { read_only: false }
         );
         assert_eq!(shader.stages, wgpu::ShaderStages::COMPUTE);
+    }
+
+    #[test]
+    fn subgroup_operations_are_found_and_their_absence_too() {
+        let with = "@compute @workgroup_size(8) fn main(@builtin(local_invocation_index) i: u32) {
+                let smallest = subgroupMin(i);
+            }";
+        let without =
+            "@compute @workgroup_size(8) fn main(@builtin(local_invocation_index) i: u32) {
+                let smallest = min(i, 3u);
+            }";
+        assert!(check_shader("with", with).unwrap().needs_subgroups);
+        assert!(!check_shader("without", without).unwrap().needs_subgroups);
+        let registry = crate::Registry::builtin();
+        let needs = |kind: &str| registry.shader(kind).unwrap().unwrap().needs_subgroups;
+        assert!(needs("forward_opaque") && needs("probe_capture") && needs("particle_light_atlas"));
+        assert!(!needs("tonemap") && !needs("ssao"));
     }
 
     #[test]
