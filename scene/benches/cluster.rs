@@ -3,7 +3,6 @@
 //! items of the procedural DOOM level (half lights, half decals, 8 probes), default 16x8x24 grid.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use fg_scene::desc::{LensDesc, ProceduralDesc, SceneDesc};
 use fg_scene::{
     Camera, ClusterItems, GridConfig, brute_force_clusters, build_clusters, build_scene,
 };
@@ -11,28 +10,7 @@ use std::hint::black_box;
 
 /// The procedural level with `item_count` items, seen from the start of its camera walk.
 pub fn bench_scene(item_count: u32) -> (Camera, ClusterItems) {
-    let probes = 8;
-    let desc = SceneDesc {
-        name: format!("bench {item_count}"),
-        seed: 2016,
-        camera: LensDesc {
-            fov_y_degrees: 74.0,
-            near: 0.05,
-            far: 500.0,
-        },
-        procedural: Some(ProceduralDesc {
-            lights: item_count / 2,
-            decals: item_count / 2 - probes,
-            probes,
-            ..ProceduralDesc::default()
-        }),
-        camera_path: Vec::new(),
-        lights: Vec::new(),
-        decals: Vec::new(),
-        probes: Vec::new(),
-        emitters: Vec::new(),
-        glass: Vec::new(),
-    };
+    let desc = fg_scene::bench_scene_desc(item_count);
     let scene = build_scene(&desc).expect("the bench scene is valid");
     (
         scene

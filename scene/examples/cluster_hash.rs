@@ -2,7 +2,6 @@
 //! scenes and grids. `cargo run --release -p fg-scene --example cluster_hash`.
 
 use fg_scene::accuracy::{random_camera, random_items};
-use fg_scene::desc::{LensDesc, ProceduralDesc, SceneDesc};
 use fg_scene::rng::SplitMix64;
 use fg_scene::{Camera, ClusterItems, GridConfig, build_clusters, build_scene};
 use std::collections::hash_map::DefaultHasher;
@@ -34,27 +33,7 @@ fn main() {
     ];
     let mut total = DefaultHasher::new();
     for item_count in [256u32, 1024, 4096] {
-        let desc = SceneDesc {
-            name: "hash".to_string(),
-            seed: 2016,
-            camera: LensDesc {
-                fov_y_degrees: 74.0,
-                near: 0.05,
-                far: 500.0,
-            },
-            procedural: Some(ProceduralDesc {
-                lights: item_count / 2,
-                decals: item_count / 2 - 8,
-                probes: 8,
-                ..ProceduralDesc::default()
-            }),
-            camera_path: Vec::new(),
-            lights: Vec::new(),
-            decals: Vec::new(),
-            probes: Vec::new(),
-            emitters: Vec::new(),
-            glass: Vec::new(),
-        };
+        let desc = fg_scene::bench_scene_desc(item_count);
         let scene = build_scene(&desc).unwrap();
         let items = scene.cluster_items();
         let mut h = DefaultHasher::new();

@@ -1,34 +1,13 @@
 //! Prints the cluster build time for the bench scenes (a quick check without criterion):
 //! `cargo run --release -p fg-scene --example cluster_timing`.
 
-use fg_scene::desc::{LensDesc, ProceduralDesc, SceneDesc};
 use fg_scene::{GridConfig, brute_force_clusters, build_clusters, build_scene};
 use std::time::Instant;
 
 fn main() {
     let grid = GridConfig::default();
     for item_count in [256u32, 1024, 4096] {
-        let desc = SceneDesc {
-            name: "timing".to_string(),
-            seed: 2016,
-            camera: LensDesc {
-                fov_y_degrees: 74.0,
-                near: 0.05,
-                far: 500.0,
-            },
-            procedural: Some(ProceduralDesc {
-                lights: item_count / 2,
-                decals: item_count / 2 - 8,
-                probes: 8,
-                ..ProceduralDesc::default()
-            }),
-            camera_path: Vec::new(),
-            lights: Vec::new(),
-            decals: Vec::new(),
-            probes: Vec::new(),
-            emitters: Vec::new(),
-            glass: Vec::new(),
-        };
+        let desc = fg_scene::bench_scene_desc(item_count);
         let scene = build_scene(&desc).expect("valid scene");
         let camera = scene.camera_at(1.0, 16.0 / 9.0).expect("valid camera");
         let items = scene.cluster_items();

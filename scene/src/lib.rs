@@ -55,7 +55,7 @@ pub use cluster::{
 pub use desc::{SceneDesc, SceneError, load_scene_desc, parse_scene_desc};
 pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER};
 pub use grid::{GridConfig, GridError, GridGeometry};
-pub use procedural::build_scene;
+pub use procedural::{bench_scene_desc, build_scene};
 pub use scene::{Decal, Lens, Light, LightShape, MovingObject, Probe, Scene, SceneBox};
 pub use volume::{
     ConvexVolume, FrustumPiece, Obb, Projector, Volume, convex_volume_overlaps_frustum_piece,

@@ -8,8 +8,8 @@
 
 use crate::camera::{CameraKeyframe, CameraPath};
 use crate::desc::{
-    DecalDesc, LightShapeDesc, ObbDesc, ProbeDesc, ProceduralDesc, ProjectorDesc, SceneDesc,
-    SceneError,
+    DecalDesc, LensDesc, LightShapeDesc, ObbDesc, ProbeDesc, ProceduralDesc, ProjectorDesc,
+    SceneDesc, SceneError,
 };
 use crate::rng::SplitMix64;
 use crate::scene::{Decal, Lens, Light, LightShape, MovingObject, Probe, Scene, SceneBox};
@@ -97,6 +97,34 @@ fn projector_from_desc(desc: &ProjectorDesc, what: &str) -> Result<Projector, Sc
         tan_half_height: (desc.fov_y_degrees.to_radians() * 0.5).tan(),
         range: desc.range,
     })
+}
+
+/// The procedural level the cluster-build benchmarks measure: `item_count` cluster items (half
+/// lights, the other half decals and 8 probes), the camera path's default walk. Shared by the
+/// bench and the timing and identity examples so they measure the same scenes.
+pub fn bench_scene_desc(item_count: u32) -> SceneDesc {
+    let probes = 8;
+    SceneDesc {
+        name: format!("bench {item_count}"),
+        seed: 2016,
+        camera: LensDesc {
+            fov_y_degrees: 74.0,
+            near: 0.05,
+            far: 500.0,
+        },
+        procedural: Some(ProceduralDesc {
+            lights: item_count / 2,
+            decals: (item_count / 2).saturating_sub(probes),
+            probes,
+            ..ProceduralDesc::default()
+        }),
+        camera_path: Vec::new(),
+        lights: Vec::new(),
+        decals: Vec::new(),
+        probes: Vec::new(),
+        emitters: Vec::new(),
+        glass: Vec::new(),
+    }
 }
 
 /// Builds the runtime scene: the procedural level (when asked) followed by the explicit items.
