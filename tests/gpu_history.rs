@@ -7,8 +7,7 @@ mod common;
 
 use common::{assert_clean, gpu};
 use fg_graph::desc::Usage;
-use fg_passes::wgpu;
-use fg_passes::{Executor, Kind, Pass, PassInputs, Registry, SetupContext, SetupError};
+use fg_passes::{Executor, Kind, Pass, Registry, SetupContext, SetupError};
 
 const FRAME: &str = include_str!("frames/history_gpu.ron");
 
@@ -41,11 +40,6 @@ struct Params {
     alpha: f32,
 }
 
-struct Accumulate {
-    pipeline: wgpu::ComputePipeline,
-    settings: wgpu::BindGroup,
-}
-
 fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::StorageWrite, 1)?;
@@ -55,24 +49,7 @@ fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         .iter()
         .flat_map(|v| v.to_le_bytes())
         .collect();
-    let (pipeline, settings) = fg_passes::passes::settings_compute(ctx, &settings)?;
-    Ok(Box::new(Accumulate { pipeline, settings }))
-}
-
-impl Pass for Accumulate {
-    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
-        let Some(target) = inputs.nth(Usage::StorageWrite, 0).and_then(|b| b.texture()) else {
-            return;
-        };
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(inputs.label),
-            timestamp_writes: None,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, inputs.bind_group, &[]);
-        pass.set_bind_group(1, &self.settings, &[]);
-        pass.dispatch_workgroups(target.width().div_ceil(8), target.height().div_ceil(8), 1);
-    }
+    fg_passes::passes::storage_target_compute(ctx, &settings)
 }
 
 fn registry() -> Registry {

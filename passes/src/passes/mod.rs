@@ -129,6 +129,45 @@ fn depth_state(format: wgpu::TextureFormat, write: bool) -> wgpu::DepthStencilSt
     }
 }
 
+/// A compute pass of one 8x8 workgroup per tile of the texture it writes (its one storage
+/// write), with [`settings_compute`]'s pipeline and settings: `tonemap`, and kinds registered from
+/// outside the library that need nothing else.
+pub fn storage_target_compute(
+    ctx: &crate::registry::SetupContext<'_>,
+    settings: &[u8],
+) -> Result<Box<dyn crate::registry::Pass>, crate::registry::SetupError> {
+    let (pipeline, settings) = settings_compute(ctx, settings)?;
+    Ok(Box::new(StorageTargetCompute { pipeline, settings }))
+}
+
+struct StorageTargetCompute {
+    pipeline: wgpu::ComputePipeline,
+    settings: wgpu::BindGroup,
+}
+
+impl crate::registry::Pass for StorageTargetCompute {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        inputs: &crate::registry::PassInputs<'_>,
+    ) {
+        let Some(target) = inputs
+            .nth(fg_graph::desc::Usage::StorageWrite, 0)
+            .and_then(|b| b.texture())
+        else {
+            return;
+        };
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(inputs.label),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, inputs.bind_group, &[]);
+        pass.set_bind_group(1, &self.settings, &[]);
+        pass.dispatch_workgroups(target.width().div_ceil(8), target.height().div_ceil(8), 1);
+    }
+}
+
 /// A compute kind's pipeline and its `@group(1)` uniform of `settings`: group 0 is the graph's
 /// resources, the entry point `main`, pipeline and layout labelled with the pass's name.
 /// Public for kinds registered from outside the library.

@@ -4,7 +4,7 @@ use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 
-use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+use crate::registry::{Pass, SetupContext, SetupError};
 
 /// The display curve of shaders/tonemap_operator.wgsl, shared with `tonemap_upsample`.
 #[derive(Debug, Default, Deserialize)]
@@ -48,11 +48,6 @@ struct Settings {
     pad: [u32; 2],
 }
 
-struct Tonemap {
-    pipeline: wgpu::ComputePipeline,
-    settings: wgpu::BindGroup,
-}
-
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::StorageWrite, 1)?;
@@ -62,22 +57,5 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         operator,
         pad: [0; 2],
     };
-    let (pipeline, settings) = super::settings_compute(ctx, bytemuck::bytes_of(&settings))?;
-    Ok(Box::new(Tonemap { pipeline, settings }))
-}
-
-impl Pass for Tonemap {
-    fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
-        let Some(target) = inputs.nth(Usage::StorageWrite, 0).and_then(|b| b.texture()) else {
-            return;
-        };
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some(inputs.label),
-            timestamp_writes: None,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, inputs.bind_group, &[]);
-        pass.set_bind_group(1, &self.settings, &[]);
-        pass.dispatch_workgroups(target.width().div_ceil(8), target.height().div_ceil(8), 1);
-    }
+    super::storage_target_compute(ctx, bytemuck::bytes_of(&settings))
 }
