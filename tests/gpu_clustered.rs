@@ -1,8 +1,8 @@
 //! GPU tests of clustered forward lighting on frames/doom_room.ron (small images): the clustered
 //! L-buffer equals the brute-force reference (the same shader, every light, decal and probe for
 //! every pixel) at several light counts; the clusters miss no light that reaches a pixel (the
-//! ratio of lights evaluated to lights reaching is printed: its goal of 2.0 is measured by
-//! `cargo bench -p fg-passes --bench clustered`, not asserted); a full item list is a warning; the
+//! ratio of lights evaluated to lights reaching is printed, and the CPU recount of it agrees: its
+//! goal of 2.0 is measured by `cargo bench -p fg-passes --bench clustered`, not asserted); a full item list is a warning; the
 //! room renders; wgpu and the Vulkan validation layer report nothing. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
 
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
@@ -170,6 +170,35 @@ fn clusters_miss_no_light_that_reaches_a_pixel() {
         );
         assert_eq!(found, reaching);
         assert!(ratio > 1.0 && ratio.is_finite());
+        // The CPU's ray-cast recount (fg_scene::measure_light_ratio, what `light_ratio` sweeps
+        // grids with) sees the same pixels and lists: its sums agree with the shader's.
+        let mut desc =
+            fg_scene::load_scene_desc(std::path::Path::new("scene/scenes/doom_room.ron")).unwrap();
+        desc.procedural.as_mut().unwrap().lights = lights;
+        let scene = fg_scene::build_scene(&desc).unwrap();
+        let cpu = fg_scene::measure_light_ratio(
+            &scene,
+            &scene.cluster_items(),
+            0.0,
+            (160, 90),
+            &fg_scene::GridConfig::default(),
+        )
+        .unwrap();
+        eprintln!(
+            "CPU recount: {} evaluated, {} reaching (GPU {evaluated}, {reaching}), ratio {:.3}",
+            cpu.evaluated,
+            cpu.reaching,
+            cpu.ratio()
+        );
+        for (what, gpu, cpu) in [
+            ("evaluated", evaluated, cpu.evaluated as f64),
+            ("reaching", reaching, cpu.reaching as f64),
+        ] {
+            assert!(
+                (gpu - cpu).abs() <= 0.01 * gpu,
+                "{what}: GPU {gpu}, CPU recount {cpu}"
+            );
+        }
     }
     assert_clean(&gpu);
 }

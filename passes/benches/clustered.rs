@@ -6,7 +6,8 @@
 //!    serialised (scalarised, subgroupMin) iteration only, single-cell fast path only, both; each
 //!    as a ratio to the default beside the talk's 1.00 / 0.75 / 0.81 / 0.70 (needs subgroups);
 //! 3. lights evaluated per pixel / lights truly reaching the pixel (`mode: "count"`, goal <= 2.0
-//!    with the default 16 x 8 x 24 grid), also for finer grids to show the trend.
+//!    with the default 16 x 8 x 24 grid) over seven views of the camera walk and at its first
+//!    view, also for finer grids to show the trend.
 //!
 //! `cargo bench -p fg-passes --bench clustered --profile dev` (the GPU work is lavapipe's, so the
 //! dev profile measures the same; it avoids a release build of wgpu). FGC_BENCH_RESOLUTION=WxH
@@ -127,33 +128,54 @@ fn main() {
             brute_ms / clustered_ms
         );
     }
-    println!("\nlights evaluated per pixel / lights truly reaching it (mode count, frame 0):");
     println!(
-        "{:>7} {:>12} {:>10} {:>10} {:>7} {:>7}",
-        "lights", "grid", "evaluated", "reaching", "ratio", "misses"
+        "\nlights evaluated per pixel / lights truly reaching it (mode count), over the camera walk \
+         (frames at 0, 2, ..., 12 s) and at its first frame:"
+    );
+    println!(
+        "{:>7} {:>12} {:>10} {:>10} {:>7} {:>9} {:>7}",
+        "lights", "grid", "evaluated", "reaching", "ratio", "frame 0", "misses"
     );
     for lights in [64, 256, 1024] {
         for grid in [(16, 8, 24), (32, 16, 32), (64, 32, 48)] {
-            let mut counting = executor(&gpu, &frame(resolution, lights, "count", grid));
-            counting.run_repetition(1);
-            let image = read_hdr(&gpu, &counting, "lbuffer").unwrap();
-            let (mut evaluated, mut reaching, mut misses) = (0f64, 0f64, 0usize);
-            for t in &image.texels {
-                evaluated += f64::from(t[0]);
-                reaching += f64::from(t[2]);
-                misses += usize::from(t[1] != t[2]);
+            let source = frame(resolution, lights, "count", grid).replace(
+                &format!("lights: Some({lights}))"),
+                &format!("lights: Some({lights}), seconds_per_frame: {WALK_STEP_SECONDS})"),
+            );
+            let mut counting = executor(&gpu, &source);
+            let (mut evaluated, mut reaching, mut misses, mut pixels) = (0f64, 0f64, 0usize, 0f64);
+            let mut first_frame = 0.0;
+            for step in 0..WALK_STEPS {
+                counting.run_repetition(1);
+                let image = read_hdr(&gpu, &counting, "lbuffer").unwrap();
+                let (mut e, mut r) = (0f64, 0f64);
+                for t in &image.texels {
+                    e += f64::from(t[0]);
+                    r += f64::from(t[2]);
+                    misses += usize::from(t[1] != t[2]);
+                }
+                if step == 0 {
+                    first_frame = e / r.max(1.0);
+                }
+                evaluated += e;
+                reaching += r;
+                pixels += image.texels.len() as f64;
             }
-            let n = image.texels.len() as f64;
             println!(
-                "{lights:>7} {:>12} {:>10.2} {:>10.2} {:>7.3} {misses:>7}",
+                "{lights:>7} {:>12} {:>10.2} {:>10.2} {:>7.3} {first_frame:>9.3} {misses:>7}",
                 format!("{}x{}x{}", grid.0, grid.1, grid.2),
-                evaluated / n,
-                reaching / n,
+                evaluated / pixels,
+                reaching / pixels,
                 evaluated / reaching.max(1.0)
             );
         }
     }
 }
+
+/// The count rows sample the camera walk (12 s) every 2 s: one view is a handful of lights at
+/// 64 lights, too few for a ratio that describes the grid.
+const WALK_STEP_SECONDS: f32 = 2.0;
+const WALK_STEPS: u32 = 7;
 
 /// The talk's table ("Leveraging Access Patterns", 1080p on a GCN console): default 8.8 ms, serialised
 /// iteration only 6.6 ms, single-cell fast path only 7.2 ms, both 6.2 ms.

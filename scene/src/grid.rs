@@ -9,8 +9,13 @@
 //!   2 m). Without it, a log distribution starting at a 5 cm near plane spends its first slices
 //!   on the first few centimetres, where almost nothing is shaded (with 24 slices and 5 cm..200 m
 //!   the first three slices would end before 15 cm).
-//! - Slices 1..N-1 are logarithmic between `near_extended` and `far_extended` (default 200 m):
+//! - Slices 1..N-1 are logarithmic between `near_extended` and `far_extended` (default 100 m):
 //!   boundary `k` (1 <= k <= N) is `near_extended * (far_extended / near_extended) ^ ((k-1)/(N-1))`.
+//!   2 m..100 m over 23 slices makes each slice 18.5% deeper than the last, so a cell is about as
+//!   deep as it is wide and tall (16.7% and 18.8% of its depth with the DOOM room's 74-degree,
+//!   16:9 lens): on the room's camera walk that lists fewer lights that reach no pixel than the
+//!   earlier 200 m, whose cells were 22% deep (lights evaluated per light reaching 1.85-1.89 at
+//!   64/256/1024 lights against 1.90-1.97; `cargo run -p fg-scene --example light_ratio`).
 //! - The last slice's far face is extended to the camera far plane, so nothing between
 //!   `far_extended` and the far plane is left without a cell.
 //!
@@ -64,7 +69,7 @@ pub const DEFAULT_MAX_ROWS_PER_CELL: u32 = 256;
 
 impl Default for GridConfig {
     fn default() -> GridConfig {
-        GridConfig::new(DEFAULT_GRID_DIMS, 2.0, 200.0).expect("the default grid is valid")
+        GridConfig::new(DEFAULT_GRID_DIMS, 2.0, 100.0).expect("the default grid is valid")
     }
 }
 
@@ -274,12 +279,12 @@ mod tests {
         assert_eq!(boundaries[0], 0.05);
         assert_eq!(boundaries[1], 2.0);
         assert_eq!(boundaries[24], 1000.0);
-        // Slices 1..23 share one depth ratio, and boundary 24 of the pure formula would be 200 m.
-        let ratio = (200.0f32 / 2.0).powf(1.0 / 23.0);
+        // Slices 1..23 share one depth ratio, and boundary 24 of the pure formula would be 100 m.
+        let ratio = (100.0f32 / 2.0).powf(1.0 / 23.0);
         for k in 1..23 {
             assert!((boundaries[k + 1] / boundaries[k] - ratio).abs() < 1e-4);
         }
-        assert!((boundaries[23] * ratio - 200.0).abs() < 0.01);
+        assert!((boundaries[23] * ratio - 100.0).abs() < 0.01);
     }
 
     #[test]

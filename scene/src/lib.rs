@@ -11,7 +11,7 @@
 //! Code map: `desc` the format; `effects` particle emitters and glass panes; `procedural` the level; `scene` runtime types; `camera` camera and
 //! path; `volume` OBB / projector polytopes and the exact reference test; `grid` slices and cell
 //! geometry; `cluster` the build and brute force; `pack` bit layouts; `accuracy` misses and false
-//! positives against the reference; `rng` the seeded generator.
+//! positives against the reference; `light_ratio` lights evaluated per light reaching a pixel; `rng` the seeded generator.
 //!
 //! # Packing (see [`pack`])
 //!
@@ -37,6 +37,7 @@ pub mod cluster;
 pub mod desc;
 pub mod effects;
 pub mod grid;
+pub mod light_ratio;
 pub mod pack;
 pub mod procedural;
 pub mod rng;
@@ -55,6 +56,7 @@ pub use cluster::{
 pub use desc::{SceneDesc, SceneError, load_scene_desc, parse_scene_desc};
 pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER};
 pub use grid::{GridConfig, GridError, GridGeometry};
+pub use light_ratio::{LightRatio, measure_light_ratio};
 pub use procedural::{bench_scene_desc, build_scene};
 pub use scene::{Decal, Lens, Light, LightShape, MovingObject, Probe, Scene, SceneBox};
 pub use volume::{

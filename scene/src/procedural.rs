@@ -230,6 +230,26 @@ fn push_box(boxes: &mut Vec<SceneBox>, min: Vec3, max: Vec3, material: u32) {
     });
 }
 
+/// The depth along a ceiling projector's axis at which its whole footprint has met the floor
+/// (y = 0): the deepest of its four corner rays' floor hits. Corner rays that do not point
+/// down enough are capped at twice the apex height.
+fn range_to_floor(apex: Vec3, rotation: Quat, tan_half: f32) -> f32 {
+    let cap = 2.0 * apex.y;
+    [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)]
+        .into_iter()
+        .map(|(sx, sy)| {
+            // The corner ray at depth 1 along the axis; its drop per unit of depth.
+            let ray = rotation * Vec3::new(sx * tan_half, sy * tan_half, 1.0);
+            let drop = -ray.y;
+            if drop * cap > apex.y {
+                apex.y / drop
+            } else {
+                cap
+            }
+        })
+        .fold(0.0, f32::max)
+}
+
 fn generate_level(scene: &mut Scene, desc: &ProceduralDesc, seed: u64) {
     let mut rng = SplitMix64::new(seed);
     let rooms = desc.rooms.max(1);
@@ -359,12 +379,16 @@ fn generate_level(scene: &mut Scene, desc: &ProceduralDesc, seed: u64) {
             );
             let rotation = tilt * Quat::from_rotation_arc(Vec3::Z, Vec3::NEG_Y);
             let half_angle = rng.range(15.0f32, 40.0).to_radians();
+            // The pyramid ends just past the floor it lights, as a level designer sizes a spot's
+            // clip volume: shorter, the spot lit only air; longer, it ran on under the floor.
+            let margin = rng.range(0.2, 0.8);
+            let range = range_to_floor(apex, rotation, half_angle.tan()) + margin;
             LightShape::Projector(Projector {
                 apex,
                 rotation,
                 tan_half_width: half_angle.tan(),
                 tan_half_height: half_angle.tan(),
-                range: rng.range(4.0, 9.0),
+                range,
             })
         } else {
             let center = rng.vec3(

@@ -41,7 +41,7 @@ impl Default for Params {
             scene: SceneParams::default(),
             grid: (16, 8, 24),
             near_extended: 2.0,
-            far_extended: 200.0,
+            far_extended: 100.0,
             jitter: false,
         }
     }
