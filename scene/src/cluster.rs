@@ -32,6 +32,8 @@ use crate::volume::ConvexVolume;
 use glam::Vec4;
 use rayon::prelude::*;
 
+mod fast;
+
 /// The items of one view, each as a world-space convex volume. Decals must be given in artist
 /// sort order: a cell's decals are listed (and so blended) in increasing index order.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -167,7 +169,7 @@ impl Clusters {
 
 /// Builds the clusters of one view (the fast path: screen rectangle, depth bounds, plane test).
 pub fn build_clusters(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
-    build(camera, items, grid, CandidateCells::ScreenRectangle)
+    fast::build(camera, items, grid)
 }
 
 /// The slow baseline: every item against every cell with the same plane test, no screen-space
@@ -537,6 +539,29 @@ thread_local! {
     static SLICE_SCRATCH: std::cell::RefCell<SliceScratch> = std::cell::RefCell::new(SliceScratch::default());
 }
 
+/// The packed items whose slice span holds `slice`, in packed order: a bit mask per 32 items,
+/// then its set bits (no branch per item: which items reach a slice is unpredictable).
+#[inline]
+fn slice_items(packed_kind: &PackedKind, slice: u32, slice_items: &mut Vec<u16>) {
+    slice_items.clear();
+    for (chunk, (firsts, furthers)) in packed_kind
+        .first_slice
+        .chunks_exact(32)
+        .zip(packed_kind.further_slices.chunks_exact(32))
+        .enumerate()
+    {
+        // Whole chunks (the spans are padded) of a fixed length, so the compares vectorise.
+        let mut mask = 0u32;
+        for bit in 0..32 {
+            mask |= u32::from(slice.wrapping_sub(firsts[bit]) <= furthers[bit]) << bit;
+        }
+        while mask != 0 {
+            slice_items.push((chunk * 32) as u16 + mask.trailing_zeros() as u16);
+            mask &= mask - 1;
+        }
+    }
+}
+
 /// Rasterises every item of one kind that reaches `slice`, appending its packed index to each
 /// cell it touches. Items come in increasing packed order, so every cell's list is sorted.
 ///
@@ -550,7 +575,7 @@ fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
     kind: usize,
     inputs: &SliceInputs,
     scratch: &mut KindScratch,
-    slice_items: &mut Vec<u16>,
+    slice_items_list: &mut Vec<u16>,
 ) -> u64 {
     let geometry = inputs.geometry;
     // The fast build's copy knows its mode. The baseline's reads it at run time as it always
@@ -572,28 +597,10 @@ fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
         y: (0, dim_y - 1),
         slice: (slice, slice),
     };
-    // The packed items whose slice span holds this slice, in packed order: a bit mask per 32
-    // items, then its set bits (no branch per item: which items reach a slice is unpredictable).
     let packed_kind = &inputs.packed[kind];
-    slice_items.clear();
-    for (chunk, (firsts, furthers)) in packed_kind
-        .first_slice
-        .chunks_exact(32)
-        .zip(packed_kind.further_slices.chunks_exact(32))
-        .enumerate()
-    {
-        // Whole chunks (the spans are padded) of a fixed length, so the compares vectorise.
-        let mut mask = 0u32;
-        for bit in 0..32 {
-            mask |= u32::from(slice.wrapping_sub(firsts[bit]) <= furthers[bit]) << bit;
-        }
-        while mask != 0 {
-            slice_items.push((chunk * 32) as u16 + mask.trailing_zeros() as u16);
-            mask &= mask - 1;
-        }
-    }
+    slice_items(packed_kind, slice, slice_items_list);
     let mut cell_tests = 0u64;
-    for &packed in slice_items.iter() {
+    for &packed in slice_items_list.iter() {
         let item_index = packed_kind.items[usize::from(packed)] as usize;
         let Some(item) = &inputs.prepared[kind][item_index] else {
             continue; // never: only prepared items are packed

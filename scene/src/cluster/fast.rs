@@ -1,0 +1,513 @@
+//! The fast build's pipeline ([`super::build_clusters`]); the stages are the module doc's. It
+//! computes exactly what the shared baseline pipeline computes for the screen-rectangle mode (the
+//! same plane test on the same cells, the same limits and stats), laid out for less work per
+//! reference and per item:
+//!
+//! - Preparation writes what the serial candidate pass reads (a small [`ItemView`] per item)
+//!   apart from the planes only the slice jobs read, so that pass stays in cache.
+//! - A slice job ORs each packed index straight into its cell's item rows (light, decal and
+//!   probe fields of one `u32`), so a usual cell is packed by one copy of its rows.
+//! - Slice jobs hand back finished offset entries relative to the slice, so concatenation only
+//!   adds each slice's base.
+
+use super::{
+    CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
+    KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
+    SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes,
+    clip_planes, keep_most_important, screen_range, slice_items, slice_terms,
+};
+use crate::camera::Camera;
+use crate::grid::{GridConfig, GridGeometry};
+use crate::pack;
+use glam::Vec4;
+use rayon::prelude::*;
+
+/// What the serial candidate pass needs to know of one item.
+#[derive(Clone, Copy, Debug)]
+enum ItemView {
+    /// A NaN or infinite corner or plane.
+    Invalid,
+    /// Wholly behind the near plane, off screen or past the far plane.
+    NotVisible,
+    Visible { range: CellRange, importance: f32 },
+}
+
+/// Stage 1 for one item: its view and, when visible, its clip-space planes (the rest never read
+/// theirs).
+fn prepare_item(volume: &crate::volume::ConvexVolume, context: &ViewContext) -> (ItemView, ClipPlanes) {
+    if !volume.is_finite() {
+        return (ItemView::Invalid, ClipPlanes::NEVER_TESTED);
+    }
+    match screen_range(volume, context) {
+        Some((range, importance)) => (
+            ItemView::Visible { range, importance },
+            clip_planes(volume, context),
+        ),
+        None => (ItemView::NotVisible, ClipPlanes::NEVER_TESTED),
+    }
+}
+
+/// One kind's packed items with their cell ranges (packed order), beside the shared lists.
+struct FastKind {
+    packed: PackedKind,
+    ranges: Vec<CellRange>,
+}
+
+/// Stage 2 for one kind: the visible items, cut to the packing limit by importance (ties keep
+/// the lower index), in item order.
+fn pack_kind(views: &[ItemView], kind: usize, statistics: &mut KindStats) -> FastKind {
+    statistics.given = views.len();
+    let count = views.len();
+    let mut packed = PackedKind {
+        items: Vec::with_capacity(count),
+        importance: Vec::with_capacity(count),
+        first_slice: Vec::with_capacity(count),
+        further_slices: Vec::with_capacity(count),
+    };
+    let mut ranges = Vec::with_capacity(count);
+    for (item, view) in views.iter().enumerate() {
+        match view {
+            ItemView::Invalid => statistics.invalid += 1,
+            ItemView::NotVisible => {}
+            ItemView::Visible { range, importance } => {
+                packed.items.push(item as u32);
+                packed.importance.push(*importance);
+                ranges.push(*range);
+            }
+        }
+    }
+    let visible_count = packed.items.len();
+    statistics.not_visible = statistics.given - statistics.invalid - visible_count;
+    if visible_count > KIND_INDEX_LIMIT[kind] {
+        // Rare: keep the most important, then rebuild the lists in item order.
+        statistics.dropped_over_limit = visible_count - KIND_INDEX_LIMIT[kind];
+        let mut order: Vec<u32> = (0..visible_count as u32).collect();
+        order.sort_by(|left, right| {
+            (packed.importance[*right as usize])
+                .total_cmp(&packed.importance[*left as usize])
+                .then(left.cmp(right))
+        });
+        order.truncate(KIND_INDEX_LIMIT[kind]);
+        // Visible positions increase with item index, so sorting positions sorts items.
+        order.sort_unstable();
+        packed.items = order.iter().map(|at| packed.items[*at as usize]).collect();
+        packed.importance = (order.iter())
+            .map(|at| packed.importance[*at as usize])
+            .collect();
+        ranges = order.iter().map(|at| ranges[*at as usize]).collect();
+    }
+    statistics.packed = packed.items.len();
+    packed.first_slice = ranges.iter().map(|range| range.slice.0).collect();
+    packed.further_slices = (ranges.iter())
+        .map(|range| range.slice.1 - range.slice.0)
+        .collect();
+    let padded = packed.items.len().next_multiple_of(32);
+    packed.first_slice.resize(padded, u32::MAX);
+    packed.further_slices.resize(padded, 0);
+    FastKind { packed, ranges }
+}
+
+/// What every slice job reads.
+struct SliceInputs<'a> {
+    geometry: &'a GridGeometry,
+    tables: &'a CellTables,
+    /// Clip-space planes per kind, in item order.
+    planes: [&'a [ClipPlanes]; KIND_COUNT],
+    kinds: &'a [FastKind; KIND_COUNT],
+    cell_limits: [usize; KIND_COUNT],
+}
+
+/// One slice's item rows and its cells' offset entries (offsets relative to the slice's first
+/// row), with its share of the stats.
+struct SliceOutput {
+    offsets: Vec<u64>,
+    rows: Vec<u32>,
+    cells_over_row_limit: usize,
+    references_dropped: [usize; KIND_COUNT],
+    references: [usize; KIND_COUNT],
+    max_rows_in_cell: usize,
+    cell_tests: u64,
+}
+
+/// Rows a cell holds in the slice job's fixed-size row lists; a kind's entries past them spill
+/// to its overflow list.
+const DIRECT_ROWS_PER_CELL: usize = 256;
+
+/// Where each kind's packed index sits in an item row, and its mask (the [`crate::pack`] layout).
+const FIELD_SHIFT: [u32; KIND_COUNT] = [0, 12, 24];
+const FIELD_MASK: [u32; KIND_COUNT] = [0xfff, 0xfff, 0xff];
+
+/// A slice job's working lists, reused across slices and builds (thread-local): each cell's
+/// first [`DIRECT_ROWS_PER_CELL`] item rows (all zero between jobs), the per-kind counts of every
+/// cell and the entries that spilled.
+#[derive(Default)]
+struct SliceScratch {
+    rows: Vec<u32>,
+    counts: [Vec<u32>; KIND_COUNT],
+    overflow: [Vec<(u32, u16)>; KIND_COUNT],
+    slice_items: Vec<u16>,
+    cell_list: Vec<u16>,
+}
+
+thread_local! {
+    static SLICE_SCRATCH: std::cell::RefCell<SliceScratch> =
+        std::cell::RefCell::new(SliceScratch::default());
+}
+
+impl SliceScratch {
+    fn reset(&mut self, cells_per_slice: usize) {
+        if self.rows.len() < cells_per_slice * DIRECT_ROWS_PER_CELL {
+            self.rows.resize(cells_per_slice * DIRECT_ROWS_PER_CELL, 0);
+        }
+        for (counts, overflow) in self.counts.iter_mut().zip(&mut self.overflow) {
+            counts.clear();
+            counts.resize(cells_per_slice, 0);
+            overflow.clear();
+        }
+    }
+}
+
+/// Writes packed index `packed` of kind `kind` into the next free row of every cell of a run.
+#[inline]
+fn append_run(
+    rows: &mut [u32],
+    counts: &mut [u32],
+    overflow: &mut Vec<(u32, u16)>,
+    cells: std::ops::Range<usize>,
+    field: u32,
+    packed: u16,
+) {
+    let first = cells.start;
+    for (cell, count) in (first..).zip(&mut counts[cells]) {
+        let slot = *count as usize;
+        if slot < DIRECT_ROWS_PER_CELL {
+            rows[cell * DIRECT_ROWS_PER_CELL + slot] |= u32::from(packed) << field;
+        } else {
+            overflow.push((cell as u32, packed));
+        }
+        *count += 1;
+    }
+}
+
+/// Stage 3 for one kind in one slice: every packed item whose depth bounds reach the slice, tested
+/// against the cells of its screen rectangle. Returns the rectangle cells (the `cell_tests` stat)
+/// and the references found.
+///
+/// Within one row the kept cells are contiguous (see the baseline's `rasterise_kind`), so only
+/// the cells from each end up to the first kept one are tested.
+fn rasterise_kind(
+    slice: u32,
+    kind: usize,
+    inputs: &SliceInputs,
+    scratch: &mut SliceScratch,
+) -> (u64, usize) {
+    let geometry = inputs.geometry;
+    let dim_x = geometry.dims[0] as usize;
+    let (depth_near, depth_far) = geometry.slice_depths(slice);
+    let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
+    let tolerance = Vec4::splat(SEPARATION_TOLERANCE_METRES * inverse_depth_high);
+    let fast_kind = &inputs.kinds[kind];
+    slice_items(&fast_kind.packed, slice, &mut scratch.slice_items);
+    let SliceScratch {
+        rows,
+        counts,
+        overflow,
+        slice_items,
+        ..
+    } = scratch;
+    let (counts, overflow) = (&mut counts[kind], &mut overflow[kind]);
+    let field = FIELD_SHIFT[kind];
+    let (mut cell_tests, mut found) = (0u64, 0usize);
+    for &packed in slice_items.iter() {
+        let item = fast_kind.packed.items[usize::from(packed)] as usize;
+        let planes = &inputs.planes[kind][item];
+        let range = fast_kind.ranges[usize::from(packed)];
+        let slice_terms = slice_terms(planes, inverse_depth_low, inverse_depth_high);
+        let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
+        let columns = &inputs.tables.columns[x_first..x_end];
+        for y in range.y.0 as usize..range.y.1 as usize + 1 {
+            let (row_low, row_high) = inputs.tables.rows[y];
+            let row_terms = add_axis_terms(slice_terms, &planes.y, row_low, row_high);
+            let kept = |column: &usize| {
+                let (low, high) = columns[*column];
+                cell_inside_all_planes(add_axis_terms(row_terms, &planes.x, low, high), tolerance)
+            };
+            let Some(first) = (0..columns.len()).find(kept) else {
+                continue;
+            };
+            let mut last = columns.len() - 1;
+            while last > first && !kept(&last) {
+                last -= 1;
+            }
+            let row_first_cell = dim_x * y + x_first;
+            append_run(
+                rows,
+                counts,
+                overflow,
+                row_first_cell + first..row_first_cell + last + 1,
+                field,
+                packed,
+            );
+            found += last + 1 - first;
+        }
+        cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
+    }
+    (cell_tests, found)
+}
+
+/// The job of one depth slice: rasterise every kind, then per cell apply the per-cell limits
+/// and copy its rows out.
+fn build_slice(slice: u32, inputs: &SliceInputs) -> SliceOutput {
+    SLICE_SCRATCH.with(|scratch| build_slice_with(slice, inputs, &mut scratch.borrow_mut()))
+}
+
+fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch) -> SliceOutput {
+    let cells_per_slice = (inputs.geometry.dims[0] * inputs.geometry.dims[1]) as usize;
+    scratch.reset(cells_per_slice);
+    let (mut cell_tests, mut found_entries) = (0, 0);
+    for kind in 0..KIND_COUNT {
+        if !inputs.kinds[kind].packed.items.is_empty() {
+            let (tests, found) = rasterise_kind(slice, kind, inputs, scratch);
+            cell_tests += tests;
+            found_entries += found;
+        }
+        // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
+        scratch.overflow[kind].sort_by_key(|(cell, _)| *cell);
+    }
+    let SliceScratch {
+        rows: cell_rows,
+        counts,
+        overflow,
+        cell_list,
+        ..
+    } = scratch;
+    let mut offsets = Vec::with_capacity(cells_per_slice);
+    // A cell has at most as many rows as entries found.
+    let mut rows = Vec::with_capacity(found_entries);
+    let mut cells_over_row_limit = 0;
+    let mut references_dropped = [0usize; KIND_COUNT];
+    let mut references = [0usize; KIND_COUNT];
+    let mut max_rows_in_cell = 0;
+    let mut overflow_cursors = [0usize; KIND_COUNT];
+    for cell in 0..cells_per_slice {
+        let found = [0, 1, 2].map(|kind| counts[kind][cell] as usize);
+        let first_row = rows.len();
+        let kept = [0, 1, 2].map(|kind| found[kind].min(inputs.cell_limits[kind]));
+        let row_count = kept.iter().copied().max().unwrap_or(0);
+        let direct_start = cell * DIRECT_ROWS_PER_CELL;
+        let direct_rows = found.iter().copied().max().unwrap_or(0).min(DIRECT_ROWS_PER_CELL);
+        let direct = &mut cell_rows[direct_start..direct_start + direct_rows];
+        if found == kept && row_count <= DIRECT_ROWS_PER_CELL {
+            // The usual cell: its rows are complete (fields past a kind's count are 0).
+            rows.extend_from_slice(direct);
+        } else {
+            // Rare: a kind spilled or is over its limit; gather each kind whole and cut it.
+            rows.extend(std::iter::repeat_n(0u32, row_count));
+            let out = &mut rows[first_row..];
+            let mut over_limit = false;
+            for kind in 0..KIND_COUNT {
+                let (shift, mask) = (FIELD_SHIFT[kind], FIELD_MASK[kind]);
+                cell_list.clear();
+                cell_list.extend(
+                    (direct.iter().take(found[kind])).map(|row| ((row >> shift) & mask) as u16),
+                );
+                let spilled = &overflow[kind];
+                let cursor = &mut overflow_cursors[kind];
+                while *cursor < spilled.len() && spilled[*cursor].0 as usize == cell {
+                    cell_list.push(spilled[*cursor].1);
+                    *cursor += 1;
+                }
+                if found[kind] > kept[kind] {
+                    references_dropped[kind] += found[kind] - kept[kind];
+                    keep_most_important(
+                        cell_list,
+                        kept[kind],
+                        &inputs.kinds[kind].packed.importance,
+                    );
+                    over_limit = true;
+                }
+                for (row, index) in out.iter_mut().zip(&cell_list[..kept[kind]]) {
+                    *row |= u32::from(*index) << shift;
+                }
+            }
+            cells_over_row_limit += usize::from(over_limit);
+        }
+        // Leave the direct rows zero for the next job.
+        direct.fill(0);
+        for (references, kept) in references.iter_mut().zip(kept) {
+            *references += kept;
+        }
+        max_rows_in_cell = max_rows_in_cell.max(row_count);
+        offsets.push(pack::pack_offset_entry(pack::OffsetEntry {
+            offset: first_row as u32,
+            light_count: kept[KIND_LIGHT] as u16,
+            decal_count: kept[KIND_DECAL] as u16,
+            probe_count: kept[KIND_PROBE] as u16,
+        }));
+    }
+    SliceOutput {
+        offsets,
+        rows,
+        cells_over_row_limit,
+        references_dropped,
+        references,
+        max_rows_in_cell,
+        cell_tests,
+    }
+}
+
+/// Stage 1's output, kept by the calling thread between builds. Taken out for the build (a
+/// nested build on the same thread, say from a rayon worker, just starts empty ones).
+#[derive(Default)]
+struct PrepareBuffers {
+    views: Vec<ItemView>,
+    planes: Vec<ClipPlanes>,
+}
+
+thread_local! {
+    static PREPARE_BUFFERS: std::cell::Cell<PrepareBuffers> =
+        std::cell::Cell::new(PrepareBuffers::default());
+}
+
+/// The lights', decals' and probes' parts of a list over all items.
+fn split_by_kind<'a, T>(all: &'a [T], items: &ClusterItems) -> [&'a [T]; KIND_COUNT] {
+    let (lights, rest) = all.split_at(items.lights.len());
+    let (decals, probes) = rest.split_at(items.decals.len());
+    [lights, decals, probes]
+}
+
+/// The fast build: the module doc's four stages.
+pub(super) fn build(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
+    let geometry = GridGeometry::new(camera, grid);
+    let context = ViewContext {
+        geometry: &geometry,
+        world_to_view: camera.view_matrix(),
+        near: camera.near(),
+        far: camera.far(),
+    };
+    let mut stats = ClusterStats::default();
+
+    // 1. Prepare every item of every kind in one parallel pass, into the calling thread's reused
+    //    buffers (fresh ones each build cost page faults on every call).
+    let PrepareBuffers {
+        mut views,
+        mut planes,
+    } = PREPARE_BUFFERS.take();
+    (items.lights.par_iter())
+        .chain(items.decals.par_iter())
+        .chain(items.probes.par_iter())
+        .with_min_len(32)
+        .map(|volume| prepare_item(volume, &context))
+        .unzip_into_vecs(&mut views, &mut planes);
+    let views_by_kind = split_by_kind(&views, items);
+    let planes_by_kind = split_by_kind(&planes, items);
+
+    // 2. Candidates, cut to the packing limits.
+    let mut kind_stats = [KindStats::default(); KIND_COUNT];
+    let kinds: [FastKind; KIND_COUNT] =
+        std::array::from_fn(|kind| pack_kind(views_by_kind[kind], kind, &mut kind_stats[kind]));
+
+    // 3. One job per depth slice.
+    let tables = CellTables {
+        columns: (0..geometry.dims[0])
+            .map(|x| geometry.column_ndc(x))
+            .collect(),
+        rows: (0..geometry.dims[1]).map(|y| geometry.row_ndc(y)).collect(),
+    };
+    let row_limit = grid.max_rows_per_cell() as usize;
+    let inputs = SliceInputs {
+        geometry: &geometry,
+        tables: &tables,
+        planes: planes_by_kind,
+        kinds: &kinds,
+        cell_limits: KIND_CELL_LIMIT.map(|limit| limit.min(row_limit)),
+    };
+    let slices: Vec<SliceOutput> = (0..geometry.dims[2])
+        .into_par_iter()
+        .map(|slice| build_slice(slice, &inputs))
+        .collect();
+    PREPARE_BUFFERS.set(PrepareBuffers { views, planes });
+    for slice in &slices {
+        stats.cell_tests += slice.cell_tests;
+        stats.cells_over_row_limit += slice.cells_over_row_limit;
+        for (statistics, dropped) in kind_stats.iter_mut().zip(slice.references_dropped) {
+            statistics.cell_references_dropped += dropped;
+        }
+    }
+
+    // 4. Concatenate, within the item-list capacity.
+    let capacity = grid.item_list_capacity() as usize;
+    let total_rows: usize = slices.iter().map(|slice| slice.rows.len()).sum();
+    let mut offsets = Vec::with_capacity(geometry.cell_count());
+    let mut item_rows = Vec::with_capacity(total_rows.min(capacity));
+    let mut max_rows_in_cell = 0;
+    if total_rows <= capacity {
+        for slice in &slices {
+            // Offsets stay below the capacity (a u32), so adding the base never reaches the
+            // count bits.
+            let base = item_rows.len() as u64;
+            offsets.extend(slice.offsets.iter().map(|entry| entry + base));
+            item_rows.extend_from_slice(&slice.rows);
+            max_rows_in_cell = max_rows_in_cell.max(slice.max_rows_in_cell);
+            for (statistics, references) in kind_stats.iter_mut().zip(slice.references) {
+                statistics.cell_references += references;
+            }
+        }
+    } else {
+        // Over capacity (rare): re-pack cell by cell, near slices first, cutting the cells that no
+        // longer fit to their most important items.
+        for slice in &slices {
+            for entry in &slice.offsets {
+                let entry = pack::unpack_offset_entry(*entry);
+                let counts = [entry.light_count, entry.decal_count, entry.probe_count];
+                let room = capacity - item_rows.len();
+                let rows = &slice.rows[entry.offset as usize..];
+                let mut cell_lists: [Vec<u16>; KIND_COUNT] = Default::default();
+                for kind in 0..KIND_COUNT {
+                    let (shift, mask) = (FIELD_SHIFT[kind], FIELD_MASK[kind]);
+                    let mut list: Vec<u16> = rows[..usize::from(counts[kind])]
+                        .iter()
+                        .map(|row| ((row >> shift) & mask) as u16)
+                        .collect();
+                    if list.len() > room {
+                        kind_stats[kind].cell_references_dropped += list.len() - room;
+                        keep_most_important(&mut list, room, &kinds[kind].packed.importance);
+                        list.truncate(room);
+                    }
+                    cell_lists[kind] = list;
+                }
+                if counts.iter().any(|count| usize::from(*count) > room) {
+                    stats.cells_truncated_by_capacity += 1;
+                }
+                let probes: Vec<u8> = (cell_lists[KIND_PROBE].iter())
+                    .map(|probe| *probe as u8)
+                    .collect();
+                let entry = pack::append_cell(
+                    &mut item_rows,
+                    &cell_lists[KIND_LIGHT],
+                    &cell_lists[KIND_DECAL],
+                    &probes,
+                );
+                let unpacked = pack::unpack_offset_entry(entry);
+                max_rows_in_cell = max_rows_in_cell.max(unpacked.row_count() as usize);
+                kind_stats[KIND_LIGHT].cell_references += usize::from(unpacked.light_count);
+                kind_stats[KIND_DECAL].cell_references += usize::from(unpacked.decal_count);
+                kind_stats[KIND_PROBE].cell_references += usize::from(unpacked.probe_count);
+                offsets.push(entry);
+            }
+        }
+    }
+    stats.item_rows = item_rows.len();
+    stats.max_rows_in_cell = max_rows_in_cell;
+    [stats.lights, stats.decals, stats.probes] = kind_stats;
+    let [packed_lights, packed_decals, packed_probes] = kinds.map(|kind| kind.packed.items);
+    Clusters {
+        geometry,
+        offsets,
+        items: item_rows,
+        packed_lights,
+        packed_decals,
+        packed_probes,
+        stats,
+    }
+}
