@@ -57,54 +57,44 @@ struct FastKind {
 /// the lower index), in item order.
 fn pack_kind(views: &[ItemView], kind: usize, statistics: &mut KindStats) -> FastKind {
     statistics.given = views.len();
-    let count = views.len();
-    let mut packed = PackedKind {
-        items: Vec::with_capacity(count),
-        importance: Vec::with_capacity(count),
-        first_slice: Vec::with_capacity(count),
-        further_slices: Vec::with_capacity(count),
-    };
-    let mut ranges = Vec::with_capacity(count);
+    // One list pushed per item (pushing to several costs more than the passes that split it).
+    let mut visible: Vec<(u32, CellRange, f32)> = Vec::with_capacity(views.len());
     for (item, view) in views.iter().enumerate() {
         match view {
             ItemView::Invalid => statistics.invalid += 1,
             ItemView::NotVisible => {}
             ItemView::Visible { range, importance } => {
-                packed.items.push(item as u32);
-                packed.importance.push(*importance);
-                ranges.push(*range);
+                visible.push((item as u32, *range, *importance));
             }
         }
     }
-    let visible_count = packed.items.len();
-    statistics.not_visible = statistics.given - statistics.invalid - visible_count;
-    if visible_count > KIND_INDEX_LIMIT[kind] {
-        // Rare: keep the most important, then rebuild the lists in item order.
-        statistics.dropped_over_limit = visible_count - KIND_INDEX_LIMIT[kind];
-        let mut order: Vec<u32> = (0..visible_count as u32).collect();
-        order.sort_by(|left, right| {
-            (packed.importance[*right as usize])
-                .total_cmp(&packed.importance[*left as usize])
-                .then(left.cmp(right))
-        });
-        order.truncate(KIND_INDEX_LIMIT[kind]);
-        // Visible positions increase with item index, so sorting positions sorts items.
-        order.sort_unstable();
-        packed.items = order.iter().map(|at| packed.items[*at as usize]).collect();
-        packed.importance = (order.iter())
-            .map(|at| packed.importance[*at as usize])
-            .collect();
-        ranges = order.iter().map(|at| ranges[*at as usize]).collect();
+    statistics.not_visible = statistics.given - statistics.invalid - visible.len();
+    if visible.len() > KIND_INDEX_LIMIT[kind] {
+        // Rare: keep the most important (ties keep the lower index), in item order.
+        statistics.dropped_over_limit = visible.len() - KIND_INDEX_LIMIT[kind];
+        visible.sort_by(|left, right| right.2.total_cmp(&left.2).then(left.0.cmp(&right.0)));
+        visible.truncate(KIND_INDEX_LIMIT[kind]);
+        visible.sort_unstable_by_key(|(item, ..)| *item);
     }
-    statistics.packed = packed.items.len();
-    packed.first_slice = ranges.iter().map(|range| range.slice.0).collect();
-    packed.further_slices = (ranges.iter())
-        .map(|range| range.slice.1 - range.slice.0)
+    statistics.packed = visible.len();
+    // Padded to whole chunks of 32 with spans that hold no slice.
+    let padding = visible.len().next_multiple_of(32) - visible.len();
+    let first_slice = (visible.iter().map(|(_, range, _)| range.slice.0))
+        .chain(std::iter::repeat_n(u32::MAX, padding))
         .collect();
-    let padded = packed.items.len().next_multiple_of(32);
-    packed.first_slice.resize(padded, u32::MAX);
-    packed.further_slices.resize(padded, 0);
-    FastKind { packed, ranges }
+    let further_slices = (visible.iter())
+        .map(|(_, range, _)| range.slice.1 - range.slice.0)
+        .chain(std::iter::repeat_n(0, padding))
+        .collect();
+    FastKind {
+        packed: PackedKind {
+            items: visible.iter().map(|(item, ..)| *item).collect(),
+            importance: visible.iter().map(|(.., importance)| *importance).collect(),
+            first_slice,
+            further_slices,
+        },
+        ranges: visible.iter().map(|(_, range, _)| *range).collect(),
+    }
 }
 
 /// What every slice job reads.
