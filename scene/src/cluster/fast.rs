@@ -14,7 +14,7 @@ use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
     SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes,
-    clip_planes, keep_most_important, screen_range, slice_items, slice_terms,
+    clip_planes, screen_range, slice_items, slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -95,6 +95,24 @@ fn pack_kind(views: &[ItemView], kind: usize, statistics: &mut KindStats) -> Fas
         },
         ranges: visible.iter().map(|(_, range, _)| *range).collect(),
     }
+}
+
+/// Keeps the `keep` most important of `list` (packed indices), in increasing index order: what
+/// the baseline's sort by (importance, lower index first) keeps, found by selection instead.
+fn keep_most_important(list: &mut [u16], keep: usize, importance: &[f32]) {
+    if keep == 0 {
+        return;
+    }
+    if keep < list.len() {
+        // The order is total (indices differ), so the first `keep` after selecting element
+        // `keep - 1` are exactly the first `keep` of the sorted list.
+        list.select_nth_unstable_by(keep - 1, |left, right| {
+            importance[usize::from(*right)]
+                .total_cmp(&importance[usize::from(*left)])
+                .then(left.cmp(right))
+        });
+    }
+    list[..keep].sort_unstable();
 }
 
 /// What every slice job reads.
@@ -310,7 +328,7 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
                 if found[kind] > kept[kind] {
                     references_dropped[kind] += found[kind] - kept[kind];
                     keep_most_important(
-                        cell_list,
+                        cell_list.as_mut_slice(),
                         kept[kind],
                         &inputs.kinds[kind].packed.importance,
                     );
@@ -368,6 +386,14 @@ fn split_by_kind<'a, T>(all: &'a [T], items: &ClusterItems) -> [&'a [T]; KIND_CO
 
 /// The fast build: the module doc's four stages.
 pub(super) fn build(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
+    // The whole build runs on one pool thread, so its stages hand over without waking the
+    // calling thread in between (a thread already in the pool just runs it).
+    let mut clusters = None;
+    rayon::scope(|_| clusters = Some(build_in_pool(camera, items, grid)));
+    clusters.expect("the scope ran the build")
+}
+
+fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
     let geometry = GridGeometry::new(camera, grid);
     let context = ViewContext {
         geometry: &geometry,
