@@ -236,17 +236,9 @@ fn rasterise_kind(
         for y in range.y.0 as usize..range.y.1 as usize + 1 {
             let (row_low, row_high) = inputs.tables.rows[y];
             let row_terms = add_axis_terms(slice_terms, &planes.y, row_low, row_high);
-            let kept = |column: &usize| {
-                let (low, high) = columns[*column];
-                cell_inside_all_planes(add_axis_terms(row_terms, &planes.x, low, high), tolerance)
-            };
-            let Some(first) = (0..columns.len()).find(kept) else {
+            let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, tolerance) else {
                 continue;
             };
-            let mut last = columns.len() - 1;
-            while last > first && !kept(&last) {
-                last -= 1;
-            }
             let row_first_cell = dim_x * y + x_first;
             append_run(
                 rows,
@@ -261,6 +253,25 @@ fn rasterise_kind(
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
     }
     (cell_tests, found)
+}
+
+/// The first and last kept cell of one row of an item's rectangle, `None` when none is kept.
+#[inline(never)]
+fn kept_columns(
+    row_terms: [Vec4; 2],
+    planes_x: &[Vec4; 2],
+    columns: &[(f32, f32)],
+    tolerance: Vec4,
+) -> Option<(usize, usize)> {
+    let kept = |(low, high): &(f32, f32)| {
+        cell_inside_all_planes(add_axis_terms(row_terms, planes_x, *low, *high), tolerance)
+    };
+    let first = columns.iter().position(kept)?;
+    let mut last = columns.len() - 1;
+    while last > first && !kept(&columns[last]) {
+        last -= 1;
+    }
+    Some((first, last))
 }
 
 /// The job of one depth slice: rasterise every kind, then per cell apply the per-cell limits
