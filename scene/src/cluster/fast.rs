@@ -431,8 +431,17 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
 
     // 2. Candidates, cut to the packing limits.
     let mut kind_stats = [KindStats::default(); KIND_COUNT];
-    let kinds: [FastKind; KIND_COUNT] =
-        std::array::from_fn(|kind| pack_kind(views_by_kind[kind], kind, &mut kind_stats[kind]));
+    // Lights and decals are most of the items: pack them side by side.
+    let [light_stats, decal_stats, probe_stats] = &mut kind_stats;
+    let (lights, (decals, probes)) = rayon::join(
+        || pack_kind(views_by_kind[KIND_LIGHT], KIND_LIGHT, light_stats),
+        || {
+            let decals = pack_kind(views_by_kind[KIND_DECAL], KIND_DECAL, decal_stats);
+            let probes = pack_kind(views_by_kind[KIND_PROBE], KIND_PROBE, probe_stats);
+            (decals, probes)
+        },
+    );
+    let kinds = [lights, decals, probes];
 
     // 3. One job per depth slice.
     let tables = CellTables {
