@@ -1,7 +1,8 @@
 //! The CPU cluster build, as the talk describes it: "frustum shaped voxelization / rasterization
 //! process, done on CPU, 1 job per depth slice".
 //!
-//! Stages of [`build_clusters`]:
+//! Stages of [`build_clusters`] (its pipeline is `cluster/fast.rs`; the whole build runs on one
+//! rayon pool thread, so the stages hand over without waking the caller in between):
 //! 1. Prepare each item (in parallel): clip its polytope against the camera near plane, project the
 //!    clipped corners to get its screen-space min/max rectangle and depth bounds (the talk's
 //!    "rasterization bounded by screen space min/max and depth bounds"), and move its planes into
@@ -13,17 +14,25 @@
 //! 3. One rayon job per depth slice: every item whose depth bounds reach the slice is tested
 //!    against each cell of its rectangle with its N planes (OBB 6, projector 5) - the talk's
 //!    "N planes vs cell AABB", the same code for every volume type, four planes per `Vec4`.
-//!    Items arrive in packed order, so appending gives sorted per-cell lists; the job then cuts
-//!    each cell to the per-cell limit (least important first) and packs the item rows. Its
-//!    working lists are thread-local scratch, so the hot loop neither allocates nor leaves cache.
-//! 4. Concatenation into the offset list and item list, truncated to the item-list capacity
-//!    (far slices lose entries first).
+//!    Items arrive in packed order, so appending gives sorted per-cell lists: each packed index
+//!    goes straight into its field of the cell's next item row. The job then cuts each cell to
+//!    the per-cell limit (least important first) and copies its rows out with a finished offset
+//!    entry. Its working lists are thread-local scratch, so the hot loop neither allocates nor
+//!    leaves cache.
+//! 4. Concatenation into the offset list and item list (adding each slice's first row to its
+//!    entries), truncated to the item-list capacity (far slices lose entries first).
+//!
+//! Every per-build list that does not leave the build is kept between builds (thread-local):
+//! allocating the 0.5 MiB of planes afresh each call cost more in page faults and unmaps than
+//! the binning itself.
 //!
 //! The plane test is conservative: a cell is dropped only when it lies entirely on the outer side
 //! of one item plane by more than [`SEPARATION_TOLERANCE_METRES`]. So nothing that truly overlaps
 //! is missed, but a cell near an item's corner can be kept although no plane alone rejects it.
 //! [`brute_force_clusters`] runs the same plane test on every (item, cell) pair, with no screen
-//! rectangle or depth bounds: the slow baseline.
+//! rectangle or depth bounds: the slow baseline. It keeps the original generic pipeline in this
+//! file (`build`), whose screen-rectangle mode is the reference the fast pipeline is tested
+//! against, output for output.
 
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -752,6 +761,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     }
 }
 
+/// The original pipeline: the baseline's (every cell) and, in screen-rectangle mode, the
+/// reference for the fast pipeline's tests.
 fn build(
     camera: &Camera,
     items: &ClusterItems,

@@ -13,8 +13,8 @@
 use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
-    SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes,
-    clip_planes, screen_range, slice_items, slice_terms,
+    SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes, clip_planes,
+    screen_range, slice_items, slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -29,12 +29,18 @@ enum ItemView {
     Invalid,
     /// Wholly behind the near plane, off screen or past the far plane.
     NotVisible,
-    Visible { range: CellRange, importance: f32 },
+    Visible {
+        range: CellRange,
+        importance: f32,
+    },
 }
 
 /// Stage 1 for one item: its view and, when visible, its clip-space planes (the rest never read
 /// theirs).
-fn prepare_item(volume: &crate::volume::ConvexVolume, context: &ViewContext) -> (ItemView, ClipPlanes) {
+fn prepare_item(
+    volume: &crate::volume::ConvexVolume,
+    context: &ViewContext,
+) -> (ItemView, ClipPlanes) {
     if !volume.is_finite() {
         return (ItemView::Invalid, ClipPlanes::NEVER_TESTED);
     }
@@ -309,12 +315,19 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     let mut max_rows_in_cell = 0;
     let mut overflow_cursors = [0usize; KIND_COUNT];
     for cell in 0..cells_per_slice {
-        let found = [0, 1, 2].map(|kind| counts[kind][cell] as usize);
+        let found = counts
+            .each_ref()
+            .map(|kind_counts| kind_counts[cell] as usize);
         let first_row = rows.len();
         let kept = [0, 1, 2].map(|kind| found[kind].min(inputs.cell_limits[kind]));
         let row_count = kept.iter().copied().max().unwrap_or(0);
         let direct_start = cell * DIRECT_ROWS_PER_CELL;
-        let direct_rows = found.iter().copied().max().unwrap_or(0).min(DIRECT_ROWS_PER_CELL);
+        let direct_rows = found
+            .iter()
+            .copied()
+            .max()
+            .unwrap_or(0)
+            .min(DIRECT_ROWS_PER_CELL);
         let direct = &mut cell_rows[direct_start..direct_start + direct_rows];
         if found == kept && row_count <= DIRECT_ROWS_PER_CELL {
             // The usual cell: its rows are complete (fields past a kind's count are 0).
@@ -545,5 +558,42 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
         packed_decals,
         packed_probes,
         stats,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{CandidateCells, build as reference_build};
+    use crate::accuracy::{random_camera, random_items};
+    use crate::grid::GridConfig;
+    use crate::rng::SplitMix64;
+
+    /// The fast pipeline is the reference pipeline's screen-rectangle mode, output for output
+    /// (stats too), over random scenes, NaN items and grids that hit every limit.
+    #[test]
+    fn fast_pipeline_matches_the_reference_pipeline() {
+        let grids = [
+            GridConfig::default(),
+            GridConfig::new([7, 5, 11], 2.0, 200.0).unwrap(),
+            GridConfig::new([32, 18, 32], 2.0, 200.0)
+                .unwrap()
+                .with_max_rows_per_cell(3),
+            GridConfig::default().with_item_list_capacity(500),
+        ];
+        let mut rng = SplitMix64::new(11);
+        for round in 0..40 {
+            let counts = [600, 600, 40].map(|limit| rng.below(limit) as usize);
+            let mut items = random_items(&mut rng, counts[0], counts[1], counts[2]);
+            if round % 4 == 0 && !items.lights.is_empty() {
+                items.lights[0].corners[0].y = f32::NAN;
+            }
+            let camera = random_camera(&mut rng);
+            let grid = &grids[round % grids.len()];
+            assert_eq!(
+                super::build(&camera, &items, grid),
+                reference_build(&camera, &items, grid, CandidateCells::ScreenRectangle),
+                "round {round}"
+            );
+        }
     }
 }
