@@ -587,9 +587,9 @@ fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
     slice_items_list: &mut Vec<u16>,
 ) -> u64 {
     let geometry = inputs.geometry;
-    // The fast build's copy knows its mode. The baseline's reads it at run time as it always
-    // has (`black_box` keeps the compiler from specialising it), so its cost stays the
-    // reference the fast build is measured against.
+    // The screen-rectangle copy (the fast pipeline's reference) knows its mode. The baseline's
+    // reads it at run time as it always has (`black_box` keeps the compiler from specialising
+    // it), so its cost stays the reference the fast build is measured against.
     let candidates = if SCREEN_RECTANGLE {
         CandidateCells::ScreenRectangle
     } else {
@@ -678,7 +678,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
         kind_scratch.reset(cells_per_slice);
         if !inputs.packed[kind].items.is_empty() {
-            // A copy of the hot loop for the fast build, free of the baseline's branches.
+            // A copy of the hot loop for the screen-rectangle mode, free of the baseline's
+            // branches.
             cell_tests += if inputs.candidates == CandidateCells::ScreenRectangle {
                 rasterise_kind::<true>(slice, kind, inputs, kind_scratch, slice_items)
             } else {
