@@ -4,7 +4,9 @@
 //! reference and per item:
 //!
 //! - Preparation writes what the serial candidate pass reads (a small [`ItemView`] per item)
-//!   apart from the planes only the slice jobs read, so that pass stays in cache.
+//!   apart from the planes only the slice jobs read, so that pass stays in cache; both lists are
+//!   kept between builds ([`PrepareBuffers`]), as fresh ones cost page faults on every call.
+//! - The per-cell cut keeps the most important by selection, not by a full sort.
 //! - A slice job ORs each packed index straight into its cell's item rows (light, decal and
 //!   probe fields of one `u32`), so a usual cell is packed by one copy of its rows.
 //! - Slice jobs hand back finished offset entries relative to the slice, so concatenation only
