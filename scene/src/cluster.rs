@@ -1,7 +1,8 @@
 //! The CPU cluster build, as the talk describes it: "frustum shaped voxelization / rasterization
 //! process, done on CPU, 1 job per depth slice".
 //!
-//! Stages of [`build_clusters`]:
+//! Stages of [`build_clusters`] (its pipeline is `cluster/fast.rs`; the whole build runs on one
+//! rayon pool thread, so the stages hand over without waking the caller in between):
 //! 1. Prepare each item (in parallel): clip its polytope against the camera near plane, project the
 //!    clipped corners to get its screen-space min/max rectangle and depth bounds (the talk's
 //!    "rasterization bounded by screen space min/max and depth bounds"), and move its planes into
@@ -13,17 +14,25 @@
 //! 3. One rayon job per depth slice: every item whose depth bounds reach the slice is tested
 //!    against each cell of its rectangle with its N planes (OBB 6, projector 5) - the talk's
 //!    "N planes vs cell AABB", the same code for every volume type, four planes per `Vec4`.
-//!    Items arrive in packed order, so appending gives sorted per-cell lists; the job then cuts
-//!    each cell to the per-cell limit (least important first) and packs the item rows. Its
-//!    working lists are thread-local scratch, so the hot loop neither allocates nor leaves cache.
-//! 4. Concatenation into the offset list and item list, truncated to the item-list capacity
-//!    (far slices lose entries first).
+//!    Items arrive in packed order, so appending gives sorted per-cell lists: each packed index
+//!    goes straight into its field of the cell's next item row. The job then cuts each cell to
+//!    the per-cell limit (least important first) and copies its rows out with a finished offset
+//!    entry. Its working lists are thread-local scratch, so the hot loop neither allocates nor
+//!    leaves cache.
+//! 4. Concatenation into the offset list and item list (adding each slice's first row to its
+//!    entries), truncated to the item-list capacity (far slices lose entries first).
+//!
+//! Every per-build list that does not leave the build is kept between builds (thread-local):
+//! allocating the 0.5 MiB of planes afresh each call cost more in page faults and unmaps than
+//! the binning itself.
 //!
 //! The plane test is conservative: a cell is dropped only when it lies entirely on the outer side
 //! of one item plane by more than [`SEPARATION_TOLERANCE_METRES`]. So nothing that truly overlaps
 //! is missed, but a cell near an item's corner can be kept although no plane alone rejects it.
 //! [`brute_force_clusters`] runs the same plane test on every (item, cell) pair, with no screen
-//! rectangle or depth bounds: the slow baseline.
+//! rectangle or depth bounds: the slow baseline. It keeps the original generic pipeline in this
+//! file (`build`), whose screen-rectangle mode is the reference the fast pipeline is tested
+//! against, output for output.
 
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -31,6 +40,8 @@ use crate::pack::{self, UnpackedCell};
 use crate::volume::ConvexVolume;
 use glam::Vec4;
 use rayon::prelude::*;
+
+mod fast;
 
 /// The items of one view, each as a world-space convex volume. Decals must be given in artist
 /// sort order: a cell's decals are listed (and so blended) in increasing index order.
@@ -167,7 +178,7 @@ impl Clusters {
 
 /// Builds the clusters of one view (the fast path: screen rectangle, depth bounds, plane test).
 pub fn build_clusters(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
-    build(camera, items, grid, CandidateCells::ScreenRectangle)
+    fast::build(camera, items, grid)
 }
 
 /// The slow baseline: every item against every cell with the same plane test, no screen-space
@@ -537,44 +548,10 @@ thread_local! {
     static SLICE_SCRATCH: std::cell::RefCell<SliceScratch> = std::cell::RefCell::new(SliceScratch::default());
 }
 
-/// Rasterises every item of one kind that reaches `slice`, appending its packed index to each
-/// cell it touches. Items come in increasing packed order, so every cell's list is sorted.
-///
-/// Within one row of cells the kept cells are contiguous: for each plane the cell's term
-/// `min(c·low, c·high)` is monotonic in the column (rounding keeps that), so a plane rejects a
-/// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
-/// cells from each end up to the first kept one are tested; those between are kept untested,
-/// with exactly the result of testing them.
-fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
-    slice: u32,
-    kind: usize,
-    inputs: &SliceInputs,
-    scratch: &mut KindScratch,
-    slice_items: &mut Vec<u16>,
-) -> u64 {
-    let geometry = inputs.geometry;
-    // The fast build's copy knows its mode. The baseline's reads it at run time as it always
-    // has (`black_box` keeps the compiler from specialising it), so its cost stays the
-    // reference the fast build is measured against.
-    let candidates = if SCREEN_RECTANGLE {
-        CandidateCells::ScreenRectangle
-    } else {
-        std::hint::black_box(inputs.candidates)
-    };
-    let [dim_x, dim_y, _] = geometry.dims;
-    let (depth_near, depth_far) = geometry.slice_depths(slice);
-    let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
-    // In clip space a plane value is the view value times 1/depth <= 1/depth_near; scaling the
-    // tolerance by the slice's largest 1/depth keeps it at least the metric tolerance everywhere.
-    let tolerance = Vec4::splat(SEPARATION_TOLERANCE_METRES * inverse_depth_high);
-    let full = CellRange {
-        x: (0, dim_x - 1),
-        y: (0, dim_y - 1),
-        slice: (slice, slice),
-    };
-    // The packed items whose slice span holds this slice, in packed order: a bit mask per 32
-    // items, then its set bits (no branch per item: which items reach a slice is unpredictable).
-    let packed_kind = &inputs.packed[kind];
+/// The packed items whose slice span holds `slice`, in packed order: a bit mask per 32 items,
+/// then its set bits (no branch per item: which items reach a slice is unpredictable).
+#[inline]
+fn slice_items(packed_kind: &PackedKind, slice: u32, slice_items: &mut Vec<u16>) {
     slice_items.clear();
     for (chunk, (firsts, furthers)) in packed_kind
         .first_slice
@@ -592,8 +569,47 @@ fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
             mask &= mask - 1;
         }
     }
+}
+
+/// Rasterises every item of one kind that reaches `slice`, appending its packed index to each
+/// cell it touches. Items come in increasing packed order, so every cell's list is sorted.
+///
+/// Within one row of cells the kept cells are contiguous: for each plane the cell's term
+/// `min(c·low, c·high)` is monotonic in the column (rounding keeps that), so a plane rejects a
+/// prefix or a suffix of the row, and the kept set is an intersection of intervals. So only the
+/// cells from each end up to the first kept one are tested; those between are kept untested,
+/// with exactly the result of testing them.
+fn rasterise_kind<const SCREEN_RECTANGLE: bool>(
+    slice: u32,
+    kind: usize,
+    inputs: &SliceInputs,
+    scratch: &mut KindScratch,
+    slice_items_list: &mut Vec<u16>,
+) -> u64 {
+    let geometry = inputs.geometry;
+    // The screen-rectangle copy (the fast pipeline's reference) knows its mode. The baseline's
+    // reads it at run time as it always has (`black_box` keeps the compiler from specialising
+    // it), so its cost stays the reference the fast build is measured against.
+    let candidates = if SCREEN_RECTANGLE {
+        CandidateCells::ScreenRectangle
+    } else {
+        std::hint::black_box(inputs.candidates)
+    };
+    let [dim_x, dim_y, _] = geometry.dims;
+    let (depth_near, depth_far) = geometry.slice_depths(slice);
+    let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
+    // In clip space a plane value is the view value times 1/depth <= 1/depth_near; scaling the
+    // tolerance by the slice's largest 1/depth keeps it at least the metric tolerance everywhere.
+    let tolerance = Vec4::splat(SEPARATION_TOLERANCE_METRES * inverse_depth_high);
+    let full = CellRange {
+        x: (0, dim_x - 1),
+        y: (0, dim_y - 1),
+        slice: (slice, slice),
+    };
+    let packed_kind = &inputs.packed[kind];
+    slice_items(packed_kind, slice, slice_items_list);
     let mut cell_tests = 0u64;
-    for &packed in slice_items.iter() {
+    for &packed in slice_items_list.iter() {
         let item_index = packed_kind.items[usize::from(packed)] as usize;
         let Some(item) = &inputs.prepared[kind][item_index] else {
             continue; // never: only prepared items are packed
@@ -662,7 +678,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     for (kind, kind_scratch) in kinds.iter_mut().enumerate() {
         kind_scratch.reset(cells_per_slice);
         if !inputs.packed[kind].items.is_empty() {
-            // A copy of the hot loop for the fast build, free of the baseline's branches.
+            // A copy of the hot loop for the screen-rectangle mode, free of the baseline's
+            // branches.
             cell_tests += if inputs.candidates == CandidateCells::ScreenRectangle {
                 rasterise_kind::<true>(slice, kind, inputs, kind_scratch, slice_items)
             } else {
@@ -745,6 +762,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     }
 }
 
+/// The original pipeline: the baseline's (every cell) and, in screen-rectangle mode, the
+/// reference for the fast pipeline's tests.
 fn build(
     camera: &Camera,
     items: &ClusterItems,
