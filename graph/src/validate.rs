@@ -86,9 +86,9 @@ fn check_frame(desc: &FrameDesc, map: &SourceMap, errors: &mut Vec<GraphError>) 
     }
 }
 
-/// Names to indices, hashed with FNV-1a (names are short; SipHash's strength buys nothing here).
+/// Names to indices, hashed with [`NameHasher`] (names are short; SipHash's strength buys nothing here).
 struct NameIndex<'a> {
-    map: HashMap<&'a str, u32, BuildHasherDefault<Fnv>>,
+    map: HashMap<&'a str, u32, BuildHasherDefault<NameHasher>>,
     /// Each later definition of a name with the index of its first: `(first, again)`.
     duplicates: Vec<(usize, usize)>,
 }
@@ -122,12 +122,21 @@ impl<'a> NameIndex<'a> {
     }
 }
 
+/// Hashes a name eight bytes at a time (FxHash's step: rotate, xor, multiply): byte-at-a-time
+/// FNV was most of the cost of resolving every access's resource name.
 #[derive(Default)]
-struct Fnv(u64);
+struct NameHasher(u64);
 
-impl Hasher for Fnv {
-    /// FNV's high bits are weak for short, similar names (`r1`, `r2`, ...), and hashbrown
-    /// probes by the high bits: mix them in (SplitMix64's finaliser).
+impl NameHasher {
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
+impl Hasher for NameHasher {
+    /// The multiply leaves the low bits weak for short, similar names (`r1`, `r2`, ...), and
+    /// hashbrown takes its bucket from the low bits and its tag from the high: mix them all
+    /// (SplitMix64's finaliser).
     fn finish(&self) -> u64 {
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -136,15 +145,21 @@ impl Hasher for Fnv {
     }
 
     fn write(&mut self, bytes: &[u8]) {
-        let mut hash = if self.0 == 0 {
-            0xcbf2_9ce4_8422_2325
-        } else {
-            self.0
-        };
-        for &b in bytes {
-            hash = (hash ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        let mut chunks = bytes.chunks_exact(8);
+        for chunk in &mut chunks {
+            self.add(u64::from_le_bytes(chunk.try_into().expect("eight bytes")));
         }
-        self.0 = hash;
+        let tail = chunks.remainder();
+        if !tail.is_empty() {
+            let mut last = [0u8; 8];
+            last[..tail.len()].copy_from_slice(tail);
+            self.add(u64::from_le_bytes(last));
+        }
+    }
+
+    /// `str` hashing ends with one `0xff` byte: one step, not a call to `write`.
+    fn write_u8(&mut self, byte: u8) {
+        self.add(byte as u64);
     }
 }
 
