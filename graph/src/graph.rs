@@ -65,6 +65,9 @@ pub struct Graph {
     pub frames_in_flight: u32,
     pub resources: Vec<Resource>,
     pub passes: Vec<Pass>,
+    /// Every pass's accesses, pass after pass ([`Pass::access_range`] says where each pass's
+    /// lie; [`Graph::accesses_of`] reads them): one list, not one allocation per pass.
+    pub accesses: Vec<Access>,
     pub outputs: Vec<ResourceId>,
     /// Dependencies between passes, deduplicated, sorted by `(to, from)`.
     pub deps: Vec<Dep>,
@@ -98,12 +101,14 @@ pub enum TouchKind {
 /// sort) and, within a resource of several sub-resources, stably sorted by sub-resource, so
 /// passes stay in declaration order. Returns the touches and where each resource's start.
 /// O(touches), three allocations.
-pub fn touches(resources: &[Resource], passes: &[Pass]) -> (Vec<Touch>, Vec<u32>) {
+pub fn touches(
+    resources: &[Resource],
+    passes: &[Pass],
+    accesses: &[Access],
+) -> (Vec<Touch>, Vec<u32>) {
     let mut start = vec![0u32; resources.len() + 1];
-    for pass in passes {
-        for access in &pass.accesses {
-            start[access.resource.index() + 1] += access.mips.1 * access.layers.1;
-        }
+    for access in accesses {
+        start[access.resource.index() + 1] += access.mips.1 * access.layers.1;
     }
     for r in 0..resources.len() {
         start[r + 1] += start[r];
@@ -118,7 +123,7 @@ pub fn touches(resources: &[Resource], passes: &[Pass]) -> (Vec<Touch>, Vec<u32>
     // Each resource's start serves as its cursor while filling (no second array); the
     // advanced cursors are the next resources' starts, shifted back after.
     for (index, pass) in passes.iter().enumerate() {
-        for access in &pass.accesses {
+        for access in &accesses[pass.access_range()] {
             let kind = if access.previous {
                 TouchKind::Previous
             } else if access.is_write() {
@@ -230,11 +235,19 @@ pub struct Pass {
     pub name: Name,
     pub kind: Name,
     pub queue: Queue,
-    /// Reads then writes, in the order the description lists them.
-    pub accesses: Vec<Access>,
+    /// `(start, end)` of this pass's accesses in [`Graph::accesses`] (reads then writes, in
+    /// the order the description lists them); [`Graph::accesses_of`] reads them.
+    pub access_bounds: (u32, u32),
     pub params: Option<Params>,
     pub side_effect: bool,
     pub span: Span,
+}
+
+impl Pass {
+    /// The indices of this pass's accesses in [`Graph::accesses`].
+    pub fn access_range(&self) -> Range<usize> {
+        self.access_bounds.0 as usize..self.access_bounds.1 as usize
+    }
 }
 
 /// A pass's `params`, kept as the RON text the user wrote so that the pass implementation can
@@ -379,6 +392,11 @@ pub fn queue_index(queue: Queue) -> usize {
 impl Graph {
     pub fn pass(&self, id: PassId) -> &Pass {
         &self.passes[id.index()]
+    }
+
+    /// A pass's accesses: reads then writes, in the order the description lists them.
+    pub fn accesses_of(&self, id: PassId) -> &[Access] {
+        &self.accesses[self.pass(id).access_range()]
     }
 
     pub fn resource(&self, id: ResourceId) -> &Resource {

@@ -35,13 +35,13 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         ));
     }
     let resources = resolve_resources(desc, map, &mut errors);
-    let passes = resolve_passes(desc, map, &resources, &by_name, &mut errors);
+    let (passes, accesses) = resolve_passes(desc, map, &resources, &by_name, &mut errors);
     let outputs = resolve_outputs(desc, map, &by_name, &mut errors);
     if !errors.is_empty() {
         return Err(errors);
     }
-    let (touches, touch_start) = touches(&resources, &passes);
-    check_reads_have_writers(&resources, &passes, &touches, &mut errors);
+    let (touches, touch_start) = touches(&resources, &passes, &accesses);
+    check_reads_have_writers(&resources, (&passes, &accesses), &touches, &mut errors);
     check_outputs_written(
         desc,
         map,
@@ -51,7 +51,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         &mut errors,
     );
     let deps = derive_deps(&touches);
-    check_acyclic(&resources, &passes, &deps, &mut errors);
+    check_acyclic(&resources, (&passes, &accesses), &deps, &mut errors);
     if !errors.is_empty() {
         return Err(errors);
     }
@@ -61,6 +61,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         frames_in_flight: desc.frames_in_flight,
         resources,
         passes,
+        accesses,
         outputs,
         deps,
         touches,
@@ -304,7 +305,7 @@ fn resolve_passes(
     resources: &[Resource],
     by_name: &NameIndex,
     errors: &mut Vec<GraphError>,
-) -> Vec<Pass> {
+) -> (Vec<Pass>, Vec<Access>) {
     for (first, again) in NameIndex::new(desc.passes.iter().map(|p| p.name.as_str())).duplicates() {
         let name = &desc.passes[again].name;
         errors.push(duplicate(
@@ -315,9 +316,15 @@ fn resolve_passes(
         ));
     }
     let mut passes = Vec::with_capacity(desc.passes.len());
+    let listed_accesses = desc
+        .passes
+        .iter()
+        .map(|p| p.reads.len() + p.writes.len())
+        .sum();
+    let mut accesses = Vec::with_capacity(listed_accesses);
     for (index, pass) in desc.passes.iter().enumerate() {
         let spans = map.pass(index);
-        let mut accesses = Vec::with_capacity(pass.reads.len() + pass.writes.len());
+        let start = accesses.len();
         let listed = pass
             .reads
             .iter()
@@ -363,7 +370,7 @@ fn resolve_passes(
                 });
             }
         }
-        check_overlaps(&pass.name, resources, &accesses, errors);
+        check_overlaps(&pass.name, resources, &accesses[start..], errors);
         let params = spans
             .params
             .clone()
@@ -378,13 +385,13 @@ fn resolve_passes(
             name: Name::new(&pass.name),
             kind: Name::new(&pass.kind),
             queue: pass.queue,
-            accesses,
+            access_bounds: (start as u32, accesses.len() as u32),
             params,
             side_effect: pass.side_effect,
             span: spans.spans.field("name"),
         });
     }
-    passes
+    (passes, accesses)
 }
 
 /// Checks one access against its resource; returns it with ranges resolved (resource id unset).
@@ -620,7 +627,7 @@ fn check_overlaps(
 
 fn check_reads_have_writers(
     resources: &[Resource],
-    passes: &[Pass],
+    (passes, accesses): (&[Pass], &[Access]),
     touches: &[Touch],
     errors: &mut Vec<GraphError>,
 ) {
@@ -638,7 +645,7 @@ fn check_reads_have_writers(
             let what = subresource_name(resource, sub);
             errors.push(
                 GraphError::new(K::ReadBeforeWrite, format!("pass '{}' reads {what}, which no pass writes", pass.name))
-                    .at(access_span(pass, ResourceId(r as u32)), "read here")
+                    .at(access_span(pass, accesses, ResourceId(r as u32)), "read here")
                     .at(resource.span.clone(), "transient: undefined at the start of every frame")
                     .help("add a pass that writes it, or declare it Persistent or Imported if its contents come from elsewhere"),
             );
@@ -665,7 +672,10 @@ fn check_reads_have_writers(
                         pass.name, resource.name
                     ),
                 )
-                .at(access_span(pass, ResourceId(r as u32)), "read here")
+                .at(
+                    access_span(pass, accesses, ResourceId(r as u32)),
+                    "read here",
+                )
                 .help("a History resource needs a pass that writes this frame's copy"),
             );
         }
@@ -685,8 +695,8 @@ fn subresource_name(resource: &Resource, sub: usize) -> String {
     )
 }
 
-fn access_span(pass: &Pass, resource: ResourceId) -> std::ops::Range<usize> {
-    pass.accesses
+fn access_span(pass: &Pass, accesses: &[Access], resource: ResourceId) -> std::ops::Range<usize> {
+    accesses[pass.access_range()]
         .iter()
         .find(|a| a.resource == resource)
         .map_or(pass.span.clone(), |a| a.span.clone())
@@ -820,7 +830,7 @@ fn is_acyclic(n: usize, deps: &[Dep]) -> bool {
 
 fn check_acyclic(
     resources: &[Resource],
-    passes: &[Pass],
+    (passes, accesses): (&[Pass], &[Access]),
     deps: &[Dep],
     errors: &mut Vec<GraphError>,
 ) {
@@ -852,7 +862,11 @@ fn check_acyclic(
         );
         for (i, &p) in cycle.iter().enumerate() {
             let next = cycle[(i + 1) % cycle.len()];
-            let via = shared_resource(resources, &passes[p], &passes[next]);
+            let via = shared_resource(
+                resources,
+                &accesses[passes[p].access_range()],
+                &accesses[passes[next].access_range()],
+            );
             err = err.at(
                 passes[p].span.clone(),
                 format!(
@@ -899,15 +913,11 @@ fn simple_cycle(members: &[usize], deps: &[Dep]) -> Vec<usize> {
     }
 }
 
-fn shared_resource(resources: &[Resource], from: &Pass, to: &Pass) -> String {
-    from.accesses
-        .iter()
+/// `from` and `to` are two passes' accesses.
+fn shared_resource(resources: &[Resource], from: &[Access], to: &[Access]) -> String {
+    from.iter()
         .filter(|a| a.is_write())
-        .find(|w| {
-            to.accesses
-                .iter()
-                .any(|a| a.resource == w.resource && !a.previous)
-        })
+        .find(|w| to.iter().any(|a| a.resource == w.resource && !a.previous))
         .map(|w| format!(" (it writes '{}')", resources[w.resource.index()].name))
         .unwrap_or_default()
 }

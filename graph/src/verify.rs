@@ -27,7 +27,7 @@ use std::fmt;
 
 use crate::contract::Schedule;
 use crate::desc::Lifetime;
-use crate::graph::{Graph, usage_from_name, usage_writes};
+use crate::graph::{Graph, PassId, usage_from_name, usage_writes};
 use crate::hb::Clocks;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -501,8 +501,12 @@ fn check_aliasing(
 fn check_culling(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
     let n = graph.passes.len();
     let mut writers: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
-    for (p, pass) in graph.passes.iter().enumerate() {
-        for a in pass.accesses.iter().filter(|a| a.is_write()) {
+    for p in 0..n {
+        for a in graph
+            .accesses_of(PassId(p as u32))
+            .iter()
+            .filter(|a| a.is_write())
+        {
             let layers = graph.resource(a.resource).layers();
             for sub in a.subresources(layers) {
                 writers
@@ -515,10 +519,9 @@ fn check_culling(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
     let mut live = vec![false; n];
     let mut stack: Vec<usize> = (0..n)
         .filter(|&p| {
-            let pass = &graph.passes[p];
-            pass.side_effect
-                || pass
-                    .accesses
+            graph.passes[p].side_effect
+                || graph
+                    .accesses_of(PassId(p as u32))
                     .iter()
                     .any(|a| a.is_write() && graph.outputs.contains(&a.resource))
         })
@@ -527,7 +530,11 @@ fn check_culling(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
         live[p] = true;
     }
     while let Some(p) = stack.pop() {
-        for a in graph.passes[p].accesses.iter().filter(|a| !a.is_write()) {
+        for a in graph
+            .accesses_of(PassId(p as u32))
+            .iter()
+            .filter(|a| !a.is_write())
+        {
             let layers = graph.resource(a.resource).layers();
             for sub in a.subresources(layers) {
                 for &w in writers
@@ -603,7 +610,7 @@ fn check_culling(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
 /// Rule 5: the instance names follow from the lifetimes (`name@f`, `name`, `name[f % 2]`).
 fn check_accesses(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
     for (s, sub) in schedule.submissions.iter().enumerate() {
-        let Some(pass) = graph.pass_by_name(&sub.pass).map(|p| graph.pass(p)) else {
+        let Some(pass) = graph.pass_by_name(&sub.pass) else {
             faults.push(
                 Rule::Accesses,
                 Some(s),
@@ -612,8 +619,8 @@ fn check_accesses(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
             continue;
         };
         let f = sub.frame;
-        let mut expected: Vec<(String, String, [u32; 2], [u32; 2])> = pass
-            .accesses
+        let mut expected: Vec<(String, String, [u32; 2], [u32; 2])> = graph
+            .accesses_of(pass)
             .iter()
             .map(|a| {
                 let r = graph.resource(a.resource);

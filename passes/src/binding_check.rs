@@ -187,7 +187,10 @@ pub fn check_bindings_with(graph: &Graph, registry: &Registry) -> Vec<BindingErr
                 continue;
             }
         };
-        let accesses: Vec<&Access> = pass.accesses.iter().filter(|a| bindable(a.usage)).collect();
+        let accesses: Vec<&Access> = graph.accesses[pass.access_range()]
+            .iter()
+            .filter(|a| bindable(a.usage))
+            .collect();
         for shader_binding in &bindings {
             match accesses.get(shader_binding.binding as usize) {
                 Some(access) => {

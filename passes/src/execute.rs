@@ -465,8 +465,8 @@ fn prepare(
 ) -> Prepared {
     let submission = &schedule.submissions[s];
     let pass = graph.pass(submission.pass);
-    let inputs: Vec<(Usage, Bound)> = pass
-        .accesses
+    let inputs: Vec<(Usage, Bound)> = graph
+        .accesses_of(submission.pass)
         .iter()
         .filter_map(|declared| {
             let access = schedule.accesses.of(s).iter().find(|a| {

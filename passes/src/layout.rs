@@ -17,7 +17,10 @@ pub fn resource_layout(
     if shader.bindings.is_empty() {
         return None;
     }
-    let accesses: Vec<_> = pass.accesses.iter().filter(|a| bindable(a.usage)).collect();
+    let accesses: Vec<_> = graph.accesses[pass.access_range()]
+        .iter()
+        .filter(|a| bindable(a.usage))
+        .collect();
     let entries: Vec<wgpu::BindGroupLayoutEntry> = shader
         .bindings
         .iter()

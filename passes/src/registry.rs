@@ -120,8 +120,7 @@ impl SetupContext<'_> {
     pub fn expect(&self, usage: Usage, count: usize) -> Result<(), SetupError> {
         let found = self
             .graph
-            .pass(self.pass)
-            .accesses
+            .accesses_of(self.pass)
             .iter()
             .filter(|a| a.usage == usage)
             .count();

@@ -114,7 +114,7 @@ pub fn to_dot(graph: &Graph, schedule: &Schedule) -> String {
             escape(&pass.name),
             c.reason
         );
-        for a in pass.accesses.iter().filter(|a| !a.is_write()) {
+        for a in graph.accesses_of(c.pass).iter().filter(|a| !a.is_write()) {
             let r = &graph.resource(a.resource).name;
             let _ = writeln!(
                 out,

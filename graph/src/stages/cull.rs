@@ -6,7 +6,7 @@
 //! count), and so is every pass with `side_effect`. A writer whose result is overwritten
 //! before anyone reads it is culled.
 
-use crate::graph::{Graph, ResourceId, TouchKind};
+use crate::graph::{Graph, PassId, ResourceId, TouchKind};
 
 pub const NO_PATH_TO_OUTPUT: &str = "no path to an output";
 
@@ -41,7 +41,11 @@ pub fn cull(graph: &Graph) -> Vec<bool> {
         }
     }
     while let Some(p) = stack.pop() {
-        for a in graph.passes[p].accesses.iter().filter(|a| !a.is_write()) {
+        for a in graph
+            .accesses_of(PassId(p as u32))
+            .iter()
+            .filter(|a| !a.is_write())
+        {
             for sub in a.subresources(graph.resource(a.resource).layers()) {
                 need((a.resource, sub), &mut live, &mut stack);
             }

@@ -65,7 +65,7 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
     let total: usize = unrolled
         .slots
         .iter()
-        .map(|slot| graph.pass(slot.pass).accesses.len())
+        .map(|slot| graph.accesses_of(slot.pass).len())
         .sum();
     let mut accesses = FlatLists::with_capacity(unrolled.slots.len(), total);
     let mut table = SubresourceTable {
@@ -74,8 +74,7 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
         total: 0,
     };
     for (index, slot) in unrolled.slots.iter().enumerate() {
-        let pass = graph.pass(slot.pass);
-        for access in &pass.accesses {
+        for access in graph.accesses_of(slot.pass) {
             let resource = graph.resource(access.resource);
             let copy = match resource.lifetime {
                 Lifetime::Transient => InstanceCopy::Frame(slot.frame),

@@ -39,8 +39,7 @@ pub fn frame_count(graph: &Graph, order: &[PassId]) -> u32 {
     }
     let crosses_frames = order.iter().any(|&p| {
         graph
-            .pass(p)
-            .accesses
+            .accesses_of(p)
             .iter()
             .any(|a| graph.resource(a.resource).lifetime != Lifetime::Transient)
     });

@@ -42,8 +42,7 @@ pub(super) fn attachment_format(
 ) -> Result<wgpu::TextureFormat, SetupError> {
     let access = ctx
         .graph
-        .pass(ctx.pass)
-        .accesses
+        .accesses_of(ctx.pass)
         .iter()
         .find(|a| a.usage == usage);
     match access.map(|a| &ctx.graph.resource(a.resource).kind) {

@@ -50,8 +50,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::StorageWrite, 1)?;
     let list = ctx
         .graph
-        .pass(ctx.pass)
-        .accesses
+        .accesses_of(ctx.pass)
         .iter()
         .find(|a| a.usage == Usage::StorageWrite)
         .map(|a| ctx.graph.resource(a.resource));

@@ -14,7 +14,7 @@ struct Present {
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.no_params()?;
-    let accesses = &ctx.graph.pass(ctx.pass).accesses;
+    let accesses = ctx.graph.accesses_of(ctx.pass);
     let presents = accesses
         .iter()
         .filter(|a| a.usage == Usage::Present)

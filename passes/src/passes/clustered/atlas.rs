@@ -39,9 +39,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             "the decal atlas needs 2 layers (albedo, normal/specular), it has {layers}"
         )));
     }
-    let pass = ctx.graph.pass(ctx.pass);
-    let access = pass
-        .accesses
+    let access = ctx
+        .graph
+        .accesses_of(ctx.pass)
         .iter()
         .find(|a| a.usage == Usage::ColorAttachment)
         .expect("checked above");

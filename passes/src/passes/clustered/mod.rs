@@ -142,8 +142,7 @@ fn attachment_format(
 ) -> Result<wgpu::TextureFormat, SetupError> {
     let access = ctx
         .graph
-        .pass(ctx.pass)
-        .accesses
+        .accesses_of(ctx.pass)
         .iter()
         .filter(|a| a.usage == usage)
         .nth(n);
@@ -158,8 +157,7 @@ fn attachment_format(
 fn texture_shape(ctx: &SetupContext<'_>, usage: Usage, n: usize) -> Result<(u32, u32), SetupError> {
     let access = ctx
         .graph
-        .pass(ctx.pass)
-        .accesses
+        .accesses_of(ctx.pass)
         .iter()
         .filter(|a| a.usage == usage)
         .nth(n);

@@ -83,9 +83,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             6 * probes
         )));
     }
-    let pass = ctx.graph.pass(ctx.pass);
-    let access = pass
-        .accesses
+    let access = ctx
+        .graph
+        .accesses_of(ctx.pass)
         .iter()
         .find(|a| a.usage == Usage::ColorAttachment)
         .expect("checked above");

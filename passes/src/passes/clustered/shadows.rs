@@ -133,9 +133,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::CopyDst, 1)?;
     let room = room::load(ctx, &params.scene)?;
     let format = super::attachment_format(ctx, Usage::DepthWrite, 0)?;
-    let pass = ctx.graph.pass(ctx.pass);
-    let atlas_size = pass
-        .accesses
+    let atlas_size = ctx
+        .graph
+        .accesses_of(ctx.pass)
         .iter()
         .find(|a| a.usage == Usage::DepthWrite)
         .and_then(|a| match &ctx.graph.resource(a.resource).kind {
@@ -166,8 +166,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         )));
     }
     let records_bytes = (room.scene.lights.len() * std::mem::size_of::<ShadowCaster>()) as u64;
-    let have = pass
-        .accesses
+    let have = ctx
+        .graph
+        .accesses_of(ctx.pass)
         .iter()
         .find(|a| a.usage == Usage::CopyDst)
         .map(|a| match &ctx.graph.resource(a.resource).kind {

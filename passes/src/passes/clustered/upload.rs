@@ -83,9 +83,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::CopyDst, 6)?;
     let room = room::load(ctx, &params.scene)?;
     let scene = &room.scene;
-    let pass = ctx.graph.pass(ctx.pass);
-    let sizes: Vec<u64> = pass
-        .accesses
+    let sizes: Vec<u64> = ctx
+        .graph
+        .accesses_of(ctx.pass)
         .iter()
         .filter(|a| a.usage == Usage::CopyDst)
         .map(|a| match &ctx.graph.resource(a.resource).kind {

@@ -25,8 +25,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.no_params()?;
     ctx.expect(Usage::Sampled, 1)?;
     ctx.expect(Usage::ColorAttachment, 1)?;
-    let pass = ctx.graph.pass(ctx.pass);
-    for access in &pass.accesses {
+    for access in ctx.graph.accesses_of(ctx.pass) {
         if access.mips.1 != 1 {
             return Err(ctx.error(format!(
                 "a 'downsample' pass reads one mip and writes one mip; '{}' is accessed at {} mips (give `mips: (level, 1)`)",

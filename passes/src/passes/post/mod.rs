@@ -363,8 +363,7 @@ fn texture_access(
 ) -> Result<((u32, u32), fg_graph::graph::Texture), SetupError> {
     let access = ctx
         .graph
-        .pass(ctx.pass)
-        .accesses
+        .accesses_of(ctx.pass)
         .iter()
         .filter(|a| a.usage == usage)
         .nth(n)

@@ -47,11 +47,11 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::StorageWrite, 1)?;
     let blend = super::check_param(ctx, "blend", params.blend, 0.0..=1.0)?;
     let gamma = super::check_param(ctx, "gamma", params.gamma, 0.0..=100.0)?;
-    let pass = ctx.graph.pass(ctx.pass);
     // The shader reads the history as its fourth sampled texture, and only that one may be last
     // frame's copy.
-    let previous: Vec<bool> = pass
-        .accesses
+    let previous: Vec<bool> = ctx
+        .graph
+        .accesses_of(ctx.pass)
         .iter()
         .filter(|a| a.usage == Usage::Sampled)
         .map(|a| a.previous)
