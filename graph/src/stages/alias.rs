@@ -148,23 +148,10 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
     let keys: [&dyn Fn(&Interval) -> u64; 3] =
         [&|m| m.bytes, &|m| m.bytes * duration(m), &duration];
     let mut best: Option<(Vec<u64>, u64)> = None;
-    let mut sequence: Vec<usize> = (0..members.len()).collect();
-    // Each order sorts by (key descending, first use, member): packed into one u128 per
-    // member (the key complemented, so that ascending order is descending key), the sort
-    // compares integers instead of calling back into the key.
-    let mut packed: Vec<u128> = Vec::with_capacity(members.len());
+    let mut sequence: Vec<u32> = Vec::with_capacity(members.len());
+    let mut packed: Vec<u64> = Vec::with_capacity(members.len());
     for key in keys {
-        packed.clear();
-        packed.extend(
-            members
-                .iter()
-                .enumerate()
-                .map(|(k, m)| ((!key(m) as u128) << 64) | ((m.first as u128) << 32) | k as u128),
-        );
-        packed.sort_unstable();
-        for (slot, &p) in sequence.iter_mut().zip(&packed) {
-            *slot = p as u32 as usize;
-        }
+        by_key_descending(members, key, &mut packed, &mut sequence);
         let offsets = place_in_sequence(members, &overlaps, &sequence);
         let height = top(members, &offsets);
         if best.as_ref().is_none_or(|(_, b)| height < *b) {
@@ -206,6 +193,45 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
 const SHUFFLED_LIMIT: usize = 64;
 const SHUFFLES: usize = 64;
 
+/// Bits of a packed sort key that hold the member's index.
+const INDEX_BITS: u32 = 12;
+const _: () = assert!(GREEDY_BY_SIZE_LIMIT < 1 << INDEX_BITS);
+
+/// Fills `sequence` with the members by `key` descending, then first use, then member. Members
+/// come in first-use order, so that is key descending, then member. Each member's key and
+/// index are packed into one integer (the key subtracted from the largest, so that ascending
+/// order is descending key), so that the sort compares integers instead of calling back into
+/// the key: a u64 when every key fits beside the index (the usual case), else a u128.
+fn by_key_descending(
+    members: &[Interval],
+    key: &dyn Fn(&Interval) -> u64,
+    packed: &mut Vec<u64>,
+    sequence: &mut Vec<u32>,
+) {
+    const LARGEST: u64 = (1 << (64 - INDEX_BITS)) - 1;
+    const INDEX: u64 = (1 << INDEX_BITS) - 1;
+    sequence.clear();
+    if members.iter().all(|m| key(m) <= LARGEST) {
+        packed.clear();
+        packed.extend(
+            members
+                .iter()
+                .enumerate()
+                .map(|(k, m)| ((LARGEST - key(m)) << INDEX_BITS) | k as u64),
+        );
+        packed.sort_unstable();
+        sequence.extend(packed.iter().map(|&p| (p & INDEX) as u32));
+    } else {
+        let mut wide: Vec<u128> = members
+            .iter()
+            .enumerate()
+            .map(|(k, m)| ((!key(m) as u128) << 64) | k as u128)
+            .collect();
+        wide.sort_unstable();
+        sequence.extend(wide.iter().map(|&p| p as u32));
+    }
+}
+
 /// The lowest aligned offset where `bytes` fits between the `taken` ranges.
 fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
     taken.sort_unstable();
@@ -224,23 +250,24 @@ fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
 fn place_in_sequence(
     members: &[Interval],
     overlaps: &FlatLists<u32>,
-    sequence: &[usize],
+    sequence: &[u32],
 ) -> Vec<u64> {
-    let mut offsets = vec![0; members.len()];
-    let mut placed = vec![false; members.len()];
+    // Not yet placed: no real offset is this large. Every member is placed by the end.
+    const UNPLACED: u64 = u64::MAX;
+    let mut offsets = vec![UNPLACED; members.len()];
     // Sized for the longest overlap list, so that `taken` never grows inside the loop.
     let most = overlaps.iter().map(<[u32]>::len).max().unwrap_or(0);
     let mut taken = Vec::with_capacity(most);
     for &k in sequence {
+        let k = k as usize;
         taken.clear();
         for &p in overlaps.of(k) {
             let p = p as usize;
-            if placed[p] {
+            if offsets[p] != UNPLACED {
                 taken.push((offsets[p], offsets[p] + members[p].bytes));
             }
         }
         offsets[k] = first_fit(&mut taken, members[k].bytes);
-        placed[k] = true;
     }
     offsets
 }
