@@ -5,7 +5,7 @@
 
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::{BuildHasherDefault, Hash, Hasher};
 
 use crate::desc::{AccessDesc, FrameDesc, Lifetime, Queue, ResourceDesc, SizeDesc, Usage};
 use crate::error::{ErrorKind as K, GraphError};
@@ -125,6 +125,40 @@ impl<'a> NameIndex<'a> {
 
 /// Hashes a name eight bytes at a time (FxHash's step: rotate, xor, multiply): byte-at-a-time
 /// FNV was most of the cost of resolving every access's resource name.
+/// Each later definition of a name with the index of its first, `(first, again)`, in order of
+/// `again`. For names that are only checked, never looked up (pass names): sorting their
+/// hashes, and comparing names only where hashes agree, costs less than filling a hash map.
+fn duplicate_names<T>(items: &[T], name: impl Fn(&T) -> &str) -> Vec<(usize, usize)> {
+    // Each name's hash with its index in the low bits: sorted, equal names are neighbours,
+    // in index order. Bits of the hash shifted out only make more neighbours to compare.
+    let index_bits = usize::BITS - items.len().leading_zeros();
+    let mut packed: Vec<u64> = items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| {
+            let mut hasher = NameHasher::default();
+            name(item).hash(&mut hasher);
+            hasher.finish().checked_shl(index_bits).unwrap_or(0) | i as u64
+        })
+        .collect();
+    packed.sort_unstable();
+    let index = |p: u64| (p & ((1u64 << index_bits) - 1)) as usize;
+    let mut duplicates = Vec::new();
+    for group in packed.chunk_by(|a, b| a >> index_bits == b >> index_bits) {
+        for (k, &again) in group.iter().enumerate().skip(1) {
+            let again = index(again);
+            if let Some(&first) = group[..k]
+                .iter()
+                .find(|&&p| name(&items[index(p)]) == name(&items[again]))
+            {
+                duplicates.push((index(first), again));
+            }
+        }
+    }
+    duplicates.sort_unstable_by_key(|&(_, again)| again);
+    duplicates
+}
+
 #[derive(Default)]
 struct NameHasher(u64);
 
@@ -306,7 +340,7 @@ fn resolve_passes(
     by_name: &NameIndex,
     errors: &mut Vec<GraphError>,
 ) -> (Vec<Pass>, Vec<Access>) {
-    for (first, again) in NameIndex::new(desc.passes.iter().map(|p| p.name.as_str())).duplicates() {
+    for (first, again) in duplicate_names(&desc.passes, |p| p.name.as_str()) {
         let name = &desc.passes[again].name;
         errors.push(duplicate(
             "pass",
@@ -337,7 +371,6 @@ fn resolve_passes(
                 .map(|(i, a)| (a, true, spans.access(true, i))),
         );
         for (access, in_writes, access_spans) in listed {
-            let span = access_spans.field("resource");
             let Some(id) = by_name.get(access.resource.as_str()) else {
                 let mut err = GraphError::new(
                     K::UnknownResource,
@@ -346,7 +379,7 @@ fn resolve_passes(
                         pass.name, access.resource
                     ),
                 )
-                .at(span, "no resource has this name");
+                .at(access_spans.field("resource"), "no resource has this name");
                 err = match closest(&access.resource, resources.iter().map(|r| r.name.as_str())) {
                     Some(near) => err.help(format!("did you mean '{near}'?")),
                     None => err.help("declare it under `resources`"),
@@ -406,7 +439,6 @@ fn check_access(
 ) -> Option<Access> {
     let usage = access.usage;
     let name = &resource.name;
-    let usage_span = spans.field("usage");
     let before = errors.len();
     if usage_writes(usage) != in_writes {
         let (listed, belongs) = if in_writes {
@@ -423,7 +455,7 @@ fn check_access(
                 ),
             )
             .at(
-                usage_span.clone(),
+                spans.field("usage"),
                 format!(
                     "{} {}",
                     usage_name(usage),
@@ -482,7 +514,7 @@ fn check_access(
                     usage_name(usage)
                 ),
             )
-            .at(usage_span.clone(), "does not fit the resource")
+            .at(spans.field("usage"), "does not fit the resource")
             .at(resource.span.clone(), "declared here")
             .help("pick a usage that fits the resource, or a resource that fits the usage"),
         );
@@ -507,7 +539,7 @@ fn check_access(
                     usage_name(usage)
                 ),
             )
-            .at(usage_span, "needs the graphics queue")
+            .at(spans.field("usage"), "needs the graphics queue")
             .help("use a storage usage on async compute, or move the pass to `queue: Graphics`"),
         );
     }
@@ -631,16 +663,18 @@ fn check_reads_have_writers(
     touches: &[Touch],
     errors: &mut Vec<GraphError>,
 ) {
-    let mut reported = vec![false; resources.len()];
+    // One report per resource: its runs are consecutive (touches are sorted by resource), so
+    // the last resource reported is the only one to remember.
+    let mut reported: Option<usize> = None;
     for run in per_subresource(touches) {
         let (r, sub) = (run[0].resource.index(), run[0].sub as usize);
         let resource = &resources[r];
         let written = run.iter().any(|t| t.kind == TouchKind::Write);
-        if written || reported[r] || resource.lifetime != Lifetime::Transient {
+        if written || reported == Some(r) || resource.lifetime != Lifetime::Transient {
             continue;
         }
         if let Some(read) = run.iter().find(|t| t.kind == TouchKind::Read) {
-            reported[r] = true;
+            reported = Some(r);
             let pass = &passes[read.pass.index()];
             let what = subresource_name(resource, sub);
             errors.push(
@@ -944,4 +978,17 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duplicate_names_pairs_each_repeat_with_the_first_definition_in_order() {
+        let names = ["a", "b", "a", "c", "b", "a", "d"];
+        assert_eq!(duplicate_names(&names, |n| n), [(0, 2), (1, 4), (0, 5)]);
+        assert!(duplicate_names(&["x"], |n| n).is_empty());
+        assert!(duplicate_names::<&str>(&[], |n| n).is_empty());
+    }
 }
