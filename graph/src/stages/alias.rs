@@ -308,7 +308,9 @@ pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
             && instance.bytes > 0
         {
             if heaps.len() <= p.heap as usize {
-                heaps.resize_with(p.heap as usize + 1, Vec::new);
+                // Each instance adds at most two segments: sized once, never regrown.
+                let most = 2 * instances.len() + 1;
+                heaps.resize_with(p.heap as usize + 1, || Vec::with_capacity(most));
             }
             let segments = &mut heaps[p.heap as usize];
             let (start, end) = (p.offset, p.offset + instance.bytes);

@@ -63,11 +63,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
     }
     let preds_same = FlatLists::from_pairs(per_frame, &edges);
     // Cross-frame dependencies only ever point 1 or 2 frames back: a single frame has none.
-    let cross = if frames > 1 {
-        cross_frame_deps(graph, order, &position)
-    } else {
-        FlatLists::from_pairs(per_frame, &[])
-    };
+    let cross = (frames > 1).then(|| cross_frame_deps(graph, order, &position));
 
     let queue_of: Vec<usize> = order
         .iter()
@@ -87,7 +83,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
             for &p in preds_same.of(pos) {
                 t = t.max(start[node(frame, p as usize)] + 1);
             }
-            for &(back, p) in cross.of(pos) {
+            for &(back, p) in cross.as_ref().map_or(&[][..], |c| c.of(pos)) {
                 if let Some(f) = frame.checked_sub(back) {
                     t = t.max(start[node(f, p as usize)] + 1);
                 }
