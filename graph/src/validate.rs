@@ -184,12 +184,17 @@ impl Hasher for NameHasher {
         for chunk in &mut chunks {
             self.add(u64::from_le_bytes(chunk.try_into().expect("eight bytes")));
         }
+        // The tail in one word, read with (overlapping) loads only: copying it byte by byte
+        // into a zeroed word stalls the load that reads the word back.
         let tail = chunks.remainder();
-        if !tail.is_empty() {
-            let mut last = [0u8; 8];
-            last[..tail.len()].copy_from_slice(tail);
-            self.add(u64::from_le_bytes(last));
-        }
+        let n = tail.len();
+        let u32_at = |i: usize| u32::from_le_bytes(tail[i..i + 4].try_into().expect("four bytes"));
+        let word = match n {
+            0 => return,
+            4.. => u32_at(0) as u64 | (u32_at(n - 4) as u64) << 32,
+            _ => tail[0] as u64 | (tail[n / 2] as u64) << 8 | (tail[n - 1] as u64) << 16,
+        };
+        self.add(word ^ (n as u64) << 56);
     }
 
     /// `str` hashing ends with one `0xff` byte: one step, not a call to `write`.

@@ -17,7 +17,12 @@ pub fn cull(graph: &Graph) -> Vec<bool> {
     let need =
         |(resource, sub): (ResourceId, usize), live: &mut Vec<bool>, stack: &mut Vec<usize>| {
             let touches = graph.touches_of(resource);
-            let start = touches.partition_point(|t| (t.sub as usize) < sub);
+            // Most resources have one sub-resource: all their touches are of it.
+            let start = if sub == 0 {
+                0
+            } else {
+                touches.partition_point(|t| (t.sub as usize) < sub)
+            };
             for t in touches[start..]
                 .iter()
                 .take_while(|t| t.sub as usize == sub)
