@@ -14,6 +14,8 @@
 //!   first writer (same copy) runs after frame f's accesses and frame f+1's `previous` readers.
 
 use crate::desc::{Lifetime, Queue};
+use smallvec::SmallVec;
+
 use crate::flat_lists::FlatLists;
 use crate::graph::{Graph, PassId, TouchKind, per_subresource, queue_index};
 
@@ -53,35 +55,42 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
     for (i, &p) in order.iter().enumerate() {
         position[p.index()] = i;
     }
-    // Predecessors of each (frame-relative) position: within the frame, and from 1 or 2 frames back.
-    let mut edges = Vec::with_capacity(graph.deps.len());
-    for dep in graph.deps.iter().filter(|d| !d.previous) {
-        let (from, to) = (position[dep.from.index()], position[dep.to.index()]);
-        if from != usize::MAX && to != usize::MAX {
-            edges.push((to as u32, from as u32));
-        }
-    }
-    let preds_same = FlatLists::from_pairs(per_frame, &edges);
-    // Cross-frame dependencies only ever point 1 or 2 frames back: a single frame has none.
+    // Predecessors of each (frame-relative) position within the frame: its pass's run of
+    // `graph.deps` (sorted by `to`), read in place rather than copied into lists.
+    let dep_runs: Vec<(u32, u32)> = order
+        .iter()
+        .map(|&p| {
+            let first = graph.deps.partition_point(|d| d.to < p);
+            let end = first + graph.deps[first..].partition_point(|d| d.to == p);
+            (first as u32, end as u32)
+        })
+        .collect();
+    let preds_same = |pos: usize| {
+        let (first, end) = dep_runs[pos];
+        graph.deps[first as usize..end as usize]
+            .iter()
+            .filter(|d| !d.previous)
+            .map(|d| position[d.from.index()])
+            .filter(|&from| from != usize::MAX)
+    };
+    // Predecessors from 1 or 2 frames back. Cross-frame dependencies only ever point 1 or 2 frames back: a single frame has none.
     let cross = (frames > 1).then(|| cross_frame_deps(graph, order, &position));
 
-    let queue_of: Vec<usize> = order
-        .iter()
-        .map(|&p| queue_index(graph.pass(p).queue))
-        .collect();
+    let queue_of = |pos: usize| queue_index(graph.pass(order[pos]).queue);
     let node = |frame: u32, pos: usize| frame as usize * per_frame + pos;
     // Every pass takes one unit of time, so a node ends at its start + 1.
     let mut start = vec![0u64; frames as usize * per_frame];
     let mut queue_free = [0u64; 2];
-    let mut frame_end = vec![0u64; frames as usize];
+    let mut frame_end: SmallVec<[u64; 8]> = smallvec::smallvec![0; frames as usize];
     for frame in 0..frames {
         let gate = frame
             .checked_sub(graph.frames_in_flight)
             .map_or(0, |f| frame_end[f as usize]);
-        for (pos, &q) in queue_of.iter().enumerate() {
+        for pos in 0..per_frame {
+            let q = queue_of(pos);
             let mut t = queue_free[q].max(gate);
-            for &p in preds_same.of(pos) {
-                t = t.max(start[node(frame, p as usize)] + 1);
+            for p in preds_same(pos) {
+                t = t.max(start[node(frame, p)] + 1);
             }
             for &(back, p) in cross.as_ref().map_or(&[][..], |c| c.of(pos)) {
                 if let Some(f) = frame.checked_sub(back) {
@@ -100,7 +109,7 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
     let cells = start.iter().max().map_or(0, |&t| 2 * (t as usize + 1));
     let mut by_start = vec![usize::MAX; cells];
     for (n, &t) in start.iter().enumerate() {
-        let cell = 2 * t as usize + queue_of[n % per_frame];
+        let cell = 2 * t as usize + queue_of(n % per_frame);
         debug_assert_eq!(by_start[cell], usize::MAX, "one node per (start, queue)");
         by_start[cell] = n;
     }
