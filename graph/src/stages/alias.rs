@@ -105,15 +105,27 @@ fn top(members: &[Interval], offsets: &[u64]) -> u64 {
 /// instance order, which is first-use order ([`super::lifetimes`] numbers instances so), so
 /// the later ones overlapping a member are the run after it that starts before it ends, and
 /// the earlier ones are those still alive at its start. The lists are filled in order, with
-/// no pair list to sort into them. O(n + overlaps).
-fn overlaps(members: &[Interval]) -> FlatLists<u32> {
+/// no pair list to sort into them. Also returns the heap's lower bound, the most bytes alive at
+/// once: the sweep knows the bytes alive at each start, and the most is at some start.
+/// O(n + overlaps).
+fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
     debug_assert!(members.windows(2).all(|w| w[0].first <= w[1].first));
     let mut lists = FlatLists::with_capacity(members.len(), 2 * members.len());
     // Earlier members alive at the current one's start, ascending: starts ascend, so one that
     // ended before this start has ended before every later start too.
     let mut alive: Vec<u32> = Vec::with_capacity(members.len());
+    let (mut alive_bytes, mut peak) = (0u64, 0u64);
     for (a, m) in members.iter().enumerate() {
-        alive.retain(|&p| members[p as usize].last >= m.first);
+        alive.retain(|&p| {
+            let still = members[p as usize].last >= m.first;
+            if !still {
+                alive_bytes -= members[p as usize].bytes;
+            }
+            still
+        });
+        // Every member alive at this start is in `alive` once the last member starting here
+        // is reached, so the largest of these sums is the peak.
+        peak = peak.max(alive_bytes + m.bytes);
         for &p in &alive {
             lists.push(p);
         }
@@ -127,8 +139,9 @@ fn overlaps(members: &[Interval]) -> FlatLists<u32> {
         }
         lists.end_list();
         alive.push(a as u32);
+        alive_bytes += m.bytes;
     }
-    lists
+    (lists, peak)
 }
 
 /// Tries orders until one meets the heap's lower bound: (small heaps only) largest first,
@@ -138,21 +151,19 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
     if members.len() > GREEDY_BY_SIZE_LIMIT {
         return place_by_first_use(members);
     }
-    let bound = super::lifetimes::peak_bytes(
-        members
-            .iter()
-            .map(|m| (m.first as usize, m.last as usize, m.bytes)),
-    );
-    let overlaps = overlaps(members);
+    let (overlaps, bound) = overlaps(members);
     let duration = |m: &Interval| (m.last - m.first + 1) as u64;
     let keys: [&dyn Fn(&Interval) -> u64; 3] =
         [&|m| m.bytes, &|m| m.bytes * duration(m), &duration];
     let mut best: Option<(Vec<u64>, u64)> = None;
-    let mut sequence: Vec<u32> = Vec::with_capacity(members.len());
+    // Each order is a packed sort key per member with the member in its low bits.
     let mut packed: Vec<u64> = Vec::with_capacity(members.len());
+    let member = |p: &u64| (p & ((1 << INDEX_BITS) - 1)) as usize;
+    // Sized for the longest overlap list, so that it never grows.
+    let mut taken = Vec::with_capacity(overlaps.iter().map(<[u32]>::len).max().unwrap_or(0));
     for key in keys {
-        by_key_descending(members, key, &mut packed, &mut sequence);
-        let offsets = place_in_sequence(members, &overlaps, &sequence);
+        by_key_descending(members, key, &mut packed);
+        let offsets = place_in_sequence(members, &overlaps, packed.iter().map(member), &mut taken);
         let height = top(members, &offsets);
         if best.as_ref().is_none_or(|(_, b)| height < *b) {
             best = Some((offsets, height));
@@ -171,6 +182,8 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
     // stacks the long instances on one offset) get seeded random orders: cheap at this size,
     // and deterministic.
     if members.len() <= SHUFFLED_LIMIT {
+        // Shuffled from the last greedy order.
+        let mut sequence: Vec<usize> = packed.iter().map(member).collect();
         let mut rng = crate::synth::Rng::new(members.len() as u64);
         for _ in 0..SHUFFLES {
             if best_height <= bound {
@@ -179,7 +192,8 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
             for i in (1..sequence.len()).rev() {
                 sequence.swap(i, rng.below(i + 1));
             }
-            let offsets = place_in_sequence(members, &overlaps, &sequence);
+            let offsets =
+                place_in_sequence(members, &overlaps, sequence.iter().copied(), &mut taken);
             let height = top(members, &offsets);
             if height < best_height {
                 best = offsets;
@@ -197,22 +211,16 @@ const SHUFFLES: usize = 64;
 const INDEX_BITS: u32 = 12;
 const _: () = assert!(GREEDY_BY_SIZE_LIMIT < 1 << INDEX_BITS);
 
-/// Fills `sequence` with the members by `key` descending, then first use, then member. Members
-/// come in first-use order, so that is key descending, then member. Each member's key and
-/// index are packed into one integer (the key subtracted from the largest, so that ascending
-/// order is descending key), so that the sort compares integers instead of calling back into
-/// the key: a u64 when every key fits beside the index (the usual case), else a u128.
-fn by_key_descending(
-    members: &[Interval],
-    key: &dyn Fn(&Interval) -> u64,
-    packed: &mut Vec<u64>,
-    sequence: &mut Vec<u32>,
-) {
+/// Fills `packed` with the members by `key` descending, then first use, then member, each
+/// with its index in the low [`INDEX_BITS`] bits. Members come in first-use order, so that is
+/// key descending, then member. Each member's key and index are packed into one integer (the
+/// key subtracted from the largest, so that ascending order is descending key), so that the
+/// sort compares integers instead of calling back into the key: a u64 when every key fits
+/// beside the index (the usual case), else a u128 (and `packed` then holds bare indices).
+fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packed: &mut Vec<u64>) {
     const LARGEST: u64 = (1 << (64 - INDEX_BITS)) - 1;
-    const INDEX: u64 = (1 << INDEX_BITS) - 1;
-    sequence.clear();
+    packed.clear();
     if members.iter().all(|m| key(m) <= LARGEST) {
-        packed.clear();
         packed.extend(
             members
                 .iter()
@@ -220,7 +228,6 @@ fn by_key_descending(
                 .map(|(k, m)| ((LARGEST - key(m)) << INDEX_BITS) | k as u64),
         );
         packed.sort_unstable();
-        sequence.extend(packed.iter().map(|&p| (p & INDEX) as u32));
     } else {
         let mut wide: Vec<u128> = members
             .iter()
@@ -228,7 +235,7 @@ fn by_key_descending(
             .map(|(k, m)| ((!key(m) as u128) << 64) | k as u128)
             .collect();
         wide.sort_unstable();
-        sequence.extend(wide.iter().map(|&p| p as u32));
+        packed.extend(wide.iter().map(|&p| p as u64));
     }
 }
 
@@ -247,19 +254,17 @@ fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
 
 /// First fit, placing member k for each k of `sequence` in turn, against the placed
 /// members alive at the same time. O(overlaps log overlaps).
+/// `taken` is scratch space, kept by the caller across orders.
 fn place_in_sequence(
     members: &[Interval],
     overlaps: &FlatLists<u32>,
-    sequence: &[u32],
+    sequence: impl Iterator<Item = usize>,
+    taken: &mut Vec<(u64, u64)>,
 ) -> Vec<u64> {
     // Not yet placed: no real offset is this large. Every member is placed by the end.
     const UNPLACED: u64 = u64::MAX;
     let mut offsets = vec![UNPLACED; members.len()];
-    // Sized for the longest overlap list, so that `taken` never grows inside the loop.
-    let most = overlaps.iter().map(<[u32]>::len).max().unwrap_or(0);
-    let mut taken = Vec::with_capacity(most);
-    for &k in sequence {
-        let k = k as usize;
+    for k in sequence {
         taken.clear();
         for &p in overlaps.of(k) {
             let p = p as usize;
@@ -267,7 +272,7 @@ fn place_in_sequence(
                 taken.push((offsets[p], offsets[p] + members[p].bytes));
             }
         }
-        offsets[k] = first_fit(&mut taken, members[k].bytes);
+        offsets[k] = first_fit(taken, members[k].bytes);
     }
     offsets
 }
@@ -372,13 +377,20 @@ mod tests {
         let spans = [(0, 3), (1, 1), (2, 6), (4, 4), (5, 9), (7, 8), (10, 10)];
         let members: Vec<Interval> = spans
             .iter()
-            .map(|&(first, last)| Interval {
+            .enumerate()
+            .map(|(k, &(first, last))| Interval {
                 first,
                 last,
-                bytes: 1,
+                bytes: 1 << k,
             })
             .collect();
-        let lists = overlaps(&members);
+        let (lists, peak) = overlaps(&members);
+        let most_alive = super::super::lifetimes::peak_bytes(
+            members
+                .iter()
+                .map(|m| (m.first as usize, m.last as usize, m.bytes)),
+        );
+        assert_eq!(peak, most_alive);
         for (a, m) in members.iter().enumerate() {
             let expected: Vec<u32> = (0..members.len() as u32)
                 .filter(|&b| {
