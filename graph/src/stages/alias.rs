@@ -307,7 +307,9 @@ pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
     let mut heaps: Vec<Vec<(u64, u64, usize)>> = Vec::new();
     // One instance's owners, and the segments that replace the ones it covers.
     let mut owners: Vec<u32> = Vec::new();
-    let mut replacement: Vec<(u64, u64, usize)> = Vec::with_capacity(3);
+    // At most three: the part of the first covered segment before it, its own, and the part
+    // of the last covered segment after it.
+    let mut replacement = [(0u64, 0u64, 0usize); 3];
     for (i, instance) in instances.iter().enumerate() {
         if let Some(p) = instance.placement
             && instance.bytes > 0
@@ -326,21 +328,24 @@ pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
                     .iter()
                     .take_while(|&&(s, _, _)| s < end)
                     .count();
-            replacement.clear();
+            let mut replacing = 0;
             owners.clear();
             for &(s, _, owner) in &segments[first..last] {
                 owners.push(owner as u32);
                 if s < start {
-                    replacement.push((s, start, owner));
+                    replacement[replacing] = (s, start, owner);
+                    replacing += 1;
                 }
             }
-            replacement.push((start, end, i));
+            replacement[replacing] = (start, end, i);
+            replacing += 1;
             if let Some(&(_, e, owner)) = segments[first..last].last()
                 && e > end
             {
-                replacement.push((end, e, owner));
+                replacement[replacing] = (end, e, owner);
+                replacing += 1;
             }
-            replace_range(segments, first..last, &replacement);
+            replace_range(segments, first..last, &replacement[..replacing]);
             owners.sort_unstable();
             owners.dedup();
             for &owner in &owners {

@@ -23,18 +23,16 @@ pub struct Lifetimes {
 /// barriers keep one track per entry, and share this layout instead of each building it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SubresourceTable {
-    /// Per instance, where its sub-resources start.
-    base: Vec<u32>,
-    /// Per instance, its resource's layer count (sub-resource `mip * layers + layer`).
-    layers: Vec<u32>,
+    /// Per instance, where its sub-resources start and its resource's layer count
+    /// (sub-resource `mip * layers + layer`).
+    instances: Vec<(u32, u32)>,
     /// Entries in the table.
     total: usize,
 }
 
 impl SubresourceTable {
     fn push(&mut self, resource: &crate::graph::Resource) {
-        self.base.push(self.total as u32);
-        self.layers.push(resource.layers());
+        self.instances.push((self.total as u32, resource.layers()));
         self.total += resource.subresource_count();
     }
 
@@ -43,15 +41,15 @@ impl SubresourceTable {
     }
 
     pub fn instances(&self) -> usize {
-        self.base.len()
+        self.instances.len()
     }
 
     /// The table entries an access covers, mip-major.
     pub fn of(&self, a: &InstanceAccess) -> impl Iterator<Item = usize> + use<> {
         let i = a.instance.index();
-        let base = self.base[i] as usize;
-        crate::graph::subresource_rectangle(a.mips, a.layers, self.layers[i])
-            .map(move |sub| base + sub)
+        let (base, layers) = self.instances[i];
+        crate::graph::subresource_rectangle(a.mips, a.layers, layers)
+            .map(move |sub| base as usize + sub)
     }
 }
 
@@ -69,8 +67,7 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
         .sum();
     let mut accesses = FlatLists::with_capacity(unrolled.slots.len(), total);
     let mut table = SubresourceTable {
-        base: Vec::with_capacity(graph.resources.len()),
-        layers: Vec::with_capacity(graph.resources.len()),
+        instances: Vec::with_capacity(graph.resources.len()),
         total: 0,
     };
     for (index, slot) in unrolled.slots.iter().enumerate() {

@@ -53,14 +53,14 @@ pub fn sync(
     // Built in place: cloning a default track (its SmallVec) per entry costs more.
     let mut tracks = Vec::with_capacity(table.total());
     tracks.resize_with(table.total(), Track::default);
-    let queues: Vec<usize> = unrolled
-        .slots
-        .iter()
-        .map(|s| queue_index(s.queue))
-        .collect();
     let mut waits: Vec<Option<usize>> = vec![None; n];
+    // Every submission's queue is known up front; positions and clocks fill in as we go.
     let mut clocks = Clocks {
-        queue: Vec::with_capacity(n),
+        queue: unrolled
+            .slots
+            .iter()
+            .map(|s| queue_index(s.queue))
+            .collect(),
         position: Vec::with_capacity(n),
         clock: Vec::with_capacity(n),
     };
@@ -69,7 +69,7 @@ pub fn sync(
     // Per instance and queue, the last submission that accessed it so far.
     let mut last_access: Vec<[Option<usize>; 2]> = vec![[None, None]; table.instances()];
     for s in 0..n {
-        let q = queues[s];
+        let q = clocks.queue[s];
         let mut clock = last_on_queue[q].map_or([0, 0], |p| clocks.clock[p]);
         let mut need: Option<usize> = None;
         for a in accesses.of(s) {
@@ -94,13 +94,13 @@ pub fn sync(
                             .map(|(r, _)| *r),
                     )
                     .map(|e| e as usize);
-                for earlier in conflicting.filter(|&e| queues[e] != q) {
+                for earlier in conflicting.filter(|&e| clocks.queue[e] != q) {
                     need = need.max(Some(earlier));
                 }
             }
         }
         if let Some(w) = need
-            && clocks.position[w] >= clock[queues[w]]
+            && clocks.position[w] >= clock[clocks.queue[w]]
         {
             waits[s] = Some(w);
             let other = clocks.clock[w];
@@ -117,7 +117,7 @@ pub fn sync(
                 } else if let Some(r) = track
                     .reads
                     .iter_mut()
-                    .find(|(r, u)| queues[*r as usize] == q && *u == a.usage)
+                    .find(|(r, u)| clocks.queue[*r as usize] == q && *u == a.usage)
                 {
                     r.0 = s as u32;
                 } else {
@@ -129,7 +129,6 @@ pub fn sync(
             last_access[a.instance.index()][q] = Some(s);
         }
         clock[q] = count[q] + 1;
-        clocks.queue.push(q);
         clocks.position.push(count[q]);
         clocks.clock.push(clock);
         count[q] += 1;
@@ -143,8 +142,8 @@ pub fn sync(
     let mut counter = [0u32; 2];
     for (s, signal) in signals.iter_mut().enumerate() {
         if signal.is_some() {
-            counter[queues[s]] += 1;
-            *signal = Some(counter[queues[s]]);
+            counter[clocks.queue[s]] += 1;
+            *signal = Some(counter[clocks.queue[s]]);
         }
     }
     Sync {
