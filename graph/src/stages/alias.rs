@@ -346,8 +346,10 @@ pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
                 replacing += 1;
             }
             replace_range(segments, first..last, &replacement[..replacing]);
-            owners.sort_unstable();
-            owners.dedup();
+            if owners.len() > 1 {
+                owners.sort_unstable();
+                owners.dedup();
+            }
             for &owner in &owners {
                 predecessors.push(InstanceId(owner));
             }
@@ -362,11 +364,12 @@ pub fn memory_predecessors(instances: &[Instance]) -> FlatLists<InstanceId> {
 fn replace_range<T: Copy>(items: &mut Vec<T>, range: std::ops::Range<usize>, with: &[T]) {
     let (removed, added) = (range.len(), with.len());
     let tail = range.end..items.len();
+    // The usual reuse replaces one segment with one (same-sized instances): nothing moves.
     if added > removed {
         let grow = added - removed;
         items.resize(items.len() + grow, with[0]);
         items.copy_within(tail, range.end + grow);
-    } else {
+    } else if added < removed {
         items.copy_within(tail, range.start + added);
         items.truncate(items.len() - (removed - added));
     }
