@@ -68,7 +68,7 @@ pub fn sync(
     let mut count = [0u32; 2];
     // Per instance and queue, the last submission that accessed it so far.
     let mut last_access: Vec<[Option<usize>; 2]> = vec![[None, None]; table.instances()];
-    for s in 0..n {
+    for (s, wait) in waits.iter_mut().enumerate() {
         let q = clocks.queue[s];
         let mut clock = last_on_queue[q].map_or([0, 0], |p| clocks.clock[p]);
         let mut need: Option<usize> = None;
@@ -102,7 +102,7 @@ pub fn sync(
         if let Some(w) = need
             && clocks.position[w] >= clock[clocks.queue[w]]
         {
-            waits[s] = Some(w);
+            *wait = Some(w);
             let other = clocks.clock[w];
             clock = [clock[0].max(other[0]), clock[1].max(other[1])];
         }
