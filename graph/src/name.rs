@@ -28,8 +28,14 @@ impl Name {
         if text.len() > INLINE {
             return Name(Repr::Heap(text.into()));
         }
+        // Read as words and written as words: a byte-wise copy (a call to `memcpy`) into the
+        // array stalled the wider loads that then move the new name into place.
+        let text_bytes = text.as_bytes();
+        let word = |at: usize| load_padded(&text_bytes[at.min(text.len())..text.len().min(at + 8)]);
         let mut bytes = [0; INLINE];
-        bytes[..text.len()].copy_from_slice(text.as_bytes());
+        bytes[..8].copy_from_slice(&word(0).to_le_bytes());
+        bytes[8..16].copy_from_slice(&word(8).to_le_bytes());
+        bytes[16..].copy_from_slice(&word(16).to_le_bytes()[..INLINE - 16]);
         Name(Repr::Inline {
             len: text.len() as u8,
             bytes,
@@ -44,6 +50,23 @@ impl Name {
                 .expect("a Name holds the bytes of a str"),
             Repr::Heap(text) => text,
         }
+    }
+}
+
+/// Up to eight bytes as a little-endian word, zero-padded, read with loads only (overlapping
+/// ones for the odd lengths).
+fn load_padded(bytes: &[u8]) -> u64 {
+    let n = bytes.len();
+    let u32_at = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().expect("four bytes"));
+    match n {
+        0 => 0,
+        1..=3 => {
+            bytes[0] as u64
+                | (bytes[n / 2] as u64) << (8 * (n / 2))
+                | (bytes[n - 1] as u64) << (8 * (n - 1))
+        }
+        4..=7 => u32_at(0) as u64 | (u32_at(n - 4) as u64) << (8 * (n - 4)),
+        _ => u64::from_le_bytes(bytes[..8].try_into().expect("eight bytes")),
     }
 }
 
@@ -159,12 +182,12 @@ mod tests {
 
     #[test]
     fn short_and_long_names_read_back_and_compare_as_str() {
-        for text in [
-            "",
+        let every_short_length = (0..=INLINE).map(|n| &"abcdefghijklmnopqrstuvwxyz"[..n]);
+        for text in every_short_length.chain([
             "albedo",
             "exactly_twenty_two_byt",
             "a_name_longer_than_twenty_two_bytes",
-        ] {
+        ]) {
             let name = Name::new(text);
             assert_eq!(name.as_str(), text);
             assert_eq!(name, text);
