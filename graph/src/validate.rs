@@ -5,7 +5,7 @@
 
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::{BuildHasherDefault, Hash, Hasher};
 
 use crate::desc::{AccessDesc, FrameDesc, Lifetime, Queue, ResourceDesc, SizeDesc, Usage};
 use crate::error::{ErrorKind as K, GraphError};
@@ -35,13 +35,13 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         ));
     }
     let resources = resolve_resources(desc, map, &mut errors);
-    let passes = resolve_passes(desc, map, &resources, &by_name, &mut errors);
+    let (passes, accesses) = resolve_passes(desc, map, &resources, &by_name, &mut errors);
     let outputs = resolve_outputs(desc, map, &by_name, &mut errors);
     if !errors.is_empty() {
         return Err(errors);
     }
-    let (touches, touch_start) = touches(&resources, &passes);
-    check_reads_have_writers(&resources, &passes, &touches, &mut errors);
+    let (touches, touch_start) = touches(&resources, &passes, &accesses);
+    check_reads_have_writers(&resources, (&passes, &accesses), &touches, &mut errors);
     check_outputs_written(
         desc,
         map,
@@ -51,7 +51,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         &mut errors,
     );
     let deps = derive_deps(&touches);
-    check_acyclic(&resources, &passes, &deps, &mut errors);
+    check_acyclic(&resources, (&passes, &accesses), &deps, &mut errors);
     if !errors.is_empty() {
         return Err(errors);
     }
@@ -61,6 +61,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         frames_in_flight: desc.frames_in_flight,
         resources,
         passes,
+        accesses,
         outputs,
         deps,
         touches,
@@ -86,9 +87,9 @@ fn check_frame(desc: &FrameDesc, map: &SourceMap, errors: &mut Vec<GraphError>) 
     }
 }
 
-/// Names to indices, hashed with FNV-1a (names are short; SipHash's strength buys nothing here).
+/// Names to indices, hashed with [`NameHasher`] (names are short; SipHash's strength buys nothing here).
 struct NameIndex<'a> {
-    map: HashMap<&'a str, u32, BuildHasherDefault<Fnv>>,
+    map: HashMap<&'a str, u32, BuildHasherDefault<NameHasher>>,
     /// Each later definition of a name with the index of its first: `(first, again)`.
     duplicates: Vec<(usize, usize)>,
 }
@@ -122,12 +123,55 @@ impl<'a> NameIndex<'a> {
     }
 }
 
-#[derive(Default)]
-struct Fnv(u64);
+/// Hashes a name eight bytes at a time (FxHash's step: rotate, xor, multiply): byte-at-a-time
+/// FNV was most of the cost of resolving every access's resource name.
+/// Each later definition of a name with the index of its first, `(first, again)`, in order of
+/// `again`. For names that are only checked, never looked up (pass names): sorting their
+/// hashes, and comparing names only where hashes agree, costs less than filling a hash map.
+fn duplicate_names<T>(items: &[T], name: impl Fn(&T) -> &str) -> Vec<(usize, usize)> {
+    // Each name's hash with its index in the low bits: sorted, equal names are neighbours,
+    // in index order. Bits of the hash shifted out only make more neighbours to compare.
+    let index_bits = usize::BITS - items.len().leading_zeros();
+    let mut packed: Vec<u64> = items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| {
+            let mut hasher = NameHasher::default();
+            name(item).hash(&mut hasher);
+            hasher.finish().checked_shl(index_bits).unwrap_or(0) | i as u64
+        })
+        .collect();
+    packed.sort_unstable();
+    let index = |p: u64| (p & ((1u64 << index_bits) - 1)) as usize;
+    let mut duplicates = Vec::new();
+    for group in packed.chunk_by(|a, b| a >> index_bits == b >> index_bits) {
+        for (k, &again) in group.iter().enumerate().skip(1) {
+            let again = index(again);
+            if let Some(&first) = group[..k]
+                .iter()
+                .find(|&&p| name(&items[index(p)]) == name(&items[again]))
+            {
+                duplicates.push((index(first), again));
+            }
+        }
+    }
+    duplicates.sort_unstable_by_key(|&(_, again)| again);
+    duplicates
+}
 
-impl Hasher for Fnv {
-    /// FNV's high bits are weak for short, similar names (`r1`, `r2`, ...), and hashbrown
-    /// probes by the high bits: mix them in (SplitMix64's finaliser).
+#[derive(Default)]
+struct NameHasher(u64);
+
+impl NameHasher {
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
+impl Hasher for NameHasher {
+    /// The multiply leaves the low bits weak for short, similar names (`r1`, `r2`, ...), and
+    /// hashbrown takes its bucket from the low bits and its tag from the high: mix them all
+    /// (SplitMix64's finaliser).
     fn finish(&self) -> u64 {
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -136,15 +180,26 @@ impl Hasher for Fnv {
     }
 
     fn write(&mut self, bytes: &[u8]) {
-        let mut hash = if self.0 == 0 {
-            0xcbf2_9ce4_8422_2325
-        } else {
-            self.0
-        };
-        for &b in bytes {
-            hash = (hash ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        let mut chunks = bytes.chunks_exact(8);
+        for chunk in &mut chunks {
+            self.add(u64::from_le_bytes(chunk.try_into().expect("eight bytes")));
         }
-        self.0 = hash;
+        // The tail in one word, read with (overlapping) loads only: copying it byte by byte
+        // into a zeroed word stalls the load that reads the word back.
+        let tail = chunks.remainder();
+        let n = tail.len();
+        let u32_at = |i: usize| u32::from_le_bytes(tail[i..i + 4].try_into().expect("four bytes"));
+        let word = match n {
+            0 => return,
+            4.. => u32_at(0) as u64 | (u32_at(n - 4) as u64) << 32,
+            _ => tail[0] as u64 | (tail[n / 2] as u64) << 8 | (tail[n - 1] as u64) << 16,
+        };
+        self.add(word ^ (n as u64) << 56);
+    }
+
+    /// `str` hashing ends with one `0xff` byte: one step, not a call to `write`.
+    fn write_u8(&mut self, byte: u8) {
+        self.add(byte as u64);
     }
 }
 
@@ -289,8 +344,8 @@ fn resolve_passes(
     resources: &[Resource],
     by_name: &NameIndex,
     errors: &mut Vec<GraphError>,
-) -> Vec<Pass> {
-    for (first, again) in NameIndex::new(desc.passes.iter().map(|p| p.name.as_str())).duplicates() {
+) -> (Vec<Pass>, Vec<Access>) {
+    for (first, again) in duplicate_names(&desc.passes, |p| p.name.as_str()) {
         let name = &desc.passes[again].name;
         errors.push(duplicate(
             "pass",
@@ -300,9 +355,15 @@ fn resolve_passes(
         ));
     }
     let mut passes = Vec::with_capacity(desc.passes.len());
+    let listed_accesses = desc
+        .passes
+        .iter()
+        .map(|p| p.reads.len() + p.writes.len())
+        .sum();
+    let mut accesses = Vec::with_capacity(listed_accesses);
     for (index, pass) in desc.passes.iter().enumerate() {
         let spans = map.pass(index);
-        let mut accesses = Vec::with_capacity(pass.reads.len() + pass.writes.len());
+        let start = accesses.len();
         let listed = pass
             .reads
             .iter()
@@ -315,7 +376,6 @@ fn resolve_passes(
                 .map(|(i, a)| (a, true, spans.access(true, i))),
         );
         for (access, in_writes, access_spans) in listed {
-            let span = access_spans.field("resource");
             let Some(id) = by_name.get(access.resource.as_str()) else {
                 let mut err = GraphError::new(
                     K::UnknownResource,
@@ -324,7 +384,7 @@ fn resolve_passes(
                         pass.name, access.resource
                     ),
                 )
-                .at(span, "no resource has this name");
+                .at(access_spans.field("resource"), "no resource has this name");
                 err = match closest(&access.resource, resources.iter().map(|r| r.name.as_str())) {
                     Some(near) => err.help(format!("did you mean '{near}'?")),
                     None => err.help("declare it under `resources`"),
@@ -348,7 +408,7 @@ fn resolve_passes(
                 });
             }
         }
-        check_overlaps(&pass.name, resources, &accesses, errors);
+        check_overlaps(&pass.name, resources, &accesses[start..], errors);
         let params = spans
             .params
             .clone()
@@ -363,13 +423,13 @@ fn resolve_passes(
             name: Name::new(&pass.name),
             kind: Name::new(&pass.kind),
             queue: pass.queue,
-            accesses,
+            access_bounds: (start as u32, accesses.len() as u32),
             params,
             side_effect: pass.side_effect,
             span: spans.spans.field("name"),
         });
     }
-    passes
+    (passes, accesses)
 }
 
 /// Checks one access against its resource; returns it with ranges resolved (resource id unset).
@@ -384,7 +444,6 @@ fn check_access(
 ) -> Option<Access> {
     let usage = access.usage;
     let name = &resource.name;
-    let usage_span = spans.field("usage");
     let before = errors.len();
     if usage_writes(usage) != in_writes {
         let (listed, belongs) = if in_writes {
@@ -401,7 +460,7 @@ fn check_access(
                 ),
             )
             .at(
-                usage_span.clone(),
+                spans.field("usage"),
                 format!(
                     "{} {}",
                     usage_name(usage),
@@ -460,7 +519,7 @@ fn check_access(
                     usage_name(usage)
                 ),
             )
-            .at(usage_span.clone(), "does not fit the resource")
+            .at(spans.field("usage"), "does not fit the resource")
             .at(resource.span.clone(), "declared here")
             .help("pick a usage that fits the resource, or a resource that fits the usage"),
         );
@@ -485,7 +544,7 @@ fn check_access(
                     usage_name(usage)
                 ),
             )
-            .at(usage_span, "needs the graphics queue")
+            .at(spans.field("usage"), "needs the graphics queue")
             .help("use a storage usage on async compute, or move the pass to `queue: Graphics`"),
         );
     }
@@ -605,25 +664,27 @@ fn check_overlaps(
 
 fn check_reads_have_writers(
     resources: &[Resource],
-    passes: &[Pass],
+    (passes, accesses): (&[Pass], &[Access]),
     touches: &[Touch],
     errors: &mut Vec<GraphError>,
 ) {
-    let mut reported = vec![false; resources.len()];
+    // One report per resource: its runs are consecutive (touches are sorted by resource), so
+    // the last resource reported is the only one to remember.
+    let mut reported: Option<usize> = None;
     for run in per_subresource(touches) {
         let (r, sub) = (run[0].resource.index(), run[0].sub as usize);
         let resource = &resources[r];
         let written = run.iter().any(|t| t.kind == TouchKind::Write);
-        if written || reported[r] || resource.lifetime != Lifetime::Transient {
+        if written || reported == Some(r) || resource.lifetime != Lifetime::Transient {
             continue;
         }
         if let Some(read) = run.iter().find(|t| t.kind == TouchKind::Read) {
-            reported[r] = true;
+            reported = Some(r);
             let pass = &passes[read.pass.index()];
             let what = subresource_name(resource, sub);
             errors.push(
                 GraphError::new(K::ReadBeforeWrite, format!("pass '{}' reads {what}, which no pass writes", pass.name))
-                    .at(access_span(pass, ResourceId(r as u32)), "read here")
+                    .at(access_span(pass, accesses, ResourceId(r as u32)), "read here")
                     .at(resource.span.clone(), "transient: undefined at the start of every frame")
                     .help("add a pass that writes it, or declare it Persistent or Imported if its contents come from elsewhere"),
             );
@@ -650,7 +711,10 @@ fn check_reads_have_writers(
                         pass.name, resource.name
                     ),
                 )
-                .at(access_span(pass, ResourceId(r as u32)), "read here")
+                .at(
+                    access_span(pass, accesses, ResourceId(r as u32)),
+                    "read here",
+                )
                 .help("a History resource needs a pass that writes this frame's copy"),
             );
         }
@@ -670,8 +734,8 @@ fn subresource_name(resource: &Resource, sub: usize) -> String {
     )
 }
 
-fn access_span(pass: &Pass, resource: ResourceId) -> std::ops::Range<usize> {
-    pass.accesses
+fn access_span(pass: &Pass, accesses: &[Access], resource: ResourceId) -> std::ops::Range<usize> {
+    accesses[pass.access_range()]
         .iter()
         .find(|a| a.resource == resource)
         .map_or(pass.span.clone(), |a| a.span.clone())
@@ -805,7 +869,7 @@ fn is_acyclic(n: usize, deps: &[Dep]) -> bool {
 
 fn check_acyclic(
     resources: &[Resource],
-    passes: &[Pass],
+    (passes, accesses): (&[Pass], &[Access]),
     deps: &[Dep],
     errors: &mut Vec<GraphError>,
 ) {
@@ -837,7 +901,11 @@ fn check_acyclic(
         );
         for (i, &p) in cycle.iter().enumerate() {
             let next = cycle[(i + 1) % cycle.len()];
-            let via = shared_resource(resources, &passes[p], &passes[next]);
+            let via = shared_resource(
+                resources,
+                &accesses[passes[p].access_range()],
+                &accesses[passes[next].access_range()],
+            );
             err = err.at(
                 passes[p].span.clone(),
                 format!(
@@ -884,15 +952,11 @@ fn simple_cycle(members: &[usize], deps: &[Dep]) -> Vec<usize> {
     }
 }
 
-fn shared_resource(resources: &[Resource], from: &Pass, to: &Pass) -> String {
-    from.accesses
-        .iter()
+/// `from` and `to` are two passes' accesses.
+fn shared_resource(resources: &[Resource], from: &[Access], to: &[Access]) -> String {
+    from.iter()
         .filter(|a| a.is_write())
-        .find(|w| {
-            to.accesses
-                .iter()
-                .any(|a| a.resource == w.resource && !a.previous)
-        })
+        .find(|w| to.iter().any(|a| a.resource == w.resource && !a.previous))
         .map(|w| format!(" (it writes '{}')", resources[w.resource.index()].name))
         .unwrap_or_default()
 }
@@ -919,4 +983,17 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duplicate_names_pairs_each_repeat_with_the_first_definition_in_order() {
+        let names = ["a", "b", "a", "c", "b", "a", "d"];
+        assert_eq!(duplicate_names(&names, |n| n), [(0, 2), (1, 4), (0, 5)]);
+        assert!(duplicate_names(&["x"], |n| n).is_empty());
+        assert!(duplicate_names::<&str>(&[], |n| n).is_empty());
+    }
 }
