@@ -123,8 +123,6 @@ impl<'a> NameIndex<'a> {
     }
 }
 
-/// Hashes a name eight bytes at a time (FxHash's step: rotate, xor, multiply): byte-at-a-time
-/// FNV was most of the cost of resolving every access's resource name.
 /// Each later definition of a name with the index of its first, `(first, again)`, in order of
 /// `again`. For names that are only checked, never looked up (pass names): sorting their
 /// hashes, and comparing names only where hashes agree, costs less than filling a hash map.
@@ -159,6 +157,8 @@ fn duplicate_names<T>(items: &[T], name: impl Fn(&T) -> &str) -> Vec<(usize, usi
     duplicates
 }
 
+/// Hashes a name eight bytes at a time (FxHash's step: rotate, xor, multiply): byte-at-a-time
+/// FNV was most of the cost of resolving every access's resource name.
 #[derive(Default)]
 struct NameHasher(u64);
 
