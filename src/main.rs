@@ -197,6 +197,8 @@ fn compile(file: &Path, emit: Emit, output: Option<&Path>, options: Options) -> 
 
 fn check(files: &[PathBuf], options: Options) -> ExitCode {
     let registry = fg_passes::Registry::builtin();
+    // One noop device for every file: the passes are set up on it, nothing runs.
+    let dry_run = std::cell::OnceCell::new();
     let mut failed = false;
     for file in files {
         let compiled = match load(file, options) {
@@ -235,8 +237,18 @@ fn check(files: &[PathBuf], options: Options) -> ExitCode {
             );
             continue;
         }
-        println!("{}: ok ({})", file.display(), summary(&compiled));
         let unknown = fg_passes::unknown_kinds(&compiled.graph, &registry);
+        if unknown.is_empty() {
+            // Every pass set up as `fgc run` would (params and their ranges, scene files,
+            // accesses a kind expects, pipelines), on a device that executes nothing.
+            let gpu = dry_run.get_or_init(fg_passes::Gpu::dry_run);
+            if let Err(error) = set_up_passes(gpu, &compiled, &registry, file) {
+                failed = true;
+                eprintln!("{error:?}");
+                continue;
+            }
+        }
+        println!("{}: ok ({})", file.display(), summary(&compiled));
         if !unknown.is_empty() {
             let mut kinds: Vec<&str> = unknown.iter().map(|u| u.kind.as_str()).collect();
             kinds.sort_unstable();
@@ -254,6 +266,40 @@ fn check(files: &[PathBuf], options: Options) -> ExitCode {
     } else {
         ExitCode::SUCCESS
     }
+}
+
+/// Sets up every pass of `compiled` on the noop device, then reports what wgpu's validation
+/// refused on the way.
+fn set_up_passes(
+    gpu: &Result<fg_passes::Gpu, fg_passes::DeviceError>,
+    compiled: &Compiled,
+    registry: &fg_passes::Registry,
+    file: &Path,
+) -> miette::Result<()> {
+    let gpu = gpu
+        .as_ref()
+        .map_err(|e| miette::miette!("cannot make wgpu's noop device to set the passes up: {e}"))?;
+    let path = file.display().to_string();
+    let source = std::fs::read_to_string(file).unwrap_or_default();
+    let earlier = gpu.validation_errors().len();
+    let executor = fg_passes::Executor::new(
+        gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        registry,
+        &fg_passes::ExecOptions::default(),
+    )
+    .map_err(|error| run::located(&path, &source, error))?;
+    drop(executor);
+    let refused = gpu.validation_errors().split_off(earlier);
+    if !refused.is_empty() {
+        miette::bail!(
+            "{path}: wgpu refused {} call(s) while setting the passes up:\n  {}",
+            refused.len(),
+            refused.join("\n  ")
+        );
+    }
+    Ok(())
 }
 
 fn summary(c: &Compiled) -> String {

@@ -120,7 +120,7 @@ fn compile(path: &str, source: &str, args: &RunArgs) -> Result<Compiled, FrameEr
 }
 
 /// An executor error as a diagnostic pointing into the frame file.
-fn located(path: &str, source: &str, error: ExecError) -> miette::Report {
+pub fn located(path: &str, source: &str, error: ExecError) -> miette::Report {
     let named = || NamedSource::new(path, source.to_string());
     match error {
         ExecError::Bindings { errors } => {

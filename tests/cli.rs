@@ -62,7 +62,7 @@ fn check_passes_the_minimal_frame() {
 
 #[test]
 fn check_passes_doom() {
-    // doom.ron uses kinds the pass library does not implement yet: those are noted, not failed.
+    // Every kind of doom.ron is in the library, so check also sets every pass up (noop device).
     let output = fgc(&["check", "frames/doom.ron"]);
     let (stdout, stderr) = text(&output);
     assert!(output.status.success(), "{stdout}\n{stderr}");
@@ -97,6 +97,46 @@ fn check_refuses_a_shader_that_binds_an_undeclared_resource() {
     assert!(stderr.contains("undeclared_binding.ron:"), "{stderr}");
     assert!(stderr.contains("1 shader binding error(s)"), "{stderr}");
     assert!(!stdout.contains(": ok"), "{stdout}");
+}
+
+/// `fgc check` sets the passes up on wgpu's noop device: a misspelt param and a value out of its
+/// range are errors at their pass, before any GPU is involved.
+#[test]
+fn check_refuses_bad_params_at_their_line() {
+    let doom = std::fs::read_to_string("frames/doom.ron").unwrap();
+    let dir = std::env::temp_dir().join(format!("fgc-check-params-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, from, to, expected) in [
+        (
+            "misspelt",
+            "jitter: true",
+            "jiter: true",
+            "pass 'cluster_upload': bad params: Unexpected field named `jiter`",
+        ),
+        (
+            "out_of_range",
+            "dynamic_resolution: 1.0",
+            "dynamic_resolution: 0.5",
+            "pass 'tonemap': dynamic_resolution 0.5 is not supported",
+        ),
+    ] {
+        assert!(doom.contains(from), "{from}");
+        let line = doom[..doom.find(from).unwrap()].lines().count();
+        let file = dir.join(format!("{name}.ron"));
+        std::fs::write(&file, doom.replacen(from, to, 1)).unwrap();
+        let output = fgc(&["check", file.to_str().unwrap()]);
+        let (stdout, stderr) = text(&output);
+        assert!(!output.status.success(), "{name}: {stdout}");
+        assert!(stderr.contains(expected), "{name}: {stderr}");
+        // The misspelt field is marked on its own line; a range error at its pass's name.
+        if name == "misspelt" {
+            assert!(
+                stderr.contains(&format!("{name}.ron:{line}:")),
+                "{name}: {stderr}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

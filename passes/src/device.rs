@@ -2,6 +2,10 @@
 //!
 //! `WGPU_BACKEND` picks the backends (`vulkan`, `gl`, ...), `WGPU_ADAPTER_NAME` an adapter by a
 //! substring of its name. Timestamp queries are enabled where the adapter has them.
+//!
+//! [`Gpu::dry_run`] is wgpu's noop backend: a device that validates every call (wgpu-core) and
+//! executes nothing, so passes can be set up, params, scenes, shaders, pipelines and all, on a
+//! machine with no GPU driver (`fgc check`).
 
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -67,6 +71,28 @@ impl Gpu {
         descriptor.backend_options = descriptor.backend_options.clone().with_env();
         let instance = wgpu::Instance::new(descriptor);
         let adapter = pick_adapter(&instance, backends)?;
+        Gpu::from_adapter(&adapter)
+    }
+
+    /// A device of wgpu's noop backend: every call is validated, nothing runs, nothing is drawn.
+    /// It has every feature, so a kind that needs subgroups is set up here even where `fgc run`'s
+    /// adapter will refuse it.
+    pub fn dry_run() -> Result<Gpu, DeviceError> {
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle();
+        descriptor.backends = wgpu::Backends::NOOP;
+        descriptor.flags = wgpu::InstanceFlags::VALIDATION;
+        descriptor.backend_options.noop.enable = true;
+        let instance = wgpu::Instance::new(descriptor);
+        let adapter =
+            pollster::block_on(instance.request_adapter(&Default::default())).map_err(|_| {
+                DeviceError::NoAdapter {
+                    backends: wgpu::Backends::NOOP,
+                }
+            })?;
+        Gpu::from_adapter(&adapter)
+    }
+
+    fn from_adapter(adapter: &wgpu::Adapter) -> Result<Gpu, DeviceError> {
         let info = adapter.get_info();
         let wanted =
             wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
