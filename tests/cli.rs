@@ -119,6 +119,12 @@ fn check_refuses_bad_params_at_their_line() {
             "dynamic_resolution: 0.5",
             "pass 'tonemap': dynamic_resolution 0.5 is not supported",
         ),
+        (
+            "negative_colour",
+            "deferred_reflections: true",
+            "deferred_reflections: true, ambient: (0.1, -1.0, 0.0)",
+            "pass 'opaque': ambient must be three finite numbers >= 0 (a linear colour), got (0.1, -1, 0)",
+        ),
     ] {
         assert!(doom.contains(from), "{from}");
         let line = doom[..doom.find(from).unwrap()].lines().count();

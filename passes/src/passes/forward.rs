@@ -58,9 +58,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::ColorAttachment, 1)?;
     let depth = attachment_format(ctx, Usage::DepthRead)?;
     let colour = attachment_format(ctx, Usage::ColorAttachment)?;
-    let (a, b, c) = params.ambient;
     let shading = Shading {
-        ambient: [a, b, c, 0.0],
+        ambient: super::check_colour(ctx, "ambient", params.ambient)?,
     };
     let (layout, shading) = settings_group(
         ctx.device,

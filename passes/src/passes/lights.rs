@@ -63,8 +63,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     }
     let settings = Settings {
         count: params.count,
-        radius: params.radius,
-        intensity: params.intensity,
+        radius: super::check_param(ctx, "radius", params.radius, 1e-3..=1e6)?,
+        intensity: super::check_param(ctx, "intensity", params.intensity, 0.0..=1e6)?,
         seed: params.seed,
     };
     let (pipeline, settings) = super::settings_compute(ctx, bytemuck::bytes_of(&settings))?;

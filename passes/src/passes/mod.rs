@@ -198,3 +198,36 @@ pub fn settings_compute(
         });
     Ok((pipeline, group))
 }
+
+/// A finite number in `range`, or an error naming the parameter.
+pub(crate) fn check_param(
+    ctx: &crate::registry::SetupContext<'_>,
+    name: &str,
+    value: f32,
+    range: std::ops::RangeInclusive<f32>,
+) -> Result<f32, crate::registry::SetupError> {
+    if value.is_finite() && range.contains(&value) {
+        Ok(value)
+    } else {
+        Err(ctx.error(format!(
+            "{name} must be a number in [{}, {}], got {value}",
+            range.start(),
+            range.end()
+        )))
+    }
+}
+
+/// A linear colour param: three finite, non-negative channels.
+pub(crate) fn check_colour(
+    ctx: &crate::registry::SetupContext<'_>,
+    name: &str,
+    (r, g, b): (f32, f32, f32),
+) -> Result<[f32; 4], crate::registry::SetupError> {
+    if [r, g, b].iter().all(|c| c.is_finite() && *c >= 0.0) {
+        Ok([r, g, b, 0.0])
+    } else {
+        Err(ctx.error(format!(
+            "{name} must be three finite numbers >= 0 (a linear colour), got ({r}, {g}, {b})"
+        )))
+    }
+}

@@ -53,7 +53,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::StorageWrite, 1)?;
     let operator = params.operator.code();
     let settings = Settings {
-        exposure: params.exposure,
+        exposure: super::check_param(ctx, "exposure", params.exposure, 0.0..=1e4)?,
         operator,
         pad: [0; 2],
     };

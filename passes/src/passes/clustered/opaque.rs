@@ -104,13 +104,12 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let targets: Vec<Option<wgpu::ColorTargetState>> = (0..3)
         .map(|n| super::attachment_format(ctx, Usage::ColorAttachment, n).map(|f| Some(f.into())))
         .collect::<Result<_, _>>()?;
-    let (a, b, c) = params.ambient;
     let settings = Settings {
         mode,
         use_probes: params.probes as u32,
         iteration,
         fast_path: params.fast_path as u32,
-        ambient: [a, b, c, 0.0],
+        ambient: crate::passes::check_colour(ctx, "ambient", params.ambient)?,
         shadows: params.shadows as u32,
         deferred_reflections: params.deferred_reflections as u32,
         pad: [0; 2],

@@ -95,7 +95,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     };
     let projection =
         glam::camera::rh::proj::directx::perspective(std::f32::consts::FRAC_PI_2, 1.0, 0.05, 200.0);
-    let (a, b, c) = params.ambient;
+    let ambient = crate::passes::check_colour(ctx, "ambient", params.ambient)?;
     let mut uniforms = vec![0u8; 256 * 6 * probes.max(1)];
     for (p, probe) in room.scene.probes.iter().enumerate() {
         for face in 0..6 {
@@ -105,7 +105,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             let data = CaptureFace {
                 view_proj: (projection * view).to_cols_array_2d(),
                 position: probe.position.extend(1.0).to_array(),
-                ambient: [a, b, c, 0.0],
+                ambient,
             };
             let start = 256 * (6 * p + face);
             uniforms[start..start + std::mem::size_of::<CaptureFace>()]

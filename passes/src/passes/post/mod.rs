@@ -26,6 +26,7 @@ use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
 
+use super::check_param;
 use super::clustered::{CLUSTER_LIGHTS, CUBE_FACES, LIGHTING as CLUSTERED_LIGHTING, SHADOWS, VIEW};
 use crate::registry::{Kind, Pass, PassInputs, SetupContext, SetupError};
 
@@ -425,22 +426,4 @@ fn begin_render<'e>(
         occlusion_query_set: None,
         multiview_mask: None,
     })
-}
-
-/// A finite number in `range`, or an error naming the parameter.
-fn check_param(
-    ctx: &SetupContext<'_>,
-    name: &str,
-    value: f32,
-    range: std::ops::RangeInclusive<f32>,
-) -> Result<f32, SetupError> {
-    if value.is_finite() && range.contains(&value) {
-        Ok(value)
-    } else {
-        Err(ctx.error(format!(
-            "{name} must be a number in [{}, {}], got {value}",
-            range.start(),
-            range.end()
-        )))
-    }
 }
