@@ -99,8 +99,9 @@ fn check_refuses_a_shader_that_binds_an_undeclared_resource() {
     assert!(!stdout.contains(": ok"), "{stdout}");
 }
 
-/// `fgc check` sets the passes up on wgpu's noop device: a misspelt param and a value out of its
-/// range are errors at their pass, before any GPU is involved.
+/// `fgc check` sets the passes up on wgpu's noop device: a misspelt param, a value out of its
+/// range and two passes' params that disagree are errors at their pass, before any GPU is
+/// involved.
 #[test]
 fn check_refuses_bad_params_at_their_line() {
     let doom = std::fs::read_to_string("frames/doom.ron").unwrap();
@@ -124,6 +125,12 @@ fn check_refuses_bad_params_at_their_line() {
             "deferred_reflections: true",
             "deferred_reflections: true, ambient: (0.1, -1.0, 0.0)",
             "pass 'opaque': ambient must be three finite numbers >= 0 (a linear colour), got (0.1, -1, 0)",
+        ),
+        (
+            "reflections_twice",
+            "deferred_reflections: true",
+            "deferred_reflections: false",
+            "pass 'composite': reflections: true would count the probes' reflections twice",
         ),
     ] {
         assert!(doom.contains(from), "{from}");

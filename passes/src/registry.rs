@@ -81,7 +81,16 @@ impl SetupContext<'_> {
     /// The pass's `params`, deserialised; `T::default()` when the description gives none.
     /// Errors point at the parameter's line and column in the frame file.
     pub fn params<T: serde::de::DeserializeOwned + Default>(&self) -> Result<T, SetupError> {
-        let pass = self.graph.pass(self.pass);
+        self.params_of(self.pass)
+    }
+
+    /// Another pass's `params` (for the pairs of params two passes must agree on), with errors
+    /// pointing at that pass's params.
+    pub fn params_of<T: serde::de::DeserializeOwned + Default>(
+        &self,
+        pass: PassId,
+    ) -> Result<T, SetupError> {
+        let pass = self.graph.pass(pass);
         let Some(params) = &pass.params else {
             return Ok(T::default());
         };

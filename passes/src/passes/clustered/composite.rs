@@ -55,9 +55,47 @@ struct Composite {
     settings: wgpu::BindGroup,
 }
 
+/// The composite adds the probes' (or SSR's) reflections to the L-buffer it blends into: an
+/// opaque pass that wrote that L-buffer with its own probe reflections would have them counted
+/// twice.
+fn refuse_reflections_added_twice(ctx: &SetupContext<'_>) -> Result<(), SetupError> {
+    let graph = ctx.graph;
+    let Some(lbuffer) = graph
+        .accesses_of(ctx.pass)
+        .iter()
+        .find(|a| a.usage == Usage::ColorAttachment)
+        .map(|a| a.resource)
+    else {
+        return Ok(());
+    };
+    for (index, pass) in graph.passes.iter().enumerate() {
+        let id = fg_graph::graph::PassId(index as u32);
+        let writes_lbuffer = graph
+            .accesses_of(id)
+            .iter()
+            .any(|a| a.resource == lbuffer && a.usage == Usage::ColorAttachment);
+        if pass.kind.as_str() == "forward_opaque"
+            && writes_lbuffer
+            && super::opaque::adds_probe_reflections(ctx, id)?
+        {
+            return Err(ctx.error(format!(
+                "reflections: true would count the probes' reflections twice: the opaque pass \
+                 '{}' already adds them to '{}' (its deferred_reflections is false); set \
+                 deferred_reflections: true there, or reflections: false here",
+                pass.name,
+                graph.resource(lbuffer).name
+            )));
+        }
+    }
+    Ok(())
+}
+
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::ColorAttachment, 1)?;
+    if params.reflections {
+        refuse_reflections_added_twice(ctx)?;
+    }
     let (r, g, b) = params.fog_colour;
     let numbers = [
         r,

@@ -76,6 +76,16 @@ struct Opaque {
     room: Arc<Room>,
 }
 
+/// Whether the `forward_opaque` pass `pass` adds the probes' reflections itself (its
+/// `deferred_reflections` is false), which a deferred composite must then not add again.
+pub(super) fn adds_probe_reflections(
+    ctx: &SetupContext<'_>,
+    pass: fg_graph::graph::PassId,
+) -> Result<bool, SetupError> {
+    let params: Params = ctx.params_of(pass)?;
+    Ok(params.probes && !params.deferred_reflections)
+}
+
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::DepthRead, 1)?;
