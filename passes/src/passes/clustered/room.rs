@@ -1,6 +1,6 @@
-//! The DOOM room every clustered pass draws: an fg-scene scene (RON + procedural level) loaded once
-//! per (file, overrides) and shared by the passes of a run, its boxes as one triangle mesh, and
-//! the camera of each frame.
+//! The DOOM room every clustered pass draws: an fg-scene scene (RON + procedural level) built once
+//! per (file text, overrides) and shared by the passes of a run, its boxes as one triangle mesh,
+//! and the camera of each frame.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -59,8 +59,15 @@ impl RoomVertex {
     };
 }
 
-type Cache = Mutex<Vec<((PathBuf, Option<u32>, Option<u32>), Arc<Scene>)>>;
+/// What a built scene depends on: the file's path and text, and the overrides.
+type SceneKey = (PathBuf, String, Option<u32>, Option<u32>);
+/// Scenes built lately, most recent last: the passes of one frame share one build, and a hot
+/// reload that keeps the scene file finds it again. Keyed by the file's text, so an edited scene
+/// file is rebuilt, never served stale.
+type Cache = Mutex<Vec<(SceneKey, Arc<Scene>)>>;
 static CACHE: Cache = Mutex::new(Vec::new());
+/// How many builds the cache keeps (a few overrides of one scene, as the tests and benches use).
+const CACHED_SCENES: usize = 8;
 
 fn resolve(path: &str) -> PathBuf {
     let direct = PathBuf::from(path);
@@ -88,18 +95,22 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
              so give them the same `scene` params"
         )));
     }
-    let key = (path.clone(), params.lights, params.decals);
-    let cached = CACHE.lock().ok().and_then(|cache| {
-        cache
-            .iter()
-            .find(|(k, _)| *k == key)
-            .map(|(_, s)| s.clone())
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| ctx.error(format!("scene: {origin}: cannot read the scene file: {e}")))?;
+    let key = (path.clone(), text, params.lights, params.decals);
+    let cached = CACHE.lock().ok().and_then(|mut cache| {
+        let found = cache.iter().position(|(k, _)| *k == key)?;
+        let entry = cache.remove(found);
+        let scene = entry.1.clone();
+        cache.push(entry);
+        Some(scene)
     });
     let scene = match cached {
         Some(scene) => scene,
         None => {
-            let mut desc =
-                fg_scene::load_scene_desc(&path).map_err(|e| ctx.error(format!("scene: {e}")))?;
+            let mut desc = fg_scene::parse_scene_desc(&key.1, &origin)
+                .map_err(|e| ctx.error(format!("scene: {e}")))?;
             if let Some(procedural) = desc.procedural.as_mut() {
                 if let Some(lights) = params.lights {
                     procedural.lights = lights;
@@ -112,6 +123,9 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
                 fg_scene::build_scene(&desc).map_err(|e| ctx.error(format!("scene: {e}")))?,
             );
             if let Ok(mut cache) = CACHE.lock() {
+                if cache.len() == CACHED_SCENES {
+                    cache.remove(0);
+                }
                 cache.push((key, scene.clone()));
             }
             scene
