@@ -286,33 +286,29 @@ pub(crate) enum Reload {
     Kept(miette::Report),
 }
 
-/// The last good build of a watched file, and the text last seen.
+/// The last good build of a watched frame, and the inputs last seen (see [`inputs`]).
 pub(crate) struct Watched<T> {
     pub current: T,
     seen: String,
 }
 
 impl<T> Watched<T> {
-    pub fn new(current: T, source: String) -> Watched<T> {
+    pub fn new(current: T, inputs: String) -> Watched<T> {
         Watched {
             current,
-            seen: source,
+            seen: inputs,
         }
     }
 
-    /// The file now reads `source`: unless it is the text last seen, builds it with `build`, and
-    /// makes the result current when that works. A broken text is remembered, so it is reported
-    /// once, not on every event, until it changes again.
-    pub fn update(
-        &mut self,
-        source: String,
-        build: impl FnOnce(&str) -> miette::Result<T>,
-    ) -> Reload {
-        if source == self.seen {
+    /// The inputs now read `inputs`: unless they are the ones last seen, builds with `build`, and
+    /// makes the result current when that works. Broken inputs are remembered, so they are
+    /// reported once, not on every event, until they change again.
+    pub fn update(&mut self, inputs: String, build: impl FnOnce() -> miette::Result<T>) -> Reload {
+        if inputs == self.seen {
             return Reload::Unchanged;
         }
-        let built = build(&source);
-        self.seen = source;
+        let built = build();
+        self.seen = inputs;
         match built {
             Ok(rebuilt) => {
                 self.current = rebuilt;
@@ -323,7 +319,19 @@ impl<T> Watched<T> {
     }
 }
 
-/// Keeps rendering; on a change to the file, recompiles, and keeps the old graph when that fails.
+/// What a build of the frame depends on: its text and the text of every scene file it names
+/// (an edit of either rebuilds it).
+fn inputs(source: &str, scenes: &[PathBuf]) -> String {
+    let mut inputs = source.to_string();
+    for scene in scenes {
+        inputs.push('\0');
+        inputs.push_str(&std::fs::read_to_string(scene).unwrap_or_default());
+    }
+    inputs
+}
+
+/// Keeps rendering; on a change to the frame or a scene file it names, rebuilds, and keeps the
+/// old graph when that fails.
 fn watch(gpu: &Gpu, registry: &Registry, args: &RunArgs, executor: Executor) -> miette::Result<()> {
     use notify::Watcher;
     let (sender, receiver) = mpsc::channel();
@@ -335,26 +343,48 @@ fn watch(gpu: &Gpu, registry: &Registry, args: &RunArgs, executor: Executor) -> 
         }
     })
     .into_diagnostic()?;
-    let dir = args
-        .file
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let directory = |file: &Path| {
+        file.parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."))
+            .to_path_buf()
+    };
+    let mut watched_dirs = vec![directory(&args.file)];
     watcher
-        .watch(dir, notify::RecursiveMode::NonRecursive)
+        .watch(&watched_dirs[0], notify::RecursiveMode::NonRecursive)
         .into_diagnostic()?;
+    // Scene files the frame names are watched too (their directories, added as builds name them).
+    let mut watch_scenes = |scenes: &[PathBuf]| {
+        for scene in scenes {
+            let dir = directory(scene);
+            if !watched_dirs.contains(&dir)
+                && watcher
+                    .watch(&dir, notify::RecursiveMode::NonRecursive)
+                    .is_ok()
+            {
+                watched_dirs.push(dir);
+            }
+        }
+    };
+    let mut scenes = fg_passes::passes::clustered::room::scene_files(&executor.graph);
+    watch_scenes(&scenes);
     eprintln!("watching {} (ctrl-c to stop)", args.file.display());
-    let mut watched = Watched::new(executor, read(&args.file)?);
+    let mut watched = Watched::new(executor, inputs(&read(&args.file)?, &scenes));
     let frame_budget = Duration::from_millis(33);
     loop {
         let started = Instant::now();
         if receiver.try_recv().is_ok() {
             while receiver.try_recv().is_ok() {} // one rebuild per burst of events
             match read(&args.file) {
-                Ok(source) => match watched.update(source, |s| build(gpu, registry, args, s)) {
+                Ok(source) => match watched.update(inputs(&source, &scenes), || {
+                    build(gpu, registry, args, &source)
+                }) {
                     Reload::Unchanged => {}
                     Reload::Reloaded => {
                         eprintln!("reloaded {}", args.file.display());
+                        scenes =
+                            fg_passes::passes::clustered::room::scene_files(&watched.current.graph);
+                        watch_scenes(&scenes);
                         render(gpu, &mut watched.current, args, args.frames)?;
                     }
                     Reload::Kept(error) => eprintln!("{error:?}\nkeeping the last good graph"),
@@ -404,6 +434,35 @@ mod tests {
         (broken, unbound, fixed)
     }
 
+    /// The frame file now reads `source` (no scene files change).
+    fn edit<T>(
+        watched: &mut Watched<T>,
+        source: String,
+        build: impl FnOnce(&str) -> miette::Result<T>,
+    ) -> Reload {
+        watched.update(source.clone(), || build(&source))
+    }
+
+    /// An edit of a scene file the frame names rebuilds it, though the frame's text is the same.
+    #[test]
+    fn an_edited_scene_file_changes_the_inputs() {
+        let dir = std::env::temp_dir().join(format!("fgc-watch-inputs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scene = dir.join("scene.ron");
+        std::fs::write(&scene, "(name: \"a\")").unwrap();
+        let before = inputs(MINIMAL, std::slice::from_ref(&scene));
+        let mut watched = Watched::new(0, before.clone());
+        assert!(matches!(
+            watched.update(before, || Ok(1)),
+            Reload::Unchanged
+        ));
+        std::fs::write(&scene, "(name: \"b\")").unwrap();
+        let after = inputs(MINIMAL, std::slice::from_ref(&scene));
+        assert!(matches!(watched.update(after, || Ok(2)), Reload::Reloaded));
+        assert_eq!(watched.current, 2);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
     fn compile_only(source: &str) -> miette::Result<Compiled> {
         compile("frames/minimal.ron", source, &args())
             .map_err(|errors| miette!("{} error(s)", errors.errors.len()))
@@ -414,11 +473,11 @@ mod tests {
         let (broken, _, fixed) = edits();
         let mut watched = Watched::new(compile_only(MINIMAL).unwrap(), MINIMAL.to_string());
         assert!(matches!(
-            watched.update(MINIMAL.to_string(), compile_only),
+            edit(&mut watched, MINIMAL.to_string(), compile_only),
             Reload::Unchanged
         ));
         assert!(matches!(
-            watched.update(broken.clone(), compile_only),
+            edit(&mut watched, broken.clone(), compile_only),
             Reload::Kept(_)
         ));
         assert_eq!(
@@ -426,11 +485,11 @@ mod tests {
             "the last good graph stays"
         );
         assert!(
-            matches!(watched.update(broken, compile_only), Reload::Unchanged),
+            matches!(edit(&mut watched, broken, compile_only), Reload::Unchanged),
             "the same broken text is reported once"
         );
         assert!(matches!(
-            watched.update(fixed, compile_only),
+            edit(&mut watched, fixed, compile_only),
             Reload::Reloaded
         ));
         assert_eq!(watched.current.graph.name, "minimal_edited");
@@ -459,12 +518,12 @@ mod tests {
         let (broken, unbound, fixed) = edits();
         let mut watched = Watched::new(build(MINIMAL).unwrap(), MINIMAL.to_string());
         watched.current.run_repetition(1);
-        for edit in [broken, unbound] {
-            assert!(matches!(watched.update(edit, build), Reload::Kept(_)));
+        for text in [broken, unbound] {
+            assert!(matches!(edit(&mut watched, text, build), Reload::Kept(_)));
             assert_eq!(watched.current.graph.name, "minimal");
             watched.current.run_repetition(1); // the last good graph keeps rendering
         }
-        assert!(matches!(watched.update(fixed, build), Reload::Reloaded));
+        assert!(matches!(edit(&mut watched, fixed, build), Reload::Reloaded));
         assert_eq!(watched.current.graph.name, "minimal_edited");
         watched.current.run_repetition(1);
         assert_eq!(watched.current.frames(), 1);

@@ -47,3 +47,26 @@ fn an_edited_scene_file_is_built_again() {
         gpu.validation_errors()
     );
 }
+
+/// What `fgc run --watch` watches beside the frame: every scene file its passes name, once.
+#[test]
+fn scene_files_are_the_files_the_passes_name() {
+    let compiled = fg_graph::compile_source(
+        "doom.ron",
+        include_str!("../frames/doom.ron"),
+        &Default::default(),
+    )
+    .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+    let files = fg_passes::passes::clustered::room::scene_files(&compiled.graph);
+    assert_eq!(
+        files,
+        vec![std::path::PathBuf::from("scene/scenes/doom_room.ron")]
+    );
+    let minimal = fg_graph::compile_source(
+        "minimal.ron",
+        include_str!("../frames/minimal.ron"),
+        &Default::default(),
+    )
+    .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+    assert!(fg_passes::passes::clustered::room::scene_files(&minimal.graph).is_empty());
+}

@@ -77,6 +77,32 @@ fn resolve(path: &str) -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join(path)
 }
 
+/// The scene files the frame's passes name in their `scene` params, resolved as [`load`]
+/// resolves them, without duplicates: what `fgc run --watch` watches beside the frame.
+pub fn scene_files(graph: &fg_graph::graph::Graph) -> Vec<PathBuf> {
+    /// Any kind's params, read only for their `scene` (other fields are ignored).
+    #[derive(Default, Deserialize)]
+    #[serde(default)]
+    struct Named {
+        scene: Option<SceneParams>,
+    }
+    let mut files: Vec<PathBuf> = graph
+        .passes
+        .iter()
+        .filter_map(|pass| pass.params.as_ref())
+        .filter_map(|params| {
+            fg_graph::parse::ron_options()
+                .from_str::<Named>(&params.text)
+                .ok()?
+                .scene
+        })
+        .map(|scene| resolve(&scene.file))
+        .collect();
+    files.sort();
+    files.dedup();
+    files
+}
+
 /// Loads (or finds in the cache) the scene the pass's params name; refuses a scene other than the
 /// one the frame's first room pass loaded.
 pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, SetupError> {
