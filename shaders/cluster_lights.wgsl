@@ -77,15 +77,6 @@ fn light_contribution(light: ClusterLight, s: Surface, v: vec3<f32>) -> vec3<f32
     return ggx_lambert(s.normal, v, l, s.albedo, s.f0, s.roughness) * light.colour.rgb * (attenuation * shadow_visibility(light, s));
 }
 
-fn cell_of(frag: vec2<f32>, position: vec3<f32>) -> u32 {
-    let dims = view.grid.xyz;
-    let x = min(u32(frag.x * view.resolution.z * f32(dims.x)), dims.x - 1u);
-    let y = min(u32(frag.y * view.resolution.w * f32(dims.y)), dims.y - 1u);
-    let depth = max(-(view.world_to_view * vec4<f32>(position, 1.0)).z, 1e-6);
-    let slice = u32(clamp(floor(log2(depth) * view.slice_log.x + view.slice_log.y), 0.0, f32(dims.z - 1u)));
-    return x + dims.x * (y + dims.y * slice);
-}
-
 // The lights of a cell (or, `clustered` false, every uploaded light: the reference) summed at
 // surface `s` seen along `v`; `offset`, `light_count`: the cell's item-list entry. `scalarised`
 // walks the lists the talk's serialised way (subgroupMin; needs uniform control flow), else

@@ -1,6 +1,6 @@
 // composite (kind `deferred_composite`): the talk's final composite onto the lit L-buffer:
-// specular reflections (SSR where it is confident, else the probes' box-projected cube maps,
-// brute force over the probes like the forward pass's reference path), times the specular
+// specular reflections (SSR where it is confident, else the box-projected cube maps of the
+// probes in the pixel's cluster cell, or of every probe: the reference), times the specular
 // occlusion the SSAO gives, then height and distance fog. The L-buffer is the render target and
 // cannot be read here: the pass blends `src + dst * src.a`, with src.a the fog's transmittance,
 // so with no reflections and no fog (src = 0, src.a = 1) the L-buffer is left bit for bit.
@@ -12,13 +12,18 @@
 @group(0) @binding(5) var ssr: texture_2d<f32>;
 @group(0) @binding(6) var probe_cubes: texture_2d_array<f32>;
 @group(0) @binding(7) var<storage, read> probe_data: array<ClusterProbe>;
+// The cluster lists (cluster_lights.wgsl's layout): offset list .x offset, .y probe count in
+// bits 24..32; item rows with the probe index in bits 24..32.
+@group(0) @binding(8) var<storage, read> cluster_offsets: array<vec2<u32>>;
+@group(0) @binding(9) var<storage, read> cluster_items: array<u32>;
 
 struct CompositeSettings {
     // rgb: fog colour (radiance); a: density per metre at `fog_height`.
     fog: vec4<f32>,
     // x: height (m) where density is `fog.a`; y: falloff per metre above it; z: 1 fog on.
     fog_shape: vec4<f32>,
-    // x: reflections on; y: SSR on; z: ambient occlusion on.
+    // x: reflections on; y: SSR on; z: ambient occlusion on; w: every probe for every pixel
+    // (the reference) instead of the cell's.
     switches: vec4<u32>,
 };
 
@@ -69,8 +74,17 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
         let v = normalize(eye - position);
         let r = reflect(-v, normal);
         var acc = ProbeLight(vec3<f32>(0.0), vec3<f32>(0.0), 0.0);
-        for (var k = 0u; k < view.counts.z; k++) {
-            add_probe(probe_data[k], position, normal, roughness, r, &acc);
+        if (settings.switches.w != 0u) {
+            for (var k = 0u; k < view.counts.z; k++) {
+                add_probe(probe_data[k], position, normal, roughness, r, &acc);
+            }
+        } else {
+            // The cell's probes in index order: the same sum as the loop above, as a probe whose
+            // influence box misses the point adds nothing (and the cell lists miss none).
+            let entry = cluster_offsets[cell_of(vec2<f32>(texel) + vec2<f32>(0.5), position)];
+            for (var k = 0u; k < (entry.y >> 24u); k++) {
+                add_probe(probe_data[cluster_items[entry.x + k] >> 24u], position, normal, roughness, r, &acc);
+            }
         }
         if (acc.weight > 0.0) {
             reflection = acc.specular / acc.weight;

@@ -22,6 +22,17 @@ struct View {
 
 @group(0) @binding(0) var<uniform> view: View;
 
+// The cluster cell of the surface point `position` seen at pixel `frag` (pixel coordinates):
+// the grid's column and row of the pixel, and the log slice of the point's view depth.
+fn cell_of(frag: vec2<f32>, position: vec3<f32>) -> u32 {
+    let dims = view.grid.xyz;
+    let x = min(u32(frag.x * view.resolution.z * f32(dims.x)), dims.x - 1u);
+    let y = min(u32(frag.y * view.resolution.w * f32(dims.y)), dims.y - 1u);
+    let depth = max(-(view.world_to_view * vec4<f32>(position, 1.0)).z, 1e-6);
+    let slice = u32(clamp(floor(log2(depth) * view.slice_log.x + view.slice_log.y), 0.0, f32(dims.z - 1u)));
+    return x + dims.x * (y + dims.y * slice);
+}
+
 struct RoomVertex {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,

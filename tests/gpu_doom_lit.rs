@@ -505,6 +505,52 @@ fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_hist
     assert_clean(&gpu);
 }
 
+/// The composite's probes come from the pixel's cluster cell: the same L-buffer, bit for bit, as
+/// its reference that walks every probe for every pixel (SSR off, so the probes reflect everywhere).
+#[test]
+fn composite_cluster_probes_equal_every_probe_for_every_pixel() {
+    let Some(gpu) = gpu("composite_cluster_probes_equal_every_probe_for_every_pixel") else {
+        return;
+    };
+    let lbuffer = |mode: &str| {
+        let edit = format!(r#"params: (fog: false, ssr: false, mode: "{mode}")"#);
+        hdr(
+            &gpu,
+            &run(&gpu, &frame(&[("params: (fog: true)", &edit)], &["hdr"]), 1),
+            "hdr",
+        )
+    };
+    let clustered = lbuffer("clustered");
+    let reference = lbuffer("brute_force");
+    let differing = clustered
+        .texels
+        .iter()
+        .zip(&reference.texels)
+        .filter(|(a, b)| (0..4).any(|c| a[c].to_bits() != b[c].to_bits()))
+        .count();
+    assert_eq!(
+        differing, 0,
+        "{differing} pixels differ from every-probe composite"
+    );
+    // The reflections are there to compare: the composite changed the L-buffer.
+    let without = hdr(
+        &gpu,
+        &run(&gpu, &without_pass(&frame(&[], &["hdr"]), "composite"), 1),
+        "hdr",
+    );
+    let changed = clustered
+        .texels
+        .iter()
+        .zip(&without.texels)
+        .filter(|(a, b)| (luminance(a) - luminance(b)).abs() > 1e-3)
+        .count();
+    assert!(
+        changed > clustered.texels.len() / 4,
+        "only {changed} pixels reflect"
+    );
+    assert_clean(&gpu);
+}
+
 #[test]
 fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward_reflections() {
     let Some(gpu) = gpu(

@@ -1,12 +1,13 @@
 //! `deferred_composite`: the talk's final composite (shaders/deferred_composite.wgsl). Reads the
-//! view, depth, normals, specular, SSAO, SSR, the probe cubes and records; blends onto the
+//! view, depth, normals, specular, SSAO, SSR, the probe cubes and records, and the cluster lists
+//! (each pixel walks its cell's probes; `mode: "brute_force"` every probe); blends onto the
 //! L-buffer, its second writer (`src + dst * src.a`: reflections and fog in, the fog's
 //! transmittance in alpha), so the pass needs no copy of the L-buffer. The forward pass must
 //! leave the probes' reflections out (`deferred_reflections: true`), or they count twice.
 //!
 //! Params: `fog` (on), `fog_colour` (radiance), `fog_density` (per metre at `fog_height`),
 //! `fog_height` (metres), `fog_falloff` (per metre above it), `reflections`, `ssr`,
-//! `ambient_occlusion` (specular occlusion from the SSAO).
+//! `ambient_occlusion` (specular occlusion from the SSAO), `mode` ("clustered" or "brute_force").
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
@@ -25,6 +26,8 @@ struct Params {
     reflections: bool,
     ssr: bool,
     ambient_occlusion: bool,
+    /// "clustered" (the probes of the pixel's cell) or "brute_force" (every probe: the reference).
+    mode: String,
 }
 
 impl Default for Params {
@@ -38,6 +41,7 @@ impl Default for Params {
             reflections: true,
             ssr: true,
             ambient_occlusion: true,
+            mode: "clustered".into(),
         }
     }
 }
@@ -108,6 +112,15 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     if numbers.iter().any(|x| !x.is_finite()) || params.fog_density < 0.0 {
         return Err(ctx.error("fog numbers must be finite, fog_density >= 0"));
     }
+    let every_probe = match params.mode.as_str() {
+        "clustered" => 0,
+        "brute_force" => 1,
+        other => {
+            return Err(ctx.error(format!(
+                "mode '{other}': expected \"clustered\" or \"brute_force\""
+            )));
+        }
+    };
     let settings = Settings {
         fog: [r, g, b, params.fog_density],
         fog_shape: [
@@ -120,7 +133,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             params.reflections as u32,
             params.ssr as u32,
             params.ambient_occlusion as u32,
-            0,
+            every_probe,
         ],
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
