@@ -1,4 +1,6 @@
 //! Passes set up on wgpu's noop device (`Gpu::dry_run`, what `fgc check` uses): no GPU needed.
+//! The scene cache sees edits, `--watch` finds the scene files, and every documented numeric
+//! param of every kind survives hostile values (refused, never a panic).
 
 use fg_passes::{ExecOptions, Executor, Gpu, Registry};
 
@@ -69,4 +71,166 @@ fn scene_files_are_the_files_the_passes_name() {
     )
     .unwrap_or_else(|e| panic!("{:?}", e.reports()));
     assert!(fg_passes::passes::clustered::room::scene_files(&minimal.graph).is_empty());
+}
+
+/// The numeric params of every kind, as docs/PASSES.md's tables list them: `(kind, param, type)`.
+fn documented_numeric_params() -> Vec<(String, String, String)> {
+    let docs = std::fs::read_to_string("docs/PASSES.md").unwrap();
+    let mut kind = String::new();
+    let mut params = Vec::new();
+    for line in docs.lines() {
+        if let Some(heading) = line.strip_prefix("### `") {
+            kind = heading.trim_end_matches('`').to_string();
+        }
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        if cells.len() > 3 && cells[1].starts_with('`') && !kind.is_empty() {
+            let ty = cells[2];
+            if [
+                "f32",
+                "u32",
+                "u32, optional",
+                "(f32, f32, f32)",
+                "(u32, u32, u32)",
+            ]
+            .contains(&ty)
+            {
+                params.push((
+                    kind.clone(),
+                    cells[1].trim_matches('`').to_string(),
+                    ty.to_string(),
+                ));
+            }
+        }
+    }
+    params
+}
+
+/// `source` with `name: value` in the params of the first pass of `kind` (replacing the value
+/// the pass gives, or added).
+fn with_param(source: &str, kind: &str, name: &str, value: &str) -> Option<String> {
+    let at = source.find(&format!("kind: \"{kind}\""))?;
+    let end = at + source[at..].find("\n        ),")?;
+    let pass = &source[at..end];
+    let edited = match pass.find("params: (") {
+        Some(p) => {
+            let body = &pass[p + "params: (".len()..];
+            match body.find(&format!("{name}: ")) {
+                Some(n) => {
+                    let value_start = n + name.len() + 2;
+                    let rest = &body[value_start..];
+                    let length = if rest.starts_with('(') {
+                        rest.find(')')? + 1
+                    } else {
+                        rest.find([',', ')'])?
+                    };
+                    format!(
+                        "{}params: ({}{value}{}",
+                        &pass[..p],
+                        &body[..value_start],
+                        &body[value_start + length..]
+                    )
+                }
+                None => format!("{}params: ({name}: {value}, {body}", &pass[..p]),
+            }
+        }
+        None => {
+            let line_end = pass.find('\n')?;
+            format!(
+                "{}\n            params: ({name}: {value}),{}",
+                &pass[..line_end],
+                &pass[line_end..]
+            )
+        }
+    };
+    Some(format!("{}{edited}{}", &source[..at], &source[end..]))
+}
+
+/// Every documented numeric param of every kind, given hostile values (negative, zero, huge, NaN,
+/// infinite): setting the frame up never panics, and a non-finite number is always refused.
+#[test]
+fn hostile_params_are_refused_never_a_panic() {
+    let gpu = Gpu::dry_run().expect("wgpu's noop device");
+    let frames = [
+        include_str!("../frames/doom.ron"),
+        include_str!("frames/doom_post.ron"),
+        include_str!("../frames/minimal.ron"),
+    ];
+    // The editing reaches the pass: a pass without params, and a value replaced in place.
+    let bloom = with_param(frames[0], "bloom", "sigma", "9.0").unwrap();
+    let refused = set_up(&gpu, &bloom).unwrap_err();
+    assert!(
+        refused.contains("sigma must be a number in [0.1, 2]"),
+        "{refused}"
+    );
+    let grid = with_param(frames[0], "cluster_upload", "grid", "(0, 8, 24)").unwrap();
+    assert!(grid.contains("grid: (0, 8, 24), jitter: true)"), "{grid}");
+    assert!(set_up(&gpu, &grid).is_err());
+    let params = documented_numeric_params();
+    assert!(
+        params.len() > 30,
+        "found only {} params in the docs",
+        params.len()
+    );
+    let mut tried = 0;
+    let mut problems = Vec::new();
+    for (kind, name, ty) in &params {
+        let Some(frame) = frames
+            .iter()
+            .find(|f| f.contains(&format!("kind: \"{kind}\"")))
+        else {
+            problems.push(format!("{kind}: no frame uses it"));
+            continue;
+        };
+        let values: &[(&str, bool)] = match ty.as_str() {
+            "f32" => &[
+                ("-1.0", true),
+                ("0.0", true),
+                ("1e30", true),
+                ("NaN", false),
+                ("inf", false),
+                ("-inf", false),
+            ],
+            "u32" => &[("0", true), ("1", true), ("4294967295", true)],
+            "u32, optional" => &[("Some(0)", true), ("Some(4294967295)", true)],
+            "(f32, f32, f32)" => &[
+                ("(-1.0, -1.0, -1.0)", true),
+                ("(NaN, 0.0, 0.0)", false),
+                ("(inf, 1.0, 1.0)", false),
+            ],
+            _ => &[
+                ("(0, 0, 0)", true),
+                ("(1, 1, 1)", true),
+                ("(4096, 4096, 4096)", true),
+                ("(65536, 65536, 1)", true),
+            ],
+        };
+        for (value, may_pass) in values {
+            let Some(source) = with_param(frame, kind, name, value) else {
+                problems.push(format!("{kind}: cannot edit its pass"));
+                continue;
+            };
+            // The edit must leave a frame that compiles: refusing it is the passes' job.
+            if let Err(errors) =
+                fg_graph::compile_source("edited.ron", &source, &Default::default())
+            {
+                problems.push(format!(
+                    "{kind} {name}: {value} broke the frame: {:?}",
+                    errors.reports()
+                ));
+                continue;
+            }
+            tried += 1;
+            let outcome =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| set_up(&gpu, &source)));
+            match outcome {
+                Err(_) => problems.push(format!("{kind} {name}: {value} panicked")),
+                Ok(Ok(())) if !may_pass => {
+                    problems.push(format!("{kind} {name}: {value} was accepted"))
+                }
+                Ok(_) => {}
+            }
+        }
+    }
+    eprintln!("{tried} hostile params tried");
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
