@@ -146,7 +146,8 @@ fn with_param(source: &str, kind: &str, name: &str, value: &str) -> Option<Strin
 }
 
 /// Every documented numeric param of every kind, given hostile values (negative, zero, huge, NaN,
-/// infinite): setting the frame up never panics, and a non-finite number is always refused.
+/// infinite): setting the frame up never panics, a non-finite number is always refused, and
+/// every param the docs list is one the kind reads.
 #[test]
 fn hostile_params_are_refused_never_a_panic() {
     let gpu = Gpu::dry_run().expect("wgpu's noop device");
@@ -227,6 +228,9 @@ fn hostile_params_are_refused_never_a_panic() {
                 Ok(Ok(())) if !may_pass => {
                     problems.push(format!("{kind} {name}: {value} was accepted"))
                 }
+                Ok(Err(error)) if error.contains("Unexpected field") => problems.push(format!(
+                    "{kind}: docs/PASSES.md lists `{name}`, which the kind does not have"
+                )),
                 Ok(_) => {}
             }
         }
