@@ -527,6 +527,32 @@ mod tests {
         }
     }
 
+    /// Every ceiling spot's pyramid ends past the floor under all four corner rays (or at its
+    /// cap, twice the apex height, where a corner ray runs too flat): no spot lights only air.
+    #[test]
+    fn projectors_reach_the_floor_they_light() {
+        let scene = build_scene(&procedural_desc(2016)).unwrap();
+        let mut projectors = 0;
+        for light in &scene.lights {
+            let LightShape::Projector(p) = light.shape else {
+                continue;
+            };
+            projectors += 1;
+            let cap = 2.0 * p.apex.y;
+            assert!(p.range > p.apex.y && p.range <= cap + 1.0, "{p:?}");
+            for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+                let ray =
+                    p.rotation * Vec3::new(sx * p.tan_half_width, sy * p.tan_half_height, 1.0);
+                let far_corner = p.apex + ray * p.range;
+                assert!(
+                    far_corner.y < 0.0 || p.range >= cap,
+                    "{p:?}: corner at {far_corner}"
+                );
+            }
+        }
+        assert!(projectors > 50, "{projectors} projectors");
+    }
+
     #[test]
     fn default_counts_and_determinism() {
         let first = build_scene(&procedural_desc(2016)).unwrap();
