@@ -24,22 +24,40 @@ enum Repr {
 }
 
 impl Name {
+    /// The empty name, to be overwritten in place by [`Name::set`].
+    pub const EMPTY: Name = Name(Repr::Inline {
+        len: 0,
+        bytes: [0; INLINE],
+    });
+
     pub fn new(text: &str) -> Name {
+        let mut name = Name::EMPTY;
+        name.set(text);
+        name
+    }
+
+    /// Makes this name `text`, writing an inline name's bytes where this name lies. A name
+    /// built elsewhere and then moved into a larger struct stalls the move: its loads span
+    /// several of the stores that just wrote the bytes, and store forwarding fails across
+    /// them. Validation therefore pushes each struct with [`Name::EMPTY`] and sets its names
+    /// in place.
+    pub fn set(&mut self, text: &str) {
+        let Repr::Inline { len, bytes } = &mut self.0 else {
+            *self = Name::EMPTY;
+            return self.set(text);
+        };
         if text.len() > INLINE {
-            return Name(Repr::Heap(text.into()));
+            *self = Name(Repr::Heap(text.into()));
+            return;
         }
-        // Read as words and written as words: a byte-wise copy (a call to `memcpy`) into the
-        // array stalled the wider loads that then move the new name into place.
+        // Read as words and written as words: a byte-wise copy (a call to `memcpy`) is
+        // slower for these few bytes.
         let text_bytes = text.as_bytes();
         let word = |at: usize| load_padded(&text_bytes[at.min(text.len())..text.len().min(at + 8)]);
-        let mut bytes = [0; INLINE];
         bytes[..8].copy_from_slice(&word(0).to_le_bytes());
         bytes[8..16].copy_from_slice(&word(8).to_le_bytes());
         bytes[16..].copy_from_slice(&word(16).to_le_bytes()[..INLINE - 16]);
-        Name(Repr::Inline {
-            len: text.len() as u8,
-            bytes,
-        })
+        *len = text.len() as u8;
     }
 
     pub fn as_str(&self) -> &str {

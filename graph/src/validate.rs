@@ -328,12 +328,14 @@ fn resolve_resources(
                 (ResourceKind::Buffer { bytes: b.bytes }, b.lifetime)
             }
         };
+        // The name is set in place (see `Name::set`).
         resources.push(Resource {
-            name: Name::new(name),
+            name: Name::EMPTY,
             kind,
             lifetime,
             span: spans.field("name"),
         });
+        resources.last_mut().expect("just pushed").name.set(name);
     }
     resources
 }
@@ -419,15 +421,19 @@ fn resolve_passes(
                     offset: 0,
                 })
             });
+        // The names are set in place (see `Name::set`).
         passes.push(Pass {
-            name: Name::new(&pass.name),
-            kind: Name::new(&pass.kind),
+            name: Name::EMPTY,
+            kind: Name::EMPTY,
             queue: pass.queue,
             access_bounds: (start as u32, accesses.len() as u32),
             params,
             side_effect: pass.side_effect,
             span: spans.spans.field("name"),
         });
+        let pushed = passes.last_mut().expect("just pushed");
+        pushed.name.set(&pass.name);
+        pushed.kind.set(&pass.kind);
     }
     (passes, accesses)
 }
