@@ -174,7 +174,9 @@ pub enum ResourceKind {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
-    pub format: TexelFormat,
+    /// One of [`crate::texel::FORMATS`], by reference: a texture is a row of every
+    /// resource table, and the format's copy was a quarter of it.
+    pub format: &'static TexelFormat,
     pub width: u32,
     pub height: u32,
     pub mips: u32,
@@ -238,7 +240,8 @@ pub struct Pass {
     /// `(start, end)` of this pass's accesses in [`Graph::accesses`] (reads then writes, in
     /// the order the description lists them); [`Graph::accesses_of`] reads them.
     pub access_bounds: (u32, u32),
-    pub params: Option<Params>,
+    /// Boxed: most passes have none, and the pass table stays a quarter smaller.
+    pub params: Option<Box<Params>>,
     pub side_effect: bool,
     pub span: Span,
 }

@@ -78,7 +78,7 @@ const fn by_length() -> [(u8, u8); LONGEST_NAME + 1] {
 
 /// Looks a format up by name; case, `-` and `_` are ignored, so `Rgba16Float`, `rgba16float` and
 /// `Rgba8UnormSrgb` all work.
-pub fn lookup(name: &str) -> Option<TexelFormat> {
+pub fn lookup(name: &str) -> Option<&'static TexelFormat> {
     // The usual spelling is exact: only the formats of the name's length can match, and the
     // first byte rules most of those out without a string compare.
     let exact = BY_LENGTH.get(name.len()).and_then(|&(start, end)| {
@@ -86,9 +86,7 @@ pub fn lookup(name: &str) -> Option<TexelFormat> {
             .iter()
             .find(|f| f.name.as_bytes()[0] == name.as_bytes()[0] && f.name == name)
     });
-    exact
-        .copied()
-        .or_else(|| FORMATS.iter().copied().find(|f| same_name(f.name, name)))
+    exact.or_else(|| FORMATS.iter().find(|f| same_name(f.name, name)))
 }
 
 /// Equal ignoring ASCII case, `-` and `_`; no allocation (this runs for every texture).
@@ -115,7 +113,7 @@ mod tests {
     #[test]
     fn every_format_is_found_by_its_own_name() {
         for f in FORMATS {
-            assert_eq!(lookup(f.name), Some(*f));
+            assert_eq!(lookup(f.name), Some(f));
         }
         assert!(lookup("").is_none());
         assert!(lookup("depth24plus-stencil8-and-more").is_none());

@@ -252,7 +252,6 @@ fn resolve_resources(
                     // keeps any later message about this texture as it always read.
                     texel::FORMATS
                         .iter()
-                        .copied()
                         .min_by_key(|f| f.name)
                         .expect("formats exist")
                 });
@@ -420,7 +419,8 @@ fn resolve_passes(
                     text: ron::to_string(v).unwrap_or_default(),
                     offset: 0,
                 })
-            });
+            })
+            .map(Box::new);
         // The names are set in place (see `Name::set`).
         passes.push(Pass {
             name: Name::EMPTY,
