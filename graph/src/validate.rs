@@ -24,6 +24,10 @@ pub const MAX_LAYERS: u32 = 2048;
 pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphError>> {
     let mut errors = Vec::new();
     check_frame(desc, map, &mut errors);
+    // The graph's tables are allocated before the name index, which validation frees: a
+    // block freed below them stays a hole in the heap, and the compile's larger peak then
+    // reaches further into fresh pages.
+    let tables = Tables::for_desc(desc);
     let by_name = NameIndex::new(desc.resources.iter().map(ResourceDesc::name));
     for (first, again) in by_name.duplicates() {
         let name = desc.resources[again].name();
@@ -34,8 +38,15 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
             map.resource(again).field("name"),
         ));
     }
-    let resources = resolve_resources(desc, map, &mut errors);
-    let (passes, accesses) = resolve_passes(desc, map, &resources, &by_name, &mut errors);
+    let resources = resolve_resources(desc, map, tables.resources, &mut errors);
+    let (passes, accesses) = resolve_passes(
+        desc,
+        map,
+        &resources,
+        &by_name,
+        (tables.passes, tables.accesses),
+        &mut errors,
+    );
     let outputs = resolve_outputs(desc, map, &by_name, &mut errors);
     if !errors.is_empty() {
         return Err(errors);
@@ -67,6 +78,28 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         touches,
         touch_start,
     })
+}
+
+/// The graph's per-item tables, empty, sized for a description.
+struct Tables {
+    resources: Vec<Resource>,
+    passes: Vec<Pass>,
+    accesses: Vec<Access>,
+}
+
+impl Tables {
+    fn for_desc(desc: &FrameDesc) -> Tables {
+        let listed_accesses = desc
+            .passes
+            .iter()
+            .map(|p| p.reads.len() + p.writes.len())
+            .sum();
+        Tables {
+            resources: Vec::with_capacity(desc.resources.len()),
+            passes: Vec::with_capacity(desc.passes.len()),
+            accesses: Vec::with_capacity(listed_accesses),
+        }
+    }
 }
 
 fn check_frame(desc: &FrameDesc, map: &SourceMap, errors: &mut Vec<GraphError>) {
@@ -225,12 +258,13 @@ fn duplicate(
     .help(format!("{what} names must be unique; rename one of them"))
 }
 
+/// Fills `resources` (empty, sized) from the description.
 fn resolve_resources(
     desc: &FrameDesc,
     map: &SourceMap,
+    mut resources: Vec<Resource>,
     errors: &mut Vec<GraphError>,
 ) -> Vec<Resource> {
-    let mut resources = Vec::with_capacity(desc.resources.len());
     for (index, res) in desc.resources.iter().enumerate() {
         let spans = map.resource(index);
         let name = res.name();
@@ -344,6 +378,7 @@ fn resolve_passes(
     map: &SourceMap,
     resources: &[Resource],
     by_name: &NameIndex,
+    (mut passes, mut accesses): (Vec<Pass>, Vec<Access>),
     errors: &mut Vec<GraphError>,
 ) -> (Vec<Pass>, Vec<Access>) {
     for (first, again) in duplicate_names(&desc.passes, |p| p.name.as_str()) {
@@ -355,13 +390,6 @@ fn resolve_passes(
             map.pass(again).spans.field("name"),
         ));
     }
-    let mut passes = Vec::with_capacity(desc.passes.len());
-    let listed_accesses = desc
-        .passes
-        .iter()
-        .map(|p| p.reads.len() + p.writes.len())
-        .sum();
-    let mut accesses = Vec::with_capacity(listed_accesses);
     for (index, pass) in desc.passes.iter().enumerate() {
         let spans = map.pass(index);
         let start = accesses.len();
