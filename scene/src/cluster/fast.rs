@@ -145,22 +145,31 @@ struct SliceOutput {
     cell_tests: u64,
 }
 
-/// Rows a cell holds in the slice job's fixed-size row lists; a kind's entries past them spill
-/// to its overflow list.
-const DIRECT_ROWS_PER_CELL: usize = 256;
-
 /// Where each kind's packed index sits in an item row, and its mask (the [`crate::pack`] layout).
 const FIELD_SHIFT: [u32; KIND_COUNT] = [0, 12, 24];
 const FIELD_MASK: [u32; KIND_COUNT] = [0xfff, 0xfff, 0xff];
 
-/// A slice job's working lists, reused across slices and builds (thread-local): each cell's
-/// first [`DIRECT_ROWS_PER_CELL`] item rows (all zero between jobs), the per-kind counts of every
-/// cell and the entries that spilled.
+/// One row's kept cells of one item in one slice: cells `first..end`, numbered within the slice.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    first: u32,
+    end: u32,
+    packed: u16,
+}
+
+/// A slice job's working lists, reused across slices and builds (thread-local).
 #[derive(Default)]
 struct SliceScratch {
-    rows: Vec<u32>,
-    counts: [Vec<u32>; KIND_COUNT],
-    overflow: [Vec<(u32, u16)>; KIND_COUNT],
+    /// Per kind, the slice's kept runs in packed order (an item's rows in row order).
+    runs: [Vec<Run>; KIND_COUNT],
+    /// Per kind, entries found per cell: first a difference list over the runs (one more entry
+    /// than cells), then summed.
+    found: [Vec<u32>; KIND_COUNT],
+    /// Per kind and cell, the row its next entry is written to.
+    next_row: [Vec<u32>; KIND_COUNT],
+    /// Cells of one kind over the per-cell limit: (cell, first row, spill row). Their entries are
+    /// written past the slice's rows first, then cut.
+    over_limit: [Vec<(u32, u32, u32)>; KIND_COUNT],
     slice_items: Vec<u16>,
     cell_list: Vec<u16>,
 }
@@ -170,44 +179,9 @@ thread_local! {
         std::cell::RefCell::new(SliceScratch::default());
 }
 
-impl SliceScratch {
-    fn reset(&mut self, cells_per_slice: usize) {
-        if self.rows.len() < cells_per_slice * DIRECT_ROWS_PER_CELL {
-            self.rows.resize(cells_per_slice * DIRECT_ROWS_PER_CELL, 0);
-        }
-        for (counts, overflow) in self.counts.iter_mut().zip(&mut self.overflow) {
-            counts.clear();
-            counts.resize(cells_per_slice, 0);
-            overflow.clear();
-        }
-    }
-}
-
-/// Writes packed index `packed` of kind `kind` into the next free row of every cell of a run.
-#[inline]
-fn append_run(
-    rows: &mut [u32],
-    counts: &mut [u32],
-    overflow: &mut Vec<(u32, u16)>,
-    cells: std::ops::Range<usize>,
-    field: u32,
-    packed: u16,
-) {
-    let first = cells.start;
-    for (cell, count) in (first..).zip(&mut counts[cells]) {
-        let slot = *count as usize;
-        if slot < DIRECT_ROWS_PER_CELL {
-            rows[cell * DIRECT_ROWS_PER_CELL + slot] |= u32::from(packed) << field;
-        } else {
-            overflow.push((cell as u32, packed));
-        }
-        *count += 1;
-    }
-}
-
 /// Stage 3 for one kind in one slice: every packed item whose depth bounds reach the slice, tested
-/// against the cells of its screen rectangle. Returns the rectangle cells (the `cell_tests` stat)
-/// and the references found.
+/// against the cells of its screen rectangle, its kept cells listed row by row as runs. Returns
+/// the rectangle cells (the `cell_tests` stat).
 ///
 /// Within one row the kept cells are contiguous (see the baseline's `rasterise_kind`), so only
 /// the cells from each end up to the first kept one are tested.
@@ -215,26 +189,18 @@ fn rasterise_kind(
     slice: u32,
     kind: usize,
     inputs: &SliceInputs,
-    scratch: &mut SliceScratch,
-) -> (u64, usize) {
+    items: &mut Vec<u16>,
+    runs: &mut Vec<Run>,
+) -> u64 {
     let geometry = inputs.geometry;
     let dim_x = geometry.dims[0] as usize;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
     let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
     let tolerance = Vec4::splat(SEPARATION_TOLERANCE_METRES * inverse_depth_high);
     let fast_kind = &inputs.kinds[kind];
-    slice_items(&fast_kind.packed, slice, &mut scratch.slice_items);
-    let SliceScratch {
-        rows,
-        counts,
-        overflow,
-        slice_items,
-        ..
-    } = scratch;
-    let (counts, overflow) = (&mut counts[kind], &mut overflow[kind]);
-    let field = FIELD_SHIFT[kind];
-    let (mut cell_tests, mut found) = (0u64, 0usize);
-    for &packed in slice_items.iter() {
+    slice_items(&fast_kind.packed, slice, items);
+    let mut cell_tests = 0u64;
+    for &packed in items.iter() {
         let item = fast_kind.packed.items[usize::from(packed)] as usize;
         let planes = &inputs.planes[kind][item];
         let range = fast_kind.ranges[usize::from(packed)];
@@ -247,20 +213,16 @@ fn rasterise_kind(
             let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, tolerance) else {
                 continue;
             };
-            let row_first_cell = dim_x * y + x_first;
-            append_run(
-                rows,
-                counts,
-                overflow,
-                row_first_cell + first..row_first_cell + last + 1,
-                field,
+            let row_first_cell = (dim_x * y + x_first) as u32;
+            runs.push(Run {
+                first: row_first_cell + first as u32,
+                end: row_first_cell + last as u32 + 1,
                 packed,
-            );
-            found += last + 1 - first;
+            });
         }
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
     }
-    (cell_tests, found)
+    cell_tests
 }
 
 /// The first and last kept cell of one row of an item's rectangle, `None` when none is kept.
@@ -282,102 +244,125 @@ fn kept_columns(
     Some((first, last))
 }
 
-/// The job of one depth slice: rasterise every kind, then per cell apply the per-cell limits
-/// and copy its rows out.
+/// The job of one depth slice: rasterise every kind into runs, count each cell's entries and lay
+/// out its rows (applying the per-cell limits), then write every run's index into its cells'
+/// rows.
 fn build_slice(slice: u32, inputs: &SliceInputs) -> SliceOutput {
     SLICE_SCRATCH.with(|scratch| build_slice_with(slice, inputs, &mut scratch.borrow_mut()))
 }
 
 fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch) -> SliceOutput {
     let cells_per_slice = (inputs.geometry.dims[0] * inputs.geometry.dims[1]) as usize;
-    scratch.reset(cells_per_slice);
-    let (mut cell_tests, mut found_entries) = (0, 0);
-    for kind in 0..KIND_COUNT {
-        if !inputs.kinds[kind].packed.items.is_empty() {
-            let (tests, found) = rasterise_kind(slice, kind, inputs, scratch);
-            cell_tests += tests;
-            found_entries += found;
-        }
-        // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
-        scratch.overflow[kind].sort_by_key(|(cell, _)| *cell);
-    }
     let SliceScratch {
-        rows: cell_rows,
-        counts,
-        overflow,
+        runs,
+        found,
+        next_row,
+        over_limit,
+        slice_items,
         cell_list,
-        ..
     } = scratch;
+    let mut cell_tests = 0;
+    for kind in 0..KIND_COUNT {
+        runs[kind].clear();
+        if !inputs.kinds[kind].packed.items.is_empty() {
+            cell_tests += rasterise_kind(slice, kind, inputs, slice_items, &mut runs[kind]);
+        }
+        // Entries per cell: +1 where a run starts, -1 where it ends, summed below (wrapping).
+        let found = &mut found[kind];
+        found.clear();
+        found.resize(cells_per_slice + 1, 0);
+        for run in &runs[kind] {
+            found[run.first as usize] = found[run.first as usize].wrapping_add(1);
+            found[run.end as usize] = found[run.end as usize].wrapping_sub(1);
+        }
+        let mut sum = 0u32;
+        for count in found.iter_mut() {
+            sum = sum.wrapping_add(*count);
+            *count = sum;
+        }
+        next_row[kind].clear();
+        next_row[kind].resize(cells_per_slice, 0);
+        over_limit[kind].clear();
+    }
+
+    // Lay out each cell's rows: as many as its longest (cut) list. A kind over the per-cell limit
+    // writes its entries to spill rows past the slice's rows, which are cut and cleared after.
     let mut offsets = Vec::with_capacity(cells_per_slice);
-    // A cell has at most as many rows as entries found.
-    let mut rows = Vec::with_capacity(found_entries);
+    let mut row_count_total = 0u32;
+    let mut spill_rows = 0u32;
     let mut cells_over_row_limit = 0;
     let mut references_dropped = [0usize; KIND_COUNT];
     let mut references = [0usize; KIND_COUNT];
     let mut max_rows_in_cell = 0;
-    let mut overflow_cursors = [0usize; KIND_COUNT];
     for cell in 0..cells_per_slice {
-        let found = counts
-            .each_ref()
-            .map(|kind_counts| kind_counts[cell] as usize);
-        let first_row = rows.len();
-        let kept = [0, 1, 2].map(|kind| found[kind].min(inputs.cell_limits[kind]));
+        let cell_found = [0, 1, 2].map(|kind| found[kind][cell] as usize);
+        let kept = [0, 1, 2].map(|kind| cell_found[kind].min(inputs.cell_limits[kind]));
         let row_count = kept.iter().copied().max().unwrap_or(0);
-        let direct_start = cell * DIRECT_ROWS_PER_CELL;
-        let direct_rows = found
-            .iter()
-            .copied()
-            .max()
-            .unwrap_or(0)
-            .min(DIRECT_ROWS_PER_CELL);
-        let direct = &mut cell_rows[direct_start..direct_start + direct_rows];
-        if found == kept && row_count <= DIRECT_ROWS_PER_CELL {
-            // The usual cell: its rows are complete (fields past a kind's count are 0).
-            rows.extend_from_slice(direct);
-        } else {
-            // Rare: a kind spilled or is over its limit; gather each kind whole and cut it.
-            rows.extend(std::iter::repeat_n(0u32, row_count));
-            let out = &mut rows[first_row..];
-            let mut over_limit = false;
-            for kind in 0..KIND_COUNT {
-                let (shift, mask) = (FIELD_SHIFT[kind], FIELD_MASK[kind]);
-                cell_list.clear();
-                cell_list.extend(
-                    (direct.iter().take(found[kind])).map(|row| ((row >> shift) & mask) as u16),
-                );
-                let spilled = &overflow[kind];
-                let cursor = &mut overflow_cursors[kind];
-                while *cursor < spilled.len() && spilled[*cursor].0 as usize == cell {
-                    cell_list.push(spilled[*cursor].1);
-                    *cursor += 1;
-                }
-                if found[kind] > kept[kind] {
-                    references_dropped[kind] += found[kind] - kept[kind];
-                    keep_most_important(
-                        cell_list.as_mut_slice(),
-                        kept[kind],
-                        &inputs.kinds[kind].packed.importance,
-                    );
-                    over_limit = true;
-                }
-                for (row, index) in out.iter_mut().zip(&cell_list[..kept[kind]]) {
-                    *row |= u32::from(*index) << shift;
-                }
+        let first_row = row_count_total;
+        row_count_total += row_count as u32;
+        for kind in 0..KIND_COUNT {
+            next_row[kind][cell] = first_row;
+            if cell_found[kind] > kept[kind] {
+                // Rare: spill rows are numbered from 0 here and moved past the slice's rows below.
+                over_limit[kind].push((cell as u32, first_row, spill_rows));
+                spill_rows += cell_found[kind] as u32;
+                references_dropped[kind] += cell_found[kind] - kept[kind];
             }
-            cells_over_row_limit += usize::from(over_limit);
         }
-        // Leave the direct rows zero for the next job.
-        direct.fill(0);
+        cells_over_row_limit += usize::from(cell_found != kept);
         for (references, kept) in references.iter_mut().zip(kept) {
             *references += kept;
         }
         max_rows_in_cell = max_rows_in_cell.max(row_count);
         offsets.push(pack::pack_offset_entry(pack::OffsetEntry {
-            offset: first_row as u32,
+            offset: first_row,
             light_count: kept[KIND_LIGHT] as u16,
             decal_count: kept[KIND_DECAL] as u16,
             probe_count: kept[KIND_PROBE] as u16,
         }));
+    }
+    for kind in 0..KIND_COUNT {
+        for (cell, _, spill_row) in &mut over_limit[kind] {
+            *spill_row += row_count_total;
+            next_row[kind][*cell as usize] = *spill_row;
+        }
+    }
+
+    // Write each run's index into its cells' next rows. Runs come in packed order, so every
+    // cell's list is sorted; fields past a kind's count stay 0.
+    let mut rows = vec![0u32; (row_count_total + spill_rows) as usize];
+    for kind in 0..KIND_COUNT {
+        let next_row = &mut next_row[kind][..];
+        for run in &runs[kind] {
+            let field = u32::from(run.packed) << FIELD_SHIFT[kind];
+            for next in &mut next_row[run.first as usize..run.end as usize] {
+                rows[*next as usize] |= field;
+                *next += 1;
+            }
+        }
+    }
+    if spill_rows > 0 {
+        // Rare: cut each over-limit list to its most important entries, in index order.
+        for kind in 0..KIND_COUNT {
+            let (shift, mask) = (FIELD_SHIFT[kind], FIELD_MASK[kind]);
+            for &(cell, first_row, spill_row) in &over_limit[kind] {
+                let cell_found = found[kind][cell as usize] as usize;
+                let keep = cell_found.min(inputs.cell_limits[kind]);
+                cell_list.clear();
+                cell_list.extend(
+                    (rows[spill_row as usize..][..cell_found].iter())
+                        .map(|row| ((row >> shift) & mask) as u16),
+                );
+                keep_most_important(cell_list, keep, &inputs.kinds[kind].packed.importance);
+                for (row, index) in rows[first_row as usize..]
+                    .iter_mut()
+                    .zip(&cell_list[..keep])
+                {
+                    *row |= u32::from(*index) << shift;
+                }
+            }
+        }
+        rows.truncate(row_count_total as usize);
     }
     SliceOutput {
         offsets,
