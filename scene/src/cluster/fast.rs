@@ -226,6 +226,15 @@ fn rasterise_kind(
 }
 
 /// The first and last kept cell of one row of an item's rectangle, `None` when none is kept.
+///
+/// When the first cell is out, the rest of the row is first tested as one box (the cells'
+/// union). A box outside one plane has every one of its cells outside that plane, rounding
+/// included: a cell's term `min(c·low, c·high)` is at least the box's (the products round
+/// monotonically), and so is the rounded sum with the row's terms. So the row is empty, found
+/// without a test per cell; when the box is not rejected the cells are tested as before, so the
+/// result is always the per-cell one. A quarter of the rows are empty at 4096 items (the
+/// rectangle bounds the item over all its depths, a slice cuts a thinner piece), nearly all of
+/// them rejected whole by one plane.
 #[inline(never)]
 fn kept_columns(
     row_terms: [Vec4; 2],
@@ -233,10 +242,19 @@ fn kept_columns(
     columns: &[(f32, f32)],
     tolerance: Vec4,
 ) -> Option<(usize, usize)> {
-    let kept = |(low, high): &(f32, f32)| {
-        cell_inside_all_planes(add_axis_terms(row_terms, planes_x, *low, *high), tolerance)
+    let box_kept = |low: f32, high: f32| {
+        cell_inside_all_planes(add_axis_terms(row_terms, planes_x, low, high), tolerance)
     };
-    let first = columns.iter().position(kept)?;
+    let kept = |(low, high): &(f32, f32)| box_kept(*low, *high);
+    let first = if kept(&columns[0]) {
+        0
+    } else {
+        let rest = columns.get(1..).filter(|rest| !rest.is_empty())?;
+        if !box_kept(rest[0].0, rest[rest.len() - 1].1) {
+            return None;
+        }
+        1 + rest.iter().position(kept)?
+    };
     let mut last = columns.len() - 1;
     while last > first && !kept(&columns[last]) {
         last -= 1;
