@@ -202,27 +202,65 @@ fn rasterise_kind(
     let mut cell_tests = 0u64;
     for &packed in items.iter() {
         let item = fast_kind.packed.items[usize::from(packed)] as usize;
-        let planes = &inputs.planes[kind][item];
         let range = fast_kind.ranges[usize::from(packed)];
-        let slice_terms = slice_terms(planes, inverse_depth_low, inverse_depth_high);
         let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
-        let columns = &inputs.tables.columns[x_first..x_end];
-        for y in range.y.0 as usize..range.y.1 as usize + 1 {
-            let (row_low, row_high) = inputs.tables.rows[y];
-            let row_terms = add_axis_terms(slice_terms, &planes.y, row_low, row_high);
-            let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, tolerance) else {
-                continue;
-            };
-            let row_first_cell = (dim_x * y + x_first) as u32;
+        let (y_first, y_end) = (range.y.0 as usize, range.y.1 as usize + 1);
+        item_runs(
+            &inputs.planes[kind][item],
+            slice_terms(
+                &inputs.planes[kind][item],
+                inverse_depth_low,
+                inverse_depth_high,
+            ),
+            &inputs.tables.columns[x_first..x_end],
+            &inputs.tables.rows[y_first..y_end],
+            RowCells {
+                first: (dim_x * y_first + x_first) as u32,
+                stride: dim_x as u32,
+            },
+            tolerance,
+            packed,
+            runs,
+        );
+        cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
+    }
+    cell_tests
+}
+
+/// Where an item's rectangle rows start in the slice: its first row's first cell, and the cells
+/// from one row to the next.
+#[derive(Clone, Copy)]
+struct RowCells {
+    first: u32,
+    stride: u32,
+}
+
+/// One item in one slice: the kept run of each row of its rectangle (`columns` and `rows` are
+/// the rectangle's). A function of its own, so its loop keeps what it needs in registers.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn item_runs(
+    planes: &ClipPlanes,
+    slice_terms: [Vec4; 2],
+    columns: &[(f32, f32)],
+    rows: &[(f32, f32)],
+    row_cells: RowCells,
+    tolerance: Vec4,
+    packed: u16,
+    runs: &mut Vec<Run>,
+) {
+    let mut row_first_cell = row_cells.first;
+    for (row_low, row_high) in rows {
+        let row_terms = add_axis_terms(slice_terms, &planes.y, *row_low, *row_high);
+        if let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, tolerance) {
             runs.push(Run {
                 first: row_first_cell + first as u32,
                 end: row_first_cell + last as u32 + 1,
                 packed,
             });
         }
-        cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
+        row_first_cell += row_cells.stride;
     }
-    cell_tests
 }
 
 /// The first and last kept cell of one row of an item's rectangle, `None` when none is kept.
@@ -235,7 +273,7 @@ fn rasterise_kind(
 /// result is always the per-cell one. A quarter of the rows are empty at 4096 items (the
 /// rectangle bounds the item over all its depths, a slice cuts a thinner piece), nearly all of
 /// them rejected whole by one plane.
-#[inline(never)]
+#[inline(always)]
 fn kept_columns(
     row_terms: [Vec4; 2],
     planes_x: &[Vec4; 2],
