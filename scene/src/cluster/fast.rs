@@ -16,7 +16,7 @@ use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
     SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes, clip_planes,
-    screen_range, slice_items, slice_terms,
+    screen_range, slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -55,15 +55,26 @@ fn prepare_item(
     }
 }
 
-/// One kind's packed items with their cell ranges (packed order), beside the shared lists.
+/// One kind's packed items with their cell ranges (packed order), beside the shared lists, and
+/// the packed items of each depth slice.
 struct FastKind {
     packed: PackedKind,
     ranges: Vec<CellRange>,
+    /// Slice `s` holds the packed items `slice_members[slice_starts[s]..slice_starts[s + 1]]`,
+    /// in packed order: the items whose depth bounds reach it, listed once per build instead
+    /// of every slice job scanning every item.
+    slice_starts: Vec<u32>,
+    slice_members: Vec<u16>,
 }
 
 /// Stage 2 for one kind: the visible items, cut to the packing limit by importance (ties keep
-/// the lower index), in item order.
-fn pack_kind(views: &[ItemView], kind: usize, statistics: &mut KindStats) -> FastKind {
+/// the lower index), in item order, and listed by slice.
+fn pack_kind(
+    views: &[ItemView],
+    kind: usize,
+    slice_count: usize,
+    statistics: &mut KindStats,
+) -> FastKind {
     statistics.given = views.len();
     // One list pushed per item (pushing to several costs more than the passes that split it).
     let mut visible: Vec<(u32, CellRange, f32)> = Vec::with_capacity(views.len());
@@ -85,23 +96,38 @@ fn pack_kind(views: &[ItemView], kind: usize, statistics: &mut KindStats) -> Fas
         visible.sort_unstable_by_key(|(item, ..)| *item);
     }
     statistics.packed = visible.len();
-    // Padded to whole chunks of 32 with spans that hold no slice.
-    let padding = visible.len().next_multiple_of(32) - visible.len();
-    let first_slice = (visible.iter().map(|(_, range, _)| range.slice.0))
-        .chain(std::iter::repeat_n(u32::MAX, padding))
-        .collect();
-    let further_slices = (visible.iter())
-        .map(|(_, range, _)| range.slice.1 - range.slice.0)
-        .chain(std::iter::repeat_n(0, padding))
-        .collect();
+    // Members per slice (+1 where an item's span starts, -1 past its end), then each slice's
+    // first member, then the members in packed order.
+    let mut slice_starts = vec![0u32; slice_count + 1];
+    for (_, range, _) in &visible {
+        slice_starts[range.slice.0 as usize] += 1;
+        slice_starts[range.slice.1 as usize + 1] -= 1;
+    }
+    let (mut members, mut first) = (0, 0);
+    for start in &mut slice_starts {
+        members += *start;
+        *start = first;
+        first += members;
+    }
+    let mut cursors = slice_starts.clone();
+    let mut slice_members = vec![0u16; first as usize];
+    for (packed, (_, range, _)) in visible.iter().enumerate() {
+        for cursor in &mut cursors[range.slice.0 as usize..range.slice.1 as usize + 1] {
+            slice_members[*cursor as usize] = packed as u16;
+            *cursor += 1;
+        }
+    }
     FastKind {
         packed: PackedKind {
             items: visible.iter().map(|(item, ..)| *item).collect(),
             importance: visible.iter().map(|(.., importance)| *importance).collect(),
-            first_slice,
-            further_slices,
+            // The slice spans the baseline's slice jobs scan; these use `slice_members`.
+            first_slice: Vec::new(),
+            further_slices: Vec::new(),
         },
         ranges: visible.iter().map(|(_, range, _)| *range).collect(),
+        slice_starts,
+        slice_members,
     }
 }
 
@@ -170,7 +196,6 @@ struct SliceScratch {
     /// Cells of one kind over the per-cell limit: (cell, first row, spill row). Their entries are
     /// written past the slice's rows first, then cut.
     over_limit: [Vec<(u32, u32, u32)>; KIND_COUNT],
-    slice_items: Vec<u16>,
     cell_list: Vec<u16>,
 }
 
@@ -185,22 +210,16 @@ thread_local! {
 ///
 /// Within one row the kept cells are contiguous (see the baseline's `rasterise_kind`), so only
 /// the cells from each end up to the first kept one are tested.
-fn rasterise_kind(
-    slice: u32,
-    kind: usize,
-    inputs: &SliceInputs,
-    items: &mut Vec<u16>,
-    runs: &mut Vec<Run>,
-) -> u64 {
+fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, runs: &mut Vec<Run>) -> u64 {
     let geometry = inputs.geometry;
     let dim_x = geometry.dims[0] as usize;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
     let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
     let tolerance = Vec4::splat(SEPARATION_TOLERANCE_METRES * inverse_depth_high);
     let fast_kind = &inputs.kinds[kind];
-    slice_items(&fast_kind.packed, slice, items);
+    let members = &fast_kind.slice_starts[slice as usize..slice as usize + 2];
     let mut cell_tests = 0u64;
-    for &packed in items.iter() {
+    for &packed in &fast_kind.slice_members[members[0] as usize..members[1] as usize] {
         let item = fast_kind.packed.items[usize::from(packed)] as usize;
         let range = fast_kind.ranges[usize::from(packed)];
         let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
@@ -314,14 +333,13 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         found,
         next_row,
         over_limit,
-        slice_items,
         cell_list,
     } = scratch;
     let mut cell_tests = 0;
     for kind in 0..KIND_COUNT {
         runs[kind].clear();
         if !inputs.kinds[kind].packed.items.is_empty() {
-            cell_tests += rasterise_kind(slice, kind, inputs, slice_items, &mut runs[kind]);
+            cell_tests += rasterise_kind(slice, kind, inputs, &mut runs[kind]);
         }
         // Entries per cell: +1 where a run starts, -1 where it ends, summed below (wrapping).
         let found = &mut found[kind];
@@ -487,13 +505,31 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
 
     // 2. Candidates, cut to the packing limits.
     let mut kind_stats = [KindStats::default(); KIND_COUNT];
+    let slice_count = geometry.dims[2] as usize;
     // Lights and decals are most of the items: pack them side by side.
     let [light_stats, decal_stats, probe_stats] = &mut kind_stats;
     let (lights, (decals, probes)) = rayon::join(
-        || pack_kind(views_by_kind[KIND_LIGHT], KIND_LIGHT, light_stats),
         || {
-            let decals = pack_kind(views_by_kind[KIND_DECAL], KIND_DECAL, decal_stats);
-            let probes = pack_kind(views_by_kind[KIND_PROBE], KIND_PROBE, probe_stats);
+            pack_kind(
+                views_by_kind[KIND_LIGHT],
+                KIND_LIGHT,
+                slice_count,
+                light_stats,
+            )
+        },
+        || {
+            let decals = pack_kind(
+                views_by_kind[KIND_DECAL],
+                KIND_DECAL,
+                slice_count,
+                decal_stats,
+            );
+            let probes = pack_kind(
+                views_by_kind[KIND_PROBE],
+                KIND_PROBE,
+                slice_count,
+                probe_stats,
+            );
             (decals, probes)
         },
     );
