@@ -268,10 +268,22 @@ fn item_runs(
     packed: u16,
     runs: &mut Vec<Run>,
 ) {
+    // The terms of the first and last column and of the box past the first column are the
+    // same in every row: computed once (a row usually tests only these).
+    let last_column = columns.len() - 1;
+    let edges = EdgeTerms {
+        first: x_terms(&planes.x, columns[0]),
+        last: x_terms(&planes.x, columns[last_column]),
+        rest: x_terms(
+            &planes.x,
+            (columns[last_column.min(1)].0, columns[last_column].1),
+        ),
+    };
     let mut row_first_cell = row_cells.first;
     for (row_low, row_high) in rows {
         let row_terms = add_axis_terms(slice_terms, &planes.y, *row_low, *row_high);
-        if let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, tolerance) {
+        if let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, &edges, tolerance)
+        {
             runs.push(Run {
                 first: row_first_cell + first as u32,
                 end: row_first_cell + last as u32 + 1,
@@ -280,6 +292,33 @@ fn item_runs(
         }
         row_first_cell += row_cells.stride;
     }
+}
+
+/// Per plane, `min over the column range of c·x`: the x part of a cell's (or box's) terms, as
+/// [`add_axis_terms`] adds it.
+#[inline(always)]
+fn x_terms(planes_x: &[Vec4; 2], (low, high): (f32, f32)) -> [Vec4; 2] {
+    [
+        (planes_x[0] * low).min(planes_x[0] * high),
+        (planes_x[1] * low).min(planes_x[1] * high),
+    ]
+}
+
+/// The x terms of a row's first and last cell and of the box of its cells past the first.
+struct EdgeTerms {
+    first: [Vec4; 2],
+    last: [Vec4; 2],
+    rest: [Vec4; 2],
+}
+
+/// The plane test of a cell (or box) from its row's terms and its x terms: the same sums as
+/// `add_axis_terms(row_terms, planes_x, low, high)`, so the same result.
+#[inline(always)]
+fn cell_kept(row_terms: [Vec4; 2], x_terms: [Vec4; 2], tolerance: Vec4) -> bool {
+    cell_inside_all_planes(
+        [row_terms[0] + x_terms[0], row_terms[1] + x_terms[1]],
+        tolerance,
+    )
 }
 
 /// The first and last kept cell of one row of an item's rectangle, `None` when none is kept.
@@ -297,24 +336,25 @@ fn kept_columns(
     row_terms: [Vec4; 2],
     planes_x: &[Vec4; 2],
     columns: &[(f32, f32)],
+    edges: &EdgeTerms,
     tolerance: Vec4,
 ) -> Option<(usize, usize)> {
-    let box_kept = |low: f32, high: f32| {
-        cell_inside_all_planes(add_axis_terms(row_terms, planes_x, low, high), tolerance)
-    };
-    let kept = |(low, high): &(f32, f32)| box_kept(*low, *high);
-    let first = if kept(&columns[0]) {
+    let kept = |column: usize| cell_kept(row_terms, x_terms(planes_x, columns[column]), tolerance);
+    let last_column = columns.len() - 1;
+    let first = if cell_kept(row_terms, edges.first, tolerance) {
         0
     } else {
-        let rest = columns.get(1..).filter(|rest| !rest.is_empty())?;
-        if !box_kept(rest[0].0, rest[rest.len() - 1].1) {
+        if last_column == 0 || !cell_kept(row_terms, edges.rest, tolerance) {
             return None;
         }
-        1 + rest.iter().position(kept)?
+        (1..last_column + 1).find(|column| kept(*column))?
     };
-    let mut last = columns.len() - 1;
-    while last > first && !kept(&columns[last]) {
+    let mut last = last_column;
+    if last > first && !cell_kept(row_terms, edges.last, tolerance) {
         last -= 1;
+        while last > first && !kept(last) {
+            last -= 1;
+        }
     }
     Some((first, last))
 }
