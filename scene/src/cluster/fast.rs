@@ -96,16 +96,17 @@ fn pack_kind(
         visible.sort_unstable_by_key(|(item, ..)| *item);
     }
     statistics.packed = visible.len();
-    // Members per slice (+1 where an item's span starts, -1 past its end), then each slice's
-    // first member, then the members in packed order.
+    // Members per slice (+1 where an item's span starts, -1 past its end, wrapping: the sums
+    // are counts), then each slice's first member, then the members in packed order.
     let mut slice_starts = vec![0u32; slice_count + 1];
     for (_, range, _) in &visible {
-        slice_starts[range.slice.0 as usize] += 1;
-        slice_starts[range.slice.1 as usize + 1] -= 1;
+        let (start, end) = (range.slice.0 as usize, range.slice.1 as usize + 1);
+        slice_starts[start] = slice_starts[start].wrapping_add(1);
+        slice_starts[end] = slice_starts[end].wrapping_sub(1);
     }
-    let (mut members, mut first) = (0, 0);
+    let (mut members, mut first) = (0u32, 0);
     for start in &mut slice_starts {
-        members += *start;
+        members = members.wrapping_add(*start);
         *start = first;
         first += members;
     }
