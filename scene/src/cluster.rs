@@ -11,14 +11,16 @@
 //!    probes) the least important are dropped ("limited to 4k per view frustum"). Importance is
 //!    screen coverage: the area of the item's clamped screen rectangle (nearer and bigger items
 //!    shade more pixels); ties keep the lower index. Packed order is item order.
+//!    The candidate pass also lists each kind's packed items by depth slice.
 //! 3. One rayon job per depth slice: every item whose depth bounds reach the slice is tested
 //!    against each cell of its rectangle with its N planes (OBB 6, projector 5) - the talk's
 //!    "N planes vs cell AABB", the same code for every volume type, four planes per `Vec4`.
-//!    Items arrive in packed order, so appending gives sorted per-cell lists: each packed index
-//!    goes straight into its field of the cell's next item row. The job then cuts each cell to
-//!    the per-cell limit (least important first) and copies its rows out with a finished offset
-//!    entry. Its working lists are thread-local scratch, so the hot loop neither allocates nor
-//!    leaves cache.
+//!    Within a row the kept cells are contiguous, so each row yields one run of cells. Items
+//!    arrive in packed order, so the runs give sorted per-cell lists. The job counts each
+//!    cell's entries from the runs, cuts each cell to the per-cell limit (least important
+//!    first), lays out the slice's rows and offset entries, then writes each packed index
+//!    straight into its field of its cells' rows. Its working lists are thread-local scratch,
+//!    so the hot loop neither allocates nor leaves cache.
 //! 4. Concatenation into the offset list and item list (adding each slice's first row to its
 //!    entries), truncated to the item-list capacity (far slices lose entries first).
 //!

@@ -6,9 +6,18 @@
 //! - Preparation writes what the serial candidate pass reads (a small [`ItemView`] per item)
 //!   apart from the planes only the slice jobs read, so that pass stays in cache; both lists are
 //!   kept between builds ([`PrepareBuffers`]), as fresh ones cost page faults on every call.
-//! - The per-cell cut keeps the most important by selection, not by a full sort.
-//! - A slice job ORs each packed index straight into its cell's item rows (light, decal and
-//!   probe fields of one `u32`), so a usual cell is packed by one copy of its rows.
+//! - The candidate pass lists each kind's packed items by depth slice once ([`FastKind`]), so a
+//!   slice job reads only its own items.
+//! - A slice job searches one item's rows in a function of its own ([`item_runs`]): per row
+//!   only the cells from each end up to the first kept one are tested, a row whose first cell
+//!   is out first tests the rest as one box (an empty row then costs two tests), and the x
+//!   terms of the first and last cell and of that box are computed once per item.
+//! - It keeps the kept cells as runs (one per row), counts each cell's entries from them with a
+//!   difference list, lays out the slice's rows (per-cell limits applied) and then ORs each
+//!   packed index straight into its field of its cells' rows (light, decal and probe fields of
+//!   one `u32`): no per-cell lists to copy out or clear. A cell over the per-cell limit gets
+//!   its kind's entries in spill rows past the slice's rows first, cut by selection (not a full
+//!   sort) to the most important.
 //! - Slice jobs hand back finished offset entries relative to the slice, so concatenation only
 //!   adds each slice's base.
 
