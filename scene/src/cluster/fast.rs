@@ -418,22 +418,32 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
     let mut references_dropped = [0usize; KIND_COUNT];
     let mut references = [0usize; KIND_COUNT];
     let mut max_rows_in_cell = 0;
+    // Each kind's lists cut to the slice's cells up front, so the loop indexes them unchecked.
+    let [found_lights, found_decals, found_probes] =
+        found.each_ref().map(|list| &list[..cells_per_slice]);
+    let [next_lights, next_decals, next_probes] =
+        next_row.each_mut().map(|list| &mut list[..cells_per_slice]);
     for cell in 0..cells_per_slice {
-        let cell_found = [0, 1, 2].map(|kind| found[kind][cell] as usize);
+        let cell_found = [found_lights[cell], found_decals[cell], found_probes[cell]]
+            .map(|count| count as usize);
         let kept = [0, 1, 2].map(|kind| cell_found[kind].min(inputs.cell_limits[kind]));
-        let row_count = kept.iter().copied().max().unwrap_or(0);
+        let row_count = kept[0].max(kept[1]).max(kept[2]);
         let first_row = row_count_total;
         row_count_total += row_count as u32;
-        for kind in 0..KIND_COUNT {
-            next_row[kind][cell] = first_row;
-            if cell_found[kind] > kept[kind] {
-                // Rare: spill rows are numbered from 0 here and moved past the slice's rows below.
-                over_limit[kind].push((cell as u32, first_row, spill_rows));
-                spill_rows += cell_found[kind] as u32;
-                references_dropped[kind] += cell_found[kind] - kept[kind];
+        next_lights[cell] = first_row;
+        next_decals[cell] = first_row;
+        next_probes[cell] = first_row;
+        if cell_found != kept {
+            // Rare: spill rows are numbered from 0 here and moved past the slice's rows below.
+            for kind in 0..KIND_COUNT {
+                if cell_found[kind] > kept[kind] {
+                    over_limit[kind].push((cell as u32, first_row, spill_rows));
+                    spill_rows += cell_found[kind] as u32;
+                    references_dropped[kind] += cell_found[kind] - kept[kind];
+                }
             }
+            cells_over_row_limit += 1;
         }
-        cells_over_row_limit += usize::from(cell_found != kept);
         for (references, kept) in references.iter_mut().zip(kept) {
             *references += kept;
         }
