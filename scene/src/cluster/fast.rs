@@ -610,8 +610,13 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
         kinds: &kinds,
         cell_limits: KIND_CELL_LIMIT.map(|limit| limit.min(row_limit)),
     };
+    // Still one job per depth slice, but each its own stealable task: the work is far from even
+    // (at 4096 items the 13 nearest slices hold ~80% of the references), and rayon's default
+    // split of 24 jobs over 2 threads hands out runs of several slices, so one thread could
+    // end with a heavy run while the other idles (slice stage ~420 -> ~350 us at 2 threads).
     let slices: Vec<SliceOutput> = (0..geometry.dims[2])
         .into_par_iter()
+        .with_max_len(1)
         .map(|slice| build_slice(slice, &inputs))
         .collect();
     PREPARE_BUFFERS.set(PrepareBuffers { views, planes });
