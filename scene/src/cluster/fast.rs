@@ -6,9 +6,18 @@
 //! - Preparation writes what the serial candidate pass reads (a small [`ItemView`] per item)
 //!   apart from the planes only the slice jobs read, so that pass stays in cache; both lists are
 //!   kept between builds ([`PrepareBuffers`]), as fresh ones cost page faults on every call.
-//! - The per-cell cut keeps the most important by selection, not by a full sort.
-//! - A slice job ORs each packed index straight into its cell's item rows (light, decal and
-//!   probe fields of one `u32`), so a usual cell is packed by one copy of its rows.
+//! - The candidate pass lists each kind's packed items by depth slice once ([`FastKind`]), so a
+//!   slice job reads only its own items.
+//! - A slice job searches one item's rows in a function of its own ([`item_runs`]): per row
+//!   only the cells from each end up to the first kept one are tested, a row whose first cell
+//!   is out first tests the rest as one box (an empty row then costs two tests), and the x
+//!   terms of the first and last cell and of that box are computed once per item.
+//! - It keeps the kept cells as runs (one per row), counts each cell's entries from them with a
+//!   difference list, lays out the slice's rows (per-cell limits applied) and then ORs each
+//!   packed index straight into its field of its cells' rows (light, decal and probe fields of
+//!   one `u32`): no per-cell lists to copy out or clear. A cell over the per-cell limit gets
+//!   its kind's entries in spill rows past the slice's rows first, cut by selection (not a full
+//!   sort) to the most important.
 //! - Slice jobs hand back finished offset entries relative to the slice, so concatenation only
 //!   adds each slice's base.
 
@@ -16,7 +25,7 @@ use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
     SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes, clip_planes,
-    screen_range, slice_items, slice_terms,
+    screen_range, slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -55,15 +64,26 @@ fn prepare_item(
     }
 }
 
-/// One kind's packed items with their cell ranges (packed order), beside the shared lists.
+/// One kind's packed items with their cell ranges (packed order), beside the shared lists, and
+/// the packed items of each depth slice.
 struct FastKind {
     packed: PackedKind,
     ranges: Vec<CellRange>,
+    /// Slice `s` holds the packed items `slice_members[slice_starts[s]..slice_starts[s + 1]]`,
+    /// in packed order: the items whose depth bounds reach it, listed once per build instead
+    /// of every slice job scanning every item.
+    slice_starts: Vec<u32>,
+    slice_members: Vec<u16>,
 }
 
 /// Stage 2 for one kind: the visible items, cut to the packing limit by importance (ties keep
-/// the lower index), in item order.
-fn pack_kind(views: &[ItemView], kind: usize, statistics: &mut KindStats) -> FastKind {
+/// the lower index), in item order, and listed by slice.
+fn pack_kind(
+    views: &[ItemView],
+    kind: usize,
+    slice_count: usize,
+    statistics: &mut KindStats,
+) -> FastKind {
     statistics.given = views.len();
     // One list pushed per item (pushing to several costs more than the passes that split it).
     let mut visible: Vec<(u32, CellRange, f32)> = Vec::with_capacity(views.len());
@@ -85,23 +105,39 @@ fn pack_kind(views: &[ItemView], kind: usize, statistics: &mut KindStats) -> Fas
         visible.sort_unstable_by_key(|(item, ..)| *item);
     }
     statistics.packed = visible.len();
-    // Padded to whole chunks of 32 with spans that hold no slice.
-    let padding = visible.len().next_multiple_of(32) - visible.len();
-    let first_slice = (visible.iter().map(|(_, range, _)| range.slice.0))
-        .chain(std::iter::repeat_n(u32::MAX, padding))
-        .collect();
-    let further_slices = (visible.iter())
-        .map(|(_, range, _)| range.slice.1 - range.slice.0)
-        .chain(std::iter::repeat_n(0, padding))
-        .collect();
+    // Members per slice (+1 where an item's span starts, -1 past its end, wrapping: the sums
+    // are counts), then each slice's first member, then the members in packed order.
+    let mut slice_starts = vec![0u32; slice_count + 1];
+    for (_, range, _) in &visible {
+        let (start, end) = (range.slice.0 as usize, range.slice.1 as usize + 1);
+        slice_starts[start] = slice_starts[start].wrapping_add(1);
+        slice_starts[end] = slice_starts[end].wrapping_sub(1);
+    }
+    let (mut members, mut first) = (0u32, 0);
+    for start in &mut slice_starts {
+        members = members.wrapping_add(*start);
+        *start = first;
+        first += members;
+    }
+    let mut cursors = slice_starts.clone();
+    let mut slice_members = vec![0u16; first as usize];
+    for (packed, (_, range, _)) in visible.iter().enumerate() {
+        for cursor in &mut cursors[range.slice.0 as usize..range.slice.1 as usize + 1] {
+            slice_members[*cursor as usize] = packed as u16;
+            *cursor += 1;
+        }
+    }
     FastKind {
         packed: PackedKind {
             items: visible.iter().map(|(item, ..)| *item).collect(),
             importance: visible.iter().map(|(.., importance)| *importance).collect(),
-            first_slice,
-            further_slices,
+            // The slice spans the baseline's slice jobs scan; these use `slice_members`.
+            first_slice: Vec::new(),
+            further_slices: Vec::new(),
         },
         ranges: visible.iter().map(|(_, range, _)| *range).collect(),
+        slice_starts,
+        slice_members,
     }
 }
 
@@ -145,23 +181,31 @@ struct SliceOutput {
     cell_tests: u64,
 }
 
-/// Rows a cell holds in the slice job's fixed-size row lists; a kind's entries past them spill
-/// to its overflow list.
-const DIRECT_ROWS_PER_CELL: usize = 256;
-
 /// Where each kind's packed index sits in an item row, and its mask (the [`crate::pack`] layout).
 const FIELD_SHIFT: [u32; KIND_COUNT] = [0, 12, 24];
 const FIELD_MASK: [u32; KIND_COUNT] = [0xfff, 0xfff, 0xff];
 
-/// A slice job's working lists, reused across slices and builds (thread-local): each cell's
-/// first [`DIRECT_ROWS_PER_CELL`] item rows (all zero between jobs), the per-kind counts of every
-/// cell and the entries that spilled.
+/// One row's kept cells of one item in one slice: cells `first..end`, numbered within the slice.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    first: u32,
+    end: u32,
+    packed: u16,
+}
+
+/// A slice job's working lists, reused across slices and builds (thread-local).
 #[derive(Default)]
 struct SliceScratch {
-    rows: Vec<u32>,
-    counts: [Vec<u32>; KIND_COUNT],
-    overflow: [Vec<(u32, u16)>; KIND_COUNT],
-    slice_items: Vec<u16>,
+    /// Per kind, the slice's kept runs in packed order (an item's rows in row order).
+    runs: [Vec<Run>; KIND_COUNT],
+    /// Per kind, entries found per cell: first a difference list over the runs (one more entry
+    /// than cells), then summed.
+    found: [Vec<u32>; KIND_COUNT],
+    /// Per kind and cell, the row its next entry is written to.
+    next_row: [Vec<u32>; KIND_COUNT],
+    /// Cells of one kind over the per-cell limit: (cell, first row, spill row). Their entries are
+    /// written past the slice's rows first, then cut.
+    over_limit: [Vec<(u32, u32, u32)>; KIND_COUNT],
     cell_list: Vec<u16>,
 }
 
@@ -170,214 +214,289 @@ thread_local! {
         std::cell::RefCell::new(SliceScratch::default());
 }
 
-impl SliceScratch {
-    fn reset(&mut self, cells_per_slice: usize) {
-        if self.rows.len() < cells_per_slice * DIRECT_ROWS_PER_CELL {
-            self.rows.resize(cells_per_slice * DIRECT_ROWS_PER_CELL, 0);
-        }
-        for (counts, overflow) in self.counts.iter_mut().zip(&mut self.overflow) {
-            counts.clear();
-            counts.resize(cells_per_slice, 0);
-            overflow.clear();
-        }
-    }
-}
-
-/// Writes packed index `packed` of kind `kind` into the next free row of every cell of a run.
-#[inline]
-fn append_run(
-    rows: &mut [u32],
-    counts: &mut [u32],
-    overflow: &mut Vec<(u32, u16)>,
-    cells: std::ops::Range<usize>,
-    field: u32,
-    packed: u16,
-) {
-    let first = cells.start;
-    for (cell, count) in (first..).zip(&mut counts[cells]) {
-        let slot = *count as usize;
-        if slot < DIRECT_ROWS_PER_CELL {
-            rows[cell * DIRECT_ROWS_PER_CELL + slot] |= u32::from(packed) << field;
-        } else {
-            overflow.push((cell as u32, packed));
-        }
-        *count += 1;
-    }
-}
-
 /// Stage 3 for one kind in one slice: every packed item whose depth bounds reach the slice, tested
-/// against the cells of its screen rectangle. Returns the rectangle cells (the `cell_tests` stat)
-/// and the references found.
+/// against the cells of its screen rectangle, its kept cells listed row by row as runs. Returns
+/// the rectangle cells (the `cell_tests` stat).
 ///
 /// Within one row the kept cells are contiguous (see the baseline's `rasterise_kind`), so only
 /// the cells from each end up to the first kept one are tested.
-fn rasterise_kind(
-    slice: u32,
-    kind: usize,
-    inputs: &SliceInputs,
-    scratch: &mut SliceScratch,
-) -> (u64, usize) {
+fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, runs: &mut Vec<Run>) -> u64 {
     let geometry = inputs.geometry;
     let dim_x = geometry.dims[0] as usize;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
     let (inverse_depth_low, inverse_depth_high) = (1.0 / depth_far, 1.0 / depth_near);
     let tolerance = Vec4::splat(SEPARATION_TOLERANCE_METRES * inverse_depth_high);
     let fast_kind = &inputs.kinds[kind];
-    slice_items(&fast_kind.packed, slice, &mut scratch.slice_items);
-    let SliceScratch {
-        rows,
-        counts,
-        overflow,
-        slice_items,
-        ..
-    } = scratch;
-    let (counts, overflow) = (&mut counts[kind], &mut overflow[kind]);
-    let field = FIELD_SHIFT[kind];
-    let (mut cell_tests, mut found) = (0u64, 0usize);
-    for &packed in slice_items.iter() {
+    let members = &fast_kind.slice_starts[slice as usize..slice as usize + 2];
+    let mut cell_tests = 0u64;
+    for &packed in &fast_kind.slice_members[members[0] as usize..members[1] as usize] {
         let item = fast_kind.packed.items[usize::from(packed)] as usize;
-        let planes = &inputs.planes[kind][item];
         let range = fast_kind.ranges[usize::from(packed)];
-        let slice_terms = slice_terms(planes, inverse_depth_low, inverse_depth_high);
         let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
-        let columns = &inputs.tables.columns[x_first..x_end];
-        for y in range.y.0 as usize..range.y.1 as usize + 1 {
-            let (row_low, row_high) = inputs.tables.rows[y];
-            let row_terms = add_axis_terms(slice_terms, &planes.y, row_low, row_high);
-            let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, tolerance) else {
-                continue;
-            };
-            let row_first_cell = dim_x * y + x_first;
-            append_run(
-                rows,
-                counts,
-                overflow,
-                row_first_cell + first..row_first_cell + last + 1,
-                field,
-                packed,
-            );
-            found += last + 1 - first;
-        }
+        let (y_first, y_end) = (range.y.0 as usize, range.y.1 as usize + 1);
+        item_runs(
+            &inputs.planes[kind][item],
+            slice_terms(
+                &inputs.planes[kind][item],
+                inverse_depth_low,
+                inverse_depth_high,
+            ),
+            &inputs.tables.columns[x_first..x_end],
+            &inputs.tables.rows[y_first..y_end],
+            RowCells {
+                first: (dim_x * y_first + x_first) as u32,
+                stride: dim_x as u32,
+            },
+            tolerance,
+            packed,
+            runs,
+        );
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
     }
-    (cell_tests, found)
+    cell_tests
+}
+
+/// Where an item's rectangle rows start in the slice: its first row's first cell, and the cells
+/// from one row to the next.
+#[derive(Clone, Copy)]
+struct RowCells {
+    first: u32,
+    stride: u32,
+}
+
+/// One item in one slice: the kept run of each row of its rectangle (`columns` and `rows` are
+/// the rectangle's). A function of its own, so its loop keeps what it needs in registers.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn item_runs(
+    planes: &ClipPlanes,
+    slice_terms: [Vec4; 2],
+    columns: &[(f32, f32)],
+    rows: &[(f32, f32)],
+    row_cells: RowCells,
+    tolerance: Vec4,
+    packed: u16,
+    runs: &mut Vec<Run>,
+) {
+    // The terms of the first and last column and of the box past the first column are the
+    // same in every row: computed once (a row usually tests only these).
+    let last_column = columns.len() - 1;
+    let edges = EdgeTerms {
+        first: x_terms(&planes.x, columns[0]),
+        last: x_terms(&planes.x, columns[last_column]),
+        rest: x_terms(
+            &planes.x,
+            (columns[last_column.min(1)].0, columns[last_column].1),
+        ),
+    };
+    let mut row_first_cell = row_cells.first;
+    for (row_low, row_high) in rows {
+        let row_terms = add_axis_terms(slice_terms, &planes.y, *row_low, *row_high);
+        if let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, &edges, tolerance)
+        {
+            runs.push(Run {
+                first: row_first_cell + first as u32,
+                end: row_first_cell + last as u32 + 1,
+                packed,
+            });
+        }
+        row_first_cell += row_cells.stride;
+    }
+}
+
+/// Per plane, `min over the column range of c·x`: the x part of a cell's (or box's) terms, as
+/// [`add_axis_terms`] adds it.
+#[inline(always)]
+fn x_terms(planes_x: &[Vec4; 2], (low, high): (f32, f32)) -> [Vec4; 2] {
+    [
+        (planes_x[0] * low).min(planes_x[0] * high),
+        (planes_x[1] * low).min(planes_x[1] * high),
+    ]
+}
+
+/// The x terms of a row's first and last cell and of the box of its cells past the first.
+struct EdgeTerms {
+    first: [Vec4; 2],
+    last: [Vec4; 2],
+    rest: [Vec4; 2],
+}
+
+/// The plane test of a cell (or box) from its row's terms and its x terms: the same sums as
+/// `add_axis_terms(row_terms, planes_x, low, high)`, so the same result.
+#[inline(always)]
+fn cell_kept(row_terms: [Vec4; 2], x_terms: [Vec4; 2], tolerance: Vec4) -> bool {
+    cell_inside_all_planes(
+        [row_terms[0] + x_terms[0], row_terms[1] + x_terms[1]],
+        tolerance,
+    )
 }
 
 /// The first and last kept cell of one row of an item's rectangle, `None` when none is kept.
-#[inline(never)]
+///
+/// When the first cell is out, the rest of the row is first tested as one box (the cells'
+/// union). A box outside one plane has every one of its cells outside that plane, rounding
+/// included: a cell's term `min(c·low, c·high)` is at least the box's (the products round
+/// monotonically), and so is the rounded sum with the row's terms. So the row is empty, found
+/// without a test per cell; when the box is not rejected the cells are tested as before, so the
+/// result is always the per-cell one. A quarter of the rows are empty at 4096 items (the
+/// rectangle bounds the item over all its depths, a slice cuts a thinner piece), nearly all of
+/// them rejected whole by one plane.
+#[inline(always)]
 fn kept_columns(
     row_terms: [Vec4; 2],
     planes_x: &[Vec4; 2],
     columns: &[(f32, f32)],
+    edges: &EdgeTerms,
     tolerance: Vec4,
 ) -> Option<(usize, usize)> {
-    let kept = |(low, high): &(f32, f32)| {
-        cell_inside_all_planes(add_axis_terms(row_terms, planes_x, *low, *high), tolerance)
+    let kept = |column: usize| cell_kept(row_terms, x_terms(planes_x, columns[column]), tolerance);
+    let last_column = columns.len() - 1;
+    let first = if cell_kept(row_terms, edges.first, tolerance) {
+        0
+    } else {
+        if last_column == 0 || !cell_kept(row_terms, edges.rest, tolerance) {
+            return None;
+        }
+        (1..last_column + 1).find(|column| kept(*column))?
     };
-    let first = columns.iter().position(kept)?;
-    let mut last = columns.len() - 1;
-    while last > first && !kept(&columns[last]) {
+    let mut last = last_column;
+    if last > first && !cell_kept(row_terms, edges.last, tolerance) {
         last -= 1;
+        while last > first && !kept(last) {
+            last -= 1;
+        }
     }
     Some((first, last))
 }
 
-/// The job of one depth slice: rasterise every kind, then per cell apply the per-cell limits
-/// and copy its rows out.
+/// The job of one depth slice: rasterise every kind into runs, count each cell's entries and lay
+/// out its rows (applying the per-cell limits), then write every run's index into its cells'
+/// rows.
 fn build_slice(slice: u32, inputs: &SliceInputs) -> SliceOutput {
     SLICE_SCRATCH.with(|scratch| build_slice_with(slice, inputs, &mut scratch.borrow_mut()))
 }
 
 fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch) -> SliceOutput {
     let cells_per_slice = (inputs.geometry.dims[0] * inputs.geometry.dims[1]) as usize;
-    scratch.reset(cells_per_slice);
-    let (mut cell_tests, mut found_entries) = (0, 0);
-    for kind in 0..KIND_COUNT {
-        if !inputs.kinds[kind].packed.items.is_empty() {
-            let (tests, found) = rasterise_kind(slice, kind, inputs, scratch);
-            cell_tests += tests;
-            found_entries += found;
-        }
-        // Spilled entries grouped by cell (a stable sort: each cell's stay in index order).
-        scratch.overflow[kind].sort_by_key(|(cell, _)| *cell);
-    }
     let SliceScratch {
-        rows: cell_rows,
-        counts,
-        overflow,
+        runs,
+        found,
+        next_row,
+        over_limit,
         cell_list,
-        ..
     } = scratch;
+    let mut cell_tests = 0;
+    for kind in 0..KIND_COUNT {
+        runs[kind].clear();
+        if !inputs.kinds[kind].packed.items.is_empty() {
+            cell_tests += rasterise_kind(slice, kind, inputs, &mut runs[kind]);
+        }
+        // Entries per cell: +1 where a run starts, -1 where it ends, summed below (wrapping).
+        let found = &mut found[kind];
+        found.clear();
+        found.resize(cells_per_slice + 1, 0);
+        for run in &runs[kind] {
+            found[run.first as usize] = found[run.first as usize].wrapping_add(1);
+            found[run.end as usize] = found[run.end as usize].wrapping_sub(1);
+        }
+        let mut sum = 0u32;
+        for count in found.iter_mut() {
+            sum = sum.wrapping_add(*count);
+            *count = sum;
+        }
+        next_row[kind].clear();
+        next_row[kind].resize(cells_per_slice, 0);
+        over_limit[kind].clear();
+    }
+
+    // Lay out each cell's rows: as many as its longest (cut) list. A kind over the per-cell limit
+    // writes its entries to spill rows past the slice's rows, which are cut and cleared after.
     let mut offsets = Vec::with_capacity(cells_per_slice);
-    // A cell has at most as many rows as entries found.
-    let mut rows = Vec::with_capacity(found_entries);
+    let mut row_count_total = 0u32;
+    let mut spill_rows = 0u32;
     let mut cells_over_row_limit = 0;
     let mut references_dropped = [0usize; KIND_COUNT];
     let mut references = [0usize; KIND_COUNT];
     let mut max_rows_in_cell = 0;
-    let mut overflow_cursors = [0usize; KIND_COUNT];
+    // Each kind's lists cut to the slice's cells up front, so the loop indexes them unchecked.
+    let [found_lights, found_decals, found_probes] =
+        found.each_ref().map(|list| &list[..cells_per_slice]);
+    let [next_lights, next_decals, next_probes] =
+        next_row.each_mut().map(|list| &mut list[..cells_per_slice]);
     for cell in 0..cells_per_slice {
-        let found = counts
-            .each_ref()
-            .map(|kind_counts| kind_counts[cell] as usize);
-        let first_row = rows.len();
-        let kept = [0, 1, 2].map(|kind| found[kind].min(inputs.cell_limits[kind]));
-        let row_count = kept.iter().copied().max().unwrap_or(0);
-        let direct_start = cell * DIRECT_ROWS_PER_CELL;
-        let direct_rows = found
-            .iter()
-            .copied()
-            .max()
-            .unwrap_or(0)
-            .min(DIRECT_ROWS_PER_CELL);
-        let direct = &mut cell_rows[direct_start..direct_start + direct_rows];
-        if found == kept && row_count <= DIRECT_ROWS_PER_CELL {
-            // The usual cell: its rows are complete (fields past a kind's count are 0).
-            rows.extend_from_slice(direct);
-        } else {
-            // Rare: a kind spilled or is over its limit; gather each kind whole and cut it.
-            rows.extend(std::iter::repeat_n(0u32, row_count));
-            let out = &mut rows[first_row..];
-            let mut over_limit = false;
+        let cell_found = [found_lights[cell], found_decals[cell], found_probes[cell]]
+            .map(|count| count as usize);
+        let kept = [0, 1, 2].map(|kind| cell_found[kind].min(inputs.cell_limits[kind]));
+        let row_count = kept[0].max(kept[1]).max(kept[2]);
+        let first_row = row_count_total;
+        row_count_total += row_count as u32;
+        next_lights[cell] = first_row;
+        next_decals[cell] = first_row;
+        next_probes[cell] = first_row;
+        if cell_found != kept {
+            // Rare: spill rows are numbered from 0 here and moved past the slice's rows below.
             for kind in 0..KIND_COUNT {
-                let (shift, mask) = (FIELD_SHIFT[kind], FIELD_MASK[kind]);
-                cell_list.clear();
-                cell_list.extend(
-                    (direct.iter().take(found[kind])).map(|row| ((row >> shift) & mask) as u16),
-                );
-                let spilled = &overflow[kind];
-                let cursor = &mut overflow_cursors[kind];
-                while *cursor < spilled.len() && spilled[*cursor].0 as usize == cell {
-                    cell_list.push(spilled[*cursor].1);
-                    *cursor += 1;
-                }
-                if found[kind] > kept[kind] {
-                    references_dropped[kind] += found[kind] - kept[kind];
-                    keep_most_important(
-                        cell_list.as_mut_slice(),
-                        kept[kind],
-                        &inputs.kinds[kind].packed.importance,
-                    );
-                    over_limit = true;
-                }
-                for (row, index) in out.iter_mut().zip(&cell_list[..kept[kind]]) {
-                    *row |= u32::from(*index) << shift;
+                if cell_found[kind] > kept[kind] {
+                    over_limit[kind].push((cell as u32, first_row, spill_rows));
+                    spill_rows += cell_found[kind] as u32;
+                    references_dropped[kind] += cell_found[kind] - kept[kind];
                 }
             }
-            cells_over_row_limit += usize::from(over_limit);
+            cells_over_row_limit += 1;
         }
-        // Leave the direct rows zero for the next job.
-        direct.fill(0);
         for (references, kept) in references.iter_mut().zip(kept) {
             *references += kept;
         }
         max_rows_in_cell = max_rows_in_cell.max(row_count);
         offsets.push(pack::pack_offset_entry(pack::OffsetEntry {
-            offset: first_row as u32,
+            offset: first_row,
             light_count: kept[KIND_LIGHT] as u16,
             decal_count: kept[KIND_DECAL] as u16,
             probe_count: kept[KIND_PROBE] as u16,
         }));
+    }
+    for kind in 0..KIND_COUNT {
+        for (cell, _, spill_row) in &mut over_limit[kind] {
+            *spill_row += row_count_total;
+            next_row[kind][*cell as usize] = *spill_row;
+        }
+    }
+
+    // Write each run's index into its cells' next rows. Runs come in packed order, so every
+    // cell's list is sorted; fields past a kind's count stay 0.
+    let mut rows = vec![0u32; (row_count_total + spill_rows) as usize];
+    for kind in 0..KIND_COUNT {
+        let next_row = &mut next_row[kind][..];
+        for run in &runs[kind] {
+            let field = u32::from(run.packed) << FIELD_SHIFT[kind];
+            for next in &mut next_row[run.first as usize..run.end as usize] {
+                rows[*next as usize] |= field;
+                *next += 1;
+            }
+        }
+    }
+    if spill_rows > 0 {
+        // Rare: cut each over-limit list to its most important entries, in index order.
+        for kind in 0..KIND_COUNT {
+            let (shift, mask) = (FIELD_SHIFT[kind], FIELD_MASK[kind]);
+            for &(cell, first_row, spill_row) in &over_limit[kind] {
+                let cell_found = found[kind][cell as usize] as usize;
+                let keep = cell_found.min(inputs.cell_limits[kind]);
+                cell_list.clear();
+                cell_list.extend(
+                    (rows[spill_row as usize..][..cell_found].iter())
+                        .map(|row| ((row >> shift) & mask) as u16),
+                );
+                keep_most_important(cell_list, keep, &inputs.kinds[kind].packed.importance);
+                for (row, index) in rows[first_row as usize..]
+                    .iter_mut()
+                    .zip(&cell_list[..keep])
+                {
+                    *row |= u32::from(*index) << shift;
+                }
+            }
+        }
+        rows.truncate(row_count_total as usize);
     }
     SliceOutput {
         offsets,
@@ -446,13 +565,31 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
 
     // 2. Candidates, cut to the packing limits.
     let mut kind_stats = [KindStats::default(); KIND_COUNT];
+    let slice_count = geometry.dims[2] as usize;
     // Lights and decals are most of the items: pack them side by side.
     let [light_stats, decal_stats, probe_stats] = &mut kind_stats;
     let (lights, (decals, probes)) = rayon::join(
-        || pack_kind(views_by_kind[KIND_LIGHT], KIND_LIGHT, light_stats),
         || {
-            let decals = pack_kind(views_by_kind[KIND_DECAL], KIND_DECAL, decal_stats);
-            let probes = pack_kind(views_by_kind[KIND_PROBE], KIND_PROBE, probe_stats);
+            pack_kind(
+                views_by_kind[KIND_LIGHT],
+                KIND_LIGHT,
+                slice_count,
+                light_stats,
+            )
+        },
+        || {
+            let decals = pack_kind(
+                views_by_kind[KIND_DECAL],
+                KIND_DECAL,
+                slice_count,
+                decal_stats,
+            );
+            let probes = pack_kind(
+                views_by_kind[KIND_PROBE],
+                KIND_PROBE,
+                slice_count,
+                probe_stats,
+            );
             (decals, probes)
         },
     );
@@ -473,8 +610,13 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
         kinds: &kinds,
         cell_limits: KIND_CELL_LIMIT.map(|limit| limit.min(row_limit)),
     };
+    // Still one job per depth slice, but each its own stealable task: the work is far from even
+    // (at 4096 items the 13 nearest slices hold ~80% of the references), and rayon's default
+    // split of 24 jobs over 2 threads hands out runs of several slices, so one thread could
+    // end with a heavy run while the other idles (slice stage ~420 -> ~350 us at 2 threads).
     let slices: Vec<SliceOutput> = (0..geometry.dims[2])
         .into_par_iter()
+        .with_max_len(1)
         .map(|slice| build_slice(slice, &inputs))
         .collect();
     PREPARE_BUFFERS.set(PrepareBuffers { views, planes });
