@@ -483,6 +483,48 @@ fn keep_most_important(list: &mut [u16], keep: usize, importance: &[f32]) -> usi
     keep
 }
 
+/// Over the item-list capacity: one cell re-packed into the `room` rows left, each kind cut to
+/// its most important items (`importance` per kind, by packed index). `rows` start at the cell's
+/// first row and `counts` are its entry's. Returns the cell's new offset entry.
+fn repack_cell_within(
+    room: usize,
+    rows: &[u32],
+    counts: [u16; KIND_COUNT],
+    importance: [&[f32]; KIND_COUNT],
+    item_rows: &mut Vec<u32>,
+    kind_stats: &mut [KindStats; KIND_COUNT],
+    stats: &mut ClusterStats,
+) -> u64 {
+    let mut cell_lists: [Vec<u16>; KIND_COUNT] = Default::default();
+    for kind in 0..KIND_COUNT {
+        let shift = [0, 12, 24][kind];
+        let mask = if kind == KIND_PROBE { 0xff } else { 0xfff };
+        let mut list: Vec<u16> = rows[..usize::from(counts[kind])]
+            .iter()
+            .map(|row| ((row >> shift) & mask) as u16)
+            .collect();
+        if list.len() > room {
+            kind_stats[kind].cell_references_dropped += list.len() - room;
+            keep_most_important(&mut list, room, importance[kind]);
+            list.truncate(room);
+        }
+        cell_lists[kind] = list;
+    }
+    if counts.iter().any(|count| usize::from(*count) > room) {
+        stats.cells_truncated_by_capacity += 1;
+    }
+    let probes: Vec<u8> = cell_lists[KIND_PROBE]
+        .iter()
+        .map(|probe| *probe as u8)
+        .collect();
+    pack::append_cell(
+        item_rows,
+        &cell_lists[KIND_LIGHT],
+        &cell_lists[KIND_DECAL],
+        &probes,
+    )
+}
+
 /// Entries a cell holds in the slice job's fixed-size lists; more spill to an overflow list.
 const DIRECT_ENTRIES_PER_CELL: usize = 256;
 
@@ -922,35 +964,14 @@ fn build(
         // longer fit to their most important items.
         for slice in &slices {
             for (first_row, counts) in &slice.cells {
-                let room = capacity - item_rows.len();
-                let rows = &slice.rows[*first_row as usize..];
-                let mut cell_lists: [Vec<u16>; KIND_COUNT] = Default::default();
-                for kind in 0..KIND_COUNT {
-                    let shift = [0, 12, 24][kind];
-                    let mask = if kind == KIND_PROBE { 0xff } else { 0xfff };
-                    let mut list: Vec<u16> = rows[..usize::from(counts[kind])]
-                        .iter()
-                        .map(|row| ((row >> shift) & mask) as u16)
-                        .collect();
-                    if list.len() > room {
-                        kind_stats[kind].cell_references_dropped += list.len() - room;
-                        keep_most_important(&mut list, room, &packed[kind].importance);
-                        list.truncate(room);
-                    }
-                    cell_lists[kind] = list;
-                }
-                if counts.iter().any(|count| usize::from(*count) > room) {
-                    stats.cells_truncated_by_capacity += 1;
-                }
-                let probes: Vec<u8> = cell_lists[KIND_PROBE]
-                    .iter()
-                    .map(|probe| *probe as u8)
-                    .collect();
-                offsets.push(pack::append_cell(
+                offsets.push(repack_cell_within(
+                    capacity - item_rows.len(),
+                    &slice.rows[*first_row as usize..],
+                    *counts,
+                    [0, 1, 2].map(|kind| packed[kind].importance.as_slice()),
                     &mut item_rows,
-                    &cell_lists[KIND_LIGHT],
-                    &cell_lists[KIND_DECAL],
-                    &probes,
+                    &mut kind_stats,
+                    &mut stats,
                 ));
             }
         }

@@ -25,7 +25,7 @@ use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
     SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes, clip_planes,
-    screen_range, slice_terms,
+    repack_cell_within, screen_range, slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -652,34 +652,14 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
         for slice in &slices {
             for entry in &slice.offsets {
                 let entry = pack::unpack_offset_entry(*entry);
-                let counts = [entry.light_count, entry.decal_count, entry.probe_count];
-                let room = capacity - item_rows.len();
-                let rows = &slice.rows[entry.offset as usize..];
-                let mut cell_lists: [Vec<u16>; KIND_COUNT] = Default::default();
-                for kind in 0..KIND_COUNT {
-                    let (shift, mask) = (FIELD_SHIFT[kind], FIELD_MASK[kind]);
-                    let mut list: Vec<u16> = rows[..usize::from(counts[kind])]
-                        .iter()
-                        .map(|row| ((row >> shift) & mask) as u16)
-                        .collect();
-                    if list.len() > room {
-                        kind_stats[kind].cell_references_dropped += list.len() - room;
-                        keep_most_important(&mut list, room, &kinds[kind].packed.importance);
-                        list.truncate(room);
-                    }
-                    cell_lists[kind] = list;
-                }
-                if counts.iter().any(|count| usize::from(*count) > room) {
-                    stats.cells_truncated_by_capacity += 1;
-                }
-                let probes: Vec<u8> = (cell_lists[KIND_PROBE].iter())
-                    .map(|probe| *probe as u8)
-                    .collect();
-                let entry = pack::append_cell(
+                let entry = repack_cell_within(
+                    capacity - item_rows.len(),
+                    &slice.rows[entry.offset as usize..],
+                    [entry.light_count, entry.decal_count, entry.probe_count],
+                    [0, 1, 2].map(|kind| kinds[kind].packed.importance.as_slice()),
                     &mut item_rows,
-                    &cell_lists[KIND_LIGHT],
-                    &cell_lists[KIND_DECAL],
-                    &probes,
+                    &mut kind_stats,
+                    &mut stats,
                 );
                 let unpacked = pack::unpack_offset_entry(entry);
                 max_rows_in_cell = max_rows_in_cell.max(unpacked.row_count() as usize);
