@@ -242,7 +242,7 @@ fn check(files: &[PathBuf], options: Options) -> ExitCode {
             // Every pass set up as `fgc run` would (params and their ranges, scene files,
             // accesses a kind expects, pipelines), on a device that executes nothing.
             let gpu = dry_run.get_or_init(fg_passes::Gpu::dry_run);
-            if let Err(error) = set_up_passes(gpu, &compiled, &registry, file) {
+            if let Err(error) = set_up_passes(gpu, &compiled, &registry, file, options) {
                 failed = true;
                 eprintln!("{error:?}");
                 continue;
@@ -275,6 +275,7 @@ fn set_up_passes(
     compiled: &Compiled,
     registry: &fg_passes::Registry,
     file: &Path,
+    options: Options,
 ) -> miette::Result<()> {
     let gpu = gpu
         .as_ref()
@@ -287,7 +288,10 @@ fn set_up_passes(
         &compiled.graph,
         &compiled.schedule,
         registry,
-        &fg_passes::ExecOptions::default(),
+        &fg_passes::ExecOptions {
+            clobber: false,
+            no_alias: options.no_alias,
+        },
     )
     .map_err(|error| run::located(&path, &source, error))?;
     drop(executor);
