@@ -281,7 +281,6 @@ fn set_up_passes(
         .as_ref()
         .map_err(|e| miette::miette!("cannot make wgpu's noop device to set the passes up: {e}"))?;
     let path = file.display().to_string();
-    let source = std::fs::read_to_string(file).unwrap_or_default();
     let earlier = gpu.validation_errors().len();
     let executor = fg_passes::Executor::new(
         gpu,
@@ -293,7 +292,11 @@ fn set_up_passes(
             no_alias: options.no_alias,
         },
     )
-    .map_err(|error| run::located(&path, &source, error))?;
+    .map_err(|error| {
+        // The file is read again only to point into it.
+        let source = std::fs::read_to_string(file).unwrap_or_default();
+        run::located(&path, &source, error)
+    })?;
     drop(executor);
     let refused = gpu.validation_errors().split_off(earlier);
     if !refused.is_empty() {

@@ -8,7 +8,7 @@ use crate::camera::Camera;
 use crate::cluster::{ClusterItems, build_clusters};
 use crate::grid::GridConfig;
 use crate::scene::{LightShape, Scene, SceneBox};
-use glam::{Vec3, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 
 /// The shader's inside test tolerance (`PLANE_TOLERANCE` in shaders/cluster_lights.wgsl).
 const PLANE_TOLERANCE: f32 = 5e-4;
@@ -69,6 +69,7 @@ pub fn measure_light_ratio(
     let clusters = build_clusters(&camera, items, grid);
     let boxes = scene.boxes_at(time);
     let geometry = &clusters.geometry;
+    let view_to_world = camera.view_matrix().inverse();
     let [dim_x, dim_y, dim_z] = geometry.dims;
     let mut sums = LightRatio {
         per_slice: vec![(0, 0, 0); dim_z as usize],
@@ -78,7 +79,8 @@ pub fn measure_light_ratio(
         for px in 0..width {
             let u = (px as f32 + 0.5) / width as f32;
             let v = (py as f32 + 0.5) / height as f32;
-            let Some((point, depth)) = surface_at(&camera, &boxes, 2.0 * u - 1.0, 1.0 - 2.0 * v)
+            let Some((point, depth)) =
+                surface_at(&camera, view_to_world, &boxes, 2.0 * u - 1.0, 1.0 - 2.0 * v)
             else {
                 continue;
             };
@@ -118,11 +120,17 @@ pub fn measure_light_ratio(
 }
 
 /// The nearest surface along the pixel ray through (`ndc_x`, `ndc_y`): its world position and
-/// view depth.
-fn surface_at(camera: &Camera, boxes: &[SceneBox], ndc_x: f32, ndc_y: f32) -> Option<(Vec3, f32)> {
+/// view depth. `view_to_world` is the camera's inverse view matrix (one per view, not per ray).
+fn surface_at(
+    camera: &Camera,
+    view_to_world: Mat4,
+    boxes: &[SceneBox],
+    ndc_x: f32,
+    ndc_y: f32,
+) -> Option<(Vec3, f32)> {
     // A view direction with z = -1, so the ray parameter is the view depth.
     let view = Vec3::new(ndc_x / camera.scale_x(), ndc_y / camera.scale_y(), -1.0);
-    let direction = camera.view_matrix().inverse().transform_vector3(view);
+    let direction = view_to_world.transform_vector3(view);
     let origin = camera.position();
     let inverse = direction.recip();
     let depth = boxes
