@@ -263,12 +263,15 @@ pub fn parse_scene_desc(source: &str, origin: &str) -> Result<SceneDesc, SceneEr
 
 /// Reads and parses a scene file.
 pub fn load_scene_desc(path: &Path) -> Result<SceneDesc, SceneError> {
-    let origin = path.display().to_string();
-    let source = std::fs::read_to_string(path).map_err(|error| SceneError::Read {
-        origin: origin.clone(),
+    parse_scene_desc(&read_scene_source(path)?, &path.display().to_string())
+}
+
+/// A scene file's text (for callers that keep it, as a cache key), or why it cannot be read.
+pub fn read_scene_source(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|error| SceneError::Read {
+        origin: path.display().to_string(),
         message: error.to_string(),
-    })?;
-    parse_scene_desc(&source, &origin)
+    })
 }
 
 /// Writes a description back as pretty RON (round-trips through [`parse_scene_desc`]).

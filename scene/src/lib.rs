@@ -53,7 +53,7 @@ pub use cluster::{
     CellItems, ClusterItems, ClusterStats, Clusters, KindStats, brute_force_clusters,
     build_clusters,
 };
-pub use desc::{SceneDesc, SceneError, load_scene_desc, parse_scene_desc};
+pub use desc::{SceneDesc, SceneError, load_scene_desc, parse_scene_desc, read_scene_source};
 pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER};
 pub use grid::{GridConfig, GridError, GridGeometry};
 pub use light_ratio::{LightRatio, measure_light_ratio};

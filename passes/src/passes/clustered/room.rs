@@ -122,8 +122,7 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
         )));
     }
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| ctx.error(format!("scene: {origin}: cannot read the scene file: {e}")))?;
+    let text = fg_scene::read_scene_source(&path).map_err(|e| ctx.error(format!("scene: {e}")))?;
     let key = (path.clone(), text, params.lights, params.decals);
     let cached = CACHE.lock().ok().and_then(|mut cache| {
         let found = cache.iter().position(|(k, _)| *k == key)?;
