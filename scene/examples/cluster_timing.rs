@@ -22,12 +22,20 @@ fn main() {
                 })
                 .fold(f64::INFINITY, f64::min)
         };
-        // FG_PROFILE=fast:N or brute:N: only that build of the N-item scene, 20 times, for
-        // profilers (callgrind counts instructions, which the shared machine does not disturb).
+        // FG_PROFILE=fast:N[:RUNS] or brute:N[:RUNS]: only that build of the N-item scene, RUNS
+        // times (20 unless given), for profilers (callgrind counts instructions, which the
+        // shared machine does not disturb; two run counts under `perf stat` give page faults
+        // per build).
         if let Ok(profile) = std::env::var("FG_PROFILE") {
-            let (which, count) = profile.split_once(':').unwrap_or((&profile, "4096"));
+            let mut fields = profile.split(':');
+            let which = fields.next().unwrap_or("fast");
+            let count = fields.next().unwrap_or("4096");
+            let runs: usize = fields
+                .next()
+                .and_then(|runs| runs.parse().ok())
+                .unwrap_or(20);
             if count.parse() == Ok(item_count) {
-                for _ in 0..20 {
+                for _ in 0..runs {
                     match which {
                         "brute" => drop(brute_force_clusters(&camera, &items, &grid)),
                         _ => drop(build_clusters(&camera, &items, &grid)),

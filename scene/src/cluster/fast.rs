@@ -19,7 +19,10 @@
 //!   its kind's entries in spill rows past the slice's rows first, cut by selection (not a full
 //!   sort) to the most important.
 //! - Slice jobs hand back finished offset entries relative to the slice, so concatenation only
-//!   adds each slice's base.
+//!   adds each slice's base. They write into lists kept between builds, and the concatenation
+//!   runs on the calling thread: a build in steady state allocates only what it returns, on the
+//!   heap of the thread that frees it, and takes no page faults (a fresh 360 KB list per build
+//!   took up to ~50 faults, ~1 us each on this machine).
 
 use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
@@ -74,6 +77,8 @@ struct FastKind {
     /// of every slice job scanning every item.
     slice_starts: Vec<u32>,
     slice_members: Vec<u16>,
+    /// Per slice, the rectangle rows of its members: at most one run each.
+    slice_rows: Vec<u32>,
 }
 
 /// Stage 2 for one kind: the visible items, cut to the packing limit by importance (ties keep
@@ -121,10 +126,17 @@ fn pack_kind(
     }
     let mut cursors = slice_starts.clone();
     let mut slice_members = vec![0u16; first as usize];
+    let mut slice_rows = vec![0u32; slice_count];
     for (packed, (_, range, _)) in visible.iter().enumerate() {
-        for cursor in &mut cursors[range.slice.0 as usize..range.slice.1 as usize + 1] {
+        let slices = range.slice.0 as usize..range.slice.1 as usize + 1;
+        let rows = range.y.1 - range.y.0 + 1;
+        for (cursor, slice_rows) in cursors[slices.clone()]
+            .iter_mut()
+            .zip(&mut slice_rows[slices])
+        {
             slice_members[*cursor as usize] = packed as u16;
             *cursor += 1;
+            *slice_rows += rows;
         }
     }
     FastKind {
@@ -138,6 +150,7 @@ fn pack_kind(
         ranges: visible.iter().map(|(_, range, _)| *range).collect(),
         slice_starts,
         slice_members,
+        slice_rows,
     }
 }
 
@@ -171,6 +184,7 @@ struct SliceInputs<'a> {
 
 /// One slice's item rows and its cells' offset entries (offsets relative to the slice's first
 /// row), with its share of the stats.
+#[derive(Default)]
 struct SliceOutput {
     offsets: Vec<u64>,
     rows: Vec<u32>,
@@ -186,7 +200,7 @@ const FIELD_SHIFT: [u32; KIND_COUNT] = [0, 12, 24];
 const FIELD_MASK: [u32; KIND_COUNT] = [0xfff, 0xfff, 0xff];
 
 /// One row's kept cells of one item in one slice: cells `first..end`, numbered within the slice.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Run {
     first: u32,
     end: u32,
@@ -196,7 +210,8 @@ struct Run {
 /// A slice job's working lists, reused across slices and builds (thread-local).
 #[derive(Default)]
 struct SliceScratch {
-    /// Per kind, the slice's kept runs in packed order (an item's rows in row order).
+    /// Per kind, room for the slice's kept runs, which fill its start in packed order (an item's
+    /// rows in row order).
     runs: [Vec<Run>; KIND_COUNT],
     /// Per kind, entries found per cell: first a difference list over the runs (one more entry
     /// than cells), then summed.
@@ -220,7 +235,12 @@ thread_local! {
 ///
 /// Within one row the kept cells are contiguous (see the baseline's `rasterise_kind`), so only
 /// the cells from each end up to the first kept one are tested.
-fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, runs: &mut Vec<Run>) -> u64 {
+fn rasterise_kind(
+    slice: u32,
+    kind: usize,
+    inputs: &SliceInputs,
+    runs: &mut Vec<Run>,
+) -> (usize, u64) {
     let geometry = inputs.geometry;
     let dim_x = geometry.dims[0] as usize;
     let (depth_near, depth_far) = geometry.slice_depths(slice);
@@ -228,13 +248,20 @@ fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, runs: &mut Vec<
     let tolerance = Vec4::splat(SEPARATION_TOLERANCE_METRES * inverse_depth_high);
     let fast_kind = &inputs.kinds[kind];
     let members = &fast_kind.slice_starts[slice as usize..slice as usize + 2];
+    let members = &fast_kind.slice_members[members[0] as usize..members[1] as usize];
+    // Room for a run per rectangle row of every member, so no write below reallocates.
+    let rows_at_most = fast_kind.slice_rows[slice as usize] as usize;
+    if runs.len() < rows_at_most {
+        runs.resize(rows_at_most, Run::default());
+    }
+    let mut run_count = 0;
     let mut cell_tests = 0u64;
-    for &packed in &fast_kind.slice_members[members[0] as usize..members[1] as usize] {
+    for &packed in members {
         let item = fast_kind.packed.items[usize::from(packed)] as usize;
         let range = fast_kind.ranges[usize::from(packed)];
         let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
         let (y_first, y_end) = (range.y.0 as usize, range.y.1 as usize + 1);
-        item_runs(
+        run_count += item_runs(
             &inputs.planes[kind][item],
             slice_terms(
                 &inputs.planes[kind][item],
@@ -249,11 +276,11 @@ fn rasterise_kind(slice: u32, kind: usize, inputs: &SliceInputs, runs: &mut Vec<
             },
             tolerance,
             packed,
-            runs,
+            &mut runs[run_count..],
         );
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
     }
-    cell_tests
+    (run_count, cell_tests)
 }
 
 /// Where an item's rectangle rows start in the slice: its first row's first cell, and the cells
@@ -265,7 +292,10 @@ struct RowCells {
 }
 
 /// One item in one slice: the kept run of each row of its rectangle (`columns` and `rows` are
-/// the rectangle's). A function of its own, so its loop keeps what it needs in registers.
+/// the rectangle's), written to the start of `runs` (room for one per row); returns how many.
+/// A function of its own, so its loop keeps what it needs in registers; writing by index rather
+/// than pushing keeps any call to the allocator out of the loop (around one, every vector
+/// register would live on the stack).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn item_runs(
@@ -276,8 +306,8 @@ fn item_runs(
     row_cells: RowCells,
     tolerance: Vec4,
     packed: u16,
-    runs: &mut Vec<Run>,
-) {
+    runs: &mut [Run],
+) -> usize {
     // The terms of the first and last column and of the box past the first column are the
     // same in every row: computed once (a row usually tests only these).
     let last_column = columns.len() - 1;
@@ -290,18 +320,21 @@ fn item_runs(
         ),
     };
     let mut row_first_cell = row_cells.first;
+    let mut run_count = 0;
     for (row_low, row_high) in rows {
         let row_terms = add_axis_terms(slice_terms, &planes.y, *row_low, *row_high);
         if let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, &edges, tolerance)
         {
-            runs.push(Run {
+            runs[run_count] = Run {
                 first: row_first_cell + first as u32,
                 end: row_first_cell + last as u32 + 1,
                 packed,
-            });
+            };
+            run_count += 1;
         }
         row_first_cell += row_cells.stride;
     }
+    run_count
 }
 
 /// Per plane, `min over the column range of c·x`: the x part of a cell's (or box's) terms, as
@@ -372,11 +405,16 @@ fn kept_columns(
 /// The job of one depth slice: rasterise every kind into runs, count each cell's entries and lay
 /// out its rows (applying the per-cell limits), then write every run's index into its cells'
 /// rows.
-fn build_slice(slice: u32, inputs: &SliceInputs) -> SliceOutput {
-    SLICE_SCRATCH.with(|scratch| build_slice_with(slice, inputs, &mut scratch.borrow_mut()))
+fn build_slice(slice: u32, inputs: &SliceInputs, output: &mut SliceOutput) {
+    SLICE_SCRATCH.with(|scratch| build_slice_with(slice, inputs, &mut scratch.borrow_mut(), output))
 }
 
-fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch) -> SliceOutput {
+fn build_slice_with(
+    slice: u32,
+    inputs: &SliceInputs,
+    scratch: &mut SliceScratch,
+    output: &mut SliceOutput,
+) {
     let cells_per_slice = (inputs.geometry.dims[0] * inputs.geometry.dims[1]) as usize;
     let SliceScratch {
         runs,
@@ -386,16 +424,19 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         cell_list,
     } = scratch;
     let mut cell_tests = 0;
-    for kind in 0..KIND_COUNT {
-        runs[kind].clear();
+    // Per kind, the slice's runs (`runs[kind]` is room for them, longer than the runs).
+    let mut slice_runs: [&[Run]; KIND_COUNT] = [&[]; KIND_COUNT];
+    for (kind, kind_runs) in runs.iter_mut().enumerate() {
         if !inputs.kinds[kind].packed.items.is_empty() {
-            cell_tests += rasterise_kind(slice, kind, inputs, &mut runs[kind]);
+            let (run_count, kind_cell_tests) = rasterise_kind(slice, kind, inputs, kind_runs);
+            slice_runs[kind] = &kind_runs[..run_count];
+            cell_tests += kind_cell_tests;
         }
         // Entries per cell: +1 where a run starts, -1 where it ends, summed below (wrapping).
         let found = &mut found[kind];
         found.clear();
         found.resize(cells_per_slice + 1, 0);
-        for run in &runs[kind] {
+        for run in slice_runs[kind] {
             found[run.first as usize] = found[run.first as usize].wrapping_add(1);
             found[run.end as usize] = found[run.end as usize].wrapping_sub(1);
         }
@@ -411,7 +452,8 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
 
     // Lay out each cell's rows: as many as its longest (cut) list. A kind over the per-cell limit
     // writes its entries to spill rows past the slice's rows, which are cut and cleared after.
-    let mut offsets = Vec::with_capacity(cells_per_slice);
+    let offsets = &mut output.offsets;
+    offsets.clear();
     let mut row_count_total = 0u32;
     let mut spill_rows = 0u32;
     let mut cells_over_row_limit = 0;
@@ -464,10 +506,12 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
 
     // Write each run's index into its cells' next rows. Runs come in packed order, so every
     // cell's list is sorted; fields past a kind's count stay 0.
-    let mut rows = vec![0u32; (row_count_total + spill_rows) as usize];
+    let rows = &mut output.rows;
+    rows.clear();
+    rows.resize((row_count_total + spill_rows) as usize, 0);
     for kind in 0..KIND_COUNT {
         let next_row = &mut next_row[kind][..];
-        for run in &runs[kind] {
+        for run in slice_runs[kind] {
             let field = u32::from(run.packed) << FIELD_SHIFT[kind];
             for next in &mut next_row[run.first as usize..run.end as usize] {
                 rows[*next as usize] |= field;
@@ -498,15 +542,11 @@ fn build_slice_with(slice: u32, inputs: &SliceInputs, scratch: &mut SliceScratch
         }
         rows.truncate(row_count_total as usize);
     }
-    SliceOutput {
-        offsets,
-        rows,
-        cells_over_row_limit,
-        references_dropped,
-        references,
-        max_rows_in_cell,
-        cell_tests,
-    }
+    output.cells_over_row_limit = cells_over_row_limit;
+    output.references_dropped = references_dropped;
+    output.references = references;
+    output.max_rows_in_cell = max_rows_in_cell;
+    output.cell_tests = cell_tests;
 }
 
 /// Stage 1's output, kept by the calling thread between builds. Taken out for the build (a
@@ -531,14 +571,40 @@ fn split_by_kind<'a, T>(all: &'a [T], items: &ClusterItems) -> [&'a [T]; KIND_CO
 
 /// The fast build: the module doc's four stages.
 pub(super) fn build(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
-    // The whole build runs on one pool thread, so its stages hand over without waking the
-    // calling thread in between (a thread already in the pool just runs it).
-    let mut clusters = None;
-    rayon::scope(|_| clusters = Some(build_in_pool(camera, items, grid)));
-    clusters.expect("the scope ran the build")
+    // Stages 1-3 run on one pool thread, so they hand over without waking the calling thread in
+    // between (a thread already in the pool just runs them). Stage 4 runs here, so the lists
+    // handed back come from the calling thread's heap, where the caller frees them: freed into
+    // a pool thread's heap they can be handed back to the system and fault in again on the next
+    // build (~1 us a page, 90 pages of items at 4096 items).
+    let mut slices = SLICE_OUTPUTS.take();
+    let mut built = None;
+    rayon::scope(|_| built = Some(build_slices(camera, items, grid, &mut slices)));
+    let built = built.expect("the scope ran the build");
+    let clusters = concatenate(built, &slices, grid);
+    SLICE_OUTPUTS.set(slices);
+    clusters
 }
 
-fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
+thread_local! {
+    /// The slice jobs' outputs, kept by the calling thread between builds (their lists are
+    /// cleared and refilled, not allocated again).
+    static SLICE_OUTPUTS: std::cell::Cell<Vec<SliceOutput>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
+/// What stages 1-3 hand to stage 4 beside the slices' outputs.
+struct BuiltSlices {
+    geometry: GridGeometry,
+    kinds: [FastKind; KIND_COUNT],
+    kind_stats: [KindStats; KIND_COUNT],
+    stats: ClusterStats,
+}
+
+fn build_slices(
+    camera: &Camera,
+    items: &ClusterItems,
+    grid: &GridConfig,
+    slices: &mut Vec<SliceOutput>,
+) -> BuiltSlices {
     let geometry = GridGeometry::new(camera, grid);
     let context = ViewContext {
         geometry: &geometry,
@@ -614,28 +680,41 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
     // (at 4096 items the 13 nearest slices hold ~80% of the references), and rayon's default
     // split of 24 jobs over 2 threads hands out runs of several slices, so one thread could
     // end with a heavy run while the other idles (slice stage ~420 -> ~350 us at 2 threads).
-    let slices: Vec<SliceOutput> = (0..geometry.dims[2])
-        .into_par_iter()
+    slices.resize_with(geometry.dims[2] as usize, SliceOutput::default);
+    (slices.par_iter_mut().enumerate())
         .with_max_len(1)
-        .map(|slice| build_slice(slice, &inputs))
-        .collect();
+        .for_each(|(slice, output)| build_slice(slice as u32, &inputs, output));
     PREPARE_BUFFERS.set(PrepareBuffers { views, planes });
-    for slice in &slices {
+    for slice in slices.iter() {
         stats.cell_tests += slice.cell_tests;
         stats.cells_over_row_limit += slice.cells_over_row_limit;
         for (statistics, dropped) in kind_stats.iter_mut().zip(slice.references_dropped) {
             statistics.cell_references_dropped += dropped;
         }
     }
+    BuiltSlices {
+        geometry,
+        kinds,
+        kind_stats,
+        stats,
+    }
+}
 
-    // 4. Concatenate, within the item-list capacity.
+/// Stage 4: the slices' lists end to end, within the item-list capacity.
+fn concatenate(built: BuiltSlices, slices: &[SliceOutput], grid: &GridConfig) -> Clusters {
+    let BuiltSlices {
+        geometry,
+        kinds,
+        mut kind_stats,
+        mut stats,
+    } = built;
     let capacity = grid.item_list_capacity() as usize;
     let total_rows: usize = slices.iter().map(|slice| slice.rows.len()).sum();
     let mut offsets = Vec::with_capacity(geometry.cell_count());
     let mut item_rows = Vec::with_capacity(total_rows.min(capacity));
     let mut max_rows_in_cell = 0;
     if total_rows <= capacity {
-        for slice in &slices {
+        for slice in slices {
             // Offsets stay below the capacity (a u32), so adding the base never reaches the
             // count bits.
             let base = item_rows.len() as u64;
@@ -649,7 +728,7 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
     } else {
         // Over capacity (rare): re-pack cell by cell, near slices first, cutting the cells that no
         // longer fit to their most important items.
-        for slice in &slices {
+        for slice in slices {
             for entry in &slice.offsets {
                 let entry = pack::unpack_offset_entry(*entry);
                 let entry = repack_cell_within(
