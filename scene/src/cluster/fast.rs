@@ -452,8 +452,9 @@ fn build_slice_with(
 
     // Lay out each cell's rows: as many as its longest (cut) list. A kind over the per-cell limit
     // writes its entries to spill rows past the slice's rows, which are cut and cleared after.
-    let offsets = &mut output.offsets;
-    offsets.clear();
+    // Written by index, as the runs are (no allocator call inside the loop).
+    output.offsets.resize(cells_per_slice, 0);
+    let offsets = &mut output.offsets[..cells_per_slice];
     let mut row_count_total = 0u32;
     let mut spill_rows = 0u32;
     let mut cells_over_row_limit = 0;
@@ -490,12 +491,12 @@ fn build_slice_with(
             *references += kept;
         }
         max_rows_in_cell = max_rows_in_cell.max(row_count);
-        offsets.push(pack::pack_offset_entry(pack::OffsetEntry {
+        offsets[cell] = pack::pack_offset_entry(pack::OffsetEntry {
             offset: first_row,
             light_count: kept[KIND_LIGHT] as u16,
             decal_count: kept[KIND_DECAL] as u16,
             probe_count: kept[KIND_PROBE] as u16,
-        }));
+        });
     }
     for kind in 0..KIND_COUNT {
         for (cell, _, spill_row) in &mut over_limit[kind] {
