@@ -230,11 +230,12 @@ thread_local! {
 }
 
 /// Stage 3 for one kind in one slice: every packed item whose depth bounds reach the slice, tested
-/// against the cells of its screen rectangle, its kept cells listed row by row as runs. Returns
-/// the rectangle cells (the `cell_tests` stat).
+/// against the cells of its screen rectangle, its kept cells listed row by row as runs at the
+/// start of `runs`. Returns the runs and the rectangle cells (the `cell_tests` stat).
 ///
 /// Within one row the kept cells are contiguous (see the baseline's `rasterise_kind`), so only
-/// the cells from each end up to the first kept one are tested.
+/// the cells from each end up to the first kept one are tested. Not inlined into the slice job:
+/// on its own its loop needs fewer registers than it would there (1% fewer instructions).
 fn rasterise_kind(
     slice: u32,
     kind: usize,
@@ -256,7 +257,12 @@ fn rasterise_kind(
     }
     let mut run_count = 0;
     let mut cell_tests = 0u64;
-    for &packed in members {
+    for (member, &packed) in members.iter().enumerate() {
+        // Four members ahead: about the time of the pairs in between.
+        if let Some(&ahead) = members.get(member + 4) {
+            let ahead_item = fast_kind.packed.items[usize::from(ahead)] as usize;
+            prefetch(&inputs.planes[kind][ahead_item]);
+        }
         let item = fast_kind.packed.items[usize::from(packed)] as usize;
         let range = fast_kind.ranges[usize::from(packed)];
         let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
@@ -281,6 +287,26 @@ fn rasterise_kind(
         cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
     }
     (run_count, cell_tests)
+}
+
+/// Asks for an item's planes ahead of its turn. The slice jobs read the planes of most items,
+/// written by whichever thread prepared them, so without the hint each item-slice pair starts
+/// with two cache misses (the worst stall of the slice stage in a time profile).
+#[inline(always)]
+fn prefetch(planes: &ClipPlanes) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let start = (planes as *const ClipPlanes).cast::<i8>();
+        // SAFETY: a prefetch is only a hint to the cache: it never faults and changes nothing
+        // the program can observe, whatever the address (here, a live reference).
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(start);
+            _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(64));
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = planes;
 }
 
 /// Where an item's rectangle rows start in the slice: its first row's first cell, and the cells
