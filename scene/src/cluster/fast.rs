@@ -236,6 +236,7 @@ thread_local! {
 /// Within one row the kept cells are contiguous (see the baseline's `rasterise_kind`), so only
 /// the cells from each end up to the first kept one are tested. Not inlined into the slice job:
 /// on its own its loop needs fewer registers than it would there (1% fewer instructions).
+#[inline(never)]
 fn rasterise_kind(
     slice: u32,
     kind: usize,
