@@ -37,10 +37,10 @@
 //! against, output for output.
 
 use crate::camera::Camera;
-use crate::grid::{GridConfig, GridGeometry};
+use crate::grid::{GridConfig, GridGeometry, SliceLookup};
 use crate::pack::{self, UnpackedCell};
 use crate::volume::ConvexVolume;
-use glam::Vec4;
+use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
 mod fast;
@@ -231,12 +231,42 @@ struct PreparedItem {
     importance: f32,
 }
 
-/// Per-camera constants for preparation.
+/// Per-camera constants for preparation, set up once per build so the per-item code reads them
+/// as whole vectors instead of splatting them again for every item.
 struct ViewContext<'a> {
     geometry: &'a GridGeometry,
-    world_to_view: glam::Mat4,
     near: f32,
     far: f32,
+    /// `view[row][column]`: the world-to-view matrix's element `row` (x, y, z) of `column`
+    /// (x, y, z axis, translation) in every lane.
+    view: [[Vec4; 4]; 3],
+    /// `1 / scale_x`, `1 / scale_y` in every lane.
+    inverse_scale: [Vec4; 2],
+    /// `(dim_x, dim_x, dim_y, dim_y)` and the same less one, as floats: the cell bounds' scale
+    /// and clamp.
+    cell_dims: [Vec4; 2],
+    slices: SliceLookup<'a>,
+}
+
+impl<'a> ViewContext<'a> {
+    fn new(camera: &Camera, geometry: &'a GridGeometry) -> ViewContext<'a> {
+        let world_to_view = camera.view_matrix();
+        let column = |index: usize| world_to_view.col(index);
+        let [dim_x, dim_y, _] = geometry.dims.map(|dim| dim as f32);
+        let dims = Vec4::new(dim_x, dim_x, dim_y, dim_y);
+        ViewContext {
+            geometry,
+            near: camera.near(),
+            far: camera.far(),
+            view: [0, 1, 2].map(|row| [0, 1, 2, 3].map(|index| Vec4::splat(column(index)[row]))),
+            inverse_scale: [
+                Vec4::splat(1.0 / geometry.scale_x),
+                Vec4::splat(1.0 / geometry.scale_y),
+            ],
+            cell_dims: [dims, dims - 1.0],
+            slices: SliceLookup::new(geometry),
+        }
+    }
 }
 
 /// A view-space plane `n·p + d` (unit `n`) in clip space `(x_ndc, y_ndc, s = 1/depth)`: with
@@ -248,14 +278,10 @@ struct ViewContext<'a> {
 /// order (`R n` as `x_axis·n.x + y_axis·n.y + z_axis·n.z`, then the dot product with `t`), so
 /// the result is bit for bit the per-plane one.
 fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
-    let view = &context.world_to_view;
-    let (rotation_x, rotation_y, rotation_z) = (view.x_axis, view.y_axis, view.z_axis);
-    let translation = view.w_axis;
-    let inverse_scale_x = 1.0 / context.geometry.scale_x;
-    let inverse_scale_y = 1.0 / context.geometry.scale_y;
-    let plane_count = f32::from(volume.plane_count.min(6));
+    let view = &context.view;
+    let plane_count = volume.plane_count.min(6);
     let planes = &volume.planes;
-    let half = |first: usize, group: [Vec4; 4]| {
+    let half = |first: u8, group: [Vec4; 4]| {
         // Columns nx, ny, nz, w of four planes.
         let columns = glam::Mat4::from_cols(group[0], group[1], group[2], group[3]).transpose();
         let (n_x, n_y, n_z, w) = (
@@ -264,21 +290,26 @@ fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
             columns.z_axis,
             columns.w_axis,
         );
-        let along = |axis: usize| {
-            Vec4::splat(rotation_x[axis]) * n_x
-                + Vec4::splat(rotation_y[axis]) * n_y
-                + Vec4::splat(rotation_z[axis]) * n_z
-        };
+        let along = |axis: usize| view[axis][0] * n_x + view[axis][1] * n_y + view[axis][2] * n_z;
         let (normal_x, normal_y, normal_z) = (along(0), along(1), along(2));
-        let offset =
-            w - (normal_x * translation.x + normal_y * translation.y + normal_z * translation.z);
+        let offset = w - (normal_x * view[0][3] + normal_y * view[1][3] + normal_z * view[2][3]);
+        let planes = (
+            normal_x * context.inverse_scale[0],
+            normal_y * context.inverse_scale[1],
+            offset,
+            -normal_z,
+        );
+        if first + 4 <= plane_count {
+            return planes;
+        }
         // Lanes past the volume's planes hold 0·p - 1.
-        let used = (Vec4::new(0.0, 1.0, 2.0, 3.0) + first as f32).cmplt(Vec4::splat(plane_count));
+        let used = (Vec4::new(0.0, 1.0, 2.0, 3.0) + f32::from(first))
+            .cmplt(Vec4::splat(f32::from(plane_count)));
         (
-            Vec4::select(used, normal_x * inverse_scale_x, Vec4::ZERO),
-            Vec4::select(used, normal_y * inverse_scale_y, Vec4::ZERO),
-            Vec4::select(used, offset, Vec4::ZERO),
-            Vec4::select(used, -normal_z, Vec4::NEG_ONE),
+            Vec4::select(used, planes.0, Vec4::ZERO),
+            Vec4::select(used, planes.1, Vec4::ZERO),
+            Vec4::select(used, planes.2, Vec4::ZERO),
+            Vec4::select(used, planes.3, Vec4::NEG_ONE),
         )
     };
     let low = half(0, [planes[0], planes[1], planes[2], planes[3]]);
@@ -291,93 +322,211 @@ fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
     }
 }
 
+/// What preparation finds of an item's place on screen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum ScreenRange {
+    /// A NaN or infinite corner or plane (exactly when [`ConvexVolume::is_finite`] is false).
+    Invalid,
+    /// Wholly behind the near plane, off screen or past the far plane.
+    NotVisible,
+    /// The cells its screen rectangle and depth bounds cover, and the rectangle's share of the
+    /// screen.
+    Visible(CellRange, f32),
+}
+
+/// The planes half of [`ConvexVolume::is_finite`]: `x·0` is zero for every finite `x` and NaN
+/// otherwise. Boxes (six planes) take a path without a branch per plane.
+#[inline]
+fn planes_are_finite(volume: &ConvexVolume) -> bool {
+    let zero_times = |sum: Vec4, plane: &Vec4| sum + *plane * 0.0;
+    let sum = match <&[Vec4; 6]>::try_from(volume.planes()) {
+        Ok(six) => six.iter().fold(Vec4::ZERO, zero_times),
+        Err(_) => volume.planes().iter().fold(Vec4::ZERO, zero_times),
+    };
+    sum.cmpeq(Vec4::ZERO).all()
+}
+
+/// The corners in structure-of-arrays form, two groups of four: `[x, y, z]` of corner `4g + i`
+/// in lane `i` of group `g`. Lanes past the last corner repeat it (a repeated corner changes no
+/// bound, no near-plane test and no finiteness check). `None` for a volume without corners.
+#[inline]
+fn corner_lanes(volume: &ConvexVolume) -> Option<[[Vec4; 3]; 2]> {
+    let corners = volume.corners();
+    let padded: [Vec3; 8];
+    let all: &[Vec3; 8] = match <&[Vec3; 8]>::try_from(corners) {
+        Ok(all) => all,
+        Err(_) => {
+            let last = corners.len().checked_sub(1)?;
+            padded = std::array::from_fn(|index| corners[index.min(last)]);
+            &padded
+        }
+    };
+    let group = |c: &[Vec3; 8], first: usize| {
+        let (a, b, c, d) = (c[first], c[first + 1], c[first + 2], c[first + 3]);
+        [
+            Vec4::new(a.x, b.x, c.x, d.x),
+            Vec4::new(a.y, b.y, c.y, d.y),
+            Vec4::new(a.z, b.z, c.z, d.z),
+        ]
+    };
+    Some([group(all, 0), group(all, 4)])
+}
+
+/// Four corners in view space (lanes as in [`corner_lanes`]).
+///
+/// Each lane runs `transform_point3`'s operations in its order (`w + (z·c.z + (y·c.y + x·c.x))`),
+/// so it is bit for bit the per-corner transform.
+#[inline]
+fn view_corners([x, y, z]: [Vec4; 3], view: &[[Vec4; 4]; 3]) -> [Vec4; 3] {
+    let row = |m: &[Vec4; 4]| m[3] + (m[2] * z + (m[1] * y + m[0] * x));
+    [row(&view[0]), row(&view[1]), row(&view[2])]
+}
+
+/// `(min, max)` over the four lanes of `x`, `y` and `depth` at once: `(min x, min y, min depth, _)`
+/// and the same for the maxima. The values are finite, so a min or max in any order is exact.
+#[inline]
+fn reduce_lanes(
+    (low_x, low_y, low_depth): (Vec4, Vec4, Vec4),
+    (high_x, high_y, high_depth): (Vec4, Vec4, Vec4),
+) -> (Vec4, Vec4) {
+    // Transposed, column `i` holds lane `i` of each: three lane-wise ops finish the reduction.
+    let low = glam::Mat4::from_cols(low_x, low_y, low_depth, low_depth).transpose();
+    let high = glam::Mat4::from_cols(high_x, high_y, high_depth, high_depth).transpose();
+    (
+        (low.x_axis.min(low.y_axis)).min(low.z_axis.min(low.w_axis)),
+        (high.x_axis.max(high.y_axis)).max(high.z_axis.max(high.w_axis)),
+    )
+}
+
 /// Clips the polytope to the near plane and returns the cells its screen rectangle and depth
-/// bounds cover, with the rectangle's share of the screen, or `None` when nothing is in view.
-fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Option<(CellRange, f32)> {
+/// bounds cover, with the rectangle's share of the screen; or that nothing is in view, or that
+/// the volume is not finite (checked here, on the corners as they are loaded).
+///
+/// The corners go through in two groups of four, structure-of-arrays (one divide for four
+/// depths, lane-wise bounds, one reduction at the end). Every lane runs the per-corner
+/// projection's operations in its order (`(scale · p) · (1 / depth)`), so the bounds are bit for
+/// bit the per-corner ones.
+fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> ScreenRange {
+    if !planes_are_finite(volume) {
+        return ScreenRange::Invalid;
+    }
+    let Some([first, second]) = corner_lanes(volume) else {
+        return ScreenRange::NotVisible; // no corners
+    };
+    // The corners half of `ConvexVolume::is_finite`, on the lanes already loaded.
+    let zero_times = (first[0] * 0.0 + first[1] * 0.0 + first[2] * 0.0)
+        + (second[0] * 0.0 + second[1] * 0.0 + second[2] * 0.0);
+    if !zero_times.cmpeq(Vec4::ZERO).all() {
+        return ScreenRange::Invalid;
+    }
     let geometry = context.geometry;
-    let corner_count = volume.corners().len();
-    let view = &context.world_to_view;
+    let [x0, y0, z0] = view_corners(first, &context.view);
+    let [x1, y1, z1] = view_corners(second, &context.view);
+    let (depth0, depth1) = (-z0, -z1);
+    let near = Vec4::splat(context.near);
+    let (front0, front1) = (depth0.cmpge(near), depth1.cmpge(near));
+    let in_front = front0.bitmask() | front1.bitmask() << 4;
+    if in_front == 0 {
+        return ScreenRange::NotVisible; // wholly behind the near plane
+    }
+    let (scale_x, scale_y) = (Vec4::splat(geometry.scale_x), Vec4::splat(geometry.scale_y));
+    let (inverse0, inverse1) = (Vec4::ONE / depth0, Vec4::ONE / depth1);
+    let (ndc_x0, ndc_y0) = (scale_x * x0 * inverse0, scale_y * y0 * inverse0);
+    let (ndc_x1, ndc_y1) = (scale_x * x1 * inverse1, scale_y * y1 * inverse1);
     // (x_ndc, y_ndc, depth) bounds in one vector each: corners are finite (checked by the
     // caller), so the plain SIMD min/max is exact.
-    let (mut low, mut high) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
-    let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
-    // `depth` is `max(-z, near)`: `-z` for a corner in front, `near` for a crossing.
-    let mut include = |point: Vec4, depth: f32| {
-        // A lane select, not `with_z`: writing one lane goes through memory.
-        let projected = Vec4::select(
-            glam::BVec4A::new(false, false, true, false),
-            Vec4::splat(depth),
-            scale * point * (1.0 / depth),
-        );
-        low = low.min(projected);
-        high = high.max(projected);
-    };
-    let mut view_corners = [Vec4::ZERO; 8];
-    let mut corners_in_front = 0;
-    for (view_corner, corner) in view_corners.iter_mut().zip(volume.corners()) {
-        // `transform_point3`'s operations in its order, on whole SIMD columns (w unused).
-        *view_corner = view.w_axis
-            + (view.z_axis * corner.z + (view.y_axis * corner.y + view.x_axis * corner.x));
-        let depth = -view_corner.z;
-        if depth >= context.near {
-            include(*view_corner, depth);
-            corners_in_front += 1;
-        }
-    }
-    // Where an edge crosses the near plane the clipped polytope gains a corner (no edge crosses
-    // when every corner is on one side).
-    let edges: &[[u8; 2]] = if corners_in_front == 0 || corners_in_front == corner_count {
-        &[]
+    let (mut low, mut high) = if in_front == 0xff {
+        reduce_lanes(
+            (ndc_x0.min(ndc_x1), ndc_y0.min(ndc_y1), depth0.min(depth1)),
+            (ndc_x0.max(ndc_x1), ndc_y0.max(ndc_y1), depth0.max(depth1)),
+        )
     } else {
-        volume.edges
+        // Rare: corners on both sides. Lanes behind the near plane stay out of the bounds...
+        let (inf, neg_inf) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
+        let low = |front, lanes| Vec4::select(front, lanes, inf);
+        let high = |front, lanes| Vec4::select(front, lanes, neg_inf);
+        reduce_lanes(
+            (
+                low(front0, ndc_x0).min(low(front1, ndc_x1)),
+                low(front0, ndc_y0).min(low(front1, ndc_y1)),
+                low(front0, depth0).min(low(front1, depth1)),
+            ),
+            (
+                high(front0, ndc_x0).max(high(front1, ndc_x1)),
+                high(front0, ndc_y0).max(high(front1, ndc_y1)),
+                high(front0, depth0).max(high(front1, depth1)),
+            ),
+        )
     };
-    for [from, to] in edges {
-        let (start, end) = (
-            view_corners[*from as usize].truncate(),
-            view_corners[*to as usize].truncate(),
-        );
-        let (start_depth, end_depth) = (-start.z, -end.z);
-        if (start_depth < context.near) != (end_depth < context.near) {
-            let blend = (context.near - start_depth) / (end_depth - start_depth);
-            let mut crossing = start.lerp(end, blend);
-            crossing.z = -context.near;
-            include(crossing.extend(1.0), context.near);
+    if in_front != 0xff {
+        // ...and where an edge crosses the near plane the clipped polytope gains a corner.
+        let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
+        let view_corner = |index: usize| {
+            let lane = index % 4;
+            if index < 4 {
+                Vec3::new(x0[lane], y0[lane], z0[lane])
+            } else {
+                Vec3::new(x1[lane], y1[lane], z1[lane])
+            }
+        };
+        for [from, to] in volume.edges {
+            let (start, end) = (view_corner(*from as usize), view_corner(*to as usize));
+            let (start_depth, end_depth) = (-start.z, -end.z);
+            if (start_depth < context.near) != (end_depth < context.near) {
+                let blend = (context.near - start_depth) / (end_depth - start_depth);
+                let mut crossing = start.lerp(end, blend);
+                crossing.z = -context.near;
+                // The per-corner projection, with the depth lane set to `near`.
+                let projected = Vec4::select(
+                    glam::BVec4A::new(false, false, true, false),
+                    Vec4::splat(context.near),
+                    scale * crossing.extend(1.0) * (1.0 / context.near),
+                );
+                low = low.min(projected);
+                high = high.max(projected);
+            }
         }
     }
     let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
     let (min_depth, max_depth) = (low.z, high.z);
-    if min_depth > max_depth || min_depth > context.far {
-        return None; // wholly behind the near plane, or past the far plane
+    if min_depth > context.far {
+        return ScreenRange::NotVisible; // past the far plane
     }
     if max_ndc[0] < -1.0 || min_ndc[0] > 1.0 || max_ndc[1] < -1.0 || min_ndc[1] > 1.0 {
-        return None; // off screen
+        return ScreenRange::NotVisible; // off screen
     }
     // Widen by a hair so a corner exactly on a cell border keeps both cells.
     const NDC_MARGIN: f32 = 1e-4;
     // The four cell bounds at once: (first x, last x, first y, last y), each
     // `(ndc from the left or top) · dim / 2` clamped into the grid (max then min is the clamp).
-    let [dim_x, dim_y, _] = geometry.dims.map(|dim| dim as f32);
     let from_left_or_top = Vec4::new(
         min_ndc[0] - NDC_MARGIN + 1.0,
         max_ndc[0] + NDC_MARGIN + 1.0,
         1.0 - max_ndc[1] - NDC_MARGIN,
         1.0 - min_ndc[1] + NDC_MARGIN,
     );
-    let dims = Vec4::new(dim_x, dim_x, dim_y, dim_y);
+    let [dims, last_cells] = context.cell_dims;
+    // Clamped into `0..dims` (below 2^24), so the signed conversion (one SIMD instruction, the
+    // unsigned one is four scalar ones) gives the same numbers.
     let cells = (from_left_or_top * 0.5 * dims)
         .max(Vec4::ZERO)
-        .min(dims - 1.0)
+        .min(last_cells)
+        .as_ivec4()
         .as_uvec4();
     let (x, y) = ((cells.x, cells.y), (cells.z, cells.w));
     let depth_margin = |depth: f32| depth * 1e-5 + SEPARATION_TOLERANCE_METRES;
     let slice = (
-        geometry.slice_of_depth(min_depth - depth_margin(min_depth)),
-        geometry.slice_of_depth(max_depth + depth_margin(max_depth)),
+        context
+            .slices
+            .slice_of_depth(min_depth - depth_margin(min_depth)),
+        context
+            .slices
+            .slice_of_depth(max_depth + depth_margin(max_depth)),
     );
     let coverage = (max_ndc[0].min(1.0) - min_ndc[0].max(-1.0))
         * (max_ndc[1].min(1.0) - min_ndc[1].max(-1.0))
         * 0.25;
-    Some((CellRange { x, y, slice }, coverage.max(0.0)))
+    ScreenRange::Visible(CellRange { x, y, slice }, coverage.max(0.0))
 }
 
 fn prepare_item(
@@ -385,12 +534,10 @@ fn prepare_item(
     context: &ViewContext,
     candidates: CandidateCells,
 ) -> Option<PreparedItem> {
-    if !volume.is_finite() {
-        return None;
-    }
     let (range, importance) = match screen_range(volume, context) {
-        Some((range, coverage)) => (Some(range), coverage),
-        None => (None, 0.0),
+        ScreenRange::Invalid => return None,
+        ScreenRange::NotVisible => (None, 0.0),
+        ScreenRange::Visible(range, coverage) => (Some(range), coverage),
     };
     // The fast build never tests an item out of view, so it skips that item's planes.
     let planes = if range.is_some() || candidates == CandidateCells::Everything {
@@ -815,12 +962,7 @@ fn build(
     candidates: CandidateCells,
 ) -> Clusters {
     let geometry = GridGeometry::new(camera, grid);
-    let context = ViewContext {
-        geometry: &geometry,
-        world_to_view: camera.view_matrix(),
-        near: camera.near(),
-        far: camera.far(),
-    };
+    let context = ViewContext::new(camera, &geometry);
     let kinds = [&items.lights, &items.decals, &items.probes];
     let mut stats = ClusterStats::default();
 

@@ -253,6 +253,89 @@ impl GridGeometry {
     }
 }
 
+/// [`GridGeometry::slice_of_depth`] in constant time, for the cluster build's per-item depth
+/// bounds (two per item; the binary search cost ~45 instructions each).
+///
+/// A positive float's bits grow with its value, so `bits >> BUCKET_SHIFT` (exponent and top three
+/// mantissa bits) cuts depths into buckets of 1/8 octave. Per bucket the table holds how many
+/// inner boundaries lie at or below the bucket's lowest depth: never more than the answer for a
+/// depth in the bucket, so counting on from it through the boundary table (one or two compares
+/// with the default grid, whose slices are 1/3 octave deep) ends exactly where the binary search
+/// does. Tables that are not sorted, or that start at a depth <= 0, use the binary search.
+pub(crate) struct SliceLookup<'a> {
+    geometry: &'a GridGeometry,
+    /// `slice_boundaries` without the first and last: the ones `slice_of_depth` searches.
+    inner: &'a [f32],
+    /// The bucket of `inner[0]`; the table's bucket `b` is bucket `first_bucket + b`.
+    first_bucket: i32,
+    /// Inner boundaries at or below each bucket's lowest depth (bucket 0 also takes everything
+    /// below it, so it starts at 0). Depths past the last bucket start from its count.
+    start: [u32; SLICE_LOOKUP_BUCKETS],
+    /// Sorted, positive boundaries: the table answers. Otherwise the binary search does.
+    usable: bool,
+}
+
+/// Mantissa bits dropped from a depth's bits to get its bucket (23 - 3: 8 buckets per octave).
+const BUCKET_SHIFT: u32 = 20;
+/// 16 octaves of buckets from the first inner boundary (2 m..131 km by default); deeper ones
+/// count on from the last bucket, still exactly.
+const SLICE_LOOKUP_BUCKETS: usize = 128;
+
+impl<'a> SliceLookup<'a> {
+    pub(crate) fn new(geometry: &'a GridGeometry) -> SliceLookup<'a> {
+        let boundaries = &geometry.slice_boundaries;
+        let inner = &boundaries[1..boundaries.len().max(2) - 1];
+        // `<=` is false for NaN, so a NaN boundary also falls back to the binary search.
+        let usable = inner.first().is_some_and(|first| *first > 0.0)
+            && inner.windows(2).all(|pair| pair[0] <= pair[1]);
+        let first_bucket = inner.first().map_or(0, |first| bucket_of(*first));
+        let mut start = [0; SLICE_LOOKUP_BUCKETS];
+        if usable {
+            let mut below = 0;
+            for (bucket, start) in start.iter_mut().enumerate().skip(1) {
+                // The bits of the bucket's lowest depth (past f32::MAX they are NaN, which no
+                // boundary is below, so the count just stays).
+                let lowest =
+                    f32::from_bits(((first_bucket + bucket as i32) as u32) << BUCKET_SHIFT);
+                while below < inner.len() && inner[below] <= lowest {
+                    below += 1;
+                }
+                *start = below as u32;
+            }
+        }
+        SliceLookup {
+            geometry,
+            inner,
+            first_bucket,
+            start,
+            usable,
+        }
+    }
+
+    /// Exactly [`GridGeometry::slice_of_depth`].
+    #[inline]
+    pub(crate) fn slice_of_depth(&self, depth: f32) -> u32 {
+        if !self.usable || depth.is_nan() {
+            return self.geometry.slice_of_depth(depth);
+        }
+        // Negative depths (negative bits) clamp to bucket 0.
+        let bucket =
+            (bucket_of(depth) - self.first_bucket).clamp(0, SLICE_LOOKUP_BUCKETS as i32 - 1);
+        let mut slice = self.start[bucket as usize] as usize;
+        while let Some(boundary) = self.inner.get(slice)
+            && *boundary <= depth
+        {
+            slice += 1;
+        }
+        slice as u32
+    }
+}
+
+/// A float's bucket: its bits as a signed number (negative for negative floats), shifted.
+fn bucket_of(depth: f32) -> i32 {
+    (depth.to_bits() as i32) >> BUCKET_SHIFT
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -304,6 +387,53 @@ mod tests {
             // Away from a boundary both lookups agree.
             if (depth / low - 1.0).abs() > 1e-4 && (high / depth - 1.0).abs() > 1e-4 {
                 assert_eq!(shader, cpu, "depth {depth}");
+            }
+        }
+    }
+
+    #[test]
+    fn slice_lookup_matches_the_binary_search() {
+        let mut rng = crate::rng::SplitMix64::new(5);
+        let grids = [
+            GridConfig::default(),
+            GridConfig::new([4, 4, 1], 2.0, 200.0).unwrap(),
+            GridConfig::new([4, 4, 2], 2.0, 200.0).unwrap(),
+            GridConfig::new([4, 4, 300], 0.01, 1e6).unwrap(),
+            GridConfig::new([4, 4, 24], 2.0, 3.0).unwrap(),
+        ];
+        let cameras = [camera(0.05, 1000.0), camera(0.1, 1.0), camera(1e-3, 1e7)];
+        for grid in &grids {
+            for camera in &cameras {
+                let geometry = GridGeometry::new(camera, grid);
+                let lookup = SliceLookup::new(&geometry);
+                let check = |depth: f32| {
+                    assert_eq!(
+                        lookup.slice_of_depth(depth),
+                        geometry.slice_of_depth(depth),
+                        "depth {depth} in {:?}",
+                        geometry.slice_boundaries
+                    );
+                };
+                for boundary in geometry.slice_boundaries.clone() {
+                    for ulps in -2i32..=2 {
+                        check(f32::from_bits(boundary.to_bits().wrapping_add_signed(ulps)));
+                    }
+                }
+                for special in [
+                    0.0,
+                    -0.0,
+                    -1.0,
+                    f32::NAN,
+                    f32::INFINITY,
+                    f32::NEG_INFINITY,
+                    f32::MAX,
+                    1e-40,
+                ] {
+                    check(special);
+                }
+                for _ in 0..2000 {
+                    check(10f32.powf(rng.unit() * 12.0 - 4.0));
+                }
             }
         }
     }

@@ -24,8 +24,8 @@
 use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
-    SEPARATION_TOLERANCE_METRES, ViewContext, add_axis_terms, cell_inside_all_planes, clip_planes,
-    repack_cell_within, screen_range, slice_terms,
+    SEPARATION_TOLERANCE_METRES, ScreenRange, ViewContext, add_axis_terms, cell_inside_all_planes,
+    clip_planes, repack_cell_within, screen_range, slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -52,15 +52,13 @@ fn prepare_item(
     volume: &crate::volume::ConvexVolume,
     context: &ViewContext,
 ) -> (ItemView, ClipPlanes) {
-    if !volume.is_finite() {
-        return (ItemView::Invalid, ClipPlanes::NEVER_TESTED);
-    }
     match screen_range(volume, context) {
-        Some((range, importance)) => (
+        ScreenRange::Invalid => (ItemView::Invalid, ClipPlanes::NEVER_TESTED),
+        ScreenRange::NotVisible => (ItemView::NotVisible, ClipPlanes::NEVER_TESTED),
+        ScreenRange::Visible(range, importance) => (
             ItemView::Visible { range, importance },
             clip_planes(volume, context),
         ),
-        None => (ItemView::NotVisible, ClipPlanes::NEVER_TESTED),
     }
 }
 
@@ -540,12 +538,7 @@ pub(super) fn build(camera: &Camera, items: &ClusterItems, grid: &GridConfig) ->
 
 fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
     let geometry = GridGeometry::new(camera, grid);
-    let context = ViewContext {
-        geometry: &geometry,
-        world_to_view: camera.view_matrix(),
-        near: camera.near(),
-        far: camera.far(),
-    };
+    let context = ViewContext::new(camera, &geometry);
     let mut stats = ClusterStats::default();
 
     // 1. Prepare every item of every kind in one parallel pass, into the calling thread's reused
