@@ -279,47 +279,52 @@ impl<'a> ViewContext<'a> {
 /// the result is bit for bit the per-plane one.
 fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
     let view = &context.view;
-    let plane_count = volume.plane_count.min(6);
     let planes = &volume.planes;
-    let half = |first: u8, group: [Vec4; 4]| {
-        // Columns nx, ny, nz, w of four planes.
+    // Columns nx, ny, nz, w of planes 0..4 and 4..6 (then two zero planes).
+    let columns = |group: [Vec4; 4]| {
         let columns = glam::Mat4::from_cols(group[0], group[1], group[2], group[3]).transpose();
-        let (n_x, n_y, n_z, w) = (
+        [
             columns.x_axis,
             columns.y_axis,
             columns.z_axis,
             columns.w_axis,
-        );
-        let along = |axis: usize| view[axis][0] * n_x + view[axis][1] * n_y + view[axis][2] * n_z;
-        let (normal_x, normal_y, normal_z) = (along(0), along(1), along(2));
-        let offset = w - (normal_x * view[0][3] + normal_y * view[1][3] + normal_z * view[2][3]);
-        let planes = (
-            normal_x * context.inverse_scale[0],
-            normal_y * context.inverse_scale[1],
-            offset,
-            -normal_z,
-        );
-        if first + 4 <= plane_count {
-            return planes;
-        }
-        // Lanes past the volume's planes hold 0·p - 1.
-        let used = (Vec4::new(0.0, 1.0, 2.0, 3.0) + f32::from(first))
-            .cmplt(Vec4::splat(f32::from(plane_count)));
-        (
-            Vec4::select(used, planes.0, Vec4::ZERO),
-            Vec4::select(used, planes.1, Vec4::ZERO),
-            Vec4::select(used, planes.2, Vec4::ZERO),
-            Vec4::select(used, planes.3, Vec4::NEG_ONE),
-        )
+        ]
     };
-    let low = half(0, [planes[0], planes[1], planes[2], planes[3]]);
-    let high = half(4, [planes[4], planes[5], Vec4::ZERO, Vec4::ZERO]);
-    ClipPlanes {
-        x: [low.0, high.0],
-        y: [low.1, high.1],
-        inverse_depth: [low.2, high.2],
-        constant: [low.3, high.3],
+    let low = columns([planes[0], planes[1], planes[2], planes[3]]);
+    let high = columns([planes[4], planes[5], Vec4::ZERO, Vec4::ZERO]);
+    // One view axis at a time for both halves, so only that axis's splats are live (all twelve
+    // at once spill).
+    let along = |axis: usize, [n_x, n_y, n_z, _]: [Vec4; 4]| {
+        view[axis][0] * n_x + view[axis][1] * n_y + view[axis][2] * n_z
+    };
+    let normal_x = [along(0, low), along(0, high)];
+    let normal_y = [along(1, low), along(1, high)];
+    let normal_z = [along(2, low), along(2, high)];
+    let offset = |half: usize, w: Vec4| {
+        w - (normal_x[half] * view[0][3]
+            + normal_y[half] * view[1][3]
+            + normal_z[half] * view[2][3])
+    };
+    let mut clip = ClipPlanes {
+        x: normal_x.map(|normal| normal * context.inverse_scale[0]),
+        y: normal_y.map(|normal| normal * context.inverse_scale[1]),
+        inverse_depth: [offset(0, low[3]), offset(1, high[3])],
+        constant: normal_z.map(|normal| -normal),
+    };
+    // Lanes past the volume's planes hold 0·p - 1.
+    let plane_count = f32::from(volume.plane_count.min(6));
+    for half in 0..2 {
+        let first = 4.0 * half as f32;
+        if first + 4.0 <= plane_count {
+            continue;
+        }
+        let used = (Vec4::new(0.0, 1.0, 2.0, 3.0) + first).cmplt(Vec4::splat(plane_count));
+        clip.x[half] = Vec4::select(used, clip.x[half], Vec4::ZERO);
+        clip.y[half] = Vec4::select(used, clip.y[half], Vec4::ZERO);
+        clip.inverse_depth[half] = Vec4::select(used, clip.inverse_depth[half], Vec4::ZERO);
+        clip.constant[half] = Vec4::select(used, clip.constant[half], Vec4::NEG_ONE);
     }
+    clip
 }
 
 /// What preparation finds of an item's place on screen.

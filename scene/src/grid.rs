@@ -313,7 +313,7 @@ impl<'a> SliceLookup<'a> {
     }
 
     /// Exactly [`GridGeometry::slice_of_depth`].
-    #[inline]
+    #[inline(always)]
     pub(crate) fn slice_of_depth(&self, depth: f32) -> u32 {
         if !self.usable || depth.is_nan() {
             return self.geometry.slice_of_depth(depth);
