@@ -1155,3 +1155,237 @@ fn build(
         stats,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accuracy::{random_camera, random_items};
+    use crate::rng::SplitMix64;
+
+    /// The preparation code as it was before it went four corners (and four planes) at a time:
+    /// the per-corner reference its bit-for-bit results are checked against.
+    struct OldContext<'a> {
+        geometry: &'a GridGeometry,
+        world_to_view: glam::Mat4,
+        near: f32,
+        far: f32,
+    }
+
+    fn screen_range_per_corner(
+        volume: &ConvexVolume,
+        context: &OldContext,
+    ) -> Option<(CellRange, f32)> {
+        let geometry = context.geometry;
+        let corner_count = volume.corners().len();
+        let view = &context.world_to_view;
+        // (x_ndc, y_ndc, depth) bounds in one vector each: corners are finite (checked by the
+        // caller), so the plain SIMD min/max is exact.
+        let (mut low, mut high) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
+        let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
+        // `depth` is `max(-z, near)`: `-z` for a corner in front, `near` for a crossing.
+        let mut include = |point: Vec4, depth: f32| {
+            // A lane select, not `with_z`: writing one lane goes through memory.
+            let projected = Vec4::select(
+                glam::BVec4A::new(false, false, true, false),
+                Vec4::splat(depth),
+                scale * point * (1.0 / depth),
+            );
+            low = low.min(projected);
+            high = high.max(projected);
+        };
+        let mut view_corners = [Vec4::ZERO; 8];
+        let mut corners_in_front = 0;
+        for (view_corner, corner) in view_corners.iter_mut().zip(volume.corners()) {
+            // `transform_point3`'s operations in its order, on whole SIMD columns (w unused).
+            *view_corner = view.w_axis
+                + (view.z_axis * corner.z + (view.y_axis * corner.y + view.x_axis * corner.x));
+            let depth = -view_corner.z;
+            if depth >= context.near {
+                include(*view_corner, depth);
+                corners_in_front += 1;
+            }
+        }
+        // Where an edge crosses the near plane the clipped polytope gains a corner (no edge crosses
+        // when every corner is on one side).
+        let edges: &[[u8; 2]] = if corners_in_front == 0 || corners_in_front == corner_count {
+            &[]
+        } else {
+            volume.edges
+        };
+        for [from, to] in edges {
+            let (start, end) = (
+                view_corners[*from as usize].truncate(),
+                view_corners[*to as usize].truncate(),
+            );
+            let (start_depth, end_depth) = (-start.z, -end.z);
+            if (start_depth < context.near) != (end_depth < context.near) {
+                let blend = (context.near - start_depth) / (end_depth - start_depth);
+                let mut crossing = start.lerp(end, blend);
+                crossing.z = -context.near;
+                include(crossing.extend(1.0), context.near);
+            }
+        }
+        let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
+        let (min_depth, max_depth) = (low.z, high.z);
+        if min_depth > max_depth || min_depth > context.far {
+            return None; // wholly behind the near plane, or past the far plane
+        }
+        if max_ndc[0] < -1.0 || min_ndc[0] > 1.0 || max_ndc[1] < -1.0 || min_ndc[1] > 1.0 {
+            return None; // off screen
+        }
+        // Widen by a hair so a corner exactly on a cell border keeps both cells.
+        const NDC_MARGIN: f32 = 1e-4;
+        // The four cell bounds at once: (first x, last x, first y, last y), each
+        // `(ndc from the left or top) · dim / 2` clamped into the grid (max then min is the clamp).
+        let [dim_x, dim_y, _] = geometry.dims.map(|dim| dim as f32);
+        let from_left_or_top = Vec4::new(
+            min_ndc[0] - NDC_MARGIN + 1.0,
+            max_ndc[0] + NDC_MARGIN + 1.0,
+            1.0 - max_ndc[1] - NDC_MARGIN,
+            1.0 - min_ndc[1] + NDC_MARGIN,
+        );
+        let dims = Vec4::new(dim_x, dim_x, dim_y, dim_y);
+        let cells = (from_left_or_top * 0.5 * dims)
+            .max(Vec4::ZERO)
+            .min(dims - 1.0)
+            .as_uvec4();
+        let (x, y) = ((cells.x, cells.y), (cells.z, cells.w));
+        let depth_margin = |depth: f32| depth * 1e-5 + SEPARATION_TOLERANCE_METRES;
+        let slice = (
+            geometry.slice_of_depth(min_depth - depth_margin(min_depth)),
+            geometry.slice_of_depth(max_depth + depth_margin(max_depth)),
+        );
+        let coverage = (max_ndc[0].min(1.0) - min_ndc[0].max(-1.0))
+            * (max_ndc[1].min(1.0) - min_ndc[1].max(-1.0))
+            * 0.25;
+        Some((CellRange { x, y, slice }, coverage.max(0.0)))
+    }
+
+    fn clip_planes_per_plane(volume: &ConvexVolume, context: &OldContext) -> ClipPlanes {
+        let view = &context.world_to_view;
+        let (rotation_x, rotation_y, rotation_z) = (view.x_axis, view.y_axis, view.z_axis);
+        let translation = view.w_axis;
+        let inverse_scale_x = 1.0 / context.geometry.scale_x;
+        let inverse_scale_y = 1.0 / context.geometry.scale_y;
+        let plane_count = f32::from(volume.plane_count.min(6));
+        let planes = &volume.planes;
+        let half = |first: usize, group: [Vec4; 4]| {
+            // Columns nx, ny, nz, w of four planes.
+            let columns = glam::Mat4::from_cols(group[0], group[1], group[2], group[3]).transpose();
+            let (n_x, n_y, n_z, w) = (
+                columns.x_axis,
+                columns.y_axis,
+                columns.z_axis,
+                columns.w_axis,
+            );
+            let along = |axis: usize| {
+                Vec4::splat(rotation_x[axis]) * n_x
+                    + Vec4::splat(rotation_y[axis]) * n_y
+                    + Vec4::splat(rotation_z[axis]) * n_z
+            };
+            let (normal_x, normal_y, normal_z) = (along(0), along(1), along(2));
+            let offset = w
+                - (normal_x * translation.x + normal_y * translation.y + normal_z * translation.z);
+            // Lanes past the volume's planes hold 0·p - 1.
+            let used =
+                (Vec4::new(0.0, 1.0, 2.0, 3.0) + first as f32).cmplt(Vec4::splat(plane_count));
+            (
+                Vec4::select(used, normal_x * inverse_scale_x, Vec4::ZERO),
+                Vec4::select(used, normal_y * inverse_scale_y, Vec4::ZERO),
+                Vec4::select(used, offset, Vec4::ZERO),
+                Vec4::select(used, -normal_z, Vec4::NEG_ONE),
+            )
+        };
+        let low = half(0, [planes[0], planes[1], planes[2], planes[3]]);
+        let high = half(4, [planes[4], planes[5], Vec4::ZERO, Vec4::ZERO]);
+        ClipPlanes {
+            x: [low.0, high.0],
+            y: [low.1, high.1],
+            inverse_depth: [low.2, high.2],
+            constant: [low.3, high.3],
+        }
+    }
+
+    fn bits(planes: &ClipPlanes) -> Vec<u32> {
+        [planes.x, planes.y, planes.inverse_depth, planes.constant]
+            .iter()
+            .flatten()
+            .flat_map(|lanes| lanes.to_array().map(f32::to_bits))
+            .collect()
+    }
+
+    /// `screen_range` and `clip_planes` give exactly the per-corner code's results (cells,
+    /// coverage bits, plane bits), and call an item invalid exactly when `is_finite` does, over
+    /// random scenes and cameras (many items cross the near plane) and grids, with NaN and
+    /// infinite numbers planted in corners and planes.
+    #[test]
+    fn preparation_matches_the_per_corner_code() {
+        let grids = [
+            GridConfig::default(),
+            GridConfig::new([7, 5, 11], 2.0, 200.0).unwrap(),
+            GridConfig::new([32, 18, 64], 0.5, 300.0).unwrap(),
+            GridConfig::new([4, 4, 1], 2.0, 200.0).unwrap(),
+        ];
+        let mut rng = SplitMix64::new(23);
+        let (mut visible, mut crossing) = (0, 0);
+        for round in 0..60 {
+            let mut items = random_items(&mut rng, 200, 200, 20);
+            let camera = random_camera(&mut rng);
+            let geometry = GridGeometry::new(&camera, &grids[round % grids.len()]);
+            let context = ViewContext::new(&camera, &geometry);
+            let old = OldContext {
+                geometry: &geometry,
+                world_to_view: camera.view_matrix(),
+                near: camera.near(),
+                far: camera.far(),
+            };
+            for (index, volume) in items.lights.iter_mut().enumerate().step_by(7) {
+                let bad = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY][index % 3];
+                match index % 4 {
+                    0 => volume.corners[index % usize::from(volume.corner_count)].y = bad,
+                    1 => volume.planes[index % usize::from(volume.plane_count)].w = bad,
+                    // Past the counts: not part of the volume, so never looked at.
+                    2 if volume.corner_count < 8 => volume.corners[7].x = bad,
+                    3 if volume.plane_count < 6 => volume.planes[5].z = bad,
+                    _ => {}
+                }
+            }
+            for volume in items
+                .lights
+                .iter()
+                .chain(&items.decals)
+                .chain(&items.probes)
+            {
+                let found = screen_range(volume, &context);
+                if !volume.is_finite() {
+                    assert_eq!(found, ScreenRange::Invalid, "{volume:?}");
+                    continue;
+                }
+                let expected = screen_range_per_corner(volume, &old);
+                match (found, expected) {
+                    (ScreenRange::NotVisible, None) => {}
+                    (ScreenRange::Visible(range, coverage), Some((old_range, old_coverage))) => {
+                        assert_eq!(range, old_range, "{volume:?}");
+                        assert_eq!(coverage.to_bits(), old_coverage.to_bits(), "{volume:?}");
+                        assert_eq!(
+                            bits(&clip_planes(volume, &context)),
+                            bits(&clip_planes_per_plane(volume, &old)),
+                            "{volume:?}"
+                        );
+                        visible += 1;
+                        let depths = volume
+                            .corners()
+                            .iter()
+                            .map(|corner| -old.world_to_view.transform_point3(*corner).z);
+                        crossing += usize::from(depths.clone().any(|depth| depth < old.near));
+                    }
+                    (found, expected) => panic!("{found:?} against {expected:?}: {volume:?}"),
+                }
+            }
+        }
+        assert!(
+            visible > 5000 && crossing > 100,
+            "{visible} visible, {crossing} crossing"
+        );
+    }
+}

@@ -316,7 +316,7 @@ impl<'a> SliceLookup<'a> {
     #[inline(always)]
     pub(crate) fn slice_of_depth(&self, depth: f32) -> u32 {
         if !self.usable || depth.is_nan() {
-            return self.geometry.slice_of_depth(depth);
+            return self.binary_search(depth);
         }
         // Negative depths (negative bits) clamp to bucket 0.
         let bucket =
@@ -328,6 +328,13 @@ impl<'a> SliceLookup<'a> {
             slice += 1;
         }
         slice as u32
+    }
+
+    /// The rare case, out of line so the table path keeps its registers.
+    #[cold]
+    #[inline(never)]
+    fn binary_search(&self, depth: f32) -> u32 {
+        self.geometry.slice_of_depth(depth)
     }
 }
 
