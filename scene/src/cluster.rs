@@ -403,6 +403,72 @@ fn reduce_lanes(
     )
 }
 
+/// The corner lanes of an item with corners on both sides of the near plane (lanes as in
+/// [`corner_lanes`]).
+struct NearPlaneLanes {
+    /// View-space `[x, y, z]` per group.
+    view: [[Vec4; 3]; 2],
+    /// `[x_ndc, y_ndc, depth]` per group (meaningless in lanes behind the near plane).
+    projected: [[Vec4; 3]; 2],
+    in_front: [glam::BVec4A; 2],
+}
+
+/// The `(x_ndc, y_ndc, depth)` bounds of the part of the polytope in front of the near plane:
+/// its corners there, and where an edge crosses the near plane, the corner the clipped polytope
+/// gains. Out of line: few items cross, and the common path keeps its registers.
+#[cold]
+#[inline(never)]
+fn bounds_across_near_plane(
+    lanes: &NearPlaneLanes,
+    volume: &ConvexVolume,
+    context: &ViewContext,
+) -> (Vec4, Vec4) {
+    let geometry = context.geometry;
+    // Lanes behind the near plane stay out of the bounds (as infinities)...
+    let [front0, front1] = lanes.in_front;
+    let [[x0, y0, depth0], [x1, y1, depth1]] = lanes.projected;
+    let (inf, neg_inf) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
+    let low = |front, lanes| Vec4::select(front, lanes, inf);
+    let high = |front, lanes| Vec4::select(front, lanes, neg_inf);
+    let (mut low, mut high) = reduce_lanes(
+        (
+            low(front0, x0).min(low(front1, x1)),
+            low(front0, y0).min(low(front1, y1)),
+            low(front0, depth0).min(low(front1, depth1)),
+        ),
+        (
+            high(front0, x0).max(high(front1, x1)),
+            high(front0, y0).max(high(front1, y1)),
+            high(front0, depth0).max(high(front1, depth1)),
+        ),
+    );
+    // ...and the crossings are projected as the per-corner code did.
+    let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
+    let view_corner = |index: usize| {
+        let [x, y, z] = lanes.view[index / 4];
+        let lane = index % 4;
+        Vec3::new(x[lane], y[lane], z[lane])
+    };
+    for [from, to] in volume.edges {
+        let (start, end) = (view_corner(*from as usize), view_corner(*to as usize));
+        let (start_depth, end_depth) = (-start.z, -end.z);
+        if (start_depth < context.near) != (end_depth < context.near) {
+            let blend = (context.near - start_depth) / (end_depth - start_depth);
+            let mut crossing = start.lerp(end, blend);
+            crossing.z = -context.near;
+            // The per-corner projection, with the depth lane set to `near`.
+            let projected = Vec4::select(
+                glam::BVec4A::new(false, false, true, false),
+                Vec4::splat(context.near),
+                scale * crossing.extend(1.0) * (1.0 / context.near),
+            );
+            low = low.min(projected);
+            high = high.max(projected);
+        }
+    }
+    (low, high)
+}
+
 /// Clips the polytope to the near plane and returns the cells its screen rectangle and depth
 /// bounds cover, with the rectangle's share of the screen; or that nothing is in view, or that
 /// the volume is not finite (checked here, on the corners as they are loaded).
@@ -440,58 +506,22 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> ScreenRange {
     let (ndc_x1, ndc_y1) = (scale_x * x1 * inverse1, scale_y * y1 * inverse1);
     // (x_ndc, y_ndc, depth) bounds in one vector each: corners are finite (checked by the
     // caller), so the plain SIMD min/max is exact.
-    let (mut low, mut high) = if in_front == 0xff {
+    let (low, high) = if in_front == 0xff {
         reduce_lanes(
             (ndc_x0.min(ndc_x1), ndc_y0.min(ndc_y1), depth0.min(depth1)),
             (ndc_x0.max(ndc_x1), ndc_y0.max(ndc_y1), depth0.max(depth1)),
         )
     } else {
-        // Rare: corners on both sides. Lanes behind the near plane stay out of the bounds...
-        let (inf, neg_inf) = (Vec4::INFINITY, Vec4::NEG_INFINITY);
-        let low = |front, lanes| Vec4::select(front, lanes, inf);
-        let high = |front, lanes| Vec4::select(front, lanes, neg_inf);
-        reduce_lanes(
-            (
-                low(front0, ndc_x0).min(low(front1, ndc_x1)),
-                low(front0, ndc_y0).min(low(front1, ndc_y1)),
-                low(front0, depth0).min(low(front1, depth1)),
-            ),
-            (
-                high(front0, ndc_x0).max(high(front1, ndc_x1)),
-                high(front0, ndc_y0).max(high(front1, ndc_y1)),
-                high(front0, depth0).max(high(front1, depth1)),
-            ),
+        bounds_across_near_plane(
+            &NearPlaneLanes {
+                view: [[x0, y0, z0], [x1, y1, z1]],
+                projected: [[ndc_x0, ndc_y0, depth0], [ndc_x1, ndc_y1, depth1]],
+                in_front: [front0, front1],
+            },
+            volume,
+            context,
         )
     };
-    if in_front != 0xff {
-        // ...and where an edge crosses the near plane the clipped polytope gains a corner.
-        let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
-        let view_corner = |index: usize| {
-            let lane = index % 4;
-            if index < 4 {
-                Vec3::new(x0[lane], y0[lane], z0[lane])
-            } else {
-                Vec3::new(x1[lane], y1[lane], z1[lane])
-            }
-        };
-        for [from, to] in volume.edges {
-            let (start, end) = (view_corner(*from as usize), view_corner(*to as usize));
-            let (start_depth, end_depth) = (-start.z, -end.z);
-            if (start_depth < context.near) != (end_depth < context.near) {
-                let blend = (context.near - start_depth) / (end_depth - start_depth);
-                let mut crossing = start.lerp(end, blend);
-                crossing.z = -context.near;
-                // The per-corner projection, with the depth lane set to `near`.
-                let projected = Vec4::select(
-                    glam::BVec4A::new(false, false, true, false),
-                    Vec4::splat(context.near),
-                    scale * crossing.extend(1.0) * (1.0 / context.near),
-                );
-                low = low.min(projected);
-                high = high.max(projected);
-            }
-        }
-    }
     let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
     let (min_depth, max_depth) = (low.z, high.z);
     if min_depth > context.far {
