@@ -411,6 +411,9 @@ struct NearPlaneLanes {
     /// `[x_ndc, y_ndc, depth]` per group (meaningless in lanes behind the near plane).
     projected: [[Vec4; 3]; 2],
     in_front: [glam::BVec4A; 2],
+    /// Bit `i`: corner `i` is in front (`depth >= near`; depths are finite, so a clear bit is
+    /// `depth < near`).
+    in_front_bits: u32,
 }
 
 /// The `(x_ndc, y_ndc, depth)` bounds of the part of the polytope in front of the near plane:
@@ -450,9 +453,10 @@ fn bounds_across_near_plane(
         Vec3::new(x[lane], y[lane], z[lane])
     };
     for [from, to] in volume.edges {
-        let (start, end) = (view_corner(*from as usize), view_corner(*to as usize));
-        let (start_depth, end_depth) = (-start.z, -end.z);
-        if (start_depth < context.near) != (end_depth < context.near) {
+        // The per-corner code's `(start_depth < near) != (end_depth < near)`, from the bits.
+        if (lanes.in_front_bits >> from ^ lanes.in_front_bits >> to) & 1 != 0 {
+            let (start, end) = (view_corner(*from as usize), view_corner(*to as usize));
+            let (start_depth, end_depth) = (-start.z, -end.z);
             let blend = (context.near - start_depth) / (end_depth - start_depth);
             let mut crossing = start.lerp(end, blend);
             crossing.z = -context.near;
@@ -517,6 +521,7 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> ScreenRange {
                 view: [[x0, y0, z0], [x1, y1, z1]],
                 projected: [[ndc_x0, ndc_y0, depth0], [ndc_x1, ndc_y1, depth1]],
                 in_front: [front0, front1],
+                in_front_bits: in_front,
             },
             volume,
             context,
