@@ -276,8 +276,10 @@ impl<'a> ViewContext<'a> {
 ///
 /// Four planes per `Vec4` lane set: each lane runs the scalar formula's operations in the same
 /// order (`R n` as `x_axis·n.x + y_axis·n.y + z_axis·n.z`, then the dot product with `t`), so
-/// the result is bit for bit the per-plane one.
-fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
+/// the result is bit for bit the per-plane one. Written through `out`, which lets the fast
+/// build's loop write them straight into the item's slot (a returned value went through a
+/// stack copy).
+fn clip_planes(volume: &ConvexVolume, context: &ViewContext, out: &mut ClipPlanes) {
     let view = &context.view;
     let planes = &volume.planes;
     // Columns nx, ny, nz, w of planes 0..4 and 4..6 (then two zero planes).
@@ -324,7 +326,7 @@ fn clip_planes(volume: &ConvexVolume, context: &ViewContext) -> ClipPlanes {
         clip.inverse_depth[half] = Vec4::select(used, clip.inverse_depth[half], Vec4::ZERO);
         clip.constant[half] = Vec4::select(used, clip.constant[half], Vec4::NEG_ONE);
     }
-    clip
+    *out = clip;
 }
 
 /// What preparation finds of an item's place on screen.
@@ -580,11 +582,10 @@ fn prepare_item(
         ScreenRange::Visible(range, coverage) => (Some(range), coverage),
     };
     // The fast build never tests an item out of view, so it skips that item's planes.
-    let planes = if range.is_some() || candidates == CandidateCells::Everything {
-        clip_planes(volume, context)
-    } else {
-        ClipPlanes::NEVER_TESTED
-    };
+    let mut planes = ClipPlanes::NEVER_TESTED;
+    if range.is_some() || candidates == CandidateCells::Everything {
+        clip_planes(volume, context, &mut planes);
+    }
     Some(PreparedItem {
         planes,
         range,
@@ -1402,8 +1403,10 @@ mod tests {
                     (ScreenRange::Visible(range, coverage), Some((old_range, old_coverage))) => {
                         assert_eq!(range, old_range, "{volume:?}");
                         assert_eq!(coverage.to_bits(), old_coverage.to_bits(), "{volume:?}");
+                        let mut planes = ClipPlanes::NEVER_TESTED;
+                        clip_planes(volume, &context, &mut planes);
                         assert_eq!(
-                            bits(&clip_planes(volume, &context)),
+                            bits(&planes),
                             bits(&clip_planes_per_plane(volume, &old)),
                             "{volume:?}"
                         );

@@ -30,6 +30,7 @@ use super::{
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
 use crate::pack;
+use crate::volume::ConvexVolume;
 use glam::Vec4;
 use rayon::prelude::*;
 
@@ -46,19 +47,30 @@ enum ItemView {
     },
 }
 
-/// Stage 1 for one item: its view and, when visible, its clip-space planes (the rest never read
-/// theirs).
-fn prepare_item(
-    volume: &crate::volume::ConvexVolume,
+/// Stage 1 for a run of items: each one's view and, when visible, its clip-space planes (the
+/// rest never read theirs, and get [`ClipPlanes::NEVER_TESTED`]), written straight into its
+/// slots.
+fn prepare_items(
+    volumes: &[ConvexVolume],
     context: &ViewContext,
-) -> (ItemView, ClipPlanes) {
-    match screen_range(volume, context) {
-        ScreenRange::Invalid => (ItemView::Invalid, ClipPlanes::NEVER_TESTED),
-        ScreenRange::NotVisible => (ItemView::NotVisible, ClipPlanes::NEVER_TESTED),
-        ScreenRange::Visible(range, importance) => (
-            ItemView::Visible { range, importance },
-            clip_planes(volume, context),
-        ),
+    views: &mut [ItemView],
+    planes: &mut [ClipPlanes],
+) {
+    for ((volume, view), planes) in volumes.iter().zip(views).zip(planes) {
+        *view = match screen_range(volume, context) {
+            ScreenRange::Visible(range, importance) => {
+                clip_planes(volume, context, planes);
+                ItemView::Visible { range, importance }
+            }
+            found => {
+                *planes = ClipPlanes::NEVER_TESTED;
+                if found == ScreenRange::Invalid {
+                    ItemView::Invalid
+                } else {
+                    ItemView::NotVisible
+                }
+            }
+        };
     }
 }
 
@@ -527,6 +539,30 @@ fn split_by_kind<'a, T>(all: &'a [T], items: &ClusterItems) -> [&'a [T]; KIND_CO
     [lights, decals, probes]
 }
 
+/// Stage 1's work in runs of 32 items, each volume beside its slots.
+fn runs<'a>(
+    volumes: &'a [ConvexVolume],
+    views: &'a mut [ItemView],
+    planes: &'a mut [ClipPlanes],
+) -> impl IndexedParallelIterator<
+    Item = (
+        (&'a [ConvexVolume], &'a mut [ItemView]),
+        &'a mut [ClipPlanes],
+    ),
+> + 'a {
+    const RUN: usize = 32;
+    (volumes.par_chunks(RUN))
+        .zip(views.par_chunks_mut(RUN))
+        .zip(planes.par_chunks_mut(RUN))
+}
+
+/// [`split_by_kind`] for writing.
+fn split_by_kind_mut<'a, T>(all: &'a mut [T], items: &ClusterItems) -> [&'a mut [T]; KIND_COUNT] {
+    let (lights, rest) = all.split_at_mut(items.lights.len());
+    let (decals, probes) = rest.split_at_mut(items.decals.len());
+    [lights, decals, probes]
+}
+
 /// The fast build: the module doc's four stages.
 pub(super) fn build(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
     // The whole build runs on one pool thread, so its stages hand over without waking the
@@ -547,12 +583,18 @@ fn build_in_pool(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Cl
         mut views,
         mut planes,
     } = PREPARE_BUFFERS.take();
-    (items.lights.par_iter())
-        .chain(items.decals.par_iter())
-        .chain(items.probes.par_iter())
-        .with_min_len(32)
-        .map(|volume| prepare_item(volume, &context))
-        .unzip_into_vecs(&mut views, &mut planes);
+    //    Runs of items go to the threads, each written in place by a plain loop (collecting
+    //    (view, planes) pairs copied the planes once more per item). Every slot is written, so
+    //    the buffers are only resized, not cleared.
+    let item_count = items.lights.len() + items.decals.len() + items.probes.len();
+    views.resize(item_count, ItemView::Invalid);
+    planes.resize(item_count, ClipPlanes::NEVER_TESTED);
+    let [light_views, decal_views, probe_views] = split_by_kind_mut(&mut views, items);
+    let [light_planes, decal_planes, probe_planes] = split_by_kind_mut(&mut planes, items);
+    runs(&items.lights, light_views, light_planes)
+        .chain(runs(&items.decals, decal_views, decal_planes))
+        .chain(runs(&items.probes, probe_views, probe_planes))
+        .for_each(|((volumes, views), planes)| prepare_items(volumes, &context, views, planes));
     let views_by_kind = split_by_kind(&views, items);
     let planes_by_kind = split_by_kind(&planes, items);
 
