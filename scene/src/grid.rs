@@ -256,30 +256,29 @@ impl GridGeometry {
 /// [`GridGeometry::slice_of_depth`] in constant time, for the cluster build's per-item depth
 /// bounds (two per item; the binary search cost ~45 instructions each).
 ///
-/// A positive float's bits grow with its value, so `bits >> BUCKET_SHIFT` (exponent and top three
-/// mantissa bits) cuts depths into buckets of 1/8 octave. Per bucket the table holds how many
-/// inner boundaries lie at or below the bucket's lowest depth: never more than the answer for a
-/// depth in the bucket, so counting on from it through the boundary table (one or two compares
-/// with the default grid, whose slices are 1/3 octave deep) ends exactly where the binary search
-/// does. Tables that are not sorted, or that start at a depth <= 0, use the binary search.
+/// A positive float's bits grow with its value, so `bits >> BUCKET_SHIFT` (sign, exponent and
+/// top three mantissa bits) cuts every f32 into buckets of 1/8 octave. Per bucket the table
+/// holds how many inner boundaries lie at or below the bucket's lowest depth: never more than
+/// the answer for a depth in the bucket, so counting on from it through the boundary table (one
+/// or two compares with the default grid, whose slices are 1/3 octave deep) ends exactly where
+/// the binary search does. Negative depths, and the buckets holding NaNs (and +inf), start from 0,
+/// which the count keeps for NaN, whose compares are false. The table covers all 4096 buckets, so
+/// a depth needs no clamp and no check. Tables that are not sorted, not finite, start at a depth
+/// <= 0 or have more than 65535 inner boundaries use the binary search.
 pub(crate) struct SliceLookup<'a> {
     geometry: &'a GridGeometry,
     /// `slice_boundaries` without the first and last: the ones `slice_of_depth` searches.
     inner: &'a [f32],
-    /// The bucket of `inner[0]`; the table's bucket `b` is bucket `first_bucket + b`.
-    first_bucket: i32,
-    /// Inner boundaries at or below each bucket's lowest depth (bucket 0 also takes everything
-    /// below it, so it starts at 0). Depths past the last bucket start from its count.
-    start: [u32; SLICE_LOOKUP_BUCKETS],
-    /// Sorted, positive boundaries: the table answers. Otherwise the binary search does.
-    usable: bool,
+    /// Inner boundaries at or below each bucket's lowest depth; `None`: use the binary search.
+    start: Option<Box<[u16; SLICE_LOOKUP_BUCKETS]>>,
 }
 
 /// Mantissa bits dropped from a depth's bits to get its bucket (23 - 3: 8 buckets per octave).
 const BUCKET_SHIFT: u32 = 20;
-/// 16 octaves of buckets from the first inner boundary (2 m..131 km by default); deeper ones
-/// count on from the last bucket, still exactly.
-const SLICE_LOOKUP_BUCKETS: usize = 128;
+/// Buckets of every 32-bit pattern.
+const SLICE_LOOKUP_BUCKETS: usize = 1 << (32 - BUCKET_SHIFT);
+/// The first bucket of +inf and the NaNs.
+const NON_FINITE_BUCKET: usize = (0x7f80_0000 >> BUCKET_SHIFT) as usize;
 
 impl<'a> SliceLookup<'a> {
     pub(crate) fn new(geometry: &'a GridGeometry) -> SliceLookup<'a> {
@@ -287,41 +286,43 @@ impl<'a> SliceLookup<'a> {
         let inner = &boundaries[1..boundaries.len().max(2) - 1];
         // `<=` is false for NaN, so a NaN boundary also falls back to the binary search.
         let usable = inner.first().is_some_and(|first| *first > 0.0)
-            && inner.windows(2).all(|pair| pair[0] <= pair[1]);
-        let first_bucket = inner.first().map_or(0, |first| bucket_of(*first));
-        let mut start = [0; SLICE_LOOKUP_BUCKETS];
-        if usable {
+            && inner.last().is_some_and(|last| last.is_finite())
+            && inner.windows(2).all(|pair| pair[0] <= pair[1])
+            && inner.len() <= usize::from(u16::MAX);
+        let start = usable.then(|| {
+            // Zero below the first boundary's bucket, for negative depths and for NaN.
+            let mut start: Box<[u16; SLICE_LOOKUP_BUCKETS]> = vec![0; SLICE_LOOKUP_BUCKETS]
+                .into_boxed_slice()
+                .try_into()
+                .expect("the length is the bucket count");
+            let first = bucket_of(inner[0]);
+            let last = bucket_of(inner[inner.len() - 1]);
             let mut below = 0;
-            for (bucket, start) in start.iter_mut().enumerate().skip(1) {
-                // The bits of the bucket's lowest depth (past f32::MAX they are NaN, which no
-                // boundary is below, so the count just stays).
-                let lowest =
-                    f32::from_bits(((first_bucket + bucket as i32) as u32) << BUCKET_SHIFT);
+            for (bucket, start) in start.iter_mut().enumerate().take(last + 1).skip(first + 1) {
+                let lowest = f32::from_bits((bucket as u32) << BUCKET_SHIFT);
                 while below < inner.len() && inner[below] <= lowest {
                     below += 1;
                 }
-                *start = below as u32;
+                *start = below as u16;
             }
-        }
+            // Past the last boundary's bucket every finite depth is above all of them.
+            start[last + 1..NON_FINITE_BUCKET].fill(inner.len() as u16);
+            start
+        });
         SliceLookup {
             geometry,
             inner,
-            first_bucket,
             start,
-            usable,
         }
     }
 
     /// Exactly [`GridGeometry::slice_of_depth`].
     #[inline(always)]
     pub(crate) fn slice_of_depth(&self, depth: f32) -> u32 {
-        if !self.usable || depth.is_nan() {
+        let Some(start) = &self.start else {
             return self.binary_search(depth);
-        }
-        // Negative depths (negative bits) clamp to bucket 0.
-        let bucket =
-            (bucket_of(depth) - self.first_bucket).clamp(0, SLICE_LOOKUP_BUCKETS as i32 - 1);
-        let mut slice = self.start[bucket as usize] as usize;
+        };
+        let mut slice = usize::from(start[(depth.to_bits() >> BUCKET_SHIFT) as usize]);
         while let Some(boundary) = self.inner.get(slice)
             && *boundary <= depth
         {
@@ -338,9 +339,9 @@ impl<'a> SliceLookup<'a> {
     }
 }
 
-/// A float's bucket: its bits as a signed number (negative for negative floats), shifted.
-fn bucket_of(depth: f32) -> i32 {
-    (depth.to_bits() as i32) >> BUCKET_SHIFT
+/// A positive finite float's bucket.
+fn bucket_of(depth: f32) -> usize {
+    (depth.to_bits() >> BUCKET_SHIFT) as usize
 }
 
 #[cfg(test)]
