@@ -245,6 +245,8 @@ struct ViewContext<'a> {
     /// `(dim_x, dim_x, dim_y, dim_y)` and the same less one, as floats: the cell bounds' scale
     /// and clamp.
     cell_dims: [Vec4; 2],
+    /// `dim_x` and `dim_y` at most 2^22, so cell bounds convert to integers by the float trick.
+    small_grid: bool,
     slices: SliceLookup<'a>,
 }
 
@@ -264,6 +266,7 @@ impl<'a> ViewContext<'a> {
                 Vec4::splat(1.0 / geometry.scale_y),
             ],
             cell_dims: [dims, dims - 1.0],
+            small_grid: geometry.dims[0] <= 1 << 22 && geometry.dims[1] <= 1 << 22,
             slices: SliceLookup::new(geometry),
         }
     }
@@ -475,6 +478,24 @@ fn bounds_across_near_plane(
     (low, high)
 }
 
+/// `lanes.as_uvec4()` for lanes in `0..2^23`, without its four scalar conversions and
+/// saturation checks: adding 2^23 rounds a lane to a whole number held in the float's low
+/// mantissa bits, and one less where that rounded up is the truncation.
+#[inline]
+fn truncate_below_2_pow_23(lanes: Vec4) -> glam::UVec4 {
+    const WHOLE: f32 = 8_388_608.0; // 2^23
+    let rounded = lanes + WHOLE;
+    let rounded_up = (rounded - WHOLE).cmpgt(lanes);
+    let truncated = rounded - Vec4::select(rounded_up, Vec4::ONE, Vec4::ZERO);
+    let lane = |lane: f32| lane.to_bits() - WHOLE.to_bits();
+    glam::UVec4::new(
+        lane(truncated.x),
+        lane(truncated.y),
+        lane(truncated.z),
+        lane(truncated.w),
+    )
+}
+
 /// Clips the polytope to the near plane and returns the cells its screen rectangle and depth
 /// bounds cover, with the rectangle's share of the screen; or that nothing is in view, or that
 /// the volume is not finite (checked here, on the corners as they are loaded).
@@ -548,13 +569,14 @@ fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> ScreenRange {
         1.0 - min_ndc[1] + NDC_MARGIN,
     );
     let [dims, last_cells] = context.cell_dims;
-    // Clamped into `0..dims` (below 2^24), so the signed conversion (one SIMD instruction, the
-    // unsigned one is four scalar ones) gives the same numbers.
-    let cells = (from_left_or_top * 0.5 * dims)
+    let clamped = (from_left_or_top * 0.5 * dims)
         .max(Vec4::ZERO)
-        .min(last_cells)
-        .as_ivec4()
-        .as_uvec4();
+        .min(last_cells);
+    let cells = if context.small_grid {
+        truncate_below_2_pow_23(clamped)
+    } else {
+        clamped.as_uvec4()
+    };
     let (x, y) = ((cells.x, cells.y), (cells.z, cells.w));
     let depth_margin = |depth: f32| depth * 1e-5 + SEPARATION_TOLERANCE_METRES;
     let slice = (
@@ -1339,6 +1361,33 @@ mod tests {
             y: [low.1, high.1],
             inverse_depth: [low.2, high.2],
             constant: [low.3, high.3],
+        }
+    }
+
+    #[test]
+    fn truncation_below_2_pow_23_is_as_u32() {
+        let mut values = vec![0.0f32, 0.5, 1.0, 1.5, 2.5, 3.5, 4_194_304.0, 8_388_607.0];
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..4000 {
+            let whole = (rng.below(1 << 23)) as f32;
+            let fraction = rng.unit();
+            values.extend([
+                whole,
+                whole + fraction,
+                whole + 0.5,
+                whole.next_down().max(0.0),
+                whole.next_up(),
+                fraction * 16.0,
+            ]);
+        }
+        values.retain(|value| *value < 8_388_608.0);
+        for lanes in values.chunks_exact(4) {
+            let lanes = Vec4::from_slice(lanes);
+            assert_eq!(
+                truncate_below_2_pow_23(lanes),
+                lanes.as_uvec4(),
+                "{lanes:?}"
+            );
         }
     }
 
