@@ -5,7 +5,8 @@
 //!
 //! - Preparation writes what the serial candidate pass reads (a small [`ItemView`] per item)
 //!   apart from the planes only the slice jobs read, so that pass stays in cache; both lists are
-//!   kept between builds ([`PrepareBuffers`]), as fresh ones cost page faults on every call.
+//!   kept between builds ([`PrepareBuffers`]), as fresh ones cost page faults on every call, and
+//!   runs of items write their slots in place ([`prepare_items`]).
 //! - The candidate pass lists each kind's packed items by depth slice once ([`FastKind`]), so a
 //!   slice job reads only its own items.
 //! - A slice job searches one item's rows in a function of its own ([`item_runs`]): per row
