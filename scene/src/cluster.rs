@@ -310,26 +310,31 @@ fn clip_planes(volume: &ConvexVolume, context: &ViewContext, out: &mut ClipPlane
             + normal_y[half] * view[1][3]
             + normal_z[half] * view[2][3])
     };
-    let mut clip = ClipPlanes {
-        x: normal_x.map(|normal| normal * context.inverse_scale[0]),
-        y: normal_y.map(|normal| normal * context.inverse_scale[1]),
-        inverse_depth: [offset(0, low[3]), offset(1, high[3])],
-        constant: normal_z.map(|normal| -normal),
-    };
-    // Lanes past the volume's planes hold 0·p - 1.
+    // Lanes past the volume's planes hold 0·p - 1: always some of the second half's (at most
+    // six planes), rarely any of the first's.
     let plane_count = f32::from(volume.plane_count.min(6));
-    for half in 0..2 {
-        let first = 4.0 * half as f32;
-        if first + 4.0 <= plane_count {
-            continue;
-        }
-        let used = (Vec4::new(0.0, 1.0, 2.0, 3.0) + first).cmplt(Vec4::splat(plane_count));
-        clip.x[half] = Vec4::select(used, clip.x[half], Vec4::ZERO);
-        clip.y[half] = Vec4::select(used, clip.y[half], Vec4::ZERO);
-        clip.inverse_depth[half] = Vec4::select(used, clip.inverse_depth[half], Vec4::ZERO);
-        clip.constant[half] = Vec4::select(used, clip.constant[half], Vec4::NEG_ONE);
+    let used = |first: f32| (Vec4::new(0.0, 1.0, 2.0, 3.0) + first).cmplt(Vec4::splat(plane_count));
+    let high_used = used(4.0);
+    let keep = |lanes, fill| Vec4::select(high_used, lanes, fill);
+    *out = ClipPlanes {
+        x: [
+            normal_x[0] * context.inverse_scale[0],
+            keep(normal_x[1] * context.inverse_scale[0], Vec4::ZERO),
+        ],
+        y: [
+            normal_y[0] * context.inverse_scale[1],
+            keep(normal_y[1] * context.inverse_scale[1], Vec4::ZERO),
+        ],
+        inverse_depth: [offset(0, low[3]), keep(offset(1, high[3]), Vec4::ZERO)],
+        constant: [-normal_z[0], keep(-normal_z[1], Vec4::NEG_ONE)],
+    };
+    if plane_count < 4.0 {
+        let low_used = used(0.0);
+        out.x[0] = Vec4::select(low_used, out.x[0], Vec4::ZERO);
+        out.y[0] = Vec4::select(low_used, out.y[0], Vec4::ZERO);
+        out.inverse_depth[0] = Vec4::select(low_used, out.inverse_depth[0], Vec4::ZERO);
+        out.constant[0] = Vec4::select(low_used, out.constant[0], Vec4::NEG_ONE);
     }
-    *out = clip;
 }
 
 /// What preparation finds of an item's place on screen.
