@@ -509,6 +509,7 @@ fn truncate_below_2_pow_23(lanes: Vec4) -> glam::UVec4 {
 /// depths, lane-wise bounds, one reduction at the end). Every lane runs the per-corner
 /// projection's operations in its order (`(scale · p) · (1 / depth)`), so the bounds are bit for
 /// bit the per-corner ones.
+#[inline(always)]
 fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> ScreenRange {
     if !planes_are_finite(volume) {
         return ScreenRange::Invalid;
