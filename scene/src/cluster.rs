@@ -282,6 +282,7 @@ impl<'a> ViewContext<'a> {
 /// the result is bit for bit the per-plane one. Written through `out`, which lets the fast
 /// build's loop write them straight into the item's slot (a returned value went through a
 /// stack copy).
+#[inline(always)]
 fn clip_planes(volume: &ConvexVolume, context: &ViewContext, out: &mut ClipPlanes) {
     let view = &context.view;
     let planes = &volume.planes;
