@@ -367,25 +367,27 @@ fn planes_are_finite(volume: &ConvexVolume) -> bool {
 /// bound, no near-plane test and no finiteness check). `None` for a volume without corners.
 #[inline]
 fn corner_lanes(volume: &ConvexVolume) -> Option<[[Vec4; 3]; 2]> {
-    let corners = volume.corners();
-    let padded: [Vec3; 8];
-    let all: &[Vec3; 8] = match <&[Vec3; 8]>::try_from(corners) {
-        Ok(all) => all,
-        Err(_) => {
-            let last = corners.len().checked_sub(1)?;
-            padded = std::array::from_fn(|index| corners[index.min(last)]);
-            &padded
-        }
-    };
-    let group = |c: &[Vec3; 8], first: usize| {
-        let (a, b, c, d) = (c[first], c[first + 1], c[first + 2], c[first + 3]);
+    let group = |a: Vec3, b: Vec3, c: Vec3, d: Vec3| {
         [
             Vec4::new(a.x, b.x, c.x, d.x),
             Vec4::new(a.y, b.y, c.y, d.y),
             Vec4::new(a.z, b.z, c.z, d.z),
         ]
     };
-    Some([group(all, 0), group(all, 4)])
+    Some(match volume.corners() {
+        // Boxes, and projectors (apex and four far corners: the last repeats in the second
+        // group), without the general case's index clamps.
+        [a, b, c, d, e, f, g, h] => [group(*a, *b, *c, *d), group(*e, *f, *g, *h)],
+        [a, b, c, d, e] => [group(*a, *b, *c, *d), group(*e, *e, *e, *e)],
+        corners => {
+            let last = corners.len().checked_sub(1)?;
+            let corner = |index: usize| corners[index.min(last)];
+            [
+                group(corner(0), corner(1), corner(2), corner(3)),
+                group(corner(4), corner(5), corner(6), corner(7)),
+            ]
+        }
+    })
 }
 
 /// Four corners in view space (lanes as in [`corner_lanes`]).
@@ -458,14 +460,21 @@ fn bounds_across_near_plane(
     );
     // ...and the crossings are projected as the per-corner code did.
     let scale = Vec4::new(geometry.scale_x, geometry.scale_y, 1.0, 1.0);
+    // An edge of a volume whose edges name corners past its count met a zero corner (depth 0,
+    // behind) in the per-corner code: the same here, not the repeated last corner.
+    let corner_count = volume.corners().len();
     let view_corner = |index: usize| {
+        if index >= corner_count {
+            return Vec3::ZERO;
+        }
         let [x, y, z] = lanes.view[index / 4];
         let lane = index % 4;
         Vec3::new(x[lane], y[lane], z[lane])
     };
+    let in_front_bits = lanes.in_front_bits & ((1 << corner_count) - 1);
     for [from, to] in volume.edges {
         // The per-corner code's `(start_depth < near) != (end_depth < near)`, from the bits.
-        if (lanes.in_front_bits >> from ^ lanes.in_front_bits >> to) & 1 != 0 {
+        if (in_front_bits >> from ^ in_front_bits >> to) & 1 != 0 {
             let (start, end) = (view_corner(*from as usize), view_corner(*to as usize));
             let (start_depth, end_depth) = (-start.z, -end.z);
             let blend = (context.near - start_depth) / (end_depth - start_depth);
@@ -1441,6 +1450,11 @@ mod tests {
                     3 if volume.plane_count < 6 => volume.planes[5].z = bad,
                     _ => {}
                 }
+            }
+            // Volumes with fewer corners than their edges name (only a hand-made volume has
+            // them), and none.
+            for (index, volume) in items.decals.iter_mut().enumerate().step_by(5) {
+                volume.corner_count = (index % 9) as u8;
             }
             for volume in items
                 .lights
