@@ -253,6 +253,97 @@ impl GridGeometry {
     }
 }
 
+/// [`GridGeometry::slice_of_depth`] in constant time, for the cluster build's per-item depth
+/// bounds (two per item; the binary search cost ~45 instructions each).
+///
+/// A positive float's bits grow with its value, so `bits >> BUCKET_SHIFT` (sign, exponent and
+/// top three mantissa bits) cuts every f32 into buckets of 1/8 octave. Per bucket the table
+/// holds how many inner boundaries lie at or below the bucket's lowest depth: never more than
+/// the answer for a depth in the bucket, so counting on from it through the boundary table (one
+/// or two compares with the default grid, whose slices are 1/3 octave deep) ends exactly where
+/// the binary search does. Negative depths, and the buckets holding NaNs (and +inf), start from 0,
+/// which the count keeps for NaN, whose compares are false. The table covers all 4096 buckets, so
+/// a depth needs no clamp and no check. Tables that are not sorted, not finite, start at a depth
+/// <= 0 or have more than 65535 inner boundaries use the binary search.
+pub(crate) struct SliceLookup<'a> {
+    geometry: &'a GridGeometry,
+    /// `slice_boundaries` without the first and last: the ones `slice_of_depth` searches.
+    inner: &'a [f32],
+    /// Inner boundaries at or below each bucket's lowest depth; `None`: use the binary search.
+    start: Option<Box<[u16; SLICE_LOOKUP_BUCKETS]>>,
+}
+
+/// Mantissa bits dropped from a depth's bits to get its bucket (23 - 3: 8 buckets per octave).
+const BUCKET_SHIFT: u32 = 20;
+/// Buckets of every 32-bit pattern.
+const SLICE_LOOKUP_BUCKETS: usize = 1 << (32 - BUCKET_SHIFT);
+/// The first bucket of +inf and the NaNs.
+const NON_FINITE_BUCKET: usize = (0x7f80_0000 >> BUCKET_SHIFT) as usize;
+
+impl<'a> SliceLookup<'a> {
+    pub(crate) fn new(geometry: &'a GridGeometry) -> SliceLookup<'a> {
+        let boundaries = &geometry.slice_boundaries;
+        let inner = &boundaries[1..boundaries.len().max(2) - 1];
+        // `<=` is false for NaN, so a NaN boundary also falls back to the binary search.
+        let usable = inner.first().is_some_and(|first| *first > 0.0)
+            && inner.last().is_some_and(|last| last.is_finite())
+            && inner.windows(2).all(|pair| pair[0] <= pair[1])
+            && inner.len() <= usize::from(u16::MAX);
+        let start = usable.then(|| {
+            // Zero below the first boundary's bucket, for negative depths and for NaN.
+            let mut start: Box<[u16; SLICE_LOOKUP_BUCKETS]> = vec![0; SLICE_LOOKUP_BUCKETS]
+                .into_boxed_slice()
+                .try_into()
+                .expect("the length is the bucket count");
+            let first = bucket_of(inner[0]);
+            let last = bucket_of(inner[inner.len() - 1]);
+            let mut below = 0;
+            for (bucket, start) in start.iter_mut().enumerate().take(last + 1).skip(first + 1) {
+                let lowest = f32::from_bits((bucket as u32) << BUCKET_SHIFT);
+                while below < inner.len() && inner[below] <= lowest {
+                    below += 1;
+                }
+                *start = below as u16;
+            }
+            // Past the last boundary's bucket every finite depth is above all of them.
+            start[last + 1..NON_FINITE_BUCKET].fill(inner.len() as u16);
+            start
+        });
+        SliceLookup {
+            geometry,
+            inner,
+            start,
+        }
+    }
+
+    /// Exactly [`GridGeometry::slice_of_depth`].
+    #[inline(always)]
+    pub(crate) fn slice_of_depth(&self, depth: f32) -> u32 {
+        let Some(start) = &self.start else {
+            return self.binary_search(depth);
+        };
+        let mut slice = usize::from(start[(depth.to_bits() >> BUCKET_SHIFT) as usize]);
+        while let Some(boundary) = self.inner.get(slice)
+            && *boundary <= depth
+        {
+            slice += 1;
+        }
+        slice as u32
+    }
+
+    /// The rare case, out of line so the table path keeps its registers.
+    #[cold]
+    #[inline(never)]
+    fn binary_search(&self, depth: f32) -> u32 {
+        self.geometry.slice_of_depth(depth)
+    }
+}
+
+/// A positive finite float's bucket.
+fn bucket_of(depth: f32) -> usize {
+    (depth.to_bits() >> BUCKET_SHIFT) as usize
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -304,6 +395,53 @@ mod tests {
             // Away from a boundary both lookups agree.
             if (depth / low - 1.0).abs() > 1e-4 && (high / depth - 1.0).abs() > 1e-4 {
                 assert_eq!(shader, cpu, "depth {depth}");
+            }
+        }
+    }
+
+    #[test]
+    fn slice_lookup_matches_the_binary_search() {
+        let mut rng = crate::rng::SplitMix64::new(5);
+        let grids = [
+            GridConfig::default(),
+            GridConfig::new([4, 4, 1], 2.0, 200.0).unwrap(),
+            GridConfig::new([4, 4, 2], 2.0, 200.0).unwrap(),
+            GridConfig::new([4, 4, 300], 0.01, 1e6).unwrap(),
+            GridConfig::new([4, 4, 24], 2.0, 3.0).unwrap(),
+        ];
+        let cameras = [camera(0.05, 1000.0), camera(0.1, 1.0), camera(1e-3, 1e7)];
+        for grid in &grids {
+            for camera in &cameras {
+                let geometry = GridGeometry::new(camera, grid);
+                let lookup = SliceLookup::new(&geometry);
+                let check = |depth: f32| {
+                    assert_eq!(
+                        lookup.slice_of_depth(depth),
+                        geometry.slice_of_depth(depth),
+                        "depth {depth} in {:?}",
+                        geometry.slice_boundaries
+                    );
+                };
+                for boundary in geometry.slice_boundaries.clone() {
+                    for ulps in -2i32..=2 {
+                        check(f32::from_bits(boundary.to_bits().wrapping_add_signed(ulps)));
+                    }
+                }
+                for special in [
+                    0.0,
+                    -0.0,
+                    -1.0,
+                    f32::NAN,
+                    f32::INFINITY,
+                    f32::NEG_INFINITY,
+                    f32::MAX,
+                    1e-40,
+                ] {
+                    check(special);
+                }
+                for _ in 0..2000 {
+                    check(10f32.powf(rng.unit() * 12.0 - 4.0));
+                }
             }
         }
     }
