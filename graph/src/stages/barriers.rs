@@ -13,14 +13,16 @@
 //! that need a barrier from the same old state merge into rectangles of mips x layers.
 
 use crate::desc::Usage;
-use smallvec::SmallVec;
 
 use crate::flat_lists::FlatLists;
 use crate::hb::Clocks;
 use crate::schedule::{Barrier, InstanceAccess, State};
 use crate::stages::lifetimes::SubresourceTable;
 
-#[derive(Clone, Default)]
+/// What one sub-resource's barriers depend on. Reads since the last write are not kept: a read
+/// conflicts only with an access that writes or changes the state, and that access needs a
+/// barrier whatever came before it.
+#[derive(Clone, Copy, Default)]
 struct Track {
     state: State,
     // Submissions as u32 keep a track small: there is one per sub-resource of every instance.
@@ -29,8 +31,6 @@ struct Track {
     /// accesses on its queue follow the transition in queue order, those on the other queue
     /// need an acquire barrier after it.
     last_transition: Option<u32>,
-    /// Reads since the last write: (submission, usage).
-    reads: SmallVec<[(u32, Usage); 2]>,
     /// Per queue, the latest barrier on this sub-resource: (submission, to).
     last_barrier: [Option<(u32, Usage)>; 2],
 }
@@ -40,9 +40,7 @@ pub fn barriers(
     table: &SubresourceTable,
     clocks: &Clocks,
 ) -> FlatLists<Barrier> {
-    // Built in place: cloning a default track (its SmallVec) per entry costs more.
-    let mut tracks = Vec::with_capacity(table.total());
-    tracks.resize_with(table.total(), Track::default);
+    let mut tracks = vec![Track::default(); table.total()];
     let mut barriers = FlatLists::with_capacity(accesses.lists(), accesses.items().len());
     // Per sub-resource of the current access: the old state if it needs a barrier.
     let mut needed: Vec<Option<State>> = Vec::new();
@@ -50,26 +48,34 @@ pub fn barriers(
         let q = clocks.queue[s];
         for a in list {
             needed.clear();
+            // A pass touches each sub-resource once, so each track is updated as soon as it
+            // is read: no later access of this submission reads it.
             for entry in table.of(a) {
-                let t = &tracks[entry];
+                let t = &mut tracks[entry];
                 let fenced = |e: u32| {
                     t.last_barrier[q].is_some_and(|(b, to)| {
                         to == a.usage && b != e && clocks.hb(e as usize, b as usize)
                     })
                 };
-                let conflicting = t
-                    .last_write
-                    .into_iter()
-                    .chain(t.last_transition.filter(|&e| clocks.queue[e as usize] != q))
-                    .chain(
-                        t.reads
-                            .iter()
-                            .filter(|(_, u)| a.write || *u != a.usage)
-                            .map(|(r, _)| *r),
-                    );
-                let mut unfenced = conflicting.filter(|&e| !fenced(e));
-                let need = t.state != Some(a.usage) || a.write || unfenced.next().is_some();
+                // An access in the state it finds, and reading, needs a barrier only for a
+                // write or another queue's transition that no barrier of its own fences yet.
+                let need = t.state != Some(a.usage)
+                    || a.write
+                    || t.last_write.is_some_and(|e| !fenced(e))
+                    || t.last_transition
+                        .is_some_and(|e| clocks.queue[e as usize] != q && !fenced(e));
                 needed.push(need.then_some(t.state));
+                let s = s as u32;
+                if need {
+                    t.last_barrier[q] = Some((s, a.usage));
+                }
+                if a.write {
+                    t.last_write = Some(s);
+                    t.last_transition = None;
+                } else if t.state != Some(a.usage) {
+                    t.last_transition = Some(s);
+                }
+                t.state = Some(a.usage);
             }
             if needed.iter().all(|n| *n == needed[0]) {
                 // The common case: one answer across the whole range, one barrier (or none).
@@ -84,32 +90,6 @@ pub fn barriers(
                 }
             } else {
                 rectangles(a, &needed, &mut barriers);
-            }
-            let s = s as u32;
-            for (entry, need) in table.of(a).zip(&needed) {
-                let t = &mut tracks[entry];
-                if need.is_some() {
-                    t.last_barrier[q] = Some((s, a.usage));
-                }
-                let transition = t.state != Some(a.usage);
-                t.state = Some(a.usage);
-                if a.write {
-                    t.last_write = Some(s);
-                    t.last_transition = None;
-                    t.reads.clear();
-                } else if transition {
-                    t.last_transition = Some(s);
-                    t.reads.clear();
-                    t.reads.push((s, a.usage));
-                } else if let Some(r) = t
-                    .reads
-                    .iter_mut()
-                    .find(|(r, u)| clocks.queue[*r as usize] == q && *u == a.usage)
-                {
-                    r.0 = s;
-                } else {
-                    t.reads.push((s, a.usage));
-                }
             }
         }
         barriers.end_list();

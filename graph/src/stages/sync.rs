@@ -13,7 +13,6 @@
 //! the new owner's first access on a queue waits for the old owner's last access on the other.
 
 use crate::flat_lists::FlatLists;
-use smallvec::SmallVec;
 
 use crate::graph::queue_index;
 use crate::hb::Clocks;
@@ -30,16 +29,18 @@ pub struct Sync {
     pub clocks: Clocks,
 }
 
-#[derive(Clone, Default)]
+#[derive(Clone, Copy, Default)]
 struct Track {
     /// The usage of the last access: the state the barriers stage leaves it in.
     state: Option<crate::desc::Usage>,
     /// The last write, or the last access that changed the state (a transition is a write to
     /// the layout: every later access must come after it).
     last_write: Option<u32>,
-    /// Reads since the last write: (submission, usage), one per queue and usage, latest kept.
+    /// Per queue, the latest read since the last write. A read that keeps the state is in
+    /// the state's usage (any other usage changes the state, so counts as a write), so one
+    /// read per queue is all there is to remember.
     /// Submissions as u32 keep a track small: there is one per sub-resource of every instance.
-    reads: SmallVec<[(u32, crate::desc::Usage); 2]>,
+    reads: [Option<u32>; 2],
 }
 
 pub fn sync(
@@ -50,9 +51,7 @@ pub fn sync(
 ) -> Sync {
     let n = unrolled.slots.len();
     // One track per sub-resource of every instance, laid out flat.
-    // Built in place: cloning a default track (its SmallVec) per entry costs more.
-    let mut tracks = Vec::with_capacity(table.total());
-    tracks.resize_with(table.total(), Track::default);
+    let mut tracks = vec![Track::default(); table.total()];
     let mut waits: Vec<Option<usize>> = vec![None; n];
     // Every submission's queue is known up front; positions and clocks fill in as we go.
     let mut clocks = Clocks {
@@ -72,30 +71,37 @@ pub fn sync(
         let q = clocks.queue[s];
         let mut clock = last_on_queue[q].map_or([0, 0], |p| clocks.clock[p]);
         let mut need: Option<usize> = None;
+        // A pass touches each sub-resource once, so each access's tracks are updated as soon
+        // as they are read: no later access of this submission reads them.
         for a in accesses.of(s) {
             // Reused memory: on first touching an instance from this queue, everything the
             // previous owners did on the other queue must be done.
-            if last_access[a.instance.index()][q].is_none() {
+            let first_here = last_access[a.instance.index()][q].is_none();
+            last_access[a.instance.index()][q] = Some(s);
+            if first_here {
                 for owner in memory_predecessors.of(a.instance.index()) {
                     need = need.max(last_access[owner.index()][1 - q]);
                 }
             }
             for entry in table.of(a) {
-                let track = &tracks[entry];
+                let track = &mut tracks[entry];
                 let writes = a.write || track.state != Some(a.usage);
-                let conflicting = track
-                    .last_write
-                    .into_iter()
-                    .chain(
-                        track
-                            .reads
-                            .iter()
-                            .filter(|(_, u)| writes || *u != a.usage)
-                            .map(|(r, _)| *r),
-                    )
-                    .map(|e| e as usize);
-                for earlier in conflicting.filter(|&e| clocks.queue[e] != q) {
-                    need = need.max(Some(earlier));
+                // Only the other queue's accesses need a wait; a read conflicts only with
+                // an access that writes.
+                if let Some(w) = track.last_write.filter(|&w| clocks.queue[w as usize] != q) {
+                    need = need.max(Some(w as usize));
+                }
+                if writes && let Some(r) = track.reads[1 - q] {
+                    need = need.max(Some(r as usize));
+                }
+                if writes {
+                    *track = Track {
+                        state: Some(a.usage),
+                        last_write: Some(s as u32),
+                        reads: [None, None],
+                    };
+                } else {
+                    track.reads[q] = Some(s as u32);
                 }
             }
         }
@@ -105,28 +111,6 @@ pub fn sync(
             *wait = Some(w);
             let other = clocks.clock[w];
             clock = [clock[0].max(other[0]), clock[1].max(other[1])];
-        }
-        for a in accesses.of(s) {
-            for entry in table.of(a) {
-                let track = &mut tracks[entry];
-                let writes = a.write || track.state != Some(a.usage);
-                track.state = Some(a.usage);
-                if writes {
-                    track.last_write = Some(s as u32);
-                    track.reads.clear();
-                } else if let Some(r) = track
-                    .reads
-                    .iter_mut()
-                    .find(|(r, u)| clocks.queue[*r as usize] == q && *u == a.usage)
-                {
-                    r.0 = s as u32;
-                } else {
-                    track.reads.push((s as u32, a.usage));
-                }
-            }
-        }
-        for a in accesses.of(s) {
-            last_access[a.instance.index()][q] = Some(s);
         }
         clock[q] = count[q] + 1;
         clocks.position.push(count[q]);
