@@ -9,6 +9,7 @@
 use crate::desc::{Queue, Usage};
 use crate::flat_lists::FlatLists;
 use crate::graph::{Graph, PassId, ResourceId};
+use smallvec::SmallVec;
 
 /// Index into [`Schedule::instances`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -83,7 +84,9 @@ pub struct Submission {
     pub pass: PassId,
     pub frame: u32,
     pub queue: Queue,
-    pub waits: Vec<Wait>,
+    /// [`crate::stages::sync`] gives a submission at most one wait: held inline, so the
+    /// submissions that wait cost no allocation each.
+    pub waits: SmallVec<[Wait; 1]>,
     /// After this submission its queue has signalled this many times; `None` when nothing waits on it.
     pub signal: Option<u32>,
 }

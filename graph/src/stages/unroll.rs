@@ -56,15 +56,18 @@ pub fn unroll(graph: &Graph, order: &[PassId]) -> Unrolled {
         position[p.index()] = i;
     }
     // Predecessors of each (frame-relative) position within the frame: its pass's run of
-    // `graph.deps` (sorted by `to`), read in place rather than copied into lists.
-    let dep_runs: Vec<(u32, u32)> = order
-        .iter()
-        .map(|&p| {
-            let first = graph.deps.partition_point(|d| d.to < p);
-            let end = first + graph.deps[first..].partition_point(|d| d.to == p);
-            (first as u32, end as u32)
-        })
-        .collect();
+    // `graph.deps` (sorted by `to`), read in place rather than copied into lists. One sweep
+    // over the runs finds them all (a search per pass costs more).
+    let mut dep_runs = vec![(0u32, 0u32); per_frame];
+    let mut first = 0;
+    for run in graph.deps.chunk_by(|a, b| a.to == b.to) {
+        let end = first + run.len() as u32;
+        let pos = position[run[0].to.index()];
+        if pos != usize::MAX {
+            dep_runs[pos] = (first, end);
+        }
+        first = end;
+    }
     let preds_same = |pos: usize| {
         let (first, end) = dep_runs[pos];
         graph.deps[first as usize..end as usize]
