@@ -116,13 +116,19 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
     let mut alive: Vec<u32> = Vec::with_capacity(members.len());
     let (mut alive_bytes, mut peak) = (0u64, 0u64);
     for (a, m) in members.iter().enumerate() {
-        alive.retain(|&p| {
-            let still = members[p as usize].last >= m.first;
-            if !still {
+        // Drop the members that ended before this start, in place (`Vec::retain`'s call
+        // costs more than this loop over the few members alive).
+        let mut kept = 0;
+        for k in 0..alive.len() {
+            let p = alive[k];
+            if members[p as usize].last >= m.first {
+                alive[kept] = p;
+                kept += 1;
+            } else {
                 alive_bytes -= members[p as usize].bytes;
             }
-            still
-        });
+        }
+        alive.truncate(kept);
         // Every member alive at this start is in `alive` once the last member starting here
         // is reached, so the largest of these sums is the peak.
         peak = peak.max(alive_bytes + m.bytes);
@@ -241,7 +247,8 @@ fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packe
 
 /// The lowest aligned offset where `bytes` fits between the `taken` ranges.
 fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
-    taken.sort_unstable();
+    // By start only: ranges with one start pass the gap test alike, whatever their order.
+    taken.sort_unstable_by_key(|&(start, _)| start);
     let mut cursor = 0;
     for &(start, end) in taken.iter() {
         if start >= cursor + bytes {
