@@ -109,13 +109,13 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
             pass: slot.pass,
             frame: slot.frame,
             queue: slot.queue,
-            waits: sync.waits[s]
-                .map(|w| Wait {
+            waits: match sync.waits[s] {
+                Some(w) => smallvec::smallvec![Wait {
                     queue: unrolled.slots[w].queue,
                     signal: sync.signals[w].unwrap_or(0),
-                })
-                .into_iter()
-                .collect(),
+                }],
+                None => smallvec::SmallVec::new(),
+            },
             signal: sync.signals[s],
         })
         .collect();
