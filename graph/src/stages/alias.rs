@@ -226,15 +226,18 @@ const _: () = assert!(GREEDY_BY_SIZE_LIMIT < 1 << INDEX_BITS);
 fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packed: &mut Vec<u64>) {
     const LARGEST: u64 = (1 << (64 - INDEX_BITS)) - 1;
     packed.clear();
-    if members.iter().all(|m| key(m) <= LARGEST) {
-        packed.extend(
-            members
-                .iter()
-                .enumerate()
-                .map(|(k, m)| ((LARGEST - key(m)) << INDEX_BITS) | k as u64),
-        );
+    // Packed in one pass, each key computed once; one key too large for the u64 form sends
+    // the whole order to the u128 one.
+    let mut fits = true;
+    packed.extend(members.iter().enumerate().map(|(k, m)| {
+        let key = key(m);
+        fits &= key <= LARGEST;
+        (LARGEST.wrapping_sub(key) << INDEX_BITS) | k as u64
+    }));
+    if fits {
         packed.sort_unstable();
     } else {
+        packed.clear();
         let mut wide: Vec<u128> = members
             .iter()
             .enumerate()
