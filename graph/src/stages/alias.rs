@@ -421,6 +421,30 @@ mod tests {
     }
 
     #[test]
+    fn by_key_descending_orders_by_key_then_member_in_either_packed_form() {
+        // The second list has a key too large for the u64 form.
+        for sizes in [[5, 9, 5, 1, 9], [5, 1 << 60, 5, 1, 1 << 60]] {
+            let members: Vec<Interval> = sizes
+                .iter()
+                .map(|&bytes| Interval {
+                    first: 0,
+                    last: 0,
+                    bytes,
+                })
+                .collect();
+            let mut packed = Vec::new();
+            by_key_descending(&members, &|m| m.bytes, &mut packed);
+            let order: Vec<usize> = packed
+                .iter()
+                .map(|&p| (p & ((1 << INDEX_BITS) - 1)) as usize)
+                .collect();
+            let mut expected: Vec<usize> = (0..sizes.len()).collect();
+            expected.sort_by_key(|&k| (std::cmp::Reverse(sizes[k]), k));
+            assert_eq!(order, expected, "sizes {sizes:?}");
+        }
+    }
+
+    #[test]
     fn replace_range_grows_shrinks_and_keeps_the_tail() {
         let mut items = vec![1, 2, 3, 4, 5];
         replace_range(&mut items, 1..2, &[7, 8, 9]);
