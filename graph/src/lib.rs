@@ -104,19 +104,20 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
     let submissions: Vec<Submission> = unrolled
         .slots
         .iter()
-        .enumerate()
-        .map(|(s, slot)| Submission {
+        .zip(&sync.waits)
+        .zip(&sync.signals)
+        .map(|((slot, &wait), &signal)| Submission {
             pass: slot.pass,
             frame: slot.frame,
             queue: slot.queue,
-            waits: match sync.waits[s] {
-                Some(w) => smallvec::smallvec![Wait {
+            waits: match wait {
+                Some(w) => smallvec::SmallVec::from_buf([Wait {
                     queue: unrolled.slots[w].queue,
                     signal: sync.signals[w].unwrap_or(0),
-                }],
+                }]),
                 None => smallvec::SmallVec::new(),
             },
-            signal: sync.signals[s],
+            signal,
         })
         .collect();
     let culled: Vec<Culled> = live
