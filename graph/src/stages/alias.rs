@@ -116,13 +116,19 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
     let mut alive: Vec<u32> = Vec::with_capacity(members.len());
     let (mut alive_bytes, mut peak) = (0u64, 0u64);
     for (a, m) in members.iter().enumerate() {
-        alive.retain(|&p| {
-            let still = members[p as usize].last >= m.first;
-            if !still {
+        // Drop the members that ended before this start, in place (`Vec::retain`'s call
+        // costs more than this loop over the few members alive).
+        let mut kept = 0;
+        for k in 0..alive.len() {
+            let p = alive[k];
+            if members[p as usize].last >= m.first {
+                alive[kept] = p;
+                kept += 1;
+            } else {
                 alive_bytes -= members[p as usize].bytes;
             }
-            still
-        });
+        }
+        alive.truncate(kept);
         // Every member alive at this start is in `alive` once the last member starting here
         // is reached, so the largest of these sums is the peak.
         peak = peak.max(alive_bytes + m.bytes);
@@ -220,15 +226,18 @@ const _: () = assert!(GREEDY_BY_SIZE_LIMIT < 1 << INDEX_BITS);
 fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packed: &mut Vec<u64>) {
     const LARGEST: u64 = (1 << (64 - INDEX_BITS)) - 1;
     packed.clear();
-    if members.iter().all(|m| key(m) <= LARGEST) {
-        packed.extend(
-            members
-                .iter()
-                .enumerate()
-                .map(|(k, m)| ((LARGEST - key(m)) << INDEX_BITS) | k as u64),
-        );
+    // Packed in one pass, each key computed once; one key too large for the u64 form sends
+    // the whole order to the u128 one.
+    let mut fits = true;
+    packed.extend(members.iter().enumerate().map(|(k, m)| {
+        let key = key(m);
+        fits &= key <= LARGEST;
+        (LARGEST.wrapping_sub(key) << INDEX_BITS) | k as u64
+    }));
+    if fits {
         packed.sort_unstable();
     } else {
+        packed.clear();
         let mut wide: Vec<u128> = members
             .iter()
             .enumerate()
@@ -241,7 +250,8 @@ fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packe
 
 /// The lowest aligned offset where `bytes` fits between the `taken` ranges.
 fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
-    taken.sort_unstable();
+    // By start only: ranges with one start pass the gap test alike, whatever their order.
+    taken.sort_unstable_by_key(|&(start, _)| start);
     let mut cursor = 0;
     for &(start, end) in taken.iter() {
         if start >= cursor + bytes {
@@ -407,6 +417,30 @@ mod tests {
                 })
                 .collect();
             assert_eq!(lists.of(a), expected, "member {a}");
+        }
+    }
+
+    #[test]
+    fn by_key_descending_orders_by_key_then_member_in_either_packed_form() {
+        // The second list has a key too large for the u64 form.
+        for sizes in [[5, 9, 5, 1, 9], [5, 1 << 60, 5, 1, 1 << 60]] {
+            let members: Vec<Interval> = sizes
+                .iter()
+                .map(|&bytes| Interval {
+                    first: 0,
+                    last: 0,
+                    bytes,
+                })
+                .collect();
+            let mut packed = Vec::new();
+            by_key_descending(&members, &|m| m.bytes, &mut packed);
+            let order: Vec<usize> = packed
+                .iter()
+                .map(|&p| (p & ((1 << INDEX_BITS) - 1)) as usize)
+                .collect();
+            let mut expected: Vec<usize> = (0..sizes.len()).collect();
+            expected.sort_by_key(|&k| (std::cmp::Reverse(sizes[k]), k));
+            assert_eq!(order, expected, "sizes {sizes:?}");
         }
     }
 
