@@ -104,6 +104,10 @@ impl Switches {
 }
 
 fn main() -> ExitCode {
+    // The cluster build of every frame then runs on this thread with the pool's other thread,
+    // instead of being handed to the pool while this one sleeps. It can only fail if a pool
+    // exists already (none can yet) or a thread cannot start; rayon then starts its default one.
+    let _ = fg_scene::make_calling_thread_a_pool_worker();
     let cli = Cli::parse();
     match cli.command {
         Command::Compile {

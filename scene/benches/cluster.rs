@@ -21,6 +21,12 @@ pub fn bench_scene(item_count: u32) -> (Camera, ClusterItems) {
 }
 
 fn cluster_build(criterion: &mut Criterion) {
+    // The pool fgc runs with: the thread that asks for a build works on it. FG_DEFAULT_POOL=1
+    // measures rayon's default pool instead, where that thread sleeps while two pool threads
+    // work.
+    if std::env::var("FG_DEFAULT_POOL").is_err() {
+        fg_scene::make_calling_thread_a_pool_worker().expect("nothing used rayon yet");
+    }
     let grid = GridConfig::default();
     let mut group = criterion.benchmark_group("cluster");
     for item_count in [256u32, 1024, 4096] {

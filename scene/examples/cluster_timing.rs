@@ -5,6 +5,10 @@ use fg_scene::{GridConfig, brute_force_clusters, build_clusters, build_scene};
 use std::time::Instant;
 
 fn main() {
+    // As fgc does (FG_DEFAULT_POOL=1 keeps rayon's default pool, for comparison).
+    if std::env::var("FG_DEFAULT_POOL").is_err() {
+        fg_scene::make_calling_thread_a_pool_worker().expect("nothing used rayon yet");
+    }
     let grid = GridConfig::default();
     for item_count in [256u32, 1024, 4096] {
         let desc = fg_scene::bench_scene_desc(item_count);
@@ -13,14 +17,30 @@ fn main() {
         let items = scene.cluster_items();
         // The fastest of many runs: the machine is shared, and the minimum is the cost of the
         // work itself rather than of whoever else is running.
+        let gap = std::env::var("FG_GAP_US")
+            .ok()
+            .and_then(|us| us.parse().ok())
+            .map(std::time::Duration::from_micros);
         let time = |run: &dyn Fn()| {
-            (0..200)
+            let mut times: Vec<f64> = (0..200)
                 .map(|_| {
+                    if let Some(gap) = gap {
+                        std::thread::sleep(gap);
+                    }
                     let start = Instant::now();
                     run();
                     start.elapsed().as_secs_f64() * 1e6
                 })
-                .fold(f64::INFINITY, f64::min)
+                .collect();
+            times.sort_by(f64::total_cmp);
+            if std::env::var("FG_TIMES").is_ok() {
+                let mean = times.iter().sum::<f64>() / times.len() as f64;
+                eprintln!(
+                    "  min {:.1} median {:.1} mean {mean:.1} p90 {:.1} max {:.1}",
+                    times[0], times[100], times[180], times[199]
+                );
+            }
+            times[0]
         };
         // FG_PROFILE=fast:N[:RUNS] or brute:N[:RUNS]: only that build of the N-item scene, RUNS
         // times (20 unless given), for profilers (callgrind counts instructions, which the

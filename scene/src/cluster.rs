@@ -178,6 +178,22 @@ impl Clusters {
     }
 }
 
+/// Builds rayon's global pool with the calling thread as one of its workers: call it once, first
+/// thing in `main`, before anything uses rayon (after that it returns the pool's error and
+/// changes nothing).
+///
+/// By default a build asked for by a thread outside the pool is handed to the pool while the
+/// asking thread sleeps, and handed back at the end: three threads on this machine's two cores,
+/// a wake-up at each end, and the scene's items read from the other core's cache. With the
+/// asking thread in the pool the build starts on it at once and the pool's other thread joins
+/// in. fgc calls it, as its frames ask for clusters from the main thread; the cluster bench and
+/// `cluster_timing` do too (`FG_DEFAULT_POOL=1` measures the default pool).
+pub fn make_calling_thread_a_pool_worker() -> Result<(), rayon::ThreadPoolBuildError> {
+    rayon::ThreadPoolBuilder::new()
+        .use_current_thread()
+        .build_global()
+}
+
 /// Builds the clusters of one view (the fast path: screen rectangle, depth bounds, plane test).
 pub fn build_clusters(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
     fast::build(camera, items, grid)
