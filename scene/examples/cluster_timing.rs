@@ -1,5 +1,8 @@
 //! Prints the cluster build time for the bench scenes (a quick check without criterion):
-//! `cargo run --release -p fg-scene --example cluster_timing`.
+//! `cargo run --release -p fg-scene --example cluster_timing`. The fastest of 200 runs is the
+//! figure; `FG_TIMES=1` also prints min, median, mean, p90 and max, `FG_GAP_US=N` sleeps N us
+//! before each run (as a frame's build does: the pool's threads are asleep by then),
+//! `FG_DEFAULT_POOL=1` keeps rayon's default pool, and `FG_PROFILE` (below) runs one build only.
 
 use fg_scene::{GridConfig, brute_force_clusters, build_clusters, build_scene};
 use std::time::Instant;

@@ -12,7 +12,10 @@
 //! - A slice job searches one item's rows in a function of its own ([`item_runs`]): per row
 //!   only the cells from each end up to the first kept one are tested, a row whose first cell
 //!   is out first tests the rest as one box (an empty row then costs two tests), and the x
-//!   terms of the first and last cell and of that box are computed once per item.
+//!   terms of the first and last cell and of that box are computed once per item. Runs are
+//!   written by index into room sized by the candidate pass, so no allocator call sits in the
+//!   loop, and the planes of the members a few places ahead are prefetched (the slice jobs read
+//!   most items' planes, often from the other core's cache).
 //! - It keeps the kept cells as runs (one per row), counts each cell's entries from them with a
 //!   difference list, lays out the slice's rows (per-cell limits applied) and then ORs each
 //!   packed index straight into its field of its cells' rows (light, decal and probe fields of
