@@ -1233,18 +1233,43 @@ fn build(
             kind_stats[KIND_PROBE].cell_references += usize::from(entry.probe_count);
         }
     }
-    stats.item_rows = item_rows.len();
-    stats.max_rows_in_cell = max_rows_in_cell;
-    [stats.lights, stats.decals, stats.probes] = kind_stats;
-    let [packed_lights, packed_decals, packed_probes] = packed.map(|kind| kind.items);
+    finish_clusters(
+        geometry,
+        offsets,
+        item_rows,
+        packed.map(|kind| kind.items),
+        kind_stats,
+        ClusterStats {
+            max_rows_in_cell,
+            ..stats
+        },
+    )
+}
+
+/// Both pipelines' last step: the lists with their stats, which take the item rows' count and
+/// each kind's share.
+fn finish_clusters(
+    geometry: GridGeometry,
+    offsets: Vec<u64>,
+    items: Vec<u32>,
+    [packed_lights, packed_decals, packed_probes]: [Vec<u32>; KIND_COUNT],
+    [lights, decals, probes]: [KindStats; KIND_COUNT],
+    stats: ClusterStats,
+) -> Clusters {
     Clusters {
         geometry,
         offsets,
-        items: item_rows,
+        stats: ClusterStats {
+            item_rows: items.len(),
+            lights,
+            decals,
+            probes,
+            ..stats
+        },
+        items,
         packed_lights,
         packed_decals,
         packed_probes,
-        stats,
     }
 }
 

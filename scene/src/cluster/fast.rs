@@ -32,7 +32,7 @@ use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
     SEPARATION_TOLERANCE_METRES, ScreenRange, ViewContext, add_axis_terms, cell_inside_all_planes,
-    clip_planes, repack_cell_within, screen_range, slice_terms,
+    clip_planes, finish_clusters, repack_cell_within, screen_range, slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -816,19 +816,17 @@ fn concatenate(built: BuiltSlices, slices: &[SliceOutput], grid: &GridConfig) ->
             }
         }
     }
-    stats.item_rows = item_rows.len();
-    stats.max_rows_in_cell = max_rows_in_cell;
-    [stats.lights, stats.decals, stats.probes] = kind_stats;
-    let [packed_lights, packed_decals, packed_probes] = kinds.map(|kind| kind.packed.items);
-    Clusters {
+    finish_clusters(
         geometry,
         offsets,
-        items: item_rows,
-        packed_lights,
-        packed_decals,
-        packed_probes,
-        stats,
-    }
+        item_rows,
+        kinds.map(|kind| kind.packed.items),
+        kind_stats,
+        ClusterStats {
+            max_rows_in_cell,
+            ..stats
+        },
+    )
 }
 
 #[cfg(test)]
