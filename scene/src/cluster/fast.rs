@@ -508,6 +508,15 @@ fn build_slice_with(
     let [next_lights, next_decals, next_probes] =
         next_row.each_mut().map(|list| &mut list[..cells_per_slice]);
     for cell in 0..cells_per_slice {
+        if found_lights[cell] | found_decals[cell] | found_probes[cell] == 0 {
+            // Most cells at low item counts, and the far slices at any: no rows, and no run
+            // reads their next rows.
+            offsets[cell] = pack::pack_offset_entry(pack::OffsetEntry {
+                offset: row_count_total,
+                ..pack::OffsetEntry::default()
+            });
+            continue;
+        }
         let cell_found = [found_lights[cell], found_decals[cell], found_probes[cell]]
             .map(|count| count as usize);
         let kept = [0, 1, 2].map(|kind| cell_found[kind].min(inputs.cell_limits[kind]));
