@@ -26,7 +26,7 @@
 //!   adds each slice's base. They write into lists kept between builds, and the concatenation
 //!   runs on the calling thread: a build in steady state allocates only what it returns, on the
 //!   heap of the thread that frees it, and takes no page faults (a fresh 360 KB list per build
-//!   took up to ~50 faults, ~1 us each on this machine).
+//!   took up to ~60 faults, ~1 us each on this machine).
 
 use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
@@ -91,8 +91,9 @@ struct FastKind {
     /// of every slice job scanning every item.
     slice_starts: Vec<u32>,
     slice_members: Vec<u16>,
-    /// Per slice, the rectangle rows of its members: at most one run each.
-    slice_rows: Vec<u32>,
+    /// Per slice, the rectangle rows of its members: at most one run each (a `usize`: a tall
+    /// grid's rows times 4096 members need not fit 32 bits).
+    slice_rows: Vec<usize>,
 }
 
 /// Stage 2 for one kind: the visible items, cut to the packing limit by importance (ties keep
@@ -140,10 +141,10 @@ fn pack_kind(
     }
     let mut cursors = slice_starts.clone();
     let mut slice_members = vec![0u16; first as usize];
-    let mut slice_rows = vec![0u32; slice_count];
+    let mut slice_rows = vec![0usize; slice_count];
     for (packed, (_, range, _)) in visible.iter().enumerate() {
         let slices = range.slice.0 as usize..range.slice.1 as usize + 1;
-        let rows = range.y.1 - range.y.0 + 1;
+        let rows = (range.y.1 - range.y.0 + 1) as usize;
         for (cursor, slice_rows) in cursors[slices.clone()]
             .iter_mut()
             .zip(&mut slice_rows[slices])
@@ -266,7 +267,7 @@ fn rasterise_kind(
     let members = &fast_kind.slice_starts[slice as usize..slice as usize + 2];
     let members = &fast_kind.slice_members[members[0] as usize..members[1] as usize];
     // Room for a run per rectangle row of every member, so no write below reallocates.
-    let rows_at_most = fast_kind.slice_rows[slice as usize] as usize;
+    let rows_at_most = fast_kind.slice_rows[slice as usize];
     if runs.len() < rows_at_most {
         runs.resize(rows_at_most, Run::default());
     }
