@@ -693,6 +693,17 @@ struct CellTables {
     rows: Vec<(f32, f32)>,
 }
 
+impl CellTables {
+    fn new(geometry: &GridGeometry) -> CellTables {
+        CellTables {
+            columns: (0..geometry.dims[0])
+                .map(|x| geometry.column_ndc(x))
+                .collect(),
+            rows: (0..geometry.dims[1]).map(|y| geometry.row_ndc(y)).collect(),
+        }
+    }
+}
+
 /// What every slice job reads.
 struct SliceInputs<'a> {
     geometry: &'a GridGeometry,
@@ -1153,12 +1164,7 @@ fn build(
 
     // 3. One job per depth slice: rasterise within the rectangle and depth bounds, refine with
     //    the planes, sort, limit and pack.
-    let tables = CellTables {
-        columns: (0..geometry.dims[0])
-            .map(|x| geometry.column_ndc(x))
-            .collect(),
-        rows: (0..geometry.dims[1]).map(|y| geometry.row_ndc(y)).collect(),
-    };
+    let tables = CellTables::new(&geometry);
     let row_limit = grid.max_rows_per_cell() as usize;
     let inputs = SliceInputs {
         geometry: &geometry,

@@ -739,12 +739,7 @@ fn build_slices(
     let kinds = [lights, decals, probes];
 
     // 3. One job per depth slice.
-    let tables = CellTables {
-        columns: (0..geometry.dims[0])
-            .map(|x| geometry.column_ndc(x))
-            .collect(),
-        rows: (0..geometry.dims[1]).map(|y| geometry.row_ndc(y)).collect(),
-    };
+    let tables = CellTables::new(&geometry);
     let row_limit = grid.max_rows_per_cell() as usize;
     let inputs = SliceInputs {
         geometry: &geometry,
