@@ -22,6 +22,11 @@
 //!   one `u32`): no per-cell lists to copy out or clear. A cell over the per-cell limit gets
 //!   its kind's entries in spill rows past the slice's rows first, cut by selection (not a full
 //!   sort) to the most important.
+//! - Stage 1's runs of items and stage 3's slices are handed out from both ends of one list
+//!   ([`from_both_ends`]): the calling thread takes them from the front, the pool's other threads
+//!   from the back. No thread then waits on a job another one took from it, which rayon's split
+//!   of a parallel iterator often ends in (each such wait can put a thread to sleep and cost a
+//!   wake-up: the median build was 11% slower, the fastest the same).
 //! - Slice jobs hand back finished offset entries relative to the slice, so concatenation only
 //!   adds each slice's base. They write into lists kept between builds, and the concatenation
 //!   runs on the calling thread: a build in steady state allocates only what it returns, on the
@@ -39,7 +44,7 @@ use crate::grid::{GridConfig, GridGeometry};
 use crate::pack;
 use crate::volume::ConvexVolume;
 use glam::Vec4;
-use rayon::prelude::*;
+use std::sync::{Mutex, PoisonError};
 
 /// What the serial candidate pass needs to know of one item.
 #[derive(Clone, Copy, Debug)]
@@ -561,7 +566,15 @@ fn build_slice_with(
     let rows = &mut output.rows;
     rows.clear();
     rows.resize((row_count_total + spill_rows) as usize, 0);
-    for kind in 0..KIND_COUNT {
+    // Lights come first, into rows still zero: stored, not ORed (no load per reference).
+    for run in slice_runs[KIND_LIGHT] {
+        let field = u32::from(run.packed);
+        for next in &mut next_row[KIND_LIGHT][run.first as usize..run.end as usize] {
+            rows[*next as usize] = field;
+            *next += 1;
+        }
+    }
+    for kind in [KIND_DECAL, KIND_PROBE] {
         let next_row = &mut next_row[kind][..];
         for run in slice_runs[kind] {
             let field = u32::from(run.packed) << FIELD_SHIFT[kind];
@@ -626,16 +639,51 @@ fn runs<'a>(
     volumes: &'a [ConvexVolume],
     views: &'a mut [ItemView],
     planes: &'a mut [ClipPlanes],
-) -> impl IndexedParallelIterator<
+) -> impl DoubleEndedIterator<
     Item = (
         (&'a [ConvexVolume], &'a mut [ItemView]),
         &'a mut [ClipPlanes],
     ),
-> + 'a {
+> + Send
++ 'a {
     const RUN: usize = 32;
-    (volumes.par_chunks(RUN))
-        .zip(views.par_chunks_mut(RUN))
-        .zip(planes.par_chunks_mut(RUN))
+    (volumes.chunks(RUN))
+        .zip(views.chunks_mut(RUN))
+        .zip(planes.chunks_mut(RUN))
+}
+
+/// Runs `job` on every job of `jobs`, on every thread of the pool: the calling thread takes
+/// them from the front, the others from the back, until none is left.
+///
+/// Each thread so works through neighbouring jobs (neighbouring slices share most of their
+/// items, whose planes stay in that core's cache: handing out slices one by one in turn was
+/// slower), and the only wait is the calling thread's for the others' last jobs. Split as a
+/// parallel iterator, the jobs balance as well, but a thread that runs out steals part of the
+/// other's share, which then waits on that part: at 4096 items the slice stage returned a
+/// median ~70 us after its last slice ended (a sleep and a wake-up), of ~330 us of slices.
+fn from_both_ends<T: Send>(
+    jobs: impl DoubleEndedIterator<Item = T> + Send,
+    job: impl Fn(T) + Sync,
+) {
+    let jobs = Mutex::new(jobs);
+    let take_jobs = |from_front: bool| loop {
+        let next = {
+            let mut jobs = jobs.lock().unwrap_or_else(PoisonError::into_inner);
+            if from_front {
+                jobs.next()
+            } else {
+                jobs.next_back()
+            }
+        };
+        let Some(next) = next else { break };
+        job(next);
+    };
+    rayon::scope(|scope| {
+        for _ in 1..rayon::current_num_threads() {
+            scope.spawn(|_| take_jobs(false));
+        }
+        take_jobs(true);
+    });
 }
 
 /// [`split_by_kind`] for writing.
@@ -699,10 +747,12 @@ fn build_slices(
     planes.resize(item_count, ClipPlanes::NEVER_TESTED);
     let [light_views, decal_views, probe_views] = split_by_kind_mut(&mut views, items);
     let [light_planes, decal_planes, probe_planes] = split_by_kind_mut(&mut planes, items);
-    runs(&items.lights, light_views, light_planes)
-        .chain(runs(&items.decals, decal_views, decal_planes))
-        .chain(runs(&items.probes, probe_views, probe_planes))
-        .for_each(|((volumes, views), planes)| prepare_items(volumes, &context, views, planes));
+    from_both_ends(
+        runs(&items.lights, light_views, light_planes)
+            .chain(runs(&items.decals, decal_views, decal_planes))
+            .chain(runs(&items.probes, probe_views, probe_planes)),
+        |((volumes, views), planes)| prepare_items(volumes, &context, views, planes),
+    );
     let views_by_kind = split_by_kind(&views, items);
     let planes_by_kind = split_by_kind(&planes, items);
 
@@ -748,14 +798,10 @@ fn build_slices(
         kinds: &kinds,
         cell_limits: KIND_CELL_LIMIT.map(|limit| limit.min(row_limit)),
     };
-    // Still one job per depth slice, but each its own stealable task: the work is far from even
-    // (at 4096 items the 13 nearest slices hold ~80% of the references), and rayon's default
-    // split of 24 jobs over 2 threads hands out runs of several slices, so one thread could
-    // end with a heavy run while the other idles (slice stage ~420 -> ~350 us at 2 threads).
-    slices.resize_with(geometry.dims[2] as usize, SliceOutput::default);
-    (slices.par_iter_mut().enumerate())
-        .with_max_len(1)
-        .for_each(|(slice, output)| build_slice(slice as u32, &inputs, output));
+    slices.resize_with(slice_count, SliceOutput::default);
+    from_both_ends(slices.iter_mut().enumerate(), |(slice, output)| {
+        build_slice(slice as u32, &inputs, output)
+    });
     PREPARE_BUFFERS.set(PrepareBuffers { views, planes });
     for slice in slices.iter() {
         stats.cell_tests += slice.cell_tests;
@@ -837,6 +883,31 @@ fn concatenate(built: BuiltSlices, slices: &[SliceOutput], grid: &GridConfig) ->
 #[cfg(test)]
 mod tests {
     use super::super::{CandidateCells, build as reference_build};
+    use super::from_both_ends;
+    use std::sync::atomic::{AtomicU32, Ordering};
+
+    /// Every job runs exactly once, whatever the pool's size (one thread takes them all).
+    #[test]
+    fn from_both_ends_runs_every_job_once() {
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for jobs in [0, 1, 2, 97] {
+                let runs: Vec<AtomicU32> = (0..jobs).map(|_| AtomicU32::new(0)).collect();
+                pool.install(|| {
+                    from_both_ends(runs.iter(), |run| {
+                        run.fetch_add(1, Ordering::Relaxed);
+                    })
+                });
+                assert!(
+                    runs.iter().all(|run| run.load(Ordering::Relaxed) == 1),
+                    "{threads} threads, {jobs} jobs"
+                );
+            }
+        }
+    }
     use crate::accuracy::{random_camera, random_items};
     use crate::grid::GridConfig;
     use crate::rng::SplitMix64;
