@@ -884,6 +884,9 @@ fn concatenate(built: BuiltSlices, slices: &[SliceOutput], grid: &GridConfig) ->
 mod tests {
     use super::super::{CandidateCells, build as reference_build};
     use super::from_both_ends;
+    use crate::accuracy::{random_camera, random_items};
+    use crate::grid::GridConfig;
+    use crate::rng::SplitMix64;
     use std::sync::atomic::{AtomicU32, Ordering};
 
     /// Every job runs exactly once, whatever the pool's size (one thread takes them all).
@@ -908,9 +911,6 @@ mod tests {
             }
         }
     }
-    use crate::accuracy::{random_camera, random_items};
-    use crate::grid::GridConfig;
-    use crate::rng::SplitMix64;
 
     /// The fast pipeline is the reference pipeline's screen-rectangle mode, output for output
     /// (stats too), over random scenes, NaN items and grids that hit every limit.
