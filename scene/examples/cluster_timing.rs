@@ -2,9 +2,12 @@
 //! `cargo run --release -p fg-scene --example cluster_timing`. The fastest of 200 runs is the
 //! figure; `FG_TIMES=1` also prints min, median, mean, p90 and max, `FG_GAP_US=N` sleeps N us
 //! before each run (as a frame's build does: the pool's threads are asleep by then),
-//! `FG_DEFAULT_POOL=1` keeps rayon's default pool, and `FG_PROFILE` (below) runs one build only.
+//! `FG_DEFAULT_POOL=1` keeps rayon's default pool, `FG_STAGES=1` also prints each stage's time
+//! (fastest, median and p90 of 200 builds), and `FG_PROFILE` (below) runs one build only.
 
-use fg_scene::{GridConfig, brute_force_clusters, build_clusters, build_scene};
+use fg_scene::{
+    GridConfig, StageTimes, brute_force_clusters, build_clusters, build_clusters_timed, build_scene,
+};
 use std::time::Instant;
 
 fn main() {
@@ -67,11 +70,40 @@ fn main() {
             }
             continue;
         }
+        if std::env::var("FG_STAGES").is_ok() {
+            let stages: Vec<StageTimes> = (0..200)
+                .map(|_| {
+                    if let Some(gap) = gap {
+                        std::thread::sleep(gap);
+                    }
+                    build_clusters_timed(&camera, &items, &grid).1
+                })
+                .collect();
+            print_stages(&stages);
+        }
         let fast = time(&|| drop(build_clusters(&camera, &items, &grid)));
         let brute = time(&|| drop(brute_force_clusters(&camera, &items, &grid)));
         println!(
             "{item_count:5} items: build {fast:8.1} us, brute force {brute:9.1} us (fastest of 200), ratio {:.1}",
             brute / fast
+        );
+    }
+}
+
+/// Fastest, median and p90 of each stage over the builds (each stage sorted on its own).
+fn print_stages(builds: &[StageTimes]) {
+    for stage in 0..4 {
+        let mut us: Vec<f64> = (builds.iter())
+            .map(|times| times.named()[stage].1.as_secs_f64() * 1e6)
+            .collect();
+        us.sort_by(f64::total_cmp);
+        let at = |quantile: f64| us[((us.len() - 1) as f64 * quantile) as usize];
+        eprintln!(
+            "  stage {:11} min {:7.1} median {:7.1} p90 {:7.1} us",
+            builds[0].named()[stage].0,
+            at(0.0),
+            at(0.5),
+            at(0.9)
         );
     }
 }

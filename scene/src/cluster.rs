@@ -196,7 +196,42 @@ pub fn make_calling_thread_a_pool_worker() -> Result<(), rayon::ThreadPoolBuildE
 
 /// Builds the clusters of one view (the fast path: screen rectangle, depth bounds, plane test).
 pub fn build_clusters(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
+    fast::build(camera, items, grid).0
+}
+
+/// [`build_clusters`], with how long each of its stages took (four clock reads per build, which
+/// it always takes).
+pub fn build_clusters_timed(
+    camera: &Camera,
+    items: &ClusterItems,
+    grid: &GridConfig,
+) -> (Clusters, StageTimes) {
     fast::build(camera, items, grid)
+}
+
+/// Wall time of each stage of one [`build_clusters`] (the module doc's stages).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    /// 1. Every item's screen rectangle, depth bounds and clip-space planes.
+    pub prepare: std::time::Duration,
+    /// 2. The visible items, cut to the packing limits and listed by depth slice.
+    pub candidates: std::time::Duration,
+    /// 3. The slice jobs.
+    pub slices: std::time::Duration,
+    /// 4. The slices' lists end to end.
+    pub concatenate: std::time::Duration,
+}
+
+impl StageTimes {
+    /// Each stage's name and time, in build order.
+    pub fn named(&self) -> [(&'static str, std::time::Duration); 4] {
+        [
+            ("prepare", self.prepare),
+            ("candidates", self.candidates),
+            ("slices", self.slices),
+            ("concatenate", self.concatenate),
+        ]
+    }
 }
 
 /// The slow baseline: every item against every cell with the same plane test, no screen-space

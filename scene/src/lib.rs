@@ -50,8 +50,8 @@ pub use accuracy::{
 };
 pub use camera::{Camera, CameraError, CameraKeyframe, CameraPath};
 pub use cluster::{
-    CellItems, ClusterItems, ClusterStats, Clusters, KindStats, brute_force_clusters,
-    build_clusters, make_calling_thread_a_pool_worker,
+    CellItems, ClusterItems, ClusterStats, Clusters, KindStats, StageTimes, brute_force_clusters,
+    build_clusters, build_clusters_timed, make_calling_thread_a_pool_worker,
 };
 pub use desc::{SceneDesc, SceneError, load_scene_desc, parse_scene_desc, read_scene_source};
 pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER};

@@ -36,8 +36,9 @@
 use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
     KIND_COUNT, KIND_DECAL, KIND_INDEX_LIMIT, KIND_LIGHT, KIND_PROBE, KindStats, PackedKind,
-    SEPARATION_TOLERANCE_METRES, ScreenRange, ViewContext, add_axis_terms, cell_inside_all_planes,
-    clip_planes, finish_clusters, repack_cell_within, screen_range, slice_terms,
+    SEPARATION_TOLERANCE_METRES, ScreenRange, StageTimes, ViewContext, add_axis_terms,
+    cell_inside_all_planes, clip_planes, finish_clusters, repack_cell_within, screen_range,
+    slice_terms,
 };
 use crate::camera::Camera;
 use crate::grid::{GridConfig, GridGeometry};
@@ -45,6 +46,7 @@ use crate::pack;
 use crate::volume::ConvexVolume;
 use glam::Vec4;
 use std::sync::{Mutex, PoisonError};
+use std::time::Instant;
 
 /// What the serial candidate pass needs to know of one item.
 #[derive(Clone, Copy, Debug)]
@@ -693,8 +695,13 @@ fn split_by_kind_mut<'a, T>(all: &'a mut [T], items: &ClusterItems) -> [&'a mut 
     [lights, decals, probes]
 }
 
-/// The fast build: the module doc's four stages.
-pub(super) fn build(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
+/// The fast build: the module doc's four stages, with how long each took.
+pub(super) fn build(
+    camera: &Camera,
+    items: &ClusterItems,
+    grid: &GridConfig,
+) -> (Clusters, StageTimes) {
+    let start = Instant::now();
     // Stages 1-3 run on one pool thread, so they hand over without waking the calling thread in
     // between (a thread already in the pool just runs them). Stage 4 runs here, so the lists
     // handed back come from the calling thread's heap, where the caller frees them: freed into
@@ -704,9 +711,17 @@ pub(super) fn build(camera: &Camera, items: &ClusterItems, grid: &GridConfig) ->
     let mut built = None;
     rayon::scope(|_| built = Some(build_slices(camera, items, grid, &mut slices)));
     let built = built.expect("the scope ran the build");
+    let slices_done = Instant::now();
+    let [prepared, candidates_listed] = built.stage_ends;
     let clusters = concatenate(built, &slices, grid);
     SLICE_OUTPUTS.set(slices);
-    clusters
+    let times = StageTimes {
+        prepare: prepared - start,
+        candidates: candidates_listed - prepared,
+        slices: slices_done - candidates_listed,
+        concatenate: slices_done.elapsed(),
+    };
+    (clusters, times)
 }
 
 thread_local! {
@@ -717,6 +732,8 @@ thread_local! {
 
 /// What stages 1-3 hand to stage 4 beside the slices' outputs.
 struct BuiltSlices {
+    /// When stages 1 and 2 ended.
+    stage_ends: [Instant; 2],
     geometry: GridGeometry,
     kinds: [FastKind; KIND_COUNT],
     kind_stats: [KindStats; KIND_COUNT],
@@ -753,6 +770,7 @@ fn build_slices(
             .chain(runs(&items.probes, probe_views, probe_planes)),
         |((volumes, views), planes)| prepare_items(volumes, &context, views, planes),
     );
+    let prepared = Instant::now();
     let views_by_kind = split_by_kind(&views, items);
     let planes_by_kind = split_by_kind(&planes, items);
 
@@ -787,6 +805,7 @@ fn build_slices(
         },
     );
     let kinds = [lights, decals, probes];
+    let candidates_listed = Instant::now();
 
     // 3. One job per depth slice.
     let tables = CellTables::new(&geometry);
@@ -811,6 +830,7 @@ fn build_slices(
         }
     }
     BuiltSlices {
+        stage_ends: [prepared, candidates_listed],
         geometry,
         kinds,
         kind_stats,
@@ -821,6 +841,7 @@ fn build_slices(
 /// Stage 4: the slices' lists end to end, within the item-list capacity.
 fn concatenate(built: BuiltSlices, slices: &[SliceOutput], grid: &GridConfig) -> Clusters {
     let BuiltSlices {
+        stage_ends: _,
         geometry,
         kinds,
         mut kind_stats,
@@ -912,6 +933,22 @@ mod tests {
         }
     }
 
+    /// The timed build returns the build's output, and its stages fit inside the call.
+    #[test]
+    fn stage_times_fit_inside_the_build() {
+        let mut rng = SplitMix64::new(5);
+        let items = random_items(&mut rng, 300, 300, 8);
+        let camera = random_camera(&mut rng);
+        let grid = GridConfig::default();
+        let start = std::time::Instant::now();
+        let (clusters, times) = crate::build_clusters_timed(&camera, &items, &grid);
+        let elapsed = start.elapsed();
+        assert_eq!(clusters, crate::build_clusters(&camera, &items, &grid));
+        let stages = times.prepare + times.candidates + times.slices + times.concatenate;
+        assert!(stages <= elapsed, "{times:?} in {elapsed:?}");
+        assert!(times.slices > std::time::Duration::ZERO);
+    }
+
     /// The fast pipeline is the reference pipeline's screen-rectangle mode, output for output
     /// (stats too), over random scenes, NaN items and grids that hit every limit.
     #[test]
@@ -934,7 +971,7 @@ mod tests {
             let camera = random_camera(&mut rng);
             let grid = &grids[round % grids.len()];
             assert_eq!(
-                super::build(&camera, &items, grid),
+                super::build(&camera, &items, grid).0,
                 reference_build(&camera, &items, grid, CandidateCells::ScreenRectangle),
                 "round {round}"
             );
