@@ -199,7 +199,7 @@ pub fn build_clusters(camera: &Camera, items: &ClusterItems, grid: &GridConfig) 
     fast::build(camera, items, grid).0
 }
 
-/// [`build_clusters`], with how long each of its stages took (four clock reads per build, which
+/// [`build_clusters`], with how long each of its stages took (five clock reads per build, which
 /// it always takes).
 pub fn build_clusters_timed(
     camera: &Camera,
