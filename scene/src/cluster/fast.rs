@@ -45,6 +45,7 @@ use crate::grid::{GridConfig, GridGeometry};
 use crate::pack;
 use crate::volume::ConvexVolume;
 use glam::Vec4;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 use std::time::Instant;
 
@@ -667,17 +668,28 @@ fn from_both_ends<T: Send>(
     jobs: impl DoubleEndedIterator<Item = T> + Send,
     job: impl Fn(T) + Sync,
 ) {
-    let jobs = Mutex::new(jobs);
+    // How many jobs were taken, beside the jobs left; and how many of those have finished.
+    let queue = Mutex::new((jobs, 0usize));
+    let finished = AtomicUsize::new(0);
     let take_jobs = |from_front: bool| loop {
-        let next = {
-            let mut jobs = jobs.lock().unwrap_or_else(PoisonError::into_inner);
-            if from_front {
+        let (next, taken) = {
+            let mut queue = queue.lock().unwrap_or_else(PoisonError::into_inner);
+            let (jobs, taken) = &mut *queue;
+            let next = if from_front {
                 jobs.next()
             } else {
                 jobs.next_back()
-            }
+            };
+            *taken += usize::from(next.is_some());
+            (next, *taken)
         };
-        let Some(next) = next else { break };
+        let Some(next) = next else {
+            // None left, so `taken` is the total: wait for the other threads' last jobs here,
+            // awake, so that no thread sleeps between the stages.
+            spin_until(|| finished.load(Ordering::Acquire) == taken);
+            break;
+        };
+        let _counted = CountOnDrop(&finished);
         job(next);
     };
     rayon::scope(|scope| {
@@ -686,6 +698,30 @@ fn from_both_ends<T: Send>(
         }
         take_jobs(true);
     });
+}
+
+/// Adds one to its counter when dropped, so a job counts as finished even if it panics (the
+/// other threads then stop waiting for it, and the scope passes the panic on).
+struct CountOnDrop<'a>(&'a AtomicUsize);
+
+impl Drop for CountOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_add(1, Ordering::Release);
+    }
+}
+
+/// Spins until `done`, yielding the core after a while (a thread that was preempted in its job
+/// then gets it back).
+fn spin_until(done: impl Fn() -> bool) {
+    let mut spins = 0u32;
+    while !done() {
+        if spins < 1 << 14 {
+            std::hint::spin_loop();
+            spins += 1;
+        } else {
+            std::thread::yield_now();
+        }
+    }
 }
 
 /// [`split_by_kind`] for writing.
@@ -854,16 +890,12 @@ fn concatenate(built: BuiltSlices, slices: &[SliceOutput], grid: &GridConfig) ->
     let mut max_rows_in_cell = 0;
     if total_rows <= capacity {
         for slice in slices {
-            // Offsets stay below the capacity (a u32), so adding the base never reaches the
-            // count bits.
-            let base = item_rows.len() as u64;
-            offsets.extend(slice.offsets.iter().map(|entry| entry + base));
-            item_rows.extend_from_slice(&slice.rows);
             max_rows_in_cell = max_rows_in_cell.max(slice.max_rows_in_cell);
             for (statistics, references) in kind_stats.iter_mut().zip(slice.references) {
                 statistics.cell_references += references;
             }
         }
+        copy_slices_end_to_end(slices, &mut offsets, &mut item_rows);
     } else {
         // Over capacity (rare): re-pack cell by cell, near slices first, cutting the cells that no
         // longer fit to their most important items.
@@ -899,6 +931,46 @@ fn concatenate(built: BuiltSlices, slices: &[SliceOutput], grid: &GridConfig) ->
             ..stats
         },
     )
+}
+
+/// The slices' offset entries and rows into `offsets` and `rows` (empty, with room for them all),
+/// a slice per job on every thread: the pool's other threads stay busy to the build's end, so
+/// they are awake when the next build starts (an idle one sleeps within ~10 us here and takes
+/// 10-30 us to wake).
+fn copy_slices_end_to_end(slices: &[SliceOutput], offsets: &mut Vec<u64>, rows: &mut Vec<u32>) {
+    let offset_count: usize = slices.iter().map(|slice| slice.offsets.len()).sum();
+    let row_count: usize = slices.iter().map(|slice| slice.rows.len()).sum();
+    assert!(offsets.is_empty() && offsets.capacity() >= offset_count);
+    assert!(rows.is_empty() && rows.capacity() >= row_count);
+    let mut offsets_left = &mut offsets.spare_capacity_mut()[..offset_count];
+    let mut rows_left = &mut rows.spare_capacity_mut()[..row_count];
+    let mut jobs = Vec::with_capacity(slices.len());
+    let mut base = 0u64;
+    for slice in slices {
+        let slice_offsets;
+        let slice_rows;
+        (slice_offsets, offsets_left) = offsets_left.split_at_mut(slice.offsets.len());
+        (slice_rows, rows_left) = rows_left.split_at_mut(slice.rows.len());
+        jobs.push((slice, base, slice_offsets, slice_rows));
+        base += slice.rows.len() as u64;
+    }
+    from_both_ends(jobs.into_iter(), |(slice, base, offsets, rows)| {
+        // Offsets stay below the item-list capacity (a u32), so adding the base never reaches
+        // the count bits.
+        for (to, entry) in offsets.iter_mut().zip(&slice.offsets) {
+            to.write(entry + base);
+        }
+        for (to, row) in rows.iter_mut().zip(&slice.rows) {
+            to.write(*row);
+        }
+    });
+    // SAFETY: the jobs above wrote every element up to these lengths (the chunks split the
+    // first `offset_count` and `row_count` slots, each written whole from a list of its
+    // length), and a job's panic would have passed through `from_both_ends` before this.
+    unsafe {
+        offsets.set_len(offset_count);
+        rows.set_len(row_count);
+    }
 }
 
 #[cfg(test)]
