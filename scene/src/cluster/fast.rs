@@ -93,15 +93,25 @@ fn prepare_items(
 /// the packed items of each depth slice.
 struct FastKind {
     packed: PackedKind,
-    ranges: Vec<CellRange>,
     /// Slice `s` holds the packed items `slice_members[slice_starts[s]..slice_starts[s + 1]]`,
     /// in packed order: the items whose depth bounds reach it, listed once per build instead
     /// of every slice job scanning every item.
     slice_starts: Vec<u32>,
-    slice_members: Vec<u16>,
+    slice_members: Vec<Member>,
     /// Per slice, the rectangle rows of its members: at most one run each (a `usize`: a tall
     /// grid's rows times 4096 members need not fit 32 bits).
     slice_rows: Vec<usize>,
+}
+
+/// One item of a slice, with what its slice job reads of it (one sequential read per member,
+/// where looking its item and rectangle up by packed index took two scattered ones).
+#[derive(Clone, Copy, Debug, Default)]
+struct Member {
+    /// Its index among the kind's items (its planes).
+    item: u32,
+    packed: u16,
+    columns: (u32, u32),
+    rows: (u32, u32),
 }
 
 /// Stage 2 for one kind: the visible items, cut to the packing limit by importance (ties keep
@@ -148,16 +158,22 @@ fn pack_kind(
         first += members;
     }
     let mut cursors = slice_starts.clone();
-    let mut slice_members = vec![0u16; first as usize];
+    let mut slice_members = vec![Member::default(); first as usize];
     let mut slice_rows = vec![0usize; slice_count];
-    for (packed, (_, range, _)) in visible.iter().enumerate() {
+    for (packed, (item, range, _)) in visible.iter().enumerate() {
         let slices = range.slice.0 as usize..range.slice.1 as usize + 1;
         let rows = (range.y.1 - range.y.0 + 1) as usize;
+        let member = Member {
+            item: *item,
+            packed: packed as u16,
+            columns: range.x,
+            rows: range.y,
+        };
         for (cursor, slice_rows) in cursors[slices.clone()]
             .iter_mut()
             .zip(&mut slice_rows[slices])
         {
-            slice_members[*cursor as usize] = packed as u16;
+            slice_members[*cursor as usize] = member;
             *cursor += 1;
             *slice_rows += rows;
         }
@@ -170,7 +186,6 @@ fn pack_kind(
             first_slice: Vec::new(),
             further_slices: Vec::new(),
         },
-        ranges: visible.iter().map(|(_, range, _)| *range).collect(),
         slice_starts,
         slice_members,
         slice_rows,
@@ -281,23 +296,19 @@ fn rasterise_kind(
     }
     let mut run_count = 0;
     let mut cell_tests = 0u64;
-    for (member, &packed) in members.iter().enumerate() {
+    let planes = inputs.planes[kind];
+    for (index, member) in members.iter().enumerate() {
         // Four members ahead: about the time of the pairs in between.
-        if let Some(&ahead) = members.get(member + 4) {
-            let ahead_item = fast_kind.packed.items[usize::from(ahead)] as usize;
-            prefetch(&inputs.planes[kind][ahead_item]);
+        if let Some(ahead) = members.get(index + 4) {
+            prefetch(&planes[ahead.item as usize]);
         }
-        let item = fast_kind.packed.items[usize::from(packed)] as usize;
-        let range = fast_kind.ranges[usize::from(packed)];
-        let (x_first, x_end) = (range.x.0 as usize, range.x.1 as usize + 1);
-        let (y_first, y_end) = (range.y.0 as usize, range.y.1 as usize + 1);
+        let (item, packed) = (member.item as usize, member.packed);
+        let (x_first, x_end) = (member.columns.0 as usize, member.columns.1 as usize + 1);
+        let (y_first, y_end) = (member.rows.0 as usize, member.rows.1 as usize + 1);
+        let item_planes = &planes[item];
         run_count += item_runs(
-            &inputs.planes[kind][item],
-            slice_terms(
-                &inputs.planes[kind][item],
-                inverse_depth_low,
-                inverse_depth_high,
-            ),
+            item_planes,
+            slice_terms(item_planes, inverse_depth_low, inverse_depth_high),
             &inputs.tables.columns[x_first..x_end],
             &inputs.tables.rows[y_first..y_end],
             RowCells {
@@ -308,7 +319,7 @@ fn rasterise_kind(
             packed,
             &mut runs[run_count..],
         );
-        cell_tests += u64::from(range.x.1 - range.x.0 + 1) * u64::from(range.y.1 - range.y.0 + 1);
+        cell_tests += ((x_end - x_first) * (y_end - y_first)) as u64;
     }
     (run_count, cell_tests)
 }
@@ -569,10 +580,13 @@ fn build_slice_with(
     let rows = &mut output.rows;
     rows.clear();
     rows.resize((row_count_total + spill_rows) as usize, 0);
-    // Lights come first, into rows still zero: stored, not ORed (no load per reference).
+    // Lights come first, into rows still zero: stored, not ORed (no load per reference). The
+    // lists are taken as plain slices first, so their starts stay in registers.
+    let rows = &mut rows[..];
+    let next_lights = &mut next_row[KIND_LIGHT][..];
     for run in slice_runs[KIND_LIGHT] {
         let field = u32::from(run.packed);
-        for next in &mut next_row[KIND_LIGHT][run.first as usize..run.end as usize] {
+        for next in &mut next_lights[run.first as usize..run.end as usize] {
             rows[*next as usize] = field;
             *next += 1;
         }
@@ -608,7 +622,7 @@ fn build_slice_with(
                 }
             }
         }
-        rows.truncate(row_count_total as usize);
+        output.rows.truncate(row_count_total as usize);
     }
     output.cells_over_row_limit = cells_over_row_limit;
     output.references_dropped = references_dropped;
