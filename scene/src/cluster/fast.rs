@@ -71,7 +71,10 @@ fn prepare_items(
     views: &mut [ItemView],
     planes: &mut [ClipPlanes],
 ) {
-    for ((volume, view), planes) in volumes.iter().zip(views).zip(planes) {
+    for (index, ((volume, view), planes)) in volumes.iter().zip(views).zip(planes).enumerate() {
+        if let Some(ahead) = volumes.get(index + 4) {
+            prefetch_bytes(ahead);
+        }
         *view = match screen_range(volume, context) {
             ScreenRange::Visible(range, importance) => {
                 clip_planes(volume, context, planes);
@@ -322,6 +325,24 @@ fn rasterise_kind(
         cell_tests += ((x_end - x_first) * (y_end - y_first)) as u64;
     }
     (run_count, cell_tests)
+}
+
+/// Asks for the lines of `value` ahead of its use.
+#[inline(always)]
+fn prefetch_bytes<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let start = (value as *const T).cast::<i8>();
+        for offset in (0..std::mem::size_of::<T>()).step_by(64) {
+            // SAFETY: a prefetch is only a hint to the cache: it never faults and changes
+            // nothing the program can observe, whatever the address (here, within a live
+            // reference).
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
 }
 
 /// Asks for an item's planes ahead of its turn. The slice jobs read the planes of most items,
