@@ -848,34 +848,17 @@ fn build_slices(
     // 2. Candidates, cut to the packing limits.
     let mut kind_stats = [KindStats::default(); KIND_COUNT];
     let slice_count = geometry.dims[2] as usize;
-    // Lights and decals are most of the items: pack them side by side.
-    let [light_stats, decal_stats, probe_stats] = &mut kind_stats;
-    let (lights, (decals, probes)) = rayon::join(
-        || {
-            pack_kind(
-                views_by_kind[KIND_LIGHT],
-                KIND_LIGHT,
-                slice_count,
-                light_stats,
-            )
-        },
-        || {
-            let decals = pack_kind(
-                views_by_kind[KIND_DECAL],
-                KIND_DECAL,
-                slice_count,
-                decal_stats,
-            );
-            let probes = pack_kind(
-                views_by_kind[KIND_PROBE],
-                KIND_PROBE,
-                slice_count,
-                probe_stats,
-            );
-            (decals, probes)
+    // Each kind on its own job; lights and decals are most of the items, so they are packed side
+    // by side. Handed out as the other stages' jobs are, so a thread done first waits awake (in
+    // a `rayon::join` it fell asleep before the slice stage and started it ~20 us late).
+    let mut packed: [Option<FastKind>; KIND_COUNT] = [None, None, None];
+    from_both_ends(
+        (packed.iter_mut().zip(&mut kind_stats).zip(views_by_kind)).enumerate(),
+        |(kind, ((packed, statistics), views))| {
+            *packed = Some(pack_kind(views, kind, slice_count, statistics));
         },
     );
-    let kinds = [lights, decals, probes];
+    let kinds = packed.map(|kind| kind.expect("every kind was packed"));
     let candidates_listed = Instant::now();
 
     // 3. One job per depth slice.
