@@ -672,7 +672,9 @@ fn split_by_kind<'a, T>(all: &'a [T], items: &ClusterItems) -> [&'a [T]; KIND_CO
     [lights, decals, probes]
 }
 
-/// Stage 1's work in runs of 32 items, each volume beside its slots.
+/// Stage 1's work in runs of 64 items, each volume beside its slots (runs of 32 took twice the
+/// hand-outs, and each moves the queue's lock between the cores: 2-threaded preparation at 4096
+/// items took 101-104 us at the median against 98-100 us in runs of 64).
 fn runs<'a>(
     volumes: &'a [ConvexVolume],
     views: &'a mut [ItemView],
@@ -684,7 +686,7 @@ fn runs<'a>(
     ),
 > + Send
 + 'a {
-    const RUN: usize = 32;
+    const RUN: usize = 64;
     (volumes.chunks(RUN))
         .zip(views.chunks_mut(RUN))
         .zip(planes.chunks_mut(RUN))
