@@ -560,14 +560,20 @@ fn build_slice_with(
         }
         let cell_found = [found_lights[cell], found_decals[cell], found_probes[cell]]
             .map(|count| count as usize);
-        let kept = [0, 1, 2].map(|kind| cell_found[kind].min(inputs.cell_limits[kind]));
+        let limits = inputs.cell_limits;
+        let kept = [0, 1, 2].map(|kind| cell_found[kind].min(limits[kind]));
+        // Compared field by field: comparing the arrays went through the stack, a stalled
+        // store-to-load forward in every cell.
+        let over_limit_here = (cell_found[0] > limits[0])
+            | (cell_found[1] > limits[1])
+            | (cell_found[2] > limits[2]);
         let row_count = kept[0].max(kept[1]).max(kept[2]);
         let first_row = row_count_total;
         row_count_total += row_count as u32;
         next_lights[cell] = first_row;
         next_decals[cell] = first_row;
         next_probes[cell] = first_row;
-        if cell_found != kept {
+        if over_limit_here {
             // Rare: spill rows are numbered from 0 here and moved past the slice's rows below.
             for kind in 0..KIND_COUNT {
                 if cell_found[kind] > kept[kind] {
