@@ -564,9 +564,8 @@ fn build_slice_with(
         let kept = [0, 1, 2].map(|kind| cell_found[kind].min(limits[kind]));
         // Compared field by field: comparing the arrays went through the stack, a stalled
         // store-to-load forward in every cell.
-        let over_limit_here = (cell_found[0] > limits[0])
-            | (cell_found[1] > limits[1])
-            | (cell_found[2] > limits[2]);
+        let over_limit_here =
+            (cell_found[0] > limits[0]) | (cell_found[1] > limits[1]) | (cell_found[2] > limits[2]);
         let row_count = kept[0].max(kept[1]).max(kept[2]);
         let first_row = row_count_total;
         row_count_total += row_count as u32;
