@@ -326,7 +326,11 @@ impl<'a> SliceLookup<'a> {
         // A bucket holds at most one boundary when there are under eight slices an octave (the
         // default grid has two): the first step is taken without a branch on the depth, whose
         // outcome is a coin toss.
-        slice += usize::from(self.inner.get(slice).is_some_and(|boundary| *boundary <= depth));
+        slice += usize::from(
+            self.inner
+                .get(slice)
+                .is_some_and(|boundary| *boundary <= depth),
+        );
         while let Some(boundary) = self.inner.get(slice)
             && *boundary <= depth
         {
