@@ -1,8 +1,9 @@
 //! The CPU cluster build, as the talk describes it: "frustum shaped voxelization / rasterization
 //! process, done on CPU, 1 job per depth slice".
 //!
-//! Stages of [`build_clusters`] (its pipeline is `cluster/fast.rs`; the whole build runs on one
-//! rayon pool thread, so the stages hand over without waking the caller in between):
+//! Stages of [`build_clusters`] (its pipeline is `cluster/fast.rs`; every stage's jobs go to all
+//! of rayon's pool threads, one of which leads the build, so the stages hand over without waking
+//! the caller in between):
 //! 1. Prepare each item (in parallel): clip its polytope against the camera near plane, project the
 //!    clipped corners to get its screen-space min/max rectangle and depth bounds (the talk's
 //!    "rasterization bounded by screen space min/max and depth bounds"), and move its planes into

@@ -7,8 +7,9 @@
 //!   apart from the planes only the slice jobs read, so that pass stays in cache; both lists are
 //!   kept between builds ([`PrepareBuffers`]), as fresh ones cost page faults on every call, and
 //!   runs of items write their slots in place ([`prepare_items`]).
-//! - The candidate pass lists each kind's packed items by depth slice once ([`FastKind`]), so a
-//!   slice job reads only its own items.
+//! - The candidate pass lists each kind's packed items by depth slice once ([`FastKind`]), each
+//!   with what its slice jobs read of it ([`Member`]), so a slice job reads only its own items,
+//!   in order.
 //! - A slice job searches one item's rows in a function of its own ([`item_runs`]): per row
 //!   only the cells from each end up to the first kept one are tested, a row whose first cell
 //!   is out first tests the rest as one box (an empty row then costs two tests), and the x
@@ -22,16 +23,20 @@
 //!   one `u32`): no per-cell lists to copy out or clear. A cell over the per-cell limit gets
 //!   its kind's entries in spill rows past the slice's rows first, cut by selection (not a full
 //!   sort) to the most important.
-//! - Stage 1's runs of items and stage 3's slices are handed out from both ends of one list
-//!   ([`from_both_ends`]): the calling thread takes them from the front, the pool's other threads
-//!   from the back. No thread then waits on a job another one took from it, which rayon's split
-//!   of a parallel iterator often ends in (each such wait can put a thread to sleep and cost a
-//!   wake-up: the median build was 11% slower, the fastest the same).
+//! - Every stage's jobs (stage 1's runs of items, stage 2's kinds, stage 3's slices, stage 4's
+//!   slice copies) are handed out from both ends of one list ([`from_both_ends`]): the calling
+//!   thread takes them from the front, the pool's other threads from the back. No thread then
+//!   waits on a job another one took from it, which rayon's split of a parallel iterator often
+//!   ends in, and a thread left without jobs waits for the stage's last one spinning. An idle
+//!   rayon worker sleeps within ~10 us on this machine and takes 10-30 us to wake: each such
+//!   sleep cost a build that much (the median build at 4096 items went 557 -> 496 us with the
+//!   hand-out, 490 -> 465 us with the spinning wait and stage 4 on every thread).
 //! - Slice jobs hand back finished offset entries relative to the slice, so concatenation only
-//!   adds each slice's base. They write into lists kept between builds, and the concatenation
-//!   runs on the calling thread: a build in steady state allocates only what it returns, on the
-//!   heap of the thread that frees it, and takes no page faults (a fresh 360 KB list per build
-//!   took up to ~60 faults, ~1 us each on this machine).
+//!   adds each slice's base. They write into lists kept between builds; the calling thread
+//!   allocates the lists it returns and every thread copies slices into them: a build in steady
+//!   state allocates only what it returns, on the heap of the thread that frees it, and takes no
+//!   page faults (a fresh 360 KB list per build took up to ~60 faults, ~1 us each on this
+//!   machine).
 
 use super::{
     CellRange, CellTables, ClipPlanes, ClusterItems, ClusterStats, Clusters, KIND_CELL_LIMIT,
@@ -752,12 +757,12 @@ impl Drop for CountOnDrop<'_> {
     }
 }
 
-/// Spins until `done`, yielding the core after a while (a thread that was preempted in its job
-/// then gets it back).
+/// Spins until `done`, yielding the core after ~4096 spins (~0.2 ms; a wait is normally one job,
+/// under 50 us), so a thread that was preempted in its job gets it back.
 fn spin_until(done: impl Fn() -> bool) {
     let mut spins = 0u32;
     while !done() {
-        if spins < 1 << 14 {
+        if spins < 1 << 12 {
             std::hint::spin_loop();
             spins += 1;
         } else {
@@ -780,11 +785,11 @@ pub(super) fn build(
     grid: &GridConfig,
 ) -> (Clusters, StageTimes) {
     let start = Instant::now();
-    // Stages 1-3 run on one pool thread, so they hand over without waking the calling thread in
-    // between (a thread already in the pool just runs them). Stage 4 runs here, so the lists
-    // handed back come from the calling thread's heap, where the caller frees them: freed into
-    // a pool thread's heap they can be handed back to the system and fault in again on the next
-    // build (~1 us a page, 90 pages of items at 4096 items).
+    // Stages 1-3 are led by one pool thread, so they hand over without waking the calling
+    // thread in between (a thread already in the pool just leads them). Stage 4 is led from
+    // here, so the lists handed back come from the calling thread's heap, where the caller frees
+    // them: freed into a pool thread's heap they can be handed back to the system and fault in
+    // again on the next build (~1 us a page, 90 pages of items at 4096 items).
     let mut slices = SLICE_OUTPUTS.take();
     let mut built = None;
     rayon::scope(|_| built = Some(build_slices(camera, items, grid, &mut slices)));
@@ -1001,7 +1006,7 @@ fn copy_slices_end_to_end(slices: &[SliceOutput], offsets: &mut Vec<u64>, rows: 
 #[cfg(test)]
 mod tests {
     use super::super::{CandidateCells, build as reference_build};
-    use super::from_both_ends;
+    use super::{SliceOutput, copy_slices_end_to_end, from_both_ends};
     use crate::accuracy::{random_camera, random_items};
     use crate::grid::GridConfig;
     use crate::rng::SplitMix64;
@@ -1028,6 +1033,68 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A job's panic reaches the caller, and no thread is left waiting for the job (its thread
+    /// counts it finished as it unwinds).
+    #[test]
+    fn from_both_ends_passes_a_panic_on() {
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let runs: Vec<AtomicU32> = (0..40).map(|_| AtomicU32::new(0)).collect();
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                pool.install(|| {
+                    from_both_ends(runs.iter().enumerate(), |(index, run)| {
+                        run.fetch_add(1, Ordering::Relaxed);
+                        assert_ne!(index, 17, "job 17 fails");
+                    })
+                })
+            }));
+            let message = result.expect_err("the panic reaches the caller");
+            let message = message
+                .downcast_ref::<String>()
+                .map(String::as_str)
+                .unwrap_or_default();
+            assert!(
+                message.contains("job 17 fails"),
+                "{threads} threads: {message}"
+            );
+            assert!(
+                runs.iter().all(|run| run.load(Ordering::Relaxed) <= 1),
+                "{threads} threads: no job ran twice"
+            );
+        }
+    }
+
+    /// Stage 4's copy puts each slice's rows after the previous slices' and adds that base to its
+    /// offset entries: the same lists as copying the slices one after another.
+    #[test]
+    fn slices_are_copied_end_to_end() {
+        let mut rng = SplitMix64::new(11);
+        let slices: Vec<SliceOutput> = (0..30)
+            .map(|slice| SliceOutput {
+                offsets: (0..5).map(|cell| (slice * 5 + cell) << 32).collect(),
+                rows: (0..rng.next_u64() % 40)
+                    .map(|_| rng.next_u64() as u32)
+                    .collect(),
+                ..SliceOutput::default()
+            })
+            .collect();
+        let mut expected_offsets = Vec::new();
+        let mut expected_rows = Vec::new();
+        for slice in &slices {
+            let base = expected_rows.len() as u64;
+            expected_offsets.extend(slice.offsets.iter().map(|entry| entry + base));
+            expected_rows.extend_from_slice(&slice.rows);
+        }
+        let mut offsets = Vec::with_capacity(expected_offsets.len());
+        let mut rows = Vec::with_capacity(expected_rows.len() + 7);
+        copy_slices_end_to_end(&slices, &mut offsets, &mut rows);
+        assert_eq!(offsets, expected_offsets);
+        assert_eq!(rows, expected_rows);
     }
 
     /// The timed build returns the build's output, and its stages fit inside the call.
