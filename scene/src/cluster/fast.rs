@@ -523,6 +523,8 @@ fn build_slice_with(
         let found = &mut found[kind];
         found.clear();
         found.resize(cells_per_slice + 1, 0);
+        // A plain slice, so its start and length stay in registers through the stores.
+        let found = &mut found[..];
         for run in slice_runs[kind] {
             found[run.first as usize] = found[run.first as usize].wrapping_add(1);
             found[run.end as usize] = found[run.end as usize].wrapping_sub(1);
