@@ -166,7 +166,8 @@ fn pack_kind(
         first += members;
     }
     let mut cursors = slice_starts.clone();
-    let mut slice_members = vec![Member::default(); first as usize];
+    let mut slice_members: Vec<Member> = Vec::with_capacity(first as usize);
+    let members_room = &mut slice_members.spare_capacity_mut()[..first as usize];
     let mut slice_rows = vec![0usize; slice_count];
     for (packed, (item, range, _)) in visible.iter().enumerate() {
         let slices = range.slice.0 as usize..range.slice.1 as usize + 1;
@@ -181,11 +182,18 @@ fn pack_kind(
             .iter_mut()
             .zip(&mut slice_rows[slices])
         {
-            slice_members[*cursor as usize] = member;
+            members_room[*cursor as usize].write(member);
             *cursor += 1;
             *slice_rows += rows;
         }
     }
+    // Each slice's cursor ran from its first member to the next slice's: every member was
+    // written, once.
+    assert_eq!(cursors[..slice_count], slice_starts[1..]);
+    // SAFETY: the assert above: the members of slice `s` are the slots
+    // `slice_starts[s]..slice_starts[s + 1]`, and its cursor wrote each of them in turn; the
+    // slots of all slices are the first `first`.
+    unsafe { slice_members.set_len(first as usize) };
     FastKind {
         packed: PackedKind {
             items: visible.iter().map(|(item, ..)| *item).collect(),
