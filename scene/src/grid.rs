@@ -322,7 +322,7 @@ impl<'a> SliceLookup<'a> {
         let Some(start) = &self.start else {
             return self.binary_search(depth);
         };
-        let mut slice = usize::from(start[(depth.to_bits() >> BUCKET_SHIFT) as usize]);
+        let mut slice = usize::from(start[bucket_of(depth)]);
         // A bucket holds at most one boundary when there are under eight slices an octave (the
         // default grid has two): the first step is taken without a branch on the depth, whose
         // outcome is a coin toss.
@@ -347,7 +347,8 @@ impl<'a> SliceLookup<'a> {
     }
 }
 
-/// A positive finite float's bucket.
+/// A float's bucket: the top 12 bits of its pattern (every pattern has one, NaN included).
+#[inline(always)]
 fn bucket_of(depth: f32) -> usize {
     (depth.to_bits() >> BUCKET_SHIFT) as usize
 }

@@ -78,7 +78,7 @@ fn prepare_items(
 ) {
     for (index, ((volume, view), planes)) in volumes.iter().zip(views).zip(planes).enumerate() {
         if let Some(ahead) = volumes.get(index + 4) {
-            prefetch_bytes(ahead);
+            prefetch(ahead);
         }
         *view = match screen_range(volume, context) {
             ScreenRange::Visible(range, importance) => {
@@ -97,8 +97,8 @@ fn prepare_items(
     }
 }
 
-/// One kind's packed items with their cell ranges (packed order), beside the shared lists, and
-/// the packed items of each depth slice.
+/// One kind's packed items (packed order), beside the shared lists, and the members of each
+/// depth slice.
 struct FastKind {
     packed: PackedKind,
     /// Slice `s` holds the packed items `slice_members[slice_starts[s]..slice_starts[s + 1]]`,
@@ -113,7 +113,7 @@ struct FastKind {
 
 /// One item of a slice, with what its slice job reads of it (one sequential read per member,
 /// where looking its item and rectangle up by packed index took two scattered ones).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 struct Member {
     /// Its index among the kind's items (its planes).
     item: u32,
@@ -314,7 +314,10 @@ fn rasterise_kind(
     let mut cell_tests = 0u64;
     let planes = inputs.planes[kind];
     for (index, member) in members.iter().enumerate() {
-        // Four members ahead: about the time of the pairs in between.
+        // The planes of the member four ahead (about the time of the pairs in between). The slice
+        // jobs read the planes of most items, written by whichever thread prepared them, so
+        // without the hint each item-slice pair starts with two cache misses (the worst stall
+        // of the slice stage in a time profile).
         if let Some(ahead) = members.get(index + 4) {
             prefetch(&planes[ahead.item as usize]);
         }
@@ -340,9 +343,9 @@ fn rasterise_kind(
     (run_count, cell_tests)
 }
 
-/// Asks for the lines of `value` ahead of its use.
+/// Asks for the cache lines of `value` ahead of its use.
 #[inline(always)]
-fn prefetch_bytes<T>(value: &T) {
+fn prefetch<T>(value: &T) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
@@ -356,26 +359,6 @@ fn prefetch_bytes<T>(value: &T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = value;
-}
-
-/// Asks for an item's planes ahead of its turn. The slice jobs read the planes of most items,
-/// written by whichever thread prepared them, so without the hint each item-slice pair starts
-/// with two cache misses (the worst stall of the slice stage in a time profile).
-#[inline(always)]
-fn prefetch(planes: &ClipPlanes) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let start = (planes as *const ClipPlanes).cast::<i8>();
-        // SAFETY: a prefetch is only a hint to the cache: it never faults and changes nothing
-        // the program can observe, whatever the address (here, a live reference).
-        unsafe {
-            _mm_prefetch::<_MM_HINT_T0>(start);
-            _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(64));
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = planes;
 }
 
 /// Where an item's rectangle rows start in the slice: its first row's first cell, and the cells
@@ -1022,14 +1005,18 @@ mod tests {
     use crate::rng::SplitMix64;
     use std::sync::atomic::{AtomicU32, Ordering};
 
+    fn pool_of(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    }
+
     /// Every job runs exactly once, whatever the pool's size (one thread takes them all).
     #[test]
     fn from_both_ends_runs_every_job_once() {
         for threads in [1, 2, 3] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
+            let pool = pool_of(threads);
             for jobs in [0, 1, 2, 97] {
                 let runs: Vec<AtomicU32> = (0..jobs).map(|_| AtomicU32::new(0)).collect();
                 pool.install(|| {
@@ -1050,10 +1037,7 @@ mod tests {
     #[test]
     fn from_both_ends_passes_a_panic_on() {
         for threads in [1, 2, 3] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
+            let pool = pool_of(threads);
             let runs: Vec<AtomicU32> = (0..40).map(|_| AtomicU32::new(0)).collect();
             let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 pool.install(|| {
