@@ -197,7 +197,7 @@ pub fn make_calling_thread_a_pool_worker() -> Result<(), rayon::ThreadPoolBuildE
 
 /// Builds the clusters of one view (the fast path: screen rectangle, depth bounds, plane test).
 pub fn build_clusters(camera: &Camera, items: &ClusterItems, grid: &GridConfig) -> Clusters {
-    fast::build(camera, items, grid).0
+    fast::build(camera, items, grid, fast::RowTest::fastest()).0
 }
 
 /// [`build_clusters`], with how long each of its stages took (five clock reads per build, which
@@ -207,7 +207,7 @@ pub fn build_clusters_timed(
     items: &ClusterItems,
     grid: &GridConfig,
 ) -> (Clusters, StageTimes) {
-    fast::build(camera, items, grid)
+    fast::build(camera, items, grid, fast::RowTest::fastest())
 }
 
 /// Wall time of each stage of one [`build_clusters`] (the module doc's stages).

@@ -17,6 +17,10 @@
 //!   written by index into room sized by the candidate pass, so no allocator call sits in the
 //!   loop, and the planes of the members a few places ahead are prefetched (the slice jobs read
 //!   most items' planes, often from the other core's cache).
+//! - Where the CPU has AVX-512F, a rectangle at most 16 columns wide (every one on the default
+//!   grid) has each row's cells tested at once instead, one column per lane
+//!   ([`RowTest::SixteenColumnsAtOnce`]): no branch then depends on the cells, and the
+//!   single-threaded slice stage at 4096 items went 545-549 -> 400-402 us fastest.
 //! - It keeps the kept cells as runs (one per row), counts each cell's entries from them with a
 //!   difference list, lays out the slice's rows (per-cell limits applied) and then ORs each
 //!   packed index straight into its field of its cells' rows (light, decal and probe fields of
@@ -230,6 +234,9 @@ fn keep_most_important(list: &mut [u16], keep: usize, importance: &[f32]) {
 struct SliceInputs<'a> {
     geometry: &'a GridGeometry,
     tables: &'a CellTables,
+    /// How each member's rows are tested, and the column bounds in lanes it may read.
+    row_test: RowTest,
+    column_lanes: &'a ColumnLanes,
     /// Clip-space planes per kind, in item order.
     planes: [&'a [ClipPlanes]; KIND_COUNT],
     kinds: &'a [FastKind; KIND_COUNT],
@@ -325,22 +332,199 @@ fn rasterise_kind(
         let (x_first, x_end) = (member.columns.0 as usize, member.columns.1 as usize + 1);
         let (y_first, y_end) = (member.rows.0 as usize, member.rows.1 as usize + 1);
         let item_planes = &planes[item];
-        run_count += item_runs(
-            item_planes,
-            slice_terms(item_planes, inverse_depth_low, inverse_depth_high),
-            &inputs.tables.columns[x_first..x_end],
-            &inputs.tables.rows[y_first..y_end],
-            RowCells {
-                first: (dim_x * y_first + x_first) as u32,
-                stride: dim_x as u32,
-            },
-            tolerance,
-            packed,
-            &mut runs[run_count..],
-        );
+        let slice_terms = slice_terms(item_planes, inverse_depth_low, inverse_depth_high);
+        let rows = &inputs.tables.rows[y_first..y_end];
+        let row_cells = RowCells {
+            first: (dim_x * y_first + x_first) as u32,
+            stride: dim_x as u32,
+        };
+        let runs = &mut runs[run_count..];
+        run_count += match inputs.row_test {
+            #[cfg(target_arch = "x86_64")]
+            RowTest::SixteenColumnsAtOnce if x_end - x_first <= 16 => {
+                // SAFETY: `SixteenColumnsAtOnce` is only chosen where the CPU has AVX-512F
+                // (`RowTest::available`).
+                unsafe {
+                    sixteen_columns::item_runs(
+                        item_planes,
+                        slice_terms,
+                        inputs.column_lanes.from(x_first, x_end),
+                        rows,
+                        row_cells,
+                        tolerance.x,
+                        packed,
+                        runs,
+                    )
+                }
+            }
+            _ => item_runs(
+                item_planes,
+                slice_terms,
+                &inputs.tables.columns[x_first..x_end],
+                rows,
+                row_cells,
+                tolerance,
+                packed,
+                runs,
+            ),
+        };
         cell_tests += ((x_end - x_first) * (y_end - y_first)) as u64;
     }
     (run_count, cell_tests)
+}
+
+/// How a slice job finds the kept cells of each row of an item's rectangle. Both give exactly
+/// the baseline's runs (each cell's result is its per-cell test's); the build takes the fastest
+/// the CPU has ([`RowTest::fastest`]), and the tests check every one it has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum RowTest {
+    /// The cells from each end up to the first kept one, four planes per vector
+    /// ([`item_runs`]): any CPU, any rectangle.
+    FromEachEnd,
+    /// Every cell of a row at once, one column per lane of a 16-lane vector
+    /// ([`sixteen_columns::item_runs`]); wider rectangles are searched from each end. Needs
+    /// AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    SixteenColumnsAtOnce,
+}
+
+impl RowTest {
+    /// The ways this CPU can run, slowest first.
+    #[cfg(test)]
+    pub(super) fn available() -> Vec<RowTest> {
+        let mut available = vec![RowTest::FromEachEnd];
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            available.push(RowTest::SixteenColumnsAtOnce);
+        }
+        available
+    }
+
+    pub(super) fn fastest() -> RowTest {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return RowTest::SixteenColumnsAtOnce;
+        }
+        RowTest::FromEachEnd
+    }
+}
+
+/// The columns' ndc bounds as two lists, for loading 16 columns into lanes: `low[x]` and
+/// `high[x]` are column `x`'s, and copies of the last column follow it so that 16 lanes load
+/// from any column.
+struct ColumnLanes {
+    low: Vec<f32>,
+    high: Vec<f32>,
+}
+
+impl ColumnLanes {
+    const PADDING: usize = 15;
+
+    fn new(tables: &CellTables) -> ColumnLanes {
+        let last = tables.columns[tables.columns.len() - 1];
+        let padded = || (tables.columns.iter().copied()).chain([last; Self::PADDING]);
+        ColumnLanes {
+            low: padded().map(|(low, _)| low).collect(),
+            high: padded().map(|(_, high)| high).collect(),
+        }
+    }
+
+    /// Columns `first..end` (at most 16) and the lanes after them.
+    #[cfg(target_arch = "x86_64")]
+    fn from(&self, first: usize, end: usize) -> RectangleColumns<'_> {
+        RectangleColumns {
+            low: self.low[first..first + 16].try_into().expect("16 lanes"),
+            high: self.high[first..first + 16].try_into().expect("16 lanes"),
+            count: end - first,
+        }
+    }
+}
+
+/// The lanes of a rectangle's columns: the first `count` are its columns.
+#[cfg(target_arch = "x86_64")]
+struct RectangleColumns<'a> {
+    low: &'a [f32; 16],
+    high: &'a [f32; 16],
+    count: usize,
+}
+
+/// [`RowTest::SixteenColumnsAtOnce`].
+#[cfg(target_arch = "x86_64")]
+mod sixteen_columns {
+    use super::{ClipPlanes, RectangleColumns, RowCells, Run, add_axis_terms};
+    use glam::Vec4;
+    use std::arch::x86_64::{
+        __m512, _CMP_NGT_UQ, _mm512_add_ps, _mm512_loadu_ps, _mm512_mask_cmp_ps_mask,
+        _mm512_min_ps, _mm512_mul_ps, _mm512_set1_ps,
+    };
+
+    /// Planes tested: a volume has at most six (lanes 6 and 7 hold `0·p - 1`, which every cell
+    /// satisfies).
+    const PLANES: usize = 6;
+
+    /// [`super::item_runs`] for a rectangle at most 16 columns wide, every cell of a row at once.
+    ///
+    /// Columns are the lanes: per plane `p` and column `x` a lane holds the per-cell test's
+    /// lane `p`, `row_terms[p] + min(c_p·low_x, c_p·high_x)`, the same operations on the same
+    /// values, so each cell's result is its per-cell test's, and a row's run is its first to
+    /// last kept cell, as the searches from each end find them. The x terms are the same in
+    /// every row, computed once. No branch depends on the cells (the searches from each end
+    /// mispredicted about once a row): a run is written in every row and counted when the row
+    /// has a kept cell.
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn item_runs(
+        planes: &ClipPlanes,
+        slice_terms: [Vec4; 2],
+        columns: RectangleColumns,
+        rows: &[(f32, f32)],
+        row_cells: RowCells,
+        tolerance: f32,
+        packed: u16,
+        runs: &mut [Run],
+    ) -> usize {
+        // SAFETY: each pointer is to 16 floats (a `&[f32; 16]`).
+        let (low, high) = unsafe {
+            (
+                _mm512_loadu_ps(columns.low.as_ptr()),
+                _mm512_loadu_ps(columns.high.as_ptr()),
+            )
+        };
+        let x_terms: [__m512; PLANES] = std::array::from_fn(|plane| {
+            let coefficient = _mm512_set1_ps(planes.x[plane / 4][plane % 4]);
+            _mm512_min_ps(
+                _mm512_mul_ps(coefficient, low),
+                _mm512_mul_ps(coefficient, high),
+            )
+        });
+        let tolerance = _mm512_set1_ps(tolerance);
+        let rectangle = ((1u32 << columns.count) - 1) as u16;
+        let mut row_first_cell = row_cells.first;
+        let mut run_count = 0;
+        for (row_low, row_high) in rows {
+            let row_terms = add_axis_terms(slice_terms, &planes.y, *row_low, *row_high);
+            // Kept: not outside any plane (`!(term > tolerance)`, as the per-cell test), each
+            // compare masked by the ones before.
+            let mut kept = rectangle;
+            for plane in 0..PLANES {
+                let row_term = _mm512_set1_ps(row_terms[plane / 4][plane % 4]);
+                kept = _mm512_mask_cmp_ps_mask::<_CMP_NGT_UQ>(
+                    kept,
+                    _mm512_add_ps(row_term, x_terms[plane]),
+                    tolerance,
+                );
+            }
+            let kept = u32::from(kept);
+            runs[run_count] = Run {
+                first: row_first_cell + kept.trailing_zeros(),
+                end: row_first_cell + 32 - kept.leading_zeros(),
+                packed,
+            };
+            run_count += usize::from(kept != 0);
+            row_first_cell += row_cells.stride;
+        }
+        run_count
+    }
 }
 
 /// Asks for the cache lines of `value` ahead of its use.
@@ -771,11 +955,13 @@ fn split_by_kind_mut<'a, T>(all: &'a mut [T], items: &ClusterItems) -> [&'a mut 
     [lights, decals, probes]
 }
 
-/// The fast build: the module doc's four stages, with how long each took.
+/// The fast build: the module doc's four stages, with how long each took; `row_test` says how
+/// the slice jobs test a row's cells ([`RowTest::fastest`] unless a test asks for another).
 pub(super) fn build(
     camera: &Camera,
     items: &ClusterItems,
     grid: &GridConfig,
+    row_test: RowTest,
 ) -> (Clusters, StageTimes) {
     let start = Instant::now();
     // Stages 1-3 are led by one pool thread, so they hand over without waking the calling
@@ -785,7 +971,7 @@ pub(super) fn build(
     // again on the next build (~1 us a page, 90 pages of items at 4096 items).
     let mut slices = SLICE_OUTPUTS.take();
     let mut built = None;
-    rayon::scope(|_| built = Some(build_slices(camera, items, grid, &mut slices)));
+    rayon::scope(|_| built = Some(build_slices(camera, items, grid, row_test, &mut slices)));
     let built = built.expect("the scope ran the build");
     let slices_done = Instant::now();
     let [prepared, candidates_listed] = built.stage_ends;
@@ -820,6 +1006,7 @@ fn build_slices(
     camera: &Camera,
     items: &ClusterItems,
     grid: &GridConfig,
+    row_test: RowTest,
     slices: &mut Vec<SliceOutput>,
 ) -> BuiltSlices {
     let geometry = GridGeometry::new(camera, grid);
@@ -868,10 +1055,13 @@ fn build_slices(
 
     // 3. One job per depth slice.
     let tables = CellTables::new(&geometry);
+    let column_lanes = ColumnLanes::new(&tables);
     let row_limit = grid.max_rows_per_cell() as usize;
     let inputs = SliceInputs {
         geometry: &geometry,
         tables: &tables,
+        row_test,
+        column_lanes: &column_lanes,
         planes: planes_by_kind,
         kinds: &kinds,
         cell_limits: KIND_CELL_LIMIT.map(|limit| limit.min(row_limit)),
@@ -999,7 +1189,7 @@ fn copy_slices_end_to_end(slices: &[SliceOutput], offsets: &mut Vec<u64>, rows: 
 #[cfg(test)]
 mod tests {
     use super::super::{CandidateCells, build as reference_build};
-    use super::{SliceOutput, copy_slices_end_to_end, from_both_ends};
+    use super::{RowTest, SliceOutput, copy_slices_end_to_end, from_both_ends};
     use crate::accuracy::{random_camera, random_items};
     use crate::grid::GridConfig;
     use crate::rng::SplitMix64;
@@ -1128,11 +1318,14 @@ mod tests {
             }
             let camera = random_camera(&mut rng);
             let grid = &grids[round % grids.len()];
-            assert_eq!(
-                super::build(&camera, &items, grid).0,
-                reference_build(&camera, &items, grid, CandidateCells::ScreenRectangle),
-                "round {round}"
-            );
+            let reference = reference_build(&camera, &items, grid, CandidateCells::ScreenRectangle);
+            for row_test in RowTest::available() {
+                assert_eq!(
+                    super::build(&camera, &items, grid, row_test).0,
+                    reference,
+                    "round {round}, {row_test:?}"
+                );
+            }
         }
     }
 }
