@@ -234,9 +234,11 @@ fn keep_most_important(list: &mut [u16], keep: usize, importance: &[f32]) {
 struct SliceInputs<'a> {
     geometry: &'a GridGeometry,
     tables: &'a CellTables,
-    /// How each member's rows are tested, and the column bounds in lanes it may read.
+    /// How each member's rows are tested.
     row_test: RowTest,
-    column_lanes: &'a ColumnLanes,
+    /// The columns in lanes, for [`RowTest::SixteenColumnsAtOnce`].
+    #[cfg(target_arch = "x86_64")]
+    column_lanes: &'a sixteen_columns::ColumnLanes,
     /// Clip-space planes per kind, in item order.
     planes: [&'a [ClipPlanes]; KIND_COUNT],
     kinds: &'a [FastKind; KIND_COUNT],
@@ -341,21 +343,18 @@ fn rasterise_kind(
         let runs = &mut runs[run_count..];
         run_count += match inputs.row_test {
             #[cfg(target_arch = "x86_64")]
-            RowTest::SixteenColumnsAtOnce if x_end - x_first <= 16 => {
-                // SAFETY: `SixteenColumnsAtOnce` is only chosen where the CPU has AVX-512F
-                // (`RowTest::available`).
-                unsafe {
-                    sixteen_columns::item_runs(
-                        item_planes,
-                        slice_terms,
-                        inputs.column_lanes.from(x_first, x_end),
-                        rows,
-                        row_cells,
-                        tolerance.x,
-                        packed,
-                        runs,
-                    )
-                }
+            RowTest::SixteenColumnsAtOnce(avx512) if x_end - x_first <= 16 => {
+                sixteen_columns::item_runs(
+                    avx512,
+                    item_planes,
+                    slice_terms,
+                    inputs.column_lanes.from(x_first, x_end),
+                    rows,
+                    row_cells,
+                    tolerance.x,
+                    packed,
+                    runs,
+                )
             }
             _ => item_runs(
                 item_planes,
@@ -383,9 +382,9 @@ pub(super) enum RowTest {
     FromEachEnd,
     /// Every cell of a row at once, one column per lane of a 16-lane vector
     /// ([`sixteen_columns::item_runs`]); wider rectangles are searched from each end. Needs
-    /// AVX-512F.
+    /// AVX-512F, which its token proves.
     #[cfg(target_arch = "x86_64")]
-    SixteenColumnsAtOnce,
+    SixteenColumnsAtOnce(sixteen_columns::Avx512),
 }
 
 impl RowTest {
@@ -394,69 +393,83 @@ impl RowTest {
     pub(super) fn available() -> Vec<RowTest> {
         let mut available = vec![RowTest::FromEachEnd];
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            available.push(RowTest::SixteenColumnsAtOnce);
-        }
+        available.extend(sixteen_columns::Avx512::detect().map(RowTest::SixteenColumnsAtOnce));
         available
     }
 
+    /// The fastest this CPU has, unless `FG_CLUSTER_AVX512=0` is set (read once): then
+    /// [`RowTest::FromEachEnd`], to measure the two side by side or to keep 512-bit vectors
+    /// out of a process.
     pub(super) fn fastest() -> RowTest {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return RowTest::SixteenColumnsAtOnce;
-        }
-        RowTest::FromEachEnd
+        static FASTEST: std::sync::OnceLock<RowTest> = std::sync::OnceLock::new();
+        *FASTEST.get_or_init(|| {
+            #[cfg(target_arch = "x86_64")]
+            if std::env::var_os("FG_CLUSTER_AVX512").is_none_or(|value| value != "0")
+                && let Some(avx512) = sixteen_columns::Avx512::detect()
+            {
+                return RowTest::SixteenColumnsAtOnce(avx512);
+            }
+            RowTest::FromEachEnd
+        })
     }
-}
-
-/// The columns' ndc bounds as two lists, for loading 16 columns into lanes: `low[x]` and
-/// `high[x]` are column `x`'s, and copies of the last column follow it so that 16 lanes load
-/// from any column.
-struct ColumnLanes {
-    low: Vec<f32>,
-    high: Vec<f32>,
-}
-
-impl ColumnLanes {
-    const PADDING: usize = 15;
-
-    fn new(tables: &CellTables) -> ColumnLanes {
-        let last = tables.columns[tables.columns.len() - 1];
-        let padded = || (tables.columns.iter().copied()).chain([last; Self::PADDING]);
-        ColumnLanes {
-            low: padded().map(|(low, _)| low).collect(),
-            high: padded().map(|(_, high)| high).collect(),
-        }
-    }
-
-    /// Columns `first..end` (at most 16) and the lanes after them.
-    #[cfg(target_arch = "x86_64")]
-    fn from(&self, first: usize, end: usize) -> RectangleColumns<'_> {
-        RectangleColumns {
-            low: self.low[first..first + 16].try_into().expect("16 lanes"),
-            high: self.high[first..first + 16].try_into().expect("16 lanes"),
-            count: end - first,
-        }
-    }
-}
-
-/// The lanes of a rectangle's columns: the first `count` are its columns.
-#[cfg(target_arch = "x86_64")]
-struct RectangleColumns<'a> {
-    low: &'a [f32; 16],
-    high: &'a [f32; 16],
-    count: usize,
 }
 
 /// [`RowTest::SixteenColumnsAtOnce`].
 #[cfg(target_arch = "x86_64")]
 mod sixteen_columns {
-    use super::{ClipPlanes, RectangleColumns, RowCells, Run, add_axis_terms};
+    use super::{CellTables, ClipPlanes, RowCells, Run, add_axis_terms};
     use glam::Vec4;
     use std::arch::x86_64::{
         __m512, _CMP_NGT_UQ, _mm512_add_ps, _mm512_loadu_ps, _mm512_mask_cmp_ps_mask,
         _mm512_min_ps, _mm512_mul_ps, _mm512_set1_ps,
     };
+
+    /// The columns' ndc bounds as two lists, for loading 16 columns into lanes: `low[x]` and
+    /// `high[x]` are column `x`'s, and copies of the last column follow it so that 16 lanes load
+    /// from any column.
+    pub(super) struct ColumnLanes {
+        low: Vec<f32>,
+        high: Vec<f32>,
+    }
+
+    impl ColumnLanes {
+        const PADDING: usize = 15;
+
+        pub(super) fn new(tables: &CellTables) -> ColumnLanes {
+            let last = tables.columns[tables.columns.len() - 1];
+            let padded = || (tables.columns.iter().copied()).chain([last; Self::PADDING]);
+            ColumnLanes {
+                low: padded().map(|(low, _)| low).collect(),
+                high: padded().map(|(_, high)| high).collect(),
+            }
+        }
+
+        /// Columns `first..end` (at most 16) and the lanes after them.
+        pub(super) fn from(&self, first: usize, end: usize) -> RectangleColumns<'_> {
+            RectangleColumns {
+                low: self.low[first..first + 16].try_into().expect("16 lanes"),
+                high: self.high[first..first + 16].try_into().expect("16 lanes"),
+                count: end - first,
+            }
+        }
+    }
+
+    /// The lanes of a rectangle's columns: the first `count` are its columns.
+    pub(super) struct RectangleColumns<'a> {
+        low: &'a [f32; 16],
+        high: &'a [f32; 16],
+        count: usize,
+    }
+
+    /// Proof that the CPU has AVX-512F: only [`Avx512::detect`] makes one.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub(in crate::cluster) struct Avx512(());
+
+    impl Avx512 {
+        pub(in crate::cluster) fn detect() -> Option<Avx512> {
+            std::arch::is_x86_feature_detected!("avx512f").then_some(Avx512(()))
+        }
+    }
 
     /// Planes tested: a volume has at most six (lanes 6 and 7 hold `0·p - 1`, which every cell
     /// satisfies).
@@ -469,11 +482,40 @@ mod sixteen_columns {
     /// values, so each cell's result is its per-cell test's, and a row's run is its first to
     /// last kept cell, as the searches from each end find them. The x terms are the same in
     /// every row, computed once. No branch depends on the cells (the searches from each end
-    /// mispredicted about once a row): a run is written in every row and counted when the row
-    /// has a kept cell.
-    #[target_feature(enable = "avx512f")]
+    /// mispredict 1.2 times a row at 4096 items in cachegrind's branch simulation): a run is
+    /// written in every row and counted when the row has a kept cell.
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn item_runs(
+        avx512: Avx512,
+        planes: &ClipPlanes,
+        slice_terms: [Vec4; 2],
+        columns: RectangleColumns,
+        rows: &[(f32, f32)],
+        row_cells: RowCells,
+        tolerance: f32,
+        packed: u16,
+        runs: &mut [Run],
+    ) -> usize {
+        let Avx512(()) = avx512;
+        // SAFETY: the token proves the CPU has AVX-512F, the one feature the function enables.
+        unsafe {
+            item_runs_avx512(
+                planes,
+                slice_terms,
+                columns,
+                rows,
+                row_cells,
+                tolerance,
+                packed,
+                runs,
+            )
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    fn item_runs_avx512(
         planes: &ClipPlanes,
         slice_terms: [Vec4; 2],
         columns: RectangleColumns,
@@ -1055,12 +1097,14 @@ fn build_slices(
 
     // 3. One job per depth slice.
     let tables = CellTables::new(&geometry);
-    let column_lanes = ColumnLanes::new(&tables);
+    #[cfg(target_arch = "x86_64")]
+    let column_lanes = sixteen_columns::ColumnLanes::new(&tables);
     let row_limit = grid.max_rows_per_cell() as usize;
     let inputs = SliceInputs {
         geometry: &geometry,
         tables: &tables,
         row_test,
+        #[cfg(target_arch = "x86_64")]
         column_lanes: &column_lanes,
         planes: planes_by_kind,
         kinds: &kinds,
