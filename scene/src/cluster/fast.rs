@@ -334,11 +334,16 @@ fn rasterise_kind(
         let (x_first, x_end) = (member.columns.0 as usize, member.columns.1 as usize + 1);
         let (y_first, y_end) = (member.rows.0 as usize, member.rows.1 as usize + 1);
         let item_planes = &planes[item];
-        let slice_terms = slice_terms(item_planes, inverse_depth_low, inverse_depth_high);
-        let rows = &inputs.tables.rows[y_first..y_end];
-        let row_cells = RowCells {
-            first: (dim_x * y_first + x_first) as u32,
-            stride: dim_x as u32,
+        let member = MemberRows {
+            planes: item_planes,
+            slice_terms: slice_terms(item_planes, inverse_depth_low, inverse_depth_high),
+            rows: &inputs.tables.rows[y_first..y_end],
+            row_cells: RowCells {
+                first: (dim_x * y_first + x_first) as u32,
+                stride: dim_x as u32,
+            },
+            tolerance,
+            packed,
         };
         let runs = &mut runs[run_count..];
         run_count += match inputs.row_test {
@@ -346,26 +351,12 @@ fn rasterise_kind(
             RowTest::SixteenColumnsAtOnce(avx512) if x_end - x_first <= 16 => {
                 sixteen_columns::item_runs(
                     avx512,
-                    item_planes,
-                    slice_terms,
+                    &member,
                     inputs.column_lanes.from(x_first, x_end),
-                    rows,
-                    row_cells,
-                    tolerance.x,
-                    packed,
                     runs,
                 )
             }
-            _ => item_runs(
-                item_planes,
-                slice_terms,
-                &inputs.tables.columns[x_first..x_end],
-                rows,
-                row_cells,
-                tolerance,
-                packed,
-                runs,
-            ),
+            _ => item_runs(&member, &inputs.tables.columns[x_first..x_end], runs),
         };
         cell_tests += ((x_end - x_first) * (y_end - y_first)) as u64;
     }
@@ -417,8 +408,7 @@ impl RowTest {
 /// [`RowTest::SixteenColumnsAtOnce`].
 #[cfg(target_arch = "x86_64")]
 mod sixteen_columns {
-    use super::{CellTables, ClipPlanes, RowCells, Run, add_axis_terms};
-    use glam::Vec4;
+    use super::{CellTables, MemberRows, Run, add_axis_terms};
     use std::arch::x86_64::{
         __m512, _CMP_NGT_UQ, _mm512_add_ps, _mm512_loadu_ps, _mm512_mask_cmp_ps_mask,
         _mm512_min_ps, _mm512_mul_ps, _mm512_set1_ps,
@@ -485,46 +475,19 @@ mod sixteen_columns {
     /// mispredict 1.2 times a row at 4096 items in cachegrind's branch simulation): a run is
     /// written in every row and counted when the row has a kept cell.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn item_runs(
         avx512: Avx512,
-        planes: &ClipPlanes,
-        slice_terms: [Vec4; 2],
+        member: &MemberRows,
         columns: RectangleColumns,
-        rows: &[(f32, f32)],
-        row_cells: RowCells,
-        tolerance: f32,
-        packed: u16,
         runs: &mut [Run],
     ) -> usize {
         let Avx512(()) = avx512;
         // SAFETY: the token proves the CPU has AVX-512F, the one feature the function enables.
-        unsafe {
-            item_runs_avx512(
-                planes,
-                slice_terms,
-                columns,
-                rows,
-                row_cells,
-                tolerance,
-                packed,
-                runs,
-            )
-        }
+        unsafe { item_runs_avx512(member, columns, runs) }
     }
 
     #[target_feature(enable = "avx512f")]
-    #[allow(clippy::too_many_arguments)]
-    fn item_runs_avx512(
-        planes: &ClipPlanes,
-        slice_terms: [Vec4; 2],
-        columns: RectangleColumns,
-        rows: &[(f32, f32)],
-        row_cells: RowCells,
-        tolerance: f32,
-        packed: u16,
-        runs: &mut [Run],
-    ) -> usize {
+    fn item_runs_avx512(member: &MemberRows, columns: RectangleColumns, runs: &mut [Run]) -> usize {
         // SAFETY: each pointer is to 16 floats (a `&[f32; 16]`).
         let (low, high) = unsafe {
             (
@@ -533,18 +496,19 @@ mod sixteen_columns {
             )
         };
         let x_terms: [__m512; PLANES] = std::array::from_fn(|plane| {
-            let coefficient = _mm512_set1_ps(planes.x[plane / 4][plane % 4]);
+            let coefficient = _mm512_set1_ps(member.planes.x[plane / 4][plane % 4]);
             _mm512_min_ps(
                 _mm512_mul_ps(coefficient, low),
                 _mm512_mul_ps(coefficient, high),
             )
         });
-        let tolerance = _mm512_set1_ps(tolerance);
+        let tolerance = _mm512_set1_ps(member.tolerance.x);
         let rectangle = ((1u32 << columns.count) - 1) as u16;
-        let mut row_first_cell = row_cells.first;
+        let mut row_first_cell = member.row_cells.first;
         let mut run_count = 0;
-        for (row_low, row_high) in rows {
-            let row_terms = add_axis_terms(slice_terms, &planes.y, *row_low, *row_high);
+        for (row_low, row_high) in member.rows {
+            let row_terms =
+                add_axis_terms(member.slice_terms, &member.planes.y, *row_low, *row_high);
             // Kept: not outside any plane (`!(term > tolerance)`, as the per-cell test), each
             // compare masked by the ones before.
             let mut kept = rectangle;
@@ -560,10 +524,10 @@ mod sixteen_columns {
             runs[run_count] = Run {
                 first: row_first_cell + kept.trailing_zeros(),
                 end: row_first_cell + 32 - kept.leading_zeros(),
-                packed,
+                packed: member.packed,
             };
             run_count += usize::from(kept != 0);
-            row_first_cell += row_cells.stride;
+            row_first_cell += member.row_cells.stride;
         }
         run_count
     }
@@ -587,6 +551,18 @@ fn prefetch<T>(value: &T) {
     let _ = value;
 }
 
+/// What a row test reads of one member of a slice: its planes, its terms for the slice, its
+/// rectangle's rows and where their cells start, the slice's tolerance and its packed index.
+#[derive(Clone, Copy)]
+struct MemberRows<'a> {
+    planes: &'a ClipPlanes,
+    slice_terms: [Vec4; 2],
+    rows: &'a [(f32, f32)],
+    row_cells: RowCells,
+    tolerance: Vec4,
+    packed: u16,
+}
+
 /// Where an item's rectangle rows start in the slice: its first row's first cell, and the cells
 /// from one row to the next.
 #[derive(Clone, Copy)]
@@ -601,42 +577,37 @@ struct RowCells {
 /// than pushing keeps any call to the allocator out of the loop (around one, every vector
 /// register would live on the stack).
 #[inline(never)]
-#[allow(clippy::too_many_arguments)]
-fn item_runs(
-    planes: &ClipPlanes,
-    slice_terms: [Vec4; 2],
-    columns: &[(f32, f32)],
-    rows: &[(f32, f32)],
-    row_cells: RowCells,
-    tolerance: Vec4,
-    packed: u16,
-    runs: &mut [Run],
-) -> usize {
+fn item_runs(member: &MemberRows, columns: &[(f32, f32)], runs: &mut [Run]) -> usize {
     // The terms of the first and last column and of the box past the first column are the
     // same in every row: computed once (a row usually tests only these).
     let last_column = columns.len() - 1;
     let edges = EdgeTerms {
-        first: x_terms(&planes.x, columns[0]),
-        last: x_terms(&planes.x, columns[last_column]),
+        first: x_terms(&member.planes.x, columns[0]),
+        last: x_terms(&member.planes.x, columns[last_column]),
         rest: x_terms(
-            &planes.x,
+            &member.planes.x,
             (columns[last_column.min(1)].0, columns[last_column].1),
         ),
     };
-    let mut row_first_cell = row_cells.first;
+    let mut row_first_cell = member.row_cells.first;
     let mut run_count = 0;
-    for (row_low, row_high) in rows {
-        let row_terms = add_axis_terms(slice_terms, &planes.y, *row_low, *row_high);
-        if let Some((first, last)) = kept_columns(row_terms, &planes.x, columns, &edges, tolerance)
-        {
+    for (row_low, row_high) in member.rows {
+        let row_terms = add_axis_terms(member.slice_terms, &member.planes.y, *row_low, *row_high);
+        if let Some((first, last)) = kept_columns(
+            row_terms,
+            &member.planes.x,
+            columns,
+            &edges,
+            member.tolerance,
+        ) {
             runs[run_count] = Run {
                 first: row_first_cell + first as u32,
                 end: row_first_cell + last as u32 + 1,
-                packed,
+                packed: member.packed,
             };
             run_count += 1;
         }
-        row_first_cell += row_cells.stride;
+        row_first_cell += member.row_cells.stride;
     }
     run_count
 }
