@@ -15,7 +15,8 @@
 //!    The candidate pass also lists each kind's packed items by depth slice.
 //! 3. One rayon job per depth slice: every item whose depth bounds reach the slice is tested
 //!    against each cell of its rectangle with its N planes (OBB 6, projector 5) - the talk's
-//!    "N planes vs cell AABB", the same code for every volume type, four planes per `Vec4`.
+//!    "N planes vs cell AABB", the same code for every volume type, four planes per `Vec4`
+//!    (or, where the CPU has AVX-512F, a row's 16 cells per vector, one plane at a time).
 //!    Within a row the kept cells are contiguous, so each row yields one run of cells. Items
 //!    arrive in packed order, so the runs give sorted per-cell lists. The job counts each
 //!    cell's entries from the runs, cuts each cell to the per-cell limit (least important

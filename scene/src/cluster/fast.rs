@@ -20,7 +20,7 @@
 //! - Where the CPU has AVX-512F, a rectangle at most 16 columns wide (every one on the default
 //!   grid) has each row's cells tested at once instead, one column per lane
 //!   ([`RowTest::SixteenColumnsAtOnce`]): no branch then depends on the cells, and the
-//!   single-threaded slice stage at 4096 items went 545-549 -> 400-402 us fastest.
+//!   single-threaded slice stage at 4096 items went 548-560 -> 395-404 us fastest.
 //! - It keeps the kept cells as runs (one per row), counts each cell's entries from them with a
 //!   difference list, lays out the slice's rows (per-cell limits applied) and then ORs each
 //!   packed index straight into its field of its cells' rows (light, decal and probe fields of
@@ -379,7 +379,7 @@ pub(super) enum RowTest {
 }
 
 impl RowTest {
-    /// The ways this CPU can run, slowest first.
+    /// The row tests this CPU can run, the search from each end first.
     #[cfg(test)]
     pub(super) fn available() -> Vec<RowTest> {
         let mut available = vec![RowTest::FromEachEnd];
@@ -571,8 +571,9 @@ struct RowCells {
     stride: u32,
 }
 
-/// One item in one slice: the kept run of each row of its rectangle (`columns` and `rows` are
-/// the rectangle's), written to the start of `runs` (room for one per row); returns how many.
+/// One item in one slice: the kept run of each row of its rectangle (`columns` are the
+/// rectangle's, its rows the member's), searched from each end of the row ([`kept_columns`]),
+/// written to the start of `runs` (room for one per row); returns how many.
 /// A function of its own, so its loop keeps what it needs in registers; writing by index rather
 /// than pushing keeps any call to the allocator out of the loop (around one, every vector
 /// register would live on the stack).
