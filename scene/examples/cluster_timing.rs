@@ -28,16 +28,11 @@ fn main() {
             .and_then(|us| us.parse().ok())
             .map(std::time::Duration::from_micros);
         let time = |run: &dyn Fn()| {
-            let mut times: Vec<f64> = (0..200)
-                .map(|_| {
-                    if let Some(gap) = gap {
-                        std::thread::sleep(gap);
-                    }
-                    let start = Instant::now();
-                    run();
-                    start.elapsed().as_secs_f64() * 1e6
-                })
-                .collect();
+            let mut times = runs(gap, || {
+                let start = Instant::now();
+                run();
+                start.elapsed().as_secs_f64() * 1e6
+            });
             times.sort_by(f64::total_cmp);
             if std::env::var("FG_TIMES").is_ok() {
                 let mean = times.iter().sum::<f64>() / times.len() as f64;
@@ -71,15 +66,9 @@ fn main() {
             continue;
         }
         if std::env::var("FG_STAGES").is_ok() {
-            let stages: Vec<StageTimes> = (0..200)
-                .map(|_| {
-                    if let Some(gap) = gap {
-                        std::thread::sleep(gap);
-                    }
-                    build_clusters_timed(&camera, &items, &grid).1
-                })
-                .collect();
-            print_stages(&stages);
+            print_stages(&runs(gap, || {
+                build_clusters_timed(&camera, &items, &grid).1
+            }));
         }
         let fast = time(&|| drop(build_clusters(&camera, &items, &grid)));
         let brute = time(&|| drop(brute_force_clusters(&camera, &items, &grid)));
@@ -88,6 +77,18 @@ fn main() {
             brute / fast
         );
     }
+}
+
+/// `run`'s results over 200 runs, each after sleeping `gap` when one is given.
+fn runs<T>(gap: Option<std::time::Duration>, mut run: impl FnMut() -> T) -> Vec<T> {
+    (0..200)
+        .map(|_| {
+            if let Some(gap) = gap {
+                std::thread::sleep(gap);
+            }
+            run()
+        })
+        .collect()
 }
 
 /// Fastest, median and p90 of each stage over the builds (each stage sorted on its own).

@@ -436,6 +436,8 @@ mod sixteen_columns {
 
         /// Columns `first..end` (at most 16) and the lanes after them.
         pub(super) fn from(&self, first: usize, end: usize) -> RectangleColumns<'_> {
+            // A wider rectangle's columns would not fit the 16-bit mask of kept cells.
+            assert!(end - first <= 16, "{} columns in 16 lanes", end - first);
             RectangleColumns {
                 low: self.low[first..first + 16].try_into().expect("16 lanes"),
                 high: self.high[first..first + 16].try_into().expect("16 lanes"),
