@@ -5,7 +5,8 @@
 // cannot be read here: the pass blends `src + dst * src.a`, with src.a the fog's transmittance,
 // so with no reflections and no fog (src = 0, src.a = 1) the L-buffer is left bit for bit.
 
-@group(0) @binding(1) var depth: texture_depth_2d;
+// Depth bound as an unfilterable float texture: GL cannot textureLoad a depth texture.
+@group(0) @binding(1) var depth: texture_2d<f32>;
 @group(0) @binding(2) var normals: texture_2d<f32>;
 @group(0) @binding(3) var specular: texture_2d<f32>;
 @group(0) @binding(4) var ssao: texture_2d<f32>;
@@ -58,7 +59,7 @@ fn fog_transmittance(eye: vec3<f32>, position: vec3<f32>) -> f32 {
 fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
     let size = vec2<f32>(textureDimensions(depth));
     let texel = vec2<i32>(min(in.uv * size, size - vec2<f32>(1.0)));
-    let d = textureLoad(depth, texel, 0);
+    let d = textureLoad(depth, texel, 0).x;
     if (d >= 1.0) {
         return vec4<f32>(0.0, 0.0, 0.0, 1.0);
     }

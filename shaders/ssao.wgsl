@@ -5,7 +5,8 @@
 // when that surface is far outside the radius (a range check, so silhouettes do not darken the
 // background). Writes 1 (open) .. 0 (occluded) into r8unorm; the composite blurs on its 2x upsample.
 
-@group(0) @binding(1) var depth: texture_depth_2d;
+// Depth bound as an unfilterable float texture: GL cannot textureLoad a depth texture.
+@group(0) @binding(1) var depth: texture_2d<f32>;
 @group(0) @binding(2) var normals: texture_2d<f32>;
 
 struct SsaoSettings {
@@ -26,7 +27,7 @@ fn view_depth(position: vec3<f32>) -> f32 {
 fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
     let size = vec2<f32>(textureDimensions(depth));
     let texel = vec2<i32>(min(in.uv * size, size - vec2<f32>(1.0)));
-    let d = textureLoad(depth, texel, 0);
+    let d = textureLoad(depth, texel, 0).x;
     if (d >= 1.0) {
         return vec4<f32>(1.0);
     }
@@ -53,7 +54,7 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
             continue;
         }
         let sample_texel = vec2<i32>(min(projected.xy * size, size - vec2<f32>(1.0)));
-        let scene_depth = textureLoad(depth, sample_texel, 0);
+        let scene_depth = textureLoad(depth, sample_texel, 0).x;
         let scene = world_from_depth(view.inv_view_proj, projected.xy, scene_depth);
         let in_front = view_depth(sample_position) - view_depth(scene);
         let range = clamp(settings.radius / max(abs(view_depth(position) - view_depth(scene)), 1e-4), 0.0, 1.0);

@@ -6,7 +6,8 @@
 // screen edge and rays turned back to the camera fade it; 0 where nothing was hit, on the sky,
 // and on the first frame (the history holds no image yet).
 
-@group(0) @binding(1) var depth: texture_depth_2d;
+// Depth bound as an unfilterable float texture: GL cannot textureLoad a depth texture.
+@group(0) @binding(1) var depth: texture_2d<f32>;
 @group(0) @binding(2) var normals: texture_2d<f32>;
 @group(0) @binding(3) var specular: texture_2d<f32>;
 @group(0) @binding(4) var history: texture_2d<f32>;
@@ -29,7 +30,7 @@ struct SsrSettings {
 
 fn scene_view_depth(uv: vec2<f32>, size: vec2<f32>) -> f32 {
     let texel = vec2<i32>(clamp(uv * size, vec2<f32>(0.0), size - vec2<f32>(1.0)));
-    let d = textureLoad(depth, texel, 0);
+    let d = textureLoad(depth, texel, 0).x;
     let position = world_from_depth(view.inv_view_proj, uv, d);
     return -(view.world_to_view * vec4<f32>(position, 1.0)).z;
 }
@@ -42,7 +43,7 @@ fn ray_view_depth(position: vec3<f32>) -> f32 {
 fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
     let size = vec2<f32>(textureDimensions(depth));
     let texel = vec2<i32>(min(in.uv * size, size - vec2<f32>(1.0)));
-    let d = textureLoad(depth, texel, 0);
+    let d = textureLoad(depth, texel, 0).x;
     let smoothness = textureLoad(specular, texel, 0).a;
     if (d >= 1.0 || smoothness < settings.min_smoothness || settings.history_valid == 0u) {
         return vec4<f32>(0.0);

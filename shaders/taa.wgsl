@@ -8,7 +8,8 @@
 @group(0) @binding(0) var scene: texture_2d<f32>;
 // Current minus previous screen position, uv units (prez).
 @group(0) @binding(1) var velocity: texture_2d<f32>;
-@group(0) @binding(2) var depth: texture_depth_2d;
+// Depth bound as an unfilterable float texture: GL cannot textureLoad a depth texture.
+@group(0) @binding(2) var depth: texture_2d<f32>;
 @group(0) @binding(3) var history: texture_2d<f32>;
 @group(0) @binding(4) var resolved: texture_storage_2d<rgba16float, write>;
 
@@ -91,7 +92,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             square += c * c;
             low = min(low, c);
             high = max(high, c);
-            let d = textureLoad(depth, p, 0);
+            let d = textureLoad(depth, p, 0).x;
             if (d < nearest_depth) {
                 nearest_depth = d;
                 nearest = p;

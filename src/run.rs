@@ -37,6 +37,9 @@ pub struct RunArgs {
     /// wgpu validation and the Vulkan validation layer.
     #[arg(long)]
     pub validation: bool,
+    /// Leave subgroup operations off, as on an adapter without them (GL): plain iteration.
+    #[arg(long)]
+    pub no_subgroups: bool,
 }
 
 fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
@@ -53,10 +56,19 @@ fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
 pub fn run(args: &RunArgs) -> miette::Result<()> {
     let gpu = Gpu::new(&DeviceOptions {
         validation: args.validation,
+        no_subgroups: args.no_subgroups,
     })
     .into_diagnostic()?;
+    let subgroups = if gpu.subgroups {
+        format!(
+            "subgroups {}..{}",
+            gpu.subgroup_sizes.0, gpu.subgroup_sizes.1
+        )
+    } else {
+        "no subgroups: plain iteration".to_string()
+    };
     eprintln!(
-        "adapter: {} ({}, {})",
+        "adapter: {} ({}, {}; {subgroups})",
         gpu.adapter.name, gpu.adapter.backend, gpu.adapter.driver
     );
     let registry = Registry::builtin();
@@ -418,6 +430,7 @@ mod tests {
             clobber: false,
             declaration_order: false,
             validation: true,
+            no_subgroups: false,
         }
     }
 
@@ -502,16 +515,8 @@ mod tests {
 
     #[test]
     fn watch_rebuilds_the_executor_edit_by_edit() {
-        let gpu = match Gpu::new(&DeviceOptions { validation: true }) {
-            Ok(gpu) => gpu,
-            Err(error) if std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1") => {
-                eprintln!(
-                    "watch_rebuilds_the_executor_edit_by_edit: skipped (FGC_SKIP_GPU=1): {error}"
-                );
-                return;
-            }
-            Err(error) => panic!("needs a GPU adapter: {error}\n(set FGC_SKIP_GPU=1 to skip)"),
-        };
+        // wgpu's noop device validates every call and runs none: no adapter needed.
+        let gpu = Gpu::dry_run().unwrap();
         let registry = Registry::builtin();
         let args = args();
         let build = |source: &str| build(&gpu, &registry, &args, source);

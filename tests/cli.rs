@@ -1,29 +1,9 @@
 //! The `fgc` binary end to end: `fgc check` verifies schedules and checks shaders against
-//! declarations (no GPU needed), and `fgc run` refuses kinds the pass library does not have.
+//! declarations (no GPU needed); tests/gpu_cli.rs has those that run a frame.
 
-use std::process::{Command, Output};
+mod common;
 
-fn fgc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fgc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("fgc runs")
-}
-
-/// stdout and stderr, with miette's line wrapping undone (its frame characters and runs of
-/// whitespace become one space) so that messages can be matched whole.
-fn text(output: &Output) -> (String, String) {
-    let unwrap = |bytes: &[u8]| {
-        String::from_utf8_lossy(bytes)
-            .replace('│', " ")
-            .split_whitespace()
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
-    (unwrap(&output.stdout), unwrap(&output.stderr))
-}
+use common::{fgc, text};
 
 /// Every frame that ships (frames/ and the teaching frames in frames/learn/) compiles, verifies
 /// and, for the kinds the library has, binds exactly what it declares: a pass kind added to the
@@ -170,30 +150,6 @@ fn check_fails_when_any_file_fails() {
     let (stdout, _) = text(&output);
     assert!(!output.status.success());
     assert!(stdout.contains("frames/minimal.ron: ok"), "{stdout}");
-}
-
-#[test]
-fn run_refuses_a_kind_the_pass_library_does_not_have() {
-    let out = std::env::temp_dir().join(format!("fgc-cli-unknown-{}", std::process::id()));
-    let output = fgc(&[
-        "run",
-        "tests/frames/unknown_kind.ron",
-        "--frames",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let (stdout, stderr) = text(&output);
-    let _ = std::fs::remove_dir_all(&out);
-    if stderr.contains("no GPU adapter") && std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1") {
-        eprintln!("run_refuses_a_kind_the_pass_library_does_not_have: skipped (FGC_SKIP_GPU=1)");
-        return;
-    }
-    assert!(!output.status.success(), "{stdout}\n{stderr}");
-    assert!(
-        stderr.contains("pass 'paint' has kind 'not_in_the_library', which the pass library does not have (it has: lights,"),
-        "{stderr}"
-    );
 }
 
 #[test]

@@ -6,9 +6,10 @@
 //! room renders; wgpu and the Vulkan validation layer report nothing. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
 
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
+#[macro_use]
 mod common;
 
-use common::{assert_clean, gpu};
+use common::assert_clean;
 use fg_passes::{ExecOptions, Executor, Gpu};
 
 const ROOM: &str = include_str!("../frames/doom_room.ron");
@@ -44,11 +45,7 @@ fn lbuffer(gpu: &Gpu, resolution: (u32, u32), lights: u32, mode: &str, frames: u
     read_hdr(gpu, &executor, "lbuffer").unwrap()
 }
 
-#[test]
-fn clustered_lbuffer_equals_brute_force_at_16_64_256_lights() {
-    let Some(gpu) = gpu("clustered_lbuffer_equals_brute_force_at_16_64_256_lights") else {
-        return;
-    };
+fn clustered_lbuffer_equals_brute_force_at_16_64_256_lights(gpu: &Gpu) {
     let resolution = (160, 90);
     for lights in [16, 64, 256] {
         // Two frames: the second camera differs and its upload goes through the second staging slot.
@@ -89,11 +86,7 @@ fn clustered_lbuffer_equals_brute_force_at_16_64_256_lights() {
 /// (scalarised) iteration only, single-cell fast path only, both. Each is the same shader with
 /// uniform switches; each must equal the default bit for bit (every lane sums its own items in its
 /// own order) and brute force exactly.
-#[test]
-fn scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights() {
-    let Some(gpu) = gpu("scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights") else {
-        return;
-    };
+fn scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights(gpu: &Gpu) {
     assert!(
         gpu.subgroups,
         "the adapter has no subgroup operations (wgpu::Features::SUBGROUP)"
@@ -142,11 +135,48 @@ fn scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights() {
     assert_clean(&gpu);
 }
 
-#[test]
-fn clusters_miss_no_light_that_reaches_a_pixel() {
-    let Some(gpu) = gpu("clusters_miss_no_light_that_reaches_a_pixel") else {
-        return;
-    };
+/// On a device without subgroup operations (as GL is) the kinds that use them run the same
+/// source with subgroups of one lane, and the opaque pass its plain iteration, saying so: the
+/// L-buffer equals the subgroup path's bit for bit (each lane sums its own lights in its own order).
+fn a_device_without_subgroups_renders_the_same_room_bit_for_bit(gpu: &Gpu) {
+    let source = room_frame((160, 90), 64, "clustered").replace(
+        r#"mode: "clustered""#,
+        r#"mode: "clustered", iteration: "scalarised", fast_path: true"#,
+    );
+    let with = run(gpu, &source, 2);
+    let with_image = read_hdr(gpu, &with, "lbuffer").unwrap();
+    let plain_gpu = Gpu::new(&fg_passes::DeviceOptions {
+        validation: true,
+        no_subgroups: true,
+    })
+    .unwrap();
+    assert!(gpu.subgroups && !plain_gpu.subgroups);
+    let without = run(&plain_gpu, &source, 2);
+    let without_image = read_hdr(&plain_gpu, &without, "lbuffer").unwrap();
+    let warnings = without.pass_warnings();
+    assert!(
+        warnings.iter().any(|(pass, message)| pass == "opaque"
+            && message.contains("needs subgroup operations")
+            && message.contains("per_lane")),
+        "{warnings:?}"
+    );
+    assert!(
+        with.pass_warnings().is_empty(),
+        "{:?}",
+        with.pass_warnings()
+    );
+    let differing = with_image
+        .texels
+        .iter()
+        .zip(&without_image.texels)
+        .filter(|(a, b)| (0..4).any(|c| a[c].to_bits() != b[c].to_bits()))
+        .count();
+    assert_eq!(differing, 0, "{differing} pixels differ without subgroups");
+    assert_clean(gpu);
+    assert_clean(&plain_gpu);
+}
+
+fn clusters_miss_no_light_that_reaches_a_pixel(gpu: &Gpu) {
     for lights in [64, 256] {
         let counts = lbuffer(&gpu, (160, 90), lights, "count", 1);
         let (mut evaluated, mut found, mut reaching, mut misses) = (0f64, 0f64, 0f64, 0);
@@ -203,11 +233,7 @@ fn clusters_miss_no_light_that_reaches_a_pixel() {
     assert_clean(&gpu);
 }
 
-#[test]
-fn doom_room_renders_a_lit_room() {
-    let Some(gpu) = gpu("doom_room_renders_a_lit_room") else {
-        return;
-    };
+fn doom_room_renders_a_lit_room(gpu: &Gpu) {
     let source = ROOM.replace("resolution: (640, 360)", "resolution: (192, 108)");
     let executor = run(&gpu, &source, 3);
     let image = executor.read_output("backbuffer").unwrap();
@@ -218,11 +244,7 @@ fn doom_room_renders_a_lit_room() {
 
 /// An item list too small for the room: the build cuts cells (never writes past the buffer) and
 /// the upload pass says so in the run's warnings, naming what to change.
-#[test]
-fn a_full_item_list_is_a_warning_naming_the_fix() {
-    let Some(gpu) = gpu("a_full_item_list_is_a_warning_naming_the_fix") else {
-        return;
-    };
+fn a_full_item_list_is_a_warning_naming_the_fix(gpu: &Gpu) {
     let source = ROOM
         .replace("resolution: (640, 360)", "resolution: (64, 36)")
         .replace(
@@ -251,11 +273,7 @@ fn a_full_item_list_is_a_warning_naming_the_fix() {
 /// Every room pass of a frame draws one scene: an opaque pass told to use 64 lights while the
 /// upload builds the clusters of 256 would index lights that are not there, so it is refused,
 /// naming both passes.
-#[test]
-fn room_passes_that_disagree_on_the_scene_are_refused() {
-    let Some(gpu) = gpu("room_passes_that_disagree_on_the_scene_are_refused") else {
-        return;
-    };
+fn room_passes_that_disagree_on_the_scene_are_refused(gpu: &Gpu) {
     let opaque = ROOM.find(r#"kind: "forward_opaque","#).unwrap();
     let scene = opaque + ROOM[opaque..].find(SCENE).unwrap();
     let mut source = ROOM.replace("resolution: (640, 360)", "resolution: (64, 36)");
@@ -284,3 +302,13 @@ fn room_passes_that_disagree_on_the_scene_are_refused() {
     );
     assert_clean(&gpu);
 }
+
+gpu_tests!(
+    clustered_lbuffer_equals_brute_force_at_16_64_256_lights,
+    scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights,
+    a_device_without_subgroups_renders_the_same_room_bit_for_bit,
+    clusters_miss_no_light_that_reaches_a_pixel,
+    doom_room_renders_a_lit_room,
+    a_full_item_list_is_a_warning_naming_the_fix,
+    room_passes_that_disagree_on_the_scene_are_refused,
+);

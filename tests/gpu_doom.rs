@@ -7,9 +7,10 @@
 //!
 //! FGC_BLESS=1 rewrites tests/reference/doom.png from the current rendering.
 
+#[macro_use]
 mod common;
 
-use common::{assert_clean, gpu};
+use common::assert_clean;
 use fg_passes::{ExecOptions, Executor, Gpu};
 
 const DOOM: &str = include_str!("../frames/doom.ron");
@@ -38,11 +39,7 @@ fn run(
     executor
 }
 
-#[test]
-fn doom_frame_renders_the_lit_room_and_matches_its_reference() {
-    let Some(gpu) = gpu("doom_frame_renders_the_lit_room_and_matches_its_reference") else {
-        return;
-    };
+fn doom_frame_renders_the_lit_room_and_matches_its_reference(gpu: &Gpu) {
     let executor = run(
         &gpu,
         &at_resolution(256, 144),
@@ -65,11 +62,7 @@ fn doom_frame_renders_the_lit_room_and_matches_its_reference() {
 /// The compiler's memory plan, barriers and order on the real frame: separate memory for every
 /// transient, transients filled with NaN or magenta when acquired, and passes in declaration
 /// order all give the very same pixels.
-#[test]
-fn doom_frame_is_unchanged_by_no_alias_clobber_and_declaration_order() {
-    let Some(gpu) = gpu("doom_frame_is_unchanged_by_no_alias_clobber_and_declaration_order") else {
-        return;
-    };
+fn doom_frame_is_unchanged_by_no_alias_clobber_and_declaration_order(gpu: &Gpu) {
     let source = at_resolution(128, 72);
     let image = |options: fg_graph::Options, exec: ExecOptions| {
         run(&gpu, &source, options, exec, 3)
@@ -118,3 +111,8 @@ fn doom_frame_is_unchanged_by_no_alias_clobber_and_declaration_order() {
     );
     assert_clean(&gpu);
 }
+
+gpu_tests!(
+    doom_frame_renders_the_lit_room_and_matches_its_reference,
+    doom_frame_is_unchanged_by_no_alias_clobber_and_declaration_order,
+);

@@ -8,9 +8,10 @@
 //! validation layer report nothing. Without an adapter they fail, saying how to get one, unless
 //! FGC_SKIP_GPU=1.
 
+#[macro_use]
 mod common;
 
-use common::{assert_clean, gpu};
+use common::assert_clean;
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 use fg_passes::passes::clustered::shadows::{ShadowFrameStats, take_stats, tiles_of};
@@ -101,13 +102,7 @@ const NO_COMPOSITE_EFFECTS: (&str, &str) = (
     "params: (fog: false, reflections: false)",
 );
 
-#[test]
-fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerendering() {
-    let Some(gpu) =
-        gpu("the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerendering")
-    else {
-        return;
-    };
+fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerendering(gpu: &Gpu) {
     // One second of camera path per frame: the lights that matter most change between frames.
     let (scene, moving) = scene_edit(None, 1.0);
     let lit = |extra: &[(&str, &str)]| {
@@ -194,13 +189,7 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
     assert_clean(&gpu);
 }
 
-#[test]
-fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does() {
-    let Some(gpu) =
-        gpu("pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does")
-    else {
-        return;
-    };
+fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does(gpu: &Gpu) {
     let scene_file = (SCENE, r#"(file: "tests/scenes/shadow_room.ron")"#);
     let lbuffer = |extra: &[(&str, &str)]| {
         let mut edits = vec![scene_file, NO_COMPOSITE_EFFECTS];
@@ -368,11 +357,7 @@ fn pixel(view_proj: glam::Mat4, point: Vec3, size: (u32, u32)) -> Option<(u32, u
         .then_some((x as u32, y as u32))
 }
 
-#[test]
-fn ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor() {
-    let Some(gpu) = gpu("ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor") else {
-        return;
-    };
+fn ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor(gpu: &Gpu) {
     let executor = run(&gpu, &frame(&[], &["ssao"]), 1);
     let (width, height, ao) = read_raw(&gpu, &executor, "ssao", 1);
     let (scene, view_proj, eye) = scene_and_camera(None);
@@ -446,13 +431,7 @@ fn ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor() {
     assert_clean(&gpu);
 }
 
-#[test]
-fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_history() {
-    let Some(gpu) =
-        gpu("ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_history")
-    else {
-        return;
-    };
+fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_history(gpu: &Gpu) {
     let mut executor = run(&gpu, &frame(&[], &["ssr", "specular"]), 1);
     let first = hdr(&gpu, &executor, "ssr");
     assert!(
@@ -507,11 +486,7 @@ fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_hist
 
 /// The composite's probes come from the pixel's cluster cell: the same L-buffer, bit for bit, as
 /// its reference that walks every probe for every pixel (SSR off, so the probes reflect everywhere).
-#[test]
-fn composite_cluster_probes_equal_every_probe_for_every_pixel() {
-    let Some(gpu) = gpu("composite_cluster_probes_equal_every_probe_for_every_pixel") else {
-        return;
-    };
+fn composite_cluster_probes_equal_every_probe_for_every_pixel(gpu: &Gpu) {
     let lbuffer = |mode: &str| {
         let edit = format!(r#"params: (fog: false, ssr: false, mode: "{mode}")"#);
         hdr(
@@ -551,13 +526,9 @@ fn composite_cluster_probes_equal_every_probe_for_every_pixel() {
     assert_clean(&gpu);
 }
 
-#[test]
-fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward_reflections() {
-    let Some(gpu) = gpu(
-        "composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward_reflections",
-    ) else {
-        return;
-    };
+fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward_reflections(
+    gpu: &Gpu,
+) {
     // Identity: a composite with no reflections and no fog blends src 0, alpha 1.
     let without = without_pass(&frame(&[], &["hdr"]), "composite");
     let forward_only = hdr(&gpu, &run(&gpu, &without, 1), "hdr");
@@ -663,11 +634,7 @@ fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward
     assert_clean(&gpu);
 }
 
-#[test]
-fn debug_view_draws_world_normals_the_floor_green() {
-    let Some(gpu) = gpu("debug_view_draws_world_normals_the_floor_green") else {
-        return;
-    };
+fn debug_view_draws_world_normals_the_floor_green(gpu: &Gpu) {
     let source = frame(
         &[(
             r#"outputs: ["backbuffer"]"#,
@@ -693,3 +660,13 @@ fn debug_view_draws_world_normals_the_floor_green() {
     );
     assert_clean(&gpu);
 }
+
+gpu_tests!(
+    the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerendering,
+    pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does,
+    ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor,
+    ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_history,
+    composite_cluster_probes_equal_every_probe_for_every_pixel,
+    composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward_reflections,
+    debug_view_draws_world_normals_the_floor_green,
+);

@@ -5,9 +5,10 @@
 //! layer must report nothing. Without an adapter they fail, saying how to get one, unless
 //! FGC_SKIP_GPU=1.
 
+#[macro_use]
 mod common;
 
-use common::{assert_clean, gpu};
+use common::assert_clean;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 use fg_passes::passes::post::ui_compose::hud_elements;
 use fg_passes::{ExecOptions, Executor, Gpu, RgbaImage};
@@ -135,12 +136,7 @@ fn hdr(gpu: &Gpu, executor: &Executor, name: &str) -> HdrImage {
     read_hdr(gpu, executor, name).unwrap_or_else(|e| panic!("{e}"))
 }
 
-#[test]
-fn post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error() {
-    let Some(gpu) = gpu("post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error")
-    else {
-        return;
-    };
+fn post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error(gpu: &Gpu) {
     let source = FRAME.replace("resolution: (320, 180)", "resolution: (160, 90)");
     let executor = run(&gpu, &source, 3);
     let image = executor.read_output("backbuffer").unwrap();
@@ -156,11 +152,7 @@ fn post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error() {
 /// With the particles pass and without it (particle_atlas then has no reader and its pass is
 /// culled): hdr may differ only inside the on-screen footprints of the emitters' bounds, must
 /// differ inside them (embers brighten), and a scene with no emitters changes nothing.
-#[test]
-fn particles_change_hdr_only_inside_emitter_footprints_and_nothing_without_emitters() {
-    let Some(gpu) = gpu("particles_change_hdr_only_inside_emitter_footprints") else {
-        return;
-    };
+fn particles_change_hdr_only_inside_emitter_footprints_and_nothing_without_emitters(gpu: &Gpu) {
     // Without it, particle_atlas has no reader and particle_lighting is culled too.
     let without_particles = remove_pass(&frame(&["hdr"], &[]), "particles");
     let reference = hdr(&gpu, &run(&gpu, &without_particles, 1), "hdr");
@@ -261,11 +253,7 @@ fn local_variance(image: &HdrImage, rect: [i64; 4]) -> f64 {
 
 /// `scene` differs from hdr only inside the projected panes, and a rough pane's interior has less
 /// local variance (is blurrier) than the same pane clear.
-#[test]
-fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher() {
-    let Some(gpu) = gpu("glass_changes_only_pane_footprints_and_blurs_more_when_rougher") else {
-        return;
-    };
+fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher(gpu: &Gpu) {
     // One large pane in the middle of the view, untinted, so blur is all that changes it.
     let pane = |roughness: f32| {
         format!(
@@ -332,11 +320,7 @@ fn mean_abs_difference(a: &RgbaImage, b: &RgbaImage) -> f64 {
 /// On a static camera with jitter, the TAA output's frame-to-frame change shrinks as history
 /// accumulates (and ends far below that of the jittered input alone), and in flat regions it
 /// matches the image without TAA (blend 1: the current frame only).
-#[test]
-fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_regions() {
-    let Some(gpu) = gpu("taa_converges_on_a_static_camera") else {
-        return;
-    };
+fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_regions(gpu: &Gpu) {
     let frames = 8;
     let changes = |source: &str| {
         let compiled = fg_graph::compile_source("doom_post.ron", source, &Default::default())
@@ -417,11 +401,7 @@ fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_reg
 
 /// The bloom target is lit around the image's brightest pixels and reaches texels whose own
 /// block holds nothing above the threshold.
-#[test]
-fn bloom_spreads_light_from_bright_sources() {
-    let Some(gpu) = gpu("bloom_spreads_light_from_bright_sources") else {
-        return;
-    };
+fn bloom_spreads_light_from_bright_sources(gpu: &Gpu) {
     let executor = run(&gpu, &frame(&["scene", "bloom"], &[]), 1);
     let (scene, bloom) = (hdr(&gpu, &executor, "scene"), hdr(&gpu, &executor, "bloom"));
     let (bw, bh) = (bloom.width as usize, bloom.height as usize);
@@ -459,11 +439,7 @@ fn bloom_spreads_light_from_bright_sources() {
 
 /// Where bloom is zero, tonemap_upsample writes what the `tonemap` kind writes for the same
 /// image with the same operator and exposure.
-#[test]
-fn tonemap_upsample_equals_tonemap_where_bloom_is_zero() {
-    let Some(gpu) = gpu("tonemap_upsample_equals_tonemap_where_bloom_is_zero") else {
-        return;
-    };
+fn tonemap_upsample_equals_tonemap_where_bloom_is_zero(gpu: &Gpu) {
     let reference_pass = r#"        Pass(
             name: "reference_tonemap",
             kind: "tonemap",
@@ -534,11 +510,7 @@ fn tonemap_upsample_equals_tonemap_where_bloom_is_zero() {
 }
 
 /// The backbuffer equals ldr outside the HUD's rectangles and differs inside them.
-#[test]
-fn ui_writes_only_its_hud_regions() {
-    let Some(gpu) = gpu("ui_writes_only_its_hud_regions") else {
-        return;
-    };
+fn ui_writes_only_its_hud_regions(gpu: &Gpu) {
     let executor = run(&gpu, &frame(&["ldr"], &[]), 1);
     let (ldr, backbuffer) = (
         executor.read_output("ldr").unwrap(),
@@ -585,11 +557,7 @@ fn ui_writes_only_its_hud_regions() {
 
 /// Bad parameters are errors that name the pass and point into the frame file, never panics:
 /// a dynamic resolution the passes cannot render yet, and a value of the wrong type.
-#[test]
-fn bad_params_are_errors_at_their_pass() {
-    let Some(gpu) = gpu("bad_params_are_errors_at_their_pass") else {
-        return;
-    };
+fn bad_params_are_errors_at_their_pass(gpu: &Gpu) {
     let setup_error = |source: &str| {
         let compiled = fg_graph::compile_source("doom_post.ron", source, &Default::default())
             .unwrap_or_else(|e| panic!("{:?}", e.reports()));
@@ -671,11 +639,7 @@ fn line_of(text: &str, offset: usize) -> usize {
 /// Particle lighting goes through the same shadow lookup as the room: with shadows the atlas is
 /// nowhere brighter than without them, and the cards of emitters standing in a shadowed light's
 /// shadow are darker.
-#[test]
-fn particle_lighting_is_shadowed_like_the_room() {
-    let Some(gpu) = gpu("particle_lighting_is_shadowed_like_the_room") else {
-        return;
-    };
+fn particle_lighting_is_shadowed_like_the_room(gpu: &Gpu) {
     let shadowed = frame(&["particle_atlas"], &[]);
     let start = shadowed.find(r#"kind: "particle_light_atlas","#).unwrap();
     let params = start + shadowed[start..].find("params: (").unwrap() + "params: (".len();
@@ -702,3 +666,15 @@ fn particle_lighting_is_shadowed_like_the_room() {
     assert!(darker > 0, "no atlas texel is in a shadow");
     assert_clean(&gpu);
 }
+
+gpu_tests!(
+    post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error,
+    particles_change_hdr_only_inside_emitter_footprints_and_nothing_without_emitters,
+    glass_changes_only_pane_footprints_and_blurs_more_when_rougher,
+    taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_regions,
+    bloom_spreads_light_from_bright_sources,
+    tonemap_upsample_equals_tonemap_where_bloom_is_zero,
+    ui_writes_only_its_hud_regions,
+    bad_params_are_errors_at_their_pass,
+    particle_lighting_is_shadowed_like_the_room,
+);

@@ -3,11 +3,12 @@
 //! the pair through whole repetitions, partial ones and one frame at a time (as `--watch` does),
 //! with the schedule unrolled to an even and an odd number of frames.
 
+#[macro_use]
 mod common;
 
-use common::{assert_clean, gpu};
+use common::assert_clean;
 use fg_graph::desc::Usage;
-use fg_passes::{Executor, Kind, Pass, Registry, SetupContext, SetupError};
+use fg_passes::{Executor, Gpu, Kind, Pass, Registry, SetupContext, SetupError};
 
 const FRAME: &str = include_str!("frames/history_gpu.ron");
 
@@ -70,7 +71,7 @@ fn expected(frames: u64) -> [f64; 2] {
 
 /// Runs `steps` (frames per `run_repetition` call), reading the backbuffer after each, and
 /// checks every pixel against the blend after that many frames.
-fn drive(gpu: &fg_passes::Gpu, frames_in_flight: u32, steps: &[u32]) {
+fn drive(gpu: &Gpu, frames_in_flight: u32, steps: &[u32]) {
     let source = FRAME.replace(
         "frames_in_flight: 1",
         &format!("frames_in_flight: {frames_in_flight}"),
@@ -115,11 +116,7 @@ fn drive(gpu: &fg_passes::Gpu, frames_in_flight: u32, steps: &[u32]) {
     }
 }
 
-#[test]
-fn history_pair_ping_pongs_frame_to_frame() {
-    let Some(gpu) = gpu("history_pair_ping_pongs_frame_to_frame") else {
-        return;
-    };
+fn history_pair_ping_pongs_frame_to_frame(gpu: &Gpu) {
     // frames_in_flight 1: the schedule unrolls 2 frames; 2: 3 frames (odd, so whole repetitions
     // alternate which copy is which). Steps mix whole, partial and single-frame repetitions.
     for frames_in_flight in [1, 2] {
@@ -128,3 +125,5 @@ fn history_pair_ping_pongs_frame_to_frame() {
     }
     assert_clean(&gpu);
 }
+
+gpu_tests!(history_pair_ping_pongs_frame_to_frame,);

@@ -4,9 +4,10 @@
 //!
 //! FGC_BLESS=1 rewrites tests/reference/minimal.png from the current rendering.
 
+#[macro_use]
 mod common;
 
-use common::{assert_clean, gpu};
+use common::assert_clean;
 use fg_passes::{
     ExecError, ExecOptions, Executor, Gpu, Kind, Registry, RgbaImage, SetupContext, SetupError,
 };
@@ -22,11 +23,7 @@ fn render(gpu: &Gpu, options: fg_graph::Options, exec: ExecOptions, frames: u32)
     executor.read_output("backbuffer").unwrap()
 }
 
-#[test]
-fn minimal_renders_and_matches_its_reference() {
-    let Some(gpu) = gpu("minimal_renders_and_matches_its_reference") else {
-        return;
-    };
+fn minimal_renders_and_matches_its_reference(gpu: &Gpu) {
     let image = render(&gpu, Default::default(), Default::default(), 4);
     assert_eq!((image.width, image.height), (256, 144));
     let lit = image
@@ -42,11 +39,7 @@ fn minimal_renders_and_matches_its_reference() {
     assert_clean(&gpu);
 }
 
-#[test]
-fn no_alias_gives_the_same_image_as_aliasing() {
-    let Some(gpu) = gpu("no_alias_gives_the_same_image_as_aliasing") else {
-        return;
-    };
+fn no_alias_gives_the_same_image_as_aliasing(gpu: &Gpu) {
     let aliased = render(&gpu, Default::default(), Default::default(), 3);
     let no_alias = fg_graph::Options {
         no_alias: true,
@@ -69,11 +62,7 @@ fn no_alias_gives_the_same_image_as_aliasing() {
     assert_clean(&gpu);
 }
 
-#[test]
-fn clobbering_transients_does_not_change_the_image() {
-    let Some(gpu) = gpu("clobbering_transients_does_not_change_the_image") else {
-        return;
-    };
+fn clobbering_transients_does_not_change_the_image(gpu: &Gpu) {
     let plain = render(&gpu, Default::default(), Default::default(), 3);
     let clobbered = render(
         &gpu,
@@ -104,11 +93,7 @@ fn never_created(ctx: &SetupContext<'_>) -> Result<Box<dyn fg_passes::Pass>, Set
     Err(ctx.error("the binding check should have refused this pass"))
 }
 
-#[test]
-fn a_pass_whose_shader_binds_an_undeclared_resource_is_refused() {
-    let Some(gpu) = gpu("a_pass_whose_shader_binds_an_undeclared_resource_is_refused") else {
-        return;
-    };
+fn a_pass_whose_shader_binds_an_undeclared_resource_is_refused(gpu: &Gpu) {
     // The tonemap pass, but its shader also samples the depth buffer, which it does not declare.
     let mut registry = Registry::builtin();
     registry.register(Kind {
@@ -144,3 +129,10 @@ fn a_pass_whose_shader_binds_an_undeclared_resource_is_refused() {
     );
     assert_clean(&gpu);
 }
+
+gpu_tests!(
+    minimal_renders_and_matches_its_reference,
+    no_alias_gives_the_same_image_as_aliasing,
+    clobbering_transients_does_not_change_the_image,
+    a_pass_whose_shader_binds_an_undeclared_resource_is_refused,
+);

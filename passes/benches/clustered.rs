@@ -95,7 +95,11 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(3);
-    let gpu = Gpu::new(&DeviceOptions { validation: false }).expect("a GPU adapter (lavapipe)");
+    let gpu = Gpu::new(&DeviceOptions {
+        validation: false,
+        ..Default::default()
+    })
+    .expect("a GPU adapter (lavapipe)");
     println!(
         "adapter: {} ({}); {}x{}, {frames} steady-state frames per row",
         gpu.adapter.name, gpu.adapter.backend, resolution.0, resolution.1

@@ -1,7 +1,9 @@
 //! The headless GPU: instance, adapter and device, with validation errors recorded instead of lost.
 //!
 //! `WGPU_BACKEND` picks the backends (`vulkan`, `gl`, ...), `WGPU_ADAPTER_NAME` an adapter by a
-//! substring of its name. Timestamp queries are enabled where the adapter has them.
+//! substring of its name; otherwise a real GPU before a software one, Vulkan before the other
+//! backends. Timestamp queries and subgroup operations are enabled where the adapter has them;
+//! without subgroups, the kinds that use them run their plain iteration.
 //!
 //! [`Gpu::dry_run`] is wgpu's noop backend: a device that validates every call (wgpu-core) and
 //! executes nothing, so passes can be set up, params, scenes, shaders, pipelines and all, on a
@@ -30,6 +32,9 @@ pub enum DeviceError {
 pub struct DeviceOptions {
     /// wgpu validation and the Vulkan validation layer (when installed).
     pub validation: bool,
+    /// Leave subgroup operations off even where the adapter has them, as on an adapter without
+    /// them (GL): the passes' plain iteration, the shaders' single-lane stand-ins.
+    pub no_subgroups: bool,
 }
 
 /// What a report says about the adapter.
@@ -71,7 +76,7 @@ impl Gpu {
         descriptor.backend_options = descriptor.backend_options.clone().with_env();
         let instance = wgpu::Instance::new(descriptor);
         let adapter = pick_adapter(&instance, backends)?;
-        Gpu::from_adapter(&adapter)
+        Gpu::from_adapter(&adapter, options.no_subgroups)
     }
 
     /// A device of wgpu's noop backend: every call is validated, nothing runs, nothing is drawn.
@@ -89,17 +94,22 @@ impl Gpu {
                     backends: wgpu::Backends::NOOP,
                 }
             })?;
-        Gpu::from_adapter(&adapter)
+        Gpu::from_adapter(&adapter, false)
     }
 
-    fn from_adapter(adapter: &wgpu::Adapter) -> Result<Gpu, DeviceError> {
+    fn from_adapter(adapter: &wgpu::Adapter, no_subgroups: bool) -> Result<Gpu, DeviceError> {
         let info = adapter.get_info();
-        let wanted =
+        let timestamp_features =
             wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
         // Subgroup operations (the clustered pass's scalarised iteration and single-cell fast
         // path, shaders/clustered_lighting.wgsl) when the adapter has them.
-        let subgroups = adapter.features().contains(wgpu::Features::SUBGROUP);
-        let features = adapter.features() & (wanted | wgpu::Features::SUBGROUP);
+        let subgroups = adapter.features().contains(wgpu::Features::SUBGROUP) && !no_subgroups;
+        let subgroup_features = if subgroups {
+            wgpu::Features::SUBGROUP
+        } else {
+            wgpu::Features::empty()
+        };
+        let features = adapter.features() & (timestamp_features | subgroup_features);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("fgc device"),
             required_features: features,
@@ -119,7 +129,7 @@ impl Gpu {
                 errors.push(error.to_string());
             }
         }));
-        let timestamps = features.contains(wanted);
+        let timestamps = features.contains(timestamp_features);
         Ok(Gpu {
             device,
             queue,
@@ -167,14 +177,22 @@ fn pick_adapter(
                 available: names.join(", "),
             });
     }
-    pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-        power_preference:
-            wgpu::PowerPreference::from_env().unwrap_or(wgpu::PowerPreference::HighPerformance),
-        force_fallback_adapter: false,
-        compatible_surface: None,
-        apply_limit_buckets: false,
-    }))
-    .map_err(|_| DeviceError::NoAdapter { backends })
+    // Every adapter of the backends, best first: a real GPU before a software one, then Vulkan
+    // before the others (GL, llvmpipe's only API, has no subgroups and one of everything else).
+    let preference = |adapter: &wgpu::Adapter| {
+        let info = adapter.get_info();
+        let kind = match info.device_type {
+            wgpu::DeviceType::DiscreteGpu => 0,
+            wgpu::DeviceType::IntegratedGpu => 1,
+            wgpu::DeviceType::VirtualGpu | wgpu::DeviceType::Other => 2,
+            wgpu::DeviceType::Cpu => 3,
+        };
+        (kind, info.backend != wgpu::Backend::Vulkan)
+    };
+    pollster::block_on(instance.enumerate_adapters(backends))
+        .into_iter()
+        .min_by_key(preference)
+        .ok_or(DeviceError::NoAdapter { backends })
 }
 
 /// Counts Vulkan validation-layer errors, which wgpu-hal reports through the `log` crate.

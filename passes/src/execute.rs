@@ -193,27 +193,20 @@ impl Executor {
                 .into());
             };
             let checked = registry.shader(kind.name).ok().flatten();
-            if let Some(checked) = &checked
-                && checked.needs_subgroups
-                && !device.features().contains(wgpu::Features::SUBGROUP)
-            {
-                return Err(SetupError::Pass {
-                    pass: pass.name.to_string(),
-                    span: pass.span.clone(),
-                    message: format!(
-                        "kind '{}' uses subgroup operations, which this adapter does not offer \
-                         (wgpu::Features::SUBGROUP); run on an adapter that has them (lavapipe \
-                         and current desktop GPUs do)",
-                        kind.name
-                    ),
-                }
-                .into());
-            }
             if let Some(checked) = &checked {
                 modules.entry(kind.name).or_insert_with(|| {
+                    // Without subgroup operations, the module with subgroups of one lane.
+                    let naga = match &checked.single_lane {
+                        Some(single_lane)
+                            if !device.features().contains(wgpu::Features::SUBGROUP) =>
+                        {
+                            single_lane
+                        }
+                        _ => &checked.module,
+                    };
                     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                         label: Some(kind.name),
-                        source: wgpu::ShaderSource::Naga(Cow::Owned(checked.module.clone())),
+                        source: wgpu::ShaderSource::Naga(Cow::Owned(naga.clone())),
                     });
                     (module, checked.clone())
                 });

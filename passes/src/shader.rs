@@ -18,6 +18,19 @@ pub struct CheckedShader {
     pub stages: wgpu::ShaderStages,
     /// The module uses subgroup operations: it needs wgpu::Features::SUBGROUP on the device.
     pub needs_subgroups: bool,
+    /// Where it does, the same source with subgroups of one lane (shaders/single_lane.wgsl), for
+    /// a device without them: validated without the subgroup capabilities.
+    pub single_lane: Option<naga::Module>,
+}
+
+/// Stand-ins for the subgroup built-ins, each lane its own subgroup.
+const SINGLE_LANE: &str = include_str!("../../shaders/single_lane.wgsl");
+
+/// Validation capabilities of a device without subgroup operations.
+fn without_subgroups() -> naga::valid::Capabilities {
+    naga::valid::Capabilities::all()
+        - naga::valid::Capabilities::SUBGROUP
+        - naga::valid::Capabilities::SUBGROUP_BARRIER
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -97,14 +110,13 @@ pub fn check_shader(label: &str, source: &str) -> Result<CheckedShader, String> 
         .map_err(|e| e.emit_to_string_with_path(source, label))?;
     let bindings = reflect(&module);
     // Whatever fails to validate without the subgroup capabilities uses subgroup operations.
-    let needs_subgroups = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::all()
-            - naga::valid::Capabilities::SUBGROUP
-            - naga::valid::Capabilities::SUBGROUP_BARRIER,
-    )
-    .validate(&module)
-    .is_err();
+    let needs_subgroups =
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), without_subgroups())
+            .validate(&module)
+            .is_err();
+    let single_lane = needs_subgroups
+        .then(|| single_lane_module(label, source))
+        .transpose()?;
     let stages = module
         .entry_points
         .iter()
@@ -123,7 +135,26 @@ pub fn check_shader(label: &str, source: &str) -> Result<CheckedShader, String> 
         bindings,
         stages,
         needs_subgroups,
+        single_lane,
     })
+}
+
+/// `source` with the single-lane stand-ins before it, validated as a device without subgroups
+/// would; an error names the subgroup operation the stand-ins lack.
+fn single_lane_module(label: &str, source: &str) -> Result<naga::Module, String> {
+    let source = format!("{SINGLE_LANE}\n{source}");
+    let module = naga::front::wgsl::parse_str(&source)
+        .map_err(|e| e.emit_to_string_with_path(&source, label))?;
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), without_subgroups())
+        .validate(&module)
+        .map_err(|e| {
+            format!(
+                "{label} without subgroups (shaders/single_lane.wgsl has no stand-in for a \
+                 subgroup operation it uses):\n{}",
+                e.emit_to_string_with_path(&source, label)
+            )
+        })?;
+    Ok(module)
 }
 
 /// The group-0 bindings of a module.
@@ -310,6 +341,30 @@ mod tests {
         let needs = |kind: &str| registry.shader(kind).unwrap().unwrap().needs_subgroups;
         assert!(needs("forward_opaque") && needs("probe_capture") && needs("particle_light_atlas"));
         assert!(!needs("tonemap") && !needs("ssao"));
+    }
+
+    #[test]
+    fn every_kind_with_subgroup_operations_validates_with_subgroups_of_one_lane() {
+        let registry = crate::Registry::builtin();
+        for kind in registry.names() {
+            let Some(shader) = registry.shader(kind).unwrap() else {
+                continue;
+            };
+            assert_eq!(
+                shader.single_lane.is_some(),
+                shader.needs_subgroups,
+                "{kind}"
+            );
+        }
+        let unknown =
+            "@compute @workgroup_size(8) fn main(@builtin(local_invocation_index) i: u32) {
+                let total = subgroupAdd(i);
+            }";
+        let error = check_shader("add", unknown).unwrap_err();
+        assert!(
+            error.contains("single_lane.wgsl has no stand-in"),
+            "{error}"
+        );
     }
 
     #[test]

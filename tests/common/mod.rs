@@ -1,24 +1,84 @@
-//! Shared by the GPU tests: the device (or a skip), and the check that nothing raised a
-//! validation error.
+//! Shared by the GPU tests: the harness that runs them (or reports them skipped), the device,
+//! and the check that nothing raised a validation error.
 
 use fg_passes::{DeviceOptions, Gpu};
 
-/// The device with validation on, or `None` when FGC_SKIP_GPU=1 and there is none.
-pub fn gpu(test: &str) -> Option<Gpu> {
-    fg_passes::device::count_layer_errors(); // installs the logger before the device exists
-    match Gpu::new(&DeviceOptions { validation: true }) {
-        Ok(gpu) => Some(gpu),
-        Err(error) if std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1") => {
-            eprintln!("{test}: skipped (FGC_SKIP_GPU=1): {error}");
-            None
+/// The GPU test files' `main`: `gpu_tests!(a, b)` runs `fn a(gpu: &Gpu)` and `fn b(gpu: &Gpu)`
+/// as libtest would, each on a device of its own. With FGC_SKIP_GPU=1 each is reported ignored
+/// (the summary counts it as skipped, never as passed).
+#[allow(unused_macros)]
+macro_rules! gpu_tests {
+    ($($test:ident),* $(,)?) => {
+        fn main() -> std::process::ExitCode {
+            common::run_gpu_tests(&[$((stringify!($test), $test as fn(&fg_passes::Gpu))),*])
         }
-        Err(error) => panic!(
-            "{test} needs a GPU adapter: {error}\n(set FGC_SKIP_GPU=1 to skip the GPU tests)"
-        ),
+    };
+}
+
+/// Runs `tests` under libtest's command line (filters, `--list`, `--test-threads` ...).
+#[allow(dead_code)] // each test binary uses its own part of this module
+pub fn run_gpu_tests(tests: &[(&'static str, fn(&Gpu))]) -> std::process::ExitCode {
+    let arguments = libtest_mimic::Arguments::from_args();
+    let skip = std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1");
+    if skip {
+        eprintln!(
+            "FGC_SKIP_GPU=1: the {} GPU tests here are skipped",
+            tests.len()
+        );
     }
+    let trials = tests
+        .iter()
+        .map(|&(name, test)| {
+            libtest_mimic::Trial::test(name, move || {
+                test(&gpu(name));
+                Ok(())
+            })
+            .with_ignored_flag(skip)
+        })
+        .collect();
+    libtest_mimic::run(&arguments, trials).exit_code()
+}
+
+/// A device with validation on; without one the test fails, saying how to get one.
+#[allow(dead_code)]
+pub fn gpu(test: &str) -> Gpu {
+    fg_passes::device::count_layer_errors(); // installs the logger before the device exists
+    Gpu::new(&DeviceOptions {
+        validation: true,
+        ..Default::default()
+    })
+    .unwrap_or_else(|error| {
+        panic!("{test} needs a GPU adapter: {error}\n(set FGC_SKIP_GPU=1 to skip the GPU tests)")
+    })
+}
+
+/// Runs the `fgc` binary in the repository root, without colours.
+#[allow(dead_code)]
+pub fn fgc(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_fgc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("fgc runs")
+}
+
+/// stdout and stderr, with miette's line wrapping undone (its frame characters and runs of
+/// whitespace become one space) so that messages can be matched whole.
+#[allow(dead_code)]
+pub fn text(output: &std::process::Output) -> (String, String) {
+    let unwrap = |bytes: &[u8]| {
+        String::from_utf8_lossy(bytes)
+            .replace('│', " ")
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    (unwrap(&output.stdout), unwrap(&output.stderr))
 }
 
 /// No wgpu validation error and no Vulkan validation-layer error so far.
+#[allow(dead_code)]
 pub fn assert_clean(gpu: &Gpu) {
     assert_eq!(
         gpu.validation_errors(),

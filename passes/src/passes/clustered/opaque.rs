@@ -27,7 +27,8 @@ struct Params {
     mode: String,
     /// How the clustered lists are walked (the talk's "Leveraging Access Patterns"):
     /// "per_lane" (each lane its own list) or "scalarised" (the subgroup minimum item each step,
-    /// its lanes process it and advance). Needs subgroup operations (wgpu::Features::SUBGROUP).
+    /// its lanes process it and advance). Needs subgroup operations (wgpu::Features::SUBGROUP):
+    /// without them "per_lane" runs, and the run's warnings say so.
     iteration: String,
     /// The single-cell fast path: a subgroup whose lanes all share one cell walks that cell's list
     /// with uniform indices.
@@ -74,6 +75,8 @@ struct Opaque {
     settings: wgpu::BindGroup,
     vertices: wgpu::Buffer,
     room: Arc<Room>,
+    /// Why the subgroup path asked for does not run, on an adapter without subgroups.
+    fallback: Option<String>,
 }
 
 /// Whether the `forward_opaque` pass `pass` adds the probes' reflections itself (its
@@ -109,6 +112,27 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             )));
         }
     };
+    // Without subgroup operations the plain iteration runs (said in the run's warnings); the
+    // module then has subgroups of one lane (shaders/single_lane.wgsl), exact either way.
+    let subgroups = ctx.device.features().contains(wgpu::Features::SUBGROUP);
+    let wants_subgroups = iteration == 1 || params.fast_path;
+    let fallback = (wants_subgroups && !subgroups).then(|| {
+        format!(
+            "iteration '{}'{} needs subgroup operations, which this adapter does not offer: \
+             each lane walks its own list (per_lane) instead",
+            params.iteration,
+            if params.fast_path {
+                " with fast_path"
+            } else {
+                ""
+            }
+        )
+    });
+    let (iteration, fast_path) = if subgroups {
+        (iteration, params.fast_path)
+    } else {
+        (0, false)
+    };
     let room = room::load(ctx, &params.scene)?;
     let depth = super::attachment_format(ctx, Usage::DepthRead, 0)?;
     let targets: Vec<Option<wgpu::ColorTargetState>> = (0..3)
@@ -118,7 +142,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         mode,
         use_probes: params.probes as u32,
         iteration,
-        fast_path: params.fast_path as u32,
+        fast_path: fast_path as u32,
         ambient: crate::passes::check_colour(ctx, "ambient", params.ambient)?,
         shadows: params.shadows as u32,
         deferred_reflections: params.deferred_reflections as u32,
@@ -159,6 +183,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         settings,
         vertices: room.vertex_buffer(ctx.device, ctx.name()),
         room,
+        fallback,
     }))
 }
 
@@ -194,6 +219,10 @@ fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout 
 }
 
 impl Pass for Opaque {
+    fn warnings(&self) -> Vec<String> {
+        self.fallback.iter().cloned().collect()
+    }
+
     fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
         let Some(depth) = inputs.nth(Usage::DepthRead, 0).and_then(|b| b.view()) else {
             return;
