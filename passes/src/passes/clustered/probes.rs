@@ -196,7 +196,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
                 visibility: wgpu::ShaderStages::FRAGMENT,
                 ty: wgpu::BindingType::Texture {
                     sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
+                    view_dimension: wgpu::TextureViewDimension::D2Array,
                     multisampled: false,
                 },
                 count: None,
@@ -307,17 +307,23 @@ impl Pass for Capture {
             }
         }
         for mip in 1..self.mips {
+            let source = texture.create_view(&wgpu::TextureViewDescriptor {
+                label: Some("mip_downsample source"),
+                dimension: Some(wgpu::TextureViewDimension::D2Array),
+                base_mip_level: mip - 1,
+                mip_level_count: Some(1),
+                ..Default::default()
+            });
+            let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("mip_downsample"),
+                layout: &self.downsample_layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&source),
+                }],
+            });
             for layer in 0..layers {
-                let source = super::layer_view(texture, mip - 1, layer);
                 let target = super::layer_view(texture, mip, layer);
-                let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("mip_downsample"),
-                    layout: &self.downsample_layout,
-                    entries: &[wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&source),
-                    }],
-                });
                 let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("probe mips"),
                     color_attachments: &[colour_attachment(&target)],
@@ -328,7 +334,7 @@ impl Pass for Capture {
                 });
                 pass.set_pipeline(&self.downsample);
                 pass.set_bind_group(0, &group, &[]);
-                pass.draw(0..3, 0..1);
+                pass.draw(0..3, layer..layer + 1); // the instance is the layer
             }
         }
         self.done = true;
