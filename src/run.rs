@@ -245,20 +245,37 @@ fn print_summary(r: &fg_passes::report::RunReport) {
         "{}: {} frames at {}x{} on {}",
         r.frame, r.frames_rendered, r.resolution.0, r.resolution.1, r.adapter.name
     );
-    for pass in &r.passes {
-        let gpu = pass
-            .gpu_ms
-            .map_or("n/a".to_string(), |ms| format!("{ms:.3} ms"));
-        println!(
-            "  {:24} {:8} gpu {:>12}  cpu record {:.3} ms",
-            pass.pass, pass.queue, gpu, pass.cpu_record_ms
-        );
-    }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} ms"));
     let t = &r.frame_time;
     println!(
-        "  frame: measured serial {} (wall {:.3} ms), simulated two-queue {}; executor overhead {:.1} us/frame ({:.1} us thread CPU)",
-        ms(t.measured_serial_gpu_ms),
+        "  {:24} {:8} {:>14} {:>14}  cpu record",
+        "pass", "queue", "steady gpu", "first frame"
+    );
+    for pass in &r.passes {
+        println!(
+            "  {:24} {:8} {:>14} {:>14}  {:.3} ms",
+            pass.pass,
+            pass.queue,
+            ms(pass.steady_ms),
+            ms(pass.first_frame_ms),
+            pass.cpu_record_ms
+        );
+    }
+    println!("  the talk's frame anatomy (its costs: 1080p on its hardware):");
+    for row in &r.talk_rows {
+        println!(
+            "    {:16} {:>14}   talk ~{:.1} ms   {}",
+            row.row,
+            ms(row.steady_ms),
+            row.talk_ms,
+            row.passes.join(", ")
+        );
+    }
+    println!(
+        "  frame: steady {} serial over {} frame(s) (first frame {}; wall {:.3} ms), simulated two-queue {}; executor overhead {:.1} us/frame ({:.1} us thread CPU)",
+        ms(t.steady_gpu_ms),
+        t.steady_frames,
+        ms(t.first_frame_gpu_ms),
         t.measured_wall_ms,
         ms(t.simulated_two_queue_ms),
         r.executor_overhead_us_per_frame,

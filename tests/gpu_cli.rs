@@ -25,4 +25,75 @@ fn run_refuses_a_kind_the_pass_library_does_not_have(_: &Gpu) {
     );
 }
 
-gpu_tests!(run_refuses_a_kind_the_pass_library_does_not_have);
+/// The report's figures agree for any `--frames`, whole repetitions of the schedule or not: the
+/// first frame apart, the steady serial time the sum of the passes' steady means, two queues no
+/// slower than one.
+fn run_reports_first_and_steady_frames_that_agree_for_any_frame_count(_: &Gpu) {
+    for frames in [1u64, 2, 4, 7] {
+        let out =
+            std::env::temp_dir().join(format!("fgc-cli-steady-{}-{frames}", std::process::id()));
+        let output = fgc(&[
+            "run",
+            "frames/minimal.ron",
+            "--resolution",
+            "64x36",
+            "--frames",
+            &frames.to_string(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let (stdout, stderr) = text(&output);
+        assert!(output.status.success(), "{stdout}\n{stderr}");
+        let report: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("minimal.report.json")).unwrap(),
+        )
+        .unwrap();
+        let _ = std::fs::remove_dir_all(&out);
+        assert_eq!(report["format"], "fgc-run/2");
+        assert_eq!(report["frames_rendered"], frames);
+        let time = &report["frame_time"];
+        assert_eq!(time["steady_frames"], frames - 1);
+        let passes = report["passes"].as_array().unwrap();
+        assert!(
+            passes.iter().all(|p| p["first_frame_ms"].is_f64()),
+            "{passes:?}"
+        );
+        if frames == 1 {
+            assert!(time["steady_gpu_ms"].is_null() && time["simulated_two_queue_ms"].is_null());
+            assert!(passes.iter().all(|p| p["steady_ms"].is_null()));
+            continue;
+        }
+        let steady: f64 = passes
+            .iter()
+            .map(|p| p["steady_ms"].as_f64().unwrap())
+            .sum();
+        let serial = time["steady_gpu_ms"].as_f64().unwrap();
+        let two_queue = time["simulated_two_queue_ms"].as_f64().unwrap();
+        let simulated_serial = time["simulated_serial_ms"].as_f64().unwrap();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(1.0);
+        assert!(
+            close(serial, steady),
+            "{frames} frames: serial {serial}, passes sum to {steady}"
+        );
+        assert!(close(serial, simulated_serial), "{frames} frames: {time}");
+        assert!(
+            two_queue <= serial * (1.0 + 1e-9),
+            "{frames} frames: {time}"
+        );
+        let rows: f64 = report["talk_rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|row| row["steady_ms"].as_f64())
+            .sum();
+        assert!(
+            close(rows, serial),
+            "{frames} frames: the talk's rows sum to {rows}, not {serial}"
+        );
+    }
+}
+
+gpu_tests!(
+    run_refuses_a_kind_the_pass_library_does_not_have,
+    run_reports_first_and_steady_frames_that_agree_for_any_frame_count,
+);

@@ -4,27 +4,34 @@
 use serde::Serialize;
 
 use fg_graph::graph::{lifetime_name, queue_name};
-use fg_graph::schedule::HeapKind;
+use fg_graph::schedule::{HeapKind, Schedule};
 use fg_graph::simulate::{Timeline, simulate};
 
 use crate::device::AdapterSummary;
 use crate::execute::{Executor, Repetition};
 use crate::pool::pooled_optimum_bytes;
 
-pub const FORMAT: &str = "fgc-run/1";
+/// 2: per pass `first_frame_ms` and `steady_ms` instead of one `gpu_ms`; the frame's figures
+/// are the first frame and the mean steady frame; the talk's rows.
+pub const FORMAT: &str = "fgc-run/2";
 
-/// Sums of the measurements of every repetition after the first (warm-up), or of the first when
-/// there is only one.
+/// Every repetition's measurements, in the order they ran.
 #[derive(Clone, Debug, Default)]
 pub struct Measurements {
     pub repetitions: Vec<Repetition>,
 }
+
+/// Per frame rendered (frame 0 first), per pass: the sum of its submissions' values in that frame,
+/// `None` where nothing was measured.
+type PerFramePerPass = Vec<Vec<Option<f64>>>;
 
 impl Measurements {
     pub fn add(&mut self, repetition: Repetition) {
         self.repetitions.push(repetition);
     }
 
+    /// The repetitions after the first (warm-up), or the first when there is only one: for the
+    /// executor's own wall and CPU times, which are measured a repetition at a time.
     fn steady(&self) -> &[Repetition] {
         if self.repetitions.len() > 1 {
             &self.repetitions[1..]
@@ -33,30 +40,38 @@ impl Measurements {
         }
     }
 
-    /// Mean over repetitions of `pick(repetition)[s]`, per submission.
-    fn mean_per_submission(
+    /// `pick(repetition)[s]` summed per frame and pass: a repetition runs frames `start ..
+    /// start + frames` of the run, submission s belonging to frame `start + its frame`.
+    fn per_frame(
         &self,
-        submissions: usize,
+        schedule: &Schedule,
+        passes: usize,
         pick: impl Fn(&Repetition) -> &[Option<f64>],
-    ) -> Vec<Option<f64>> {
-        (0..submissions)
-            .map(|s| {
-                let values: Vec<f64> = self
-                    .steady()
-                    .iter()
-                    .filter_map(|r| pick(r).get(s).copied().flatten())
-                    .collect();
-                (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
-            })
-            .collect()
+    ) -> PerFramePerPass {
+        let total: usize = self.repetitions.iter().map(|r| r.frames as usize).sum();
+        let mut frames = vec![vec![None; passes]; total];
+        let mut start = 0;
+        for repetition in &self.repetitions {
+            for (submission, value) in schedule.submissions.iter().zip(pick(repetition)) {
+                if let (Some(value), true) = (value, submission.frame < repetition.frames) {
+                    let slot =
+                        &mut frames[start + submission.frame as usize][submission.pass.index()];
+                    *slot = Some(slot.unwrap_or(0.0) + value);
+                }
+            }
+            start += repetition.frames as usize;
+        }
+        frames
     }
 
-    pub fn gpu_ms(&self, submissions: usize) -> Vec<Option<f64>> {
-        self.mean_per_submission(submissions, |r| &r.gpu_ms)
+    /// Per frame and pass, GPU ms (empty rows without timestamps).
+    pub fn gpu_ms_per_frame(&self, schedule: &Schedule, passes: usize) -> PerFramePerPass {
+        self.per_frame(schedule, passes, |r| &r.gpu_ms)
     }
 
-    pub fn record_ms(&self, submissions: usize) -> Vec<Option<f64>> {
-        self.mean_per_submission(submissions, |r| &r.record_ms)
+    /// Per frame and pass, the CPU ms of the pass's own recording.
+    pub fn record_ms_per_frame(&self, schedule: &Schedule, passes: usize) -> PerFramePerPass {
+        self.per_frame(schedule, passes, |r| &r.record_ms)
     }
 
     fn frames(&self) -> u64 {
@@ -89,6 +104,8 @@ pub struct RunReport {
     pub adapter: AdapterSummary,
     pub passes: Vec<PassTimes>,
     pub frame_time: FrameTime,
+    /// The passes grouped as the talk's frame anatomy, beside its costs.
+    pub talk_rows: Vec<TalkRow>,
     /// Wall time per frame outside the passes' own recording (encoder to submit).
     pub executor_overhead_us_per_frame: f64,
     /// The same in the recording thread's CPU time (where the GPU is the CPU, wall time also
@@ -106,26 +123,87 @@ pub struct PassWarning {
     pub message: String,
 }
 
+/// A pass's times. The first frame holds one-time work (decal bake, probe capture, pipeline
+/// and shader warm-up), so it is reported apart from the steady frames after it.
 #[derive(Clone, Debug, Serialize)]
 pub struct PassTimes {
     pub pass: String,
     pub kind: String,
     pub queue: &'static str,
-    /// Mean GPU ms per frame; null without timestamp queries.
-    pub gpu_ms: Option<f64>,
+    /// GPU ms in the first frame; null without timestamp queries.
+    pub first_frame_ms: Option<f64>,
+    /// Mean GPU ms over the frames after the first; null without timestamps or a second frame.
+    pub steady_ms: Option<f64>,
+    /// CPU ms of the pass's own recording, mean over the steady frames (the first without them).
     pub cpu_record_ms: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct FrameTime {
-    /// Sum of the passes' GPU times: one queue, as measured.
-    pub measured_serial_gpu_ms: Option<f64>,
-    /// CPU wall time per frame including the wait for the GPU.
+    /// GPU ms of the first frame, every pass on one queue, as measured.
+    pub first_frame_gpu_ms: Option<f64>,
+    /// Mean GPU ms of a frame after the first, one queue as measured: the sum of the passes'
+    /// `steady_ms`.
+    pub steady_gpu_ms: Option<f64>,
+    /// The frames `steady_gpu_ms` is the mean of (frames rendered less the first).
+    pub steady_frames: u64,
+    /// CPU wall time per frame including the wait for the GPU (repetitions after the first).
     pub measured_wall_ms: f64,
-    /// Steady-state frame time two queues would reach with the same per-pass times.
+    /// Steady-state frame time two queues would reach with the passes' steady times.
     pub simulated_two_queue_ms: Option<f64>,
+    /// The same timeline on one queue: equals `steady_gpu_ms`.
     pub simulated_serial_ms: Option<f64>,
 }
+
+/// A row of the talk's "Anatomy of a Frame" (its costs: DOOM at 1080p on its target hardware).
+#[derive(Clone, Debug, Serialize)]
+pub struct TalkRow {
+    pub row: &'static str,
+    pub talk_ms: f64,
+    /// Sum of the row's passes' steady GPU ms.
+    pub steady_ms: Option<f64>,
+    pub passes: Vec<String>,
+}
+
+/// The talk's rows, each with the pass kinds that do its work here.
+const TALK_ROWS: [(&str, f64, &[&str]); 6] = [
+    ("shadow caching", 3.0, &["shadow_atlas"]),
+    ("pre-Z", 0.5, &["depth_velocity", "depth_prepass"]),
+    (
+        "opaque forward",
+        6.5,
+        &[
+            "cluster_upload",
+            "decal_atlas",
+            "probe_capture",
+            "forward_opaque",
+            "forward",
+            "lights",
+        ],
+    ),
+    (
+        "deferred",
+        2.0,
+        &["ssao", "ssr", "deferred_composite", "debug_view"],
+    ),
+    (
+        "transparency",
+        1.5,
+        &["particle_light_atlas", "particles", "downsample", "glass"],
+    ),
+    (
+        "async post",
+        2.5,
+        &[
+            "taa",
+            "bloom",
+            "tonemap_upsample",
+            "tonemap",
+            "ui_compose",
+            "present",
+        ],
+    ),
+];
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Memory {
@@ -152,35 +230,44 @@ pub struct CompilerPlan {
     pub transient_bytes_lower_bound: u64,
 }
 
-/// The simulated two-queue timeline for the measured GPU times (missing times count as 0).
-/// Each submission gets its pass's mean over every measured frame, so warm-up in the first
-/// frame cannot pass for overlap: the steady state is compared with the serial mean.
+/// Per pass, the mean of its values over `frames` (the frames where it has one).
+fn mean_per_pass(frames: &[Vec<Option<f64>>], passes: usize) -> Vec<Option<f64>> {
+    (0..passes)
+        .map(|pass| {
+            let values: Vec<f64> = frames.iter().filter_map(|f| f[pass]).collect();
+            (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+        })
+        .collect()
+}
+
+/// Per pass, its steady GPU ms: the mean over the frames after the first, or the first frame's
+/// when it is the only one. `None` without timestamps.
+fn steady_gpu_ms_per_pass(executor: &Executor, measurements: &Measurements) -> Option<Vec<f64>> {
+    let passes = executor.graph.passes.len();
+    let frames = measurements.gpu_ms_per_frame(&executor.schedule, passes);
+    let steady = if frames.len() > 1 {
+        &frames[1..]
+    } else {
+        &frames[..]
+    };
+    let means = mean_per_pass(steady, passes);
+    means
+        .iter()
+        .any(Option::is_some)
+        .then(|| means.iter().map(|m| m.unwrap_or(0.0)).collect())
+}
+
+/// The simulated two-queue timeline, every submission given its pass's steady GPU time (so
+/// the first frame's warm-up cannot pass for overlap).
 pub fn simulated(executor: &Executor, measurements: &Measurements) -> Option<Timeline> {
+    let per_pass = steady_gpu_ms_per_pass(executor, measurements)?;
     let schedule = &executor.schedule;
-    let gpu = measurements.gpu_ms(schedule.submissions.len());
-    if gpu.iter().all(Option::is_none) {
-        return None;
-    }
-    let mut sum = vec![(0.0f64, 0usize); executor.graph.passes.len()];
-    for (s, ms) in schedule.submissions.iter().zip(&gpu) {
-        if let Some(ms) = ms {
-            let entry = &mut sum[s.pass.index()];
-            *entry = (entry.0 + ms, entry.1 + 1);
-        }
-    }
-    let mean: Vec<f64> = schedule
+    let gpu: Vec<f64> = schedule
         .submissions
         .iter()
-        .map(|s| {
-            let (total, count) = sum[s.pass.index()];
-            if count == 0 {
-                0.0
-            } else {
-                total / count as f64
-            }
-        })
+        .map(|s| per_pass[s.pass.index()])
         .collect();
-    Some(simulate(&executor.graph, schedule, &mean))
+    Some(simulate(&executor.graph, schedule, &gpu))
 }
 
 pub fn memory(executor: &Executor) -> Memory {
@@ -218,36 +305,58 @@ pub fn report(
     validation_errors: Vec<String>,
 ) -> RunReport {
     let (graph, schedule) = (&executor.graph, &executor.schedule);
-    let n = schedule.submissions.len();
-    let gpu = measurements.gpu_ms(n);
-    let record = measurements.record_ms(n);
-    let frames = schedule.frames.max(1) as f64;
-    let passes = executor
-        .scheduled_passes()
-        .into_iter()
-        .map(|id| {
+    let passes = graph.passes.len();
+    let gpu = measurements.gpu_ms_per_frame(schedule, passes);
+    let record = measurements.record_ms_per_frame(schedule, passes);
+    let after_first = |frames: &[Vec<Option<f64>>]| frames.get(1..).unwrap_or(&[]).to_vec();
+    let first_gpu = gpu.first().cloned().unwrap_or_else(|| vec![None; passes]);
+    let steady_gpu = mean_per_pass(&after_first(&gpu), passes);
+    let steady_record = mean_per_pass(
+        if record.len() > 1 {
+            &record[1..]
+        } else {
+            &record[..]
+        },
+        passes,
+    );
+    let scheduled = executor.scheduled_passes();
+    let pass_times: Vec<PassTimes> = scheduled
+        .iter()
+        .map(|&id| {
             let pass = graph.pass(id);
-            let of_pass = |values: &[Option<f64>]| -> Option<f64> {
-                let v: Vec<f64> = (0..n)
-                    .filter(|s| schedule.submissions[*s].pass == id)
-                    .filter_map(|s| values[s])
-                    .collect();
-                (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-            };
             PassTimes {
                 pass: pass.name.to_string(),
                 kind: pass.kind.to_string(),
                 queue: queue_name(pass.queue),
-                gpu_ms: of_pass(&gpu),
-                cpu_record_ms: of_pass(&record).unwrap_or(0.0),
+                first_frame_ms: first_gpu[id.index()],
+                steady_ms: steady_gpu[id.index()],
+                cpu_record_ms: steady_record[id.index()].unwrap_or(0.0),
             }
         })
         .collect();
-    let timeline = simulated(executor, measurements);
-    let measured_serial = gpu
+    let sum = |values: &mut dyn Iterator<Item = Option<f64>>| {
+        let values: Vec<f64> = values.flatten().collect();
+        (!values.is_empty()).then(|| values.iter().sum::<f64>())
+    };
+    let steady_frames = gpu.len().saturating_sub(1) as u64;
+    let rows = TALK_ROWS
         .iter()
-        .any(Option::is_some)
-        .then(|| gpu.iter().flatten().sum::<f64>() / frames);
+        .map(|&(row, talk_ms, kinds)| {
+            let members: Vec<&PassTimes> = pass_times
+                .iter()
+                .filter(|p| kinds.contains(&p.kind.as_str()))
+                .collect();
+            TalkRow {
+                row,
+                talk_ms,
+                steady_ms: sum(&mut members.iter().map(|p| p.steady_ms)),
+                passes: members.iter().map(|p| p.pass.clone()).collect(),
+            }
+        })
+        .collect();
+    let timeline = (steady_frames > 0)
+        .then(|| simulated(executor, measurements))
+        .flatten();
     let _ = lifetime_name; // lifetimes are reported by `fgc compile`
     RunReport {
         format: FORMAT,
@@ -255,13 +364,16 @@ pub fn report(
         resolution: graph.resolution,
         frames_rendered: executor.frames(),
         adapter: adapter.clone(),
-        passes,
         frame_time: FrameTime {
-            measured_serial_gpu_ms: measured_serial,
+            first_frame_gpu_ms: sum(&mut pass_times.iter().map(|p| p.first_frame_ms)),
+            steady_gpu_ms: sum(&mut pass_times.iter().map(|p| p.steady_ms)),
+            steady_frames,
             measured_wall_ms: measurements.wall_ms_per_frame(),
             simulated_two_queue_ms: timeline.as_ref().map(|t| t.frame_ms),
             simulated_serial_ms: timeline.as_ref().map(|t| t.serial_frame_ms),
         },
+        passes: pass_times,
+        talk_rows: rows,
         executor_overhead_us_per_frame: measurements.overhead_us_per_frame(),
         executor_overhead_cpu_us_per_frame: measurements.overhead_cpu_us_per_frame(),
         memory: memory(executor),

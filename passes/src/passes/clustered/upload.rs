@@ -249,7 +249,9 @@ pub fn jitter_pixels(frame: u64) -> (f32, f32) {
 }
 
 /// Moves both view-projections by `frame`'s jitter (clip xy += offset * w): the rasteriser
-/// samples off the pixel centre, and current minus previous (prez's velocity) is unchanged.
+/// samples off the pixel centre, and current minus previous (prez's velocity) is unchanged. The
+/// inverse moves with them, so the deferred passes rebuild from depth the points the jittered
+/// rasteriser drew.
 fn jitter_view(view: &mut View, frame: u64, resolution: (u32, u32)) {
     let (x, y) = jitter_pixels(frame);
     let ndc = glam::Vec3::new(
@@ -261,11 +263,38 @@ fn jitter_view(view: &mut View, frame: u64, resolution: (u32, u32)) {
     for matrix in [&mut view.view_proj, &mut view.prev_view_proj] {
         *matrix = (shift * glam::Mat4::from_cols_array_2d(matrix)).to_cols_array_2d();
     }
+    view.inv_view_proj = glam::Mat4::from_cols_array_2d(&view.view_proj)
+        .inverse()
+        .to_cols_array_2d();
 }
 
 #[cfg(test)]
 mod tests {
-    use super::jitter_pixels;
+    use super::{View, jitter_pixels, jitter_view};
+
+    #[test]
+    fn a_jittered_view_rebuilds_positions_with_the_jittered_inverse() {
+        let projection = glam::Mat4::perspective_rh(1.2, 16.0 / 9.0, 0.1, 100.0)
+            * glam::Mat4::look_at_rh(
+                glam::Vec3::new(1.0, 2.0, 3.0),
+                glam::Vec3::ZERO,
+                glam::Vec3::Y,
+            );
+        let mut view: View = bytemuck::Zeroable::zeroed();
+        view.view_proj = projection.to_cols_array_2d();
+        view.prev_view_proj = projection.to_cols_array_2d();
+        view.inv_view_proj = projection.inverse().to_cols_array_2d();
+        jitter_view(&mut view, 1, (320, 180));
+        let jittered = glam::Mat4::from_cols_array_2d(&view.view_proj);
+        assert_ne!(jittered, projection);
+        let point = glam::Vec3::new(0.3, -0.2, 0.5);
+        let clip = jittered * point.extend(1.0);
+        let rebuilt = glam::Mat4::from_cols_array_2d(&view.inv_view_proj) * (clip / clip.w);
+        assert!(
+            (rebuilt.truncate() / rebuilt.w - point).length() < 1e-4,
+            "{rebuilt}"
+        );
+    }
 
     #[test]
     fn jitter_stays_within_half_a_pixel_and_averages_near_zero() {
