@@ -130,6 +130,13 @@ pub fn located(path: &str, source: &str, error: ExecError) -> miette::Report {
             }
             miette!("{path}: {count} shader binding error(s)")
         }
+        // A scene file's mistake points into the scene file; the help names who asked for it.
+        ExecError::Setup(fg_passes::SetupError::Scene { pass, span, error }) => {
+            let (line, column) = fg_graph::error::line_col(source, span.start);
+            error.report(Some(&format!(
+                "the scene was asked for by pass '{pass}' of {path}:{line}:{column}"
+            )))
+        }
         ExecError::Setup(setup) => {
             let span = setup.span();
             miette!(labels = vec![LabeledSpan::at(span, "here")], "{setup}")

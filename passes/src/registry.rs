@@ -143,6 +143,16 @@ impl SetupContext<'_> {
         )))
     }
 
+    /// An error of the scene file this pass asked for (it points into that file).
+    pub fn scene_error(&self, error: fg_scene::SceneError) -> SetupError {
+        let pass = self.graph.pass(self.pass);
+        SetupError::Scene {
+            pass: pass.name.to_string(),
+            span: pass.span.clone(),
+            error: Box::new(error),
+        }
+    }
+
     pub fn error(&self, message: impl Into<String>) -> SetupError {
         let pass = self.graph.pass(self.pass);
         SetupError::Pass {
@@ -168,6 +178,14 @@ pub enum SetupError {
         span: Span,
         message: String,
     },
+    /// The scene file the pass's params name is wrong: the error points into that file.
+    #[error("pass '{pass}': scene: {error}")]
+    Scene {
+        pass: String,
+        /// The pass in the frame file.
+        span: Span,
+        error: Box<fg_scene::SceneError>,
+    },
     #[error(
         "pass '{pass}' has kind '{kind}', which the pass library does not have (it has: {known})"
     )]
@@ -185,6 +203,7 @@ impl SetupError {
         match self {
             SetupError::Params { span, .. }
             | SetupError::Pass { span, .. }
+            | SetupError::Scene { span, .. }
             | SetupError::UnknownKind { span, .. } => span.clone(),
         }
     }

@@ -1,29 +1,21 @@
 //! The scene format: RON text -> [`SceneDesc`] (serde types, the format and nothing else).
 //! [`crate::procedural::build_scene`] turns a description into a runtime [`crate::scene::Scene`].
 //!
-//! Every float is checked while parsing, so a `NaN`, `inf` or an overflowing literal (`1e99` in
-//! an f32) is reported by RON with the line and column where it stands, never later as a NaN
-//! light. The camera lens is checked the same way (`0 < near < far`). Unknown fields are errors.
+//! Every value is checked while parsing (docs/SCENE.md gives each range), so a `NaN`, an
+//! overflowing literal (`1e99` in an f32), a count past what the frame can use
+//! ([`crate::limits`]), a negative extent or a camera looking straight up is reported by RON with
+//! the line and column where it stands, never later as a NaN light or a 10 GB allocation.
+//! Unknown fields are errors.
 
 use serde::de::{Deserializer, Error as _};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use thiserror::Error;
 
-#[derive(Debug, Error, PartialEq)]
-pub enum SceneError {
-    #[error("{origin}:{line}:{column}: {message}")]
-    Parse {
-        origin: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    #[error("{origin}: cannot read the scene file: {message}")]
-    Read { origin: String, message: String },
-    #[error("{what}: {message}")]
-    Invalid { what: String, message: String },
-}
+use crate::camera::Camera;
+use crate::limits;
+use glam::Vec3;
+
+pub use crate::error::SceneError;
 
 /// A whole scene file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,26 +25,26 @@ pub struct SceneDesc {
     /// Seed of the procedural builder: one seed, one scene, on every machine.
     #[serde(default)]
     pub seed: u64,
-    #[serde(deserialize_with = "checked_lens")]
+    #[serde(deserialize_with = "limits::checked")]
     pub camera: LensDesc,
     /// The generated level; `None` for a scene made only of the explicit lists below.
     #[serde(default)]
     pub procedural: Option<ProceduralDesc>,
     /// Camera keyframes; empty means the procedural walk through the rooms.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "limits::keyframes")]
     pub camera_path: Vec<KeyframeDesc>,
     /// Explicit items, added after the procedural ones.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "limits::lights")]
     pub lights: Vec<LightDesc>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "limits::decals")]
     pub decals: Vec<DecalDesc>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "limits::probes")]
     pub probes: Vec<ProbeDesc>,
     /// Particle emitters (crate::effects); none in older files.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "limits::emitters")]
     pub emitters: Vec<crate::effects::EmitterDesc>,
     /// Rough glass panes (crate::effects); none in older files.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "limits::glass")]
     pub glass: Vec<crate::effects::GlassPaneDesc>,
 }
 
@@ -72,14 +64,22 @@ pub struct LensDesc {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProceduralDesc {
+    #[serde(deserialize_with = "limits::rooms")]
     pub rooms: u32,
+    #[serde(deserialize_with = "limits::procedural_lights")]
     pub lights: u32,
     /// Share of the lights that are projectors, in percent.
+    #[serde(deserialize_with = "limits::projector_percent")]
     pub projector_percent: u32,
+    #[serde(deserialize_with = "limits::procedural_decals")]
     pub decals: u32,
+    #[serde(deserialize_with = "limits::procedural_probes")]
     pub probes: u32,
+    #[serde(deserialize_with = "limits::moving_objects")]
     pub moving_objects: u32,
+    #[serde(deserialize_with = "limits::pillars_per_room")]
     pub pillars_per_room: u32,
+    #[serde(deserialize_with = "limits::crates_per_room")]
     pub crates_per_room: u32,
 }
 
@@ -140,8 +140,8 @@ pub struct ProjectorDesc {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum LightShapeDesc {
-    Point(ObbDesc),
-    Projector(ProjectorDesc),
+    Point(#[serde(deserialize_with = "limits::checked")] ObbDesc),
+    Projector(#[serde(deserialize_with = "limits::checked")] ProjectorDesc),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -157,6 +157,7 @@ pub struct LightDesc {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DecalDesc {
+    #[serde(deserialize_with = "limits::checked")]
     pub obb: ObbDesc,
     /// (scale x, scale y, bias x, bias y) of the decal's atlas rectangle.
     #[serde(default = "whole_atlas", deserialize_with = "finite4")]
@@ -170,6 +171,7 @@ pub struct DecalDesc {
 pub struct ProbeDesc {
     #[serde(deserialize_with = "finite3")]
     pub position: [f32; 3],
+    #[serde(deserialize_with = "limits::checked")]
     pub influence: ObbDesc,
 }
 
@@ -186,19 +188,11 @@ fn whole_atlas() -> [f32; 4] {
     [1.0, 1.0, 0.0, 0.0]
 }
 
-fn not_finite<E: serde::de::Error>(value: f32) -> E {
-    E::custom(format!(
-        "expected a finite number, found {value} (NaN, inf and literals beyond f32 range are rejected)"
-    ))
-}
-
-fn finite<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f32, D::Error> {
+/// A number of the format (finite, within [`limits::MAX_MAGNITUDE`]), refused at its position.
+pub(crate) fn finite<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f32, D::Error> {
     let value = f32::deserialize(deserializer)?;
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(not_finite(value))
-    }
+    limits::check_number(value).map_err(D::Error::custom)?;
+    Ok(value)
 }
 
 /// One checked element, so the error fires right after the bad element (RON's position then
@@ -220,45 +214,106 @@ where
     Ok(<[FiniteElement; N]>::deserialize(deserializer)?.map(|element| element.0))
 }
 
-fn finite3<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[f32; 3], D::Error> {
+pub(crate) fn finite2<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[f32; 2], D::Error> {
+    finite_array::<D, 2>(deserializer)
+}
+
+pub(crate) fn finite3<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[f32; 3], D::Error> {
     finite_array::<D, 3>(deserializer)
 }
 
-fn finite4<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[f32; 4], D::Error> {
+pub(crate) fn finite4<'de, D: Deserializer<'de>>(deserializer: D) -> Result<[f32; 4], D::Error> {
     finite_array::<D, 4>(deserializer)
 }
 
-fn checked_lens<'de, D: Deserializer<'de>>(deserializer: D) -> Result<LensDesc, D::Error> {
-    let lens = LensDesc::deserialize(deserializer)?;
-    if lens.near <= 0.0 {
-        return Err(D::Error::custom(format!(
-            "camera near must be > 0, got near = {}",
-            lens.near
-        )));
+impl limits::Checked for LensDesc {
+    fn check(&self) -> Result<(), String> {
+        if self.near <= 0.0 {
+            return Err(format!("camera near must be > 0, got near = {}", self.near));
+        }
+        if self.near >= self.far {
+            return Err(format!(
+                "camera near must be less than far, got near = {} >= far = {}",
+                self.near, self.far
+            ));
+        }
+        limits::angle("camera fov_y_degrees", self.fov_y_degrees)
     }
-    if lens.near >= lens.far {
-        return Err(D::Error::custom(format!(
-            "camera near must be less than far, got near = {} >= far = {}",
-            lens.near, lens.far
-        )));
+}
+
+impl limits::Checked for KeyframeDesc {
+    fn check(&self) -> Result<(), String> {
+        // The camera's own test, so every keyframe makes a camera (crate::camera).
+        let (position, target) = (Vec3::from(self.position), Vec3::from(self.target));
+        Camera::new(position, target, Vec3::Y, 60.0, 1.0, 1.0, 2.0)
+            .map(|_| ())
+            .map_err(|_| {
+                format!(
+                    "camera_path keyframe at time {}: target must differ from position and not lie straight above or below it",
+                    self.time
+                )
+            })
     }
-    if !(lens.fov_y_degrees > 0.0 && lens.fov_y_degrees < 180.0) {
-        return Err(D::Error::custom(format!(
-            "camera fov_y_degrees must be in (0, 180), got {}",
-            lens.fov_y_degrees
-        )));
+}
+
+impl limits::Checked for ObbDesc {
+    fn check(&self) -> Result<(), String> {
+        if self.half_extents.iter().any(|extent| *extent < 0.0) {
+            return Err(format!(
+                "half_extents must be >= 0, got {:?}",
+                self.half_extents
+            ));
+        }
+        Ok(())
     }
-    Ok(lens)
+}
+
+impl limits::Checked for ProjectorDesc {
+    fn check(&self) -> Result<(), String> {
+        limits::angle("fov_x_degrees", self.fov_x_degrees)?;
+        limits::angle("fov_y_degrees", self.fov_y_degrees)?;
+        if self.range < 0.0 {
+            return Err(format!("range must be >= 0, got {}", self.range));
+        }
+        let forward = (Vec3::from(self.target) - Vec3::from(self.apex)).normalize_or_zero();
+        if forward == Vec3::ZERO
+            || Vec3::from(self.up).cross(forward).normalize_or_zero() == Vec3::ZERO
+        {
+            return Err("target must differ from apex and not lie along up".to_string());
+        }
+        Ok(())
+    }
+}
+
+impl limits::Checked for LightDesc {
+    fn check(&self) -> Result<(), String> {
+        match &self.shape {
+            LightShapeDesc::Point(obb) => obb.check(),
+            LightShapeDesc::Projector(projector) => projector.check(),
+        }
+    }
+}
+
+impl limits::Checked for DecalDesc {
+    fn check(&self) -> Result<(), String> {
+        self.obb.check()
+    }
+}
+
+impl limits::Checked for ProbeDesc {
+    fn check(&self) -> Result<(), String> {
+        self.influence.check()
+    }
 }
 
 /// Parses scene RON; `origin` names the source (a path) in error messages.
 pub fn parse_scene_desc(source: &str, origin: &str) -> Result<SceneDesc, SceneError> {
-    ron::from_str(source).map_err(|error| SceneError::Parse {
-        origin: origin.to_string(),
-        line: error.span.start.line,
-        column: error.span.start.col,
-        message: error.code.to_string(),
-    })
+    ron::from_str(source).map_err(|error| SceneError::from_ron(origin, source, &error))
+}
+
+/// Parses and builds a scene file's text: the scene, or an error at a line of `source`.
+pub fn load_scene(source: &str, origin: &str) -> Result<crate::scene::Scene, SceneError> {
+    crate::procedural::build_scene(&parse_scene_desc(source, origin)?)
 }
 
 /// Reads and parses a scene file.
@@ -266,12 +321,23 @@ pub fn load_scene_desc(path: &Path) -> Result<SceneDesc, SceneError> {
     parse_scene_desc(&read_scene_source(path)?, &path.display().to_string())
 }
 
-/// A scene file's text (for callers that keep it, as a cache key), or why it cannot be read.
+/// A scene file's text (for callers that keep it, as a cache key), or why it cannot be read;
+/// a file over [`limits::MAX_FILE_BYTES`] is refused before it is read.
 pub fn read_scene_source(path: &Path) -> Result<String, SceneError> {
-    std::fs::read_to_string(path).map_err(|error| SceneError::Read {
+    let read_error = |message: String| SceneError::Read {
         origin: path.display().to_string(),
-        message: error.to_string(),
-    })
+        message,
+    };
+    let bytes = std::fs::metadata(path)
+        .map_err(|e| read_error(e.to_string()))?
+        .len();
+    if bytes > limits::MAX_FILE_BYTES {
+        return Err(read_error(format!(
+            "it has {bytes} bytes, more than the {} a scene file may have (the longest lists take half that)",
+            limits::MAX_FILE_BYTES
+        )));
+    }
+    std::fs::read_to_string(path).map_err(|e| read_error(e.to_string()))
 }
 
 /// Writes a description back as pretty RON (round-trips through [`parse_scene_desc`]).

@@ -10,6 +10,7 @@ use glam::{EulerRot, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::desc::SceneError;
+use crate::limits::Checked;
 
 /// How an emitter's particles look: lit and alpha-blended, or emissive and additive.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -27,24 +28,28 @@ pub struct EmitterDesc {
     #[serde(default)]
     pub kind: EmitterKind,
     /// Where particles are born (the centre of a horizontal disc).
+    #[serde(deserialize_with = "crate::desc::finite3")]
     pub position: [f32; 3],
     /// Radius of the birth disc (metres).
-    #[serde(default = "default_spread")]
+    #[serde(default = "default_spread", deserialize_with = "crate::desc::finite")]
     pub spread: f32,
     /// How far a particle rises over its life (metres).
-    #[serde(default = "default_rise")]
+    #[serde(default = "default_rise", deserialize_with = "crate::desc::finite")]
     pub rise: f32,
     /// Seconds a particle lives.
-    #[serde(default = "default_lifetime")]
+    #[serde(default = "default_lifetime", deserialize_with = "crate::desc::finite")]
     pub lifetime: f32,
     /// Particles alive at once (at most [`MAX_PARTICLES_PER_EMITTER`]).
-    #[serde(default = "default_count")]
+    #[serde(
+        default = "default_count",
+        deserialize_with = "crate::limits::particles"
+    )]
     pub count: u32,
     /// Half the width of a particle's billboard (metres).
-    #[serde(default = "default_size")]
+    #[serde(default = "default_size", deserialize_with = "crate::desc::finite")]
     pub size: f32,
     /// Smoke: albedo; embers: emitted radiance.
-    #[serde(default = "default_colour")]
+    #[serde(default = "default_colour", deserialize_with = "crate::desc::finite3")]
     pub colour: [f32; 3],
 }
 
@@ -77,16 +82,21 @@ fn default_colour() -> [f32; 3] {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GlassPaneDesc {
+    #[serde(deserialize_with = "crate::desc::finite3")]
     pub center: [f32; 3],
     /// Half width (along the pane's x) and half height (along y), metres.
+    #[serde(deserialize_with = "crate::desc::finite2")]
     pub half_size: [f32; 2],
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::desc::finite")]
     pub yaw_degrees: f32,
     /// 0: clear glass; 1: as rough as the blur chain goes.
-    #[serde(default = "default_roughness")]
+    #[serde(
+        default = "default_roughness",
+        deserialize_with = "crate::desc::finite"
+    )]
     pub roughness: f32,
     /// Transmission colour.
-    #[serde(default = "default_tint")]
+    #[serde(default = "default_tint", deserialize_with = "crate::desc::finite3")]
     pub tint: [f32; 3],
 }
 
@@ -149,41 +159,63 @@ fn invalid(what: String, message: String) -> SceneError {
     SceneError::Invalid { what, message }
 }
 
-pub fn emitter_from_desc(desc: &EmitterDesc, index: usize) -> Result<Emitter, SceneError> {
-    let what = format!("emitters[{index}]");
-    let check = |name: &str, value: f32, positive: bool| {
-        let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
-        if ok {
-            Ok(())
-        } else {
+impl Checked for EmitterDesc {
+    fn check(&self) -> Result<(), String> {
+        let check = |name: &str, value: f32, positive: bool| {
+            let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+            if ok {
+                return Ok(());
+            }
             let bound = if positive { "> 0" } else { ">= 0" };
-            Err(invalid(
-                what.clone(),
-                format!("{name} must be finite and {bound}, got {value}"),
-            ))
+            Err(format!("{name} must be finite and {bound}, got {value}"))
+        };
+        check("spread", self.spread, false)?;
+        check("rise", self.rise, false)?;
+        check("lifetime", self.lifetime, true)?;
+        check("size", self.size, true)?;
+        crate::limits::PARTICLES.check(self.count as usize)?;
+        if self
+            .position
+            .iter()
+            .chain(&self.colour)
+            .any(|v| !v.is_finite())
+        {
+            return Err("position and colour must be finite".into());
         }
-    };
-    check("spread", desc.spread, false)?;
-    check("rise", desc.rise, false)?;
-    check("lifetime", desc.lifetime, true)?;
-    check("size", desc.size, true)?;
-    if desc.count > MAX_PARTICLES_PER_EMITTER {
-        return Err(invalid(
-            what,
-            format!(
-                "count must be at most {MAX_PARTICLES_PER_EMITTER}, got {}",
-                desc.count
-            ),
-        ));
+        Ok(())
     }
-    if desc
-        .position
-        .iter()
-        .chain(&desc.colour)
-        .any(|v| !v.is_finite())
-    {
-        return Err(invalid(what, "position and colour must be finite".into()));
+}
+
+impl Checked for GlassPaneDesc {
+    fn check(&self) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.roughness) {
+            return Err(format!(
+                "roughness must be in [0, 1], got {}",
+                self.roughness
+            ));
+        }
+        if self.half_size.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(format!(
+                "half_size must be finite and > 0, got {:?}",
+                self.half_size
+            ));
+        }
+        let finite = self
+            .center
+            .iter()
+            .chain(&self.tint)
+            .chain(std::iter::once(&self.yaw_degrees))
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err("center, tint and yaw_degrees must be finite".into());
+        }
+        Ok(())
     }
+}
+
+pub fn emitter_from_desc(desc: &EmitterDesc, index: usize) -> Result<Emitter, SceneError> {
+    desc.check()
+        .map_err(|message| invalid(format!("emitters[{index}]"), message))?;
     Ok(Emitter {
         kind: desc.kind,
         position: Vec3::from(desc.position),
@@ -197,31 +229,8 @@ pub fn emitter_from_desc(desc: &EmitterDesc, index: usize) -> Result<Emitter, Sc
 }
 
 pub fn glass_pane_from_desc(desc: &GlassPaneDesc, index: usize) -> Result<GlassPane, SceneError> {
-    let what = format!("glass[{index}]");
-    if !(0.0..=1.0).contains(&desc.roughness) {
-        return Err(invalid(
-            what,
-            format!("roughness must be in [0, 1], got {}", desc.roughness),
-        ));
-    }
-    if desc.half_size.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-        return Err(invalid(
-            what,
-            format!("half_size must be finite and > 0, got {:?}", desc.half_size),
-        ));
-    }
-    let finite = desc
-        .center
-        .iter()
-        .chain(&desc.tint)
-        .chain(std::iter::once(&desc.yaw_degrees))
-        .all(|v| v.is_finite());
-    if !finite {
-        return Err(invalid(
-            what,
-            "center, tint and yaw_degrees must be finite".into(),
-        ));
-    }
+    desc.check()
+        .map_err(|message| invalid(format!("glass[{index}]"), message))?;
     Ok(GlassPane {
         center: Vec3::from(desc.center),
         half_size: desc.half_size,

@@ -8,7 +8,8 @@
 //! [`ClusterItems`] ([`Scene::cluster_items`]) + [`Camera`] -> [`build_clusters`] ->
 //! [`Clusters`] (`offsets`, `items`, packed-index maps, [`ClusterStats`]).
 //!
-//! Code map: `desc` the format; `effects` particle emitters and glass panes; `procedural` the level; `scene` runtime types; `camera` camera and
+//! Code map: `desc` the format; `limits` the range of every count and number (docs/SCENE.md);
+//! `error` scene errors with the file's line and snippet; `effects` particle emitters and glass panes; `procedural` the level; `scene` runtime types; `camera` camera and
 //! path; `volume` OBB / projector polytopes and the exact reference test; `grid` slices and cell
 //! geometry; `cluster` the build and brute force; `pack` bit layouts; `accuracy` misses and false
 //! positives against the reference; `light_ratio` lights evaluated per light reaching a pixel; `rng` the seeded generator.
@@ -36,8 +37,10 @@ pub mod camera;
 pub mod cluster;
 pub mod desc;
 pub mod effects;
+pub mod error;
 pub mod grid;
 pub mod light_ratio;
+pub mod limits;
 pub mod pack;
 pub mod procedural;
 pub mod rng;
@@ -53,7 +56,9 @@ pub use cluster::{
     CellItems, ClusterItems, ClusterStats, Clusters, KindStats, StageTimes, brute_force_clusters,
     build_clusters, build_clusters_timed, make_calling_thread_a_pool_worker,
 };
-pub use desc::{SceneDesc, SceneError, load_scene_desc, parse_scene_desc, read_scene_source};
+pub use desc::{
+    SceneDesc, SceneError, load_scene, load_scene_desc, parse_scene_desc, read_scene_source,
+};
 pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER};
 pub use grid::{GridConfig, GridError, GridGeometry};
 pub use light_ratio::{LightRatio, measure_light_ratio};

@@ -11,6 +11,7 @@ use crate::desc::{
     DecalDesc, LensDesc, LightShapeDesc, ObbDesc, ProbeDesc, ProceduralDesc, ProjectorDesc,
     SceneDesc, SceneError,
 };
+use crate::limits::Checked as _;
 use crate::rng::SplitMix64;
 use crate::scene::{Decal, Lens, Light, LightShape, MovingObject, Probe, Scene, SceneBox};
 use crate::volume::{Obb, Projector};
@@ -47,12 +48,7 @@ fn rotation_from_degrees(yaw_pitch_roll: [f32; 3]) -> Quat {
 }
 
 fn obb_from_desc(desc: &ObbDesc, what: &str) -> Result<Obb, SceneError> {
-    if desc.half_extents.iter().any(|extent| *extent < 0.0) {
-        return Err(SceneError::Invalid {
-            what: what.to_string(),
-            message: format!("half_extents must be >= 0, got {:?}", desc.half_extents),
-        });
-    }
+    desc.check().map_err(|message| invalid(what, message))?;
     Ok(Obb {
         center: Vec3::from(desc.center),
         half_extents: Vec3::from(desc.half_extents),
@@ -60,22 +56,15 @@ fn obb_from_desc(desc: &ObbDesc, what: &str) -> Result<Obb, SceneError> {
     })
 }
 
-fn projector_from_desc(desc: &ProjectorDesc, what: &str) -> Result<Projector, SceneError> {
-    let invalid = |message: String| SceneError::Invalid {
+fn invalid(what: &str, message: String) -> SceneError {
+    SceneError::Invalid {
         what: what.to_string(),
         message,
-    };
-    for (name, angle) in [
-        ("fov_x_degrees", desc.fov_x_degrees),
-        ("fov_y_degrees", desc.fov_y_degrees),
-    ] {
-        if !(angle > 0.0 && angle < 180.0) {
-            return Err(invalid(format!("{name} must be in (0, 180), got {angle}")));
-        }
     }
-    if desc.range < 0.0 {
-        return Err(invalid(format!("range must be >= 0, got {}", desc.range)));
-    }
+}
+
+fn projector_from_desc(desc: &ProjectorDesc, what: &str) -> Result<Projector, SceneError> {
+    desc.check().map_err(|message| invalid(what, message))?;
     let (apex, target, up) = (
         Vec3::from(desc.apex),
         Vec3::from(desc.target),
@@ -83,11 +72,6 @@ fn projector_from_desc(desc: &ProjectorDesc, what: &str) -> Result<Projector, Sc
     );
     let forward = (target - apex).normalize_or_zero();
     let right = up.cross(forward).normalize_or_zero();
-    if forward == Vec3::ZERO || right == Vec3::ZERO {
-        return Err(invalid(
-            "target must differ from apex and not lie along up".to_string(),
-        ));
-    }
     // Local +Z is the projection direction, local +Y is as close to `up` as possible.
     let rotation = Quat::from_mat3(&Mat3::from_cols(right, forward.cross(right), forward));
     Ok(Projector {
@@ -128,7 +112,17 @@ pub fn bench_scene_desc(item_count: u32) -> SceneDesc {
 }
 
 /// Builds the runtime scene: the procedural level (when asked) followed by the explicit items.
+/// Every count is checked against [`crate::limits`] before anything is allocated.
 pub fn build_scene(desc: &SceneDesc) -> Result<Scene, SceneError> {
+    crate::limits::check_desc(desc)?;
+    desc.camera
+        .check()
+        .map_err(|message| invalid("camera", message))?;
+    for (index, keyframe) in desc.camera_path.iter().enumerate() {
+        keyframe
+            .check()
+            .map_err(|message| invalid(&format!("camera_path[{index}]"), message))?;
+    }
     let mut scene = Scene {
         name: desc.name.clone(),
         boxes: Vec::new(),
@@ -252,7 +246,7 @@ fn range_to_floor(apex: Vec3, rotation: Quat, tan_half: f32) -> f32 {
 
 fn generate_level(scene: &mut Scene, desc: &ProceduralDesc, seed: u64) {
     let mut rng = SplitMix64::new(seed);
-    let rooms = desc.rooms.max(1);
+    let rooms = desc.rooms.max(1); // at least 1 (crate::limits::ROOMS): also for `below`
     let boxes = &mut scene.boxes;
     for room in 0..rooms {
         let (low, high) = room_bounds(room);

@@ -129,10 +129,171 @@ fn unknown_field_and_syntax_errors_name_a_position() {
 }
 
 #[test]
-fn negative_extent_is_an_error_naming_the_item() {
-    let error = build_scene(&parse_with("-1.0").unwrap()).unwrap_err();
+fn negative_extent_is_an_error_at_its_line() {
+    let error = parse_with("-1.0").unwrap_err();
+    assert!(
+        matches!(error, SceneError::Parse { line: 6, .. }),
+        "{error}"
+    );
+    assert!(
+        error
+            .to_string()
+            .contains("half_extents must be >= 0, got [2.0, -1.0, 2.0]"),
+        "{error}"
+    );
+}
+
+/// A description built in code has no file: its errors name the item instead.
+#[test]
+fn built_descriptions_are_checked_before_they_are_built() {
+    let mut desc = parse_with("1.0").unwrap();
+    desc.lights[1].color = [1.0; 3];
+    if let fg_scene::desc::LightShapeDesc::Point(obb) = &mut desc.lights[1].shape {
+        obb.half_extents[1] = -1.0;
+    }
+    let error = build_scene(&desc).unwrap_err();
     assert_eq!(
         error.to_string(),
         "lights[1]: half_extents must be >= 0, got [2.0, -1.0, 2.0]"
     );
+    let mut desc = load_scene_desc(&default_scene_path()).unwrap();
+    desc.procedural.as_mut().unwrap().lights = 99_999_999;
+    let error = build_scene(&desc).unwrap_err();
+    assert!(
+        error
+            .to_string()
+            .contains("procedural.lights must be in 0..=4096"),
+        "{error}"
+    );
+}
+
+/// The issue's examples (issue 20): one number of doom_room.ron changed at a time, each an error
+/// at the line and column of that number, none an allocation.
+#[test]
+fn counts_past_their_range_are_errors_at_their_number() {
+    let text = std::fs::read_to_string(default_scene_path()).unwrap();
+    for (field, value, message) in [
+        (
+            "lights: 256",
+            "99999999",
+            "procedural.lights must be in 0..=4096",
+        ),
+        ("rooms: 3", "99999999", "procedural.rooms must be in 1..=64"),
+        ("rooms: 3", "0", "procedural.rooms must be in 1..=64"),
+        (
+            "decals: 128",
+            "99999999",
+            "procedural.decals must be in 0..=4096",
+        ),
+        (
+            "pillars_per_room: 4",
+            "99999999",
+            "procedural.pillars_per_room must be in 0..=48",
+        ),
+        (
+            "moving_objects: 4",
+            "4294967295",
+            "procedural.moving_objects must be in 0..=256",
+        ),
+        (
+            "projector_percent: 25",
+            "101",
+            "procedural.projector_percent must be in 0..=100",
+        ),
+        ("count: 48", "257", "count must be in 0..=256"),
+        (
+            "moving_objects: 4",
+            "4294967296",
+            "Integer is out of bounds",
+        ),
+    ] {
+        let name = field.split(':').next().unwrap();
+        let edited = text.replacen(field, &format!("{name}: {value}"), 1);
+        assert_ne!(edited, text, "{field}");
+        let at = edited.find(&format!("{name}: {value}")).unwrap() + name.len() + 2;
+        let line = edited[..at].lines().count();
+        let error = load_scene(&edited, "doom_room.ron").unwrap_err();
+        let SceneError::Parse {
+            line: error_line,
+            column,
+            ref span,
+            ..
+        } = error
+        else {
+            panic!("{field}: {error:?}")
+        };
+        assert!(error.to_string().contains(message), "{field}: {error}");
+        assert_eq!(error_line, line, "{field}: {error}");
+        let number_column = at - edited[..at].rfind('\n').unwrap();
+        assert!(
+            (number_column..=number_column + value.len()).contains(&column),
+            "{field}: column {column}, the number at {number_column}: {error}"
+        );
+        assert!(
+            span.start <= at + value.len() && span.end >= span.start,
+            "{span:?}"
+        );
+    }
+}
+
+/// A list longer than its range stops at the first item past it, at that item's line.
+#[test]
+fn a_list_past_its_range_stops_at_the_first_item_too_many() {
+    let probe = "(position: (0.0, 1.0, 0.0), influence: (center: (0.0, 1.0, 0.0), half_extents: (1.0, 1.0, 1.0))),\n";
+    let text = format!(
+        "(\nname: \"probes\",\ncamera: (fov_y_degrees: 60.0, near: 0.1, far: 100.0),\nprobes: [\n{}],\n)",
+        probe.repeat(300)
+    );
+    let error = parse_scene_desc(&text, "probes.ron").unwrap_err();
+    assert!(
+        matches!(error, SceneError::Parse { line: 261, .. }),
+        "the 257th probe is on line 4 + 257: {error}"
+    );
+    assert!(
+        error.to_string().contains("probes has more than 256 items"),
+        "{error}"
+    );
+}
+
+/// A camera keyframe looking straight down, or at itself, makes no camera: refused at its line.
+#[test]
+fn a_keyframe_that_makes_no_camera_is_an_error_at_its_line() {
+    let text = std::fs::read_to_string(default_scene_path()).unwrap();
+    let edited = text.replacen("target: (1.0, 1.5, -12.0)", "target: (0.0, -5.0, -2.0)", 1);
+    let error = parse_scene_desc(&edited, "doom_room.ron").unwrap_err();
+    let line = 1 + text.lines().position(|l| l.contains("time: 0.0")).unwrap();
+    assert!(
+        matches!(error, SceneError::Parse { line: l, .. } if l == line),
+        "{error}"
+    );
+    assert!(
+        error.to_string().contains("straight above or below"),
+        "{error}"
+    );
+}
+
+/// The report shows the scene file's line under the message and who asked for the scene.
+#[test]
+fn scene_errors_render_the_file_snippet() {
+    let text = std::fs::read_to_string(default_scene_path())
+        .unwrap()
+        .replacen("lights: 256", "lights: 99999999", 1);
+    let error = load_scene(&text, "scene/scenes/edited.ron").unwrap_err();
+    let mut rendered = String::new();
+    miette::GraphicalReportHandler::new_themed(miette::GraphicalTheme::unicode_nocolor())
+        .render_report(
+            &mut rendered,
+            error.report(Some("asked for by pass 'shadows'")).as_ref(),
+        )
+        .unwrap();
+    assert!(
+        rendered.contains("scene/scenes/edited.ron:9:"),
+        "{rendered}"
+    );
+    assert!(rendered.contains("lights: 99999999,"), "{rendered}");
+    assert!(
+        rendered.contains("asked for by pass 'shadows'"),
+        "{rendered}"
+    );
+    assert!(rendered.contains("docs/SCENE.md"), "{rendered}");
 }

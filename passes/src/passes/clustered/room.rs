@@ -122,7 +122,18 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
         )));
     }
     let origin = path.display().to_string();
-    let text = fg_scene::read_scene_source(&path).map_err(|e| ctx.error(format!("scene: {e}")))?;
+    // Overrides are the frame's: refused at its pass, before the scene is built.
+    for (range, value) in [
+        (fg_scene::limits::PROCEDURAL_LIGHTS, params.lights),
+        (fg_scene::limits::PROCEDURAL_DECALS, params.decals),
+    ] {
+        if let Some(value) = value {
+            range
+                .check(value as usize)
+                .map_err(|message| ctx.error(format!("scene override: {message}")))?;
+        }
+    }
+    let text = fg_scene::read_scene_source(&path).map_err(|e| ctx.scene_error(e))?;
     let key = (path.clone(), text, params.lights, params.decals);
     let cached = CACHE.lock().ok().and_then(|mut cache| {
         let found = cache.iter().position(|(k, _)| *k == key)?;
@@ -134,8 +145,8 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
     let scene = match cached {
         Some(scene) => scene,
         None => {
-            let mut desc = fg_scene::parse_scene_desc(&key.1, &origin)
-                .map_err(|e| ctx.error(format!("scene: {e}")))?;
+            let mut desc =
+                fg_scene::parse_scene_desc(&key.1, &origin).map_err(|e| ctx.scene_error(e))?;
             if let Some(procedural) = desc.procedural.as_mut() {
                 if let Some(lights) = params.lights {
                     procedural.lights = lights;
@@ -144,9 +155,7 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
                     procedural.decals = decals;
                 }
             }
-            let scene = Arc::new(
-                fg_scene::build_scene(&desc).map_err(|e| ctx.error(format!("scene: {e}")))?,
-            );
+            let scene = Arc::new(fg_scene::build_scene(&desc).map_err(|e| ctx.scene_error(e))?);
             if let Ok(mut cache) = CACHE.lock() {
                 if cache.len() == CACHED_SCENES {
                     cache.remove(0);
