@@ -332,7 +332,8 @@ fn inputs(source: &str, scenes: &[PathBuf]) -> String {
     let mut inputs = source.to_string();
     for scene in scenes {
         inputs.push('\0');
-        inputs.push_str(&std::fs::read_to_string(scene).unwrap_or_default());
+        // Read as the build reads it: a file past the scene size limit is not read whole.
+        inputs.push_str(&fg_scene::read_scene_source(scene).unwrap_or_else(|e| e.to_string()));
     }
     inputs
 }
@@ -505,6 +506,67 @@ mod tests {
             (64, 36),
             "--resolution still applies"
         );
+    }
+
+    /// On wgpu's noop device (no GPU needed): a scene edit past a range, or one that does not
+    /// parse, keeps the last good executor rendering, reports the scene file's line, and the
+    /// fixed scene reloads.
+    #[test]
+    fn a_broken_scene_edit_keeps_the_last_good_frame() {
+        let gpu = Gpu::dry_run().expect("wgpu's noop device");
+        let registry = Registry::builtin();
+        let dir = std::env::temp_dir().join(format!("fgc-watch-scene-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scene = dir.join("scene.ron");
+        let good = include_str!("../scene/scenes/doom_room.ron");
+        std::fs::write(&scene, good).unwrap();
+        let frame = include_str!("../frames/doom_room.ron")
+            .replace("scene/scenes/doom_room.ron", &scene.display().to_string());
+        let args = RunArgs {
+            file: dir.join("frame.ron"),
+            validation: false,
+            ..args()
+        };
+        let build = || build(&gpu, &registry, &args, &frame);
+        let scenes = fg_passes::passes::clustered::room::scene_files(&build().unwrap().graph);
+        assert_eq!(scenes, vec![scene.clone()]);
+        let mut watched = Watched::new(build().unwrap(), inputs(&frame, &scenes));
+        watched.current.run_repetition(1);
+        for (kept, (broken, wanted)) in [
+            (
+                good.replacen("lights: 256", "lights: 99999999", 1),
+                "scene.ron:9:17: procedural.lights must be in 0..=4096",
+            ),
+            (
+                good.replacen("seed: 2016,", "seed: 2016", 1),
+                "scene.ron:6:5: Expected comma",
+            ),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            std::fs::write(&scene, &broken).unwrap();
+            let Reload::Kept(error) = watched.update(inputs(&frame, &scenes), build) else {
+                panic!("a broken scene must keep the last good frame");
+            };
+            assert!(error.to_string().contains(wanted), "{error:?}");
+            let help = error
+                .help()
+                .map(|help| help.to_string())
+                .unwrap_or_default();
+            assert!(help.contains("asked for by pass 'shadows'"), "{error:?}");
+            // The same executor keeps rendering: its frame count goes on.
+            watched.current.run_repetition(1);
+            assert_eq!(watched.current.frames(), kept as u64 + 2);
+        }
+        std::fs::write(&scene, good.replacen("lights: 256", "lights: 300", 1)).unwrap();
+        assert!(matches!(
+            watched.update(inputs(&frame, &scenes), build),
+            Reload::Reloaded
+        ));
+        watched.current.run_repetition(1);
+        assert_eq!(watched.current.frames(), 1, "a new executor");
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -82,7 +82,7 @@ pub const EMITTERS: CountRange = up_to(
     "the 1024 x 1024 particle atlas of frames/doom.ron holds 1024 tiles of 32 x 32",
 );
 pub const PARTICLES: CountRange = up_to(
-    "count",
+    "an emitter's count",
     crate::effects::MAX_PARTICLES_PER_EMITTER,
     "the particle pass draws emitter * 256 + particle",
 );

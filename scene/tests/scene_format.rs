@@ -200,7 +200,7 @@ fn counts_past_their_range_are_errors_at_their_number() {
             "101",
             "procedural.projector_percent must be in 0..=100",
         ),
-        ("count: 48", "257", "count must be in 0..=256"),
+        ("count: 48", "257", "an emitter's count must be in 0..=256"),
         (
             "moving_objects: 4",
             "4294967296",
