@@ -52,10 +52,14 @@ pub const ROOMS: CountRange = CountRange {
     field: "procedural.rooms",
     min: 1,
     max: 64,
-    why: "2.5 km of level, whose mesh of at most 262 boxes a room stays under 17 MB",
+    why: "2.5 km of level; its mesh, at most 262 boxes a room, stays under 17 MB",
 };
 pub const PROCEDURAL_LIGHTS: CountRange = up_to("procedural.lights", 4096, LIGHT_INDEX);
-pub const PROJECTOR_PERCENT: CountRange = up_to("procedural.projector_percent", 100, "a share");
+pub const PROJECTOR_PERCENT: CountRange = up_to(
+    "procedural.projector_percent",
+    100,
+    "the share of the lights that are ceiling projectors",
+);
 pub const PROCEDURAL_DECALS: CountRange = up_to("procedural.decals", 4096, DECAL_INDEX);
 pub const PROCEDURAL_PROBES: CountRange = up_to("procedural.probes", 256, PROBE_INDEX);
 pub const MOVING_OBJECTS: CountRange = up_to(

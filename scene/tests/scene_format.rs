@@ -297,3 +297,21 @@ fn scene_errors_render_the_file_snippet() {
     );
     assert!(rendered.contains("docs/SCENE.md"), "{rendered}");
 }
+
+/// docs/SCENE.md gives every range of `fg_scene::limits`, with its reason, in its field's row.
+#[test]
+fn the_scene_format_page_gives_every_range() {
+    let page =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/SCENE.md"))
+            .unwrap();
+    for range in fg_scene::limits::RANGES {
+        let field = range.field.rsplit(['.', ' ']).next().unwrap();
+        let row = format!("| `{field}` |");
+        let span = format!("{}..={} ({})", range.min, range.max, range.why);
+        assert!(
+            page.lines()
+                .any(|line| line.starts_with(&row) && line.contains(&span)),
+            "docs/SCENE.md has no row {row} with {span}"
+        );
+    }
+}
