@@ -14,15 +14,17 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// Writes `scene` as `edited.ron` and `frame.ron`, the shipped `frame` pointing at it, into
-/// `dir` (fgc runs there, so the paths in its messages are short enough not to be wrapped).
+/// Writes `scene` as `scene/scenes/doom_room.ron` under `dir`, and the shipped `frame` as
+/// `frame.ron`: fgc runs in `dir`, so every pass that names the scene, or takes it by default,
+/// finds the edited one (and the paths in messages are short enough not to be wrapped).
 fn frame_with_scene(dir: &Path, frame: &str, scene: &str) {
-    std::fs::write(dir.join("edited.ron"), scene).unwrap();
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(frame))
-        .unwrap()
-        .replace("scene/scenes/doom_room.ron", "edited.ron");
-    std::fs::write(dir.join("frame.ron"), text).unwrap();
+    std::fs::create_dir_all(dir.join("scene/scenes")).unwrap();
+    std::fs::write(dir.join(EDITED), scene).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(root.join(frame), dir.join("frame.ron")).unwrap();
 }
+
+const EDITED: &str = "scene/scenes/doom_room.ron";
 
 /// `fgc check frame.ron` in `dir`: success, and stderr with miette's frame characters and runs
 /// of whitespace made one space.
@@ -78,7 +80,7 @@ fn scene_counts_past_their_range_are_errors_at_the_scene_files_line() {
         frame_with_scene(&dir, "frames/doom_room.ron", &scene);
         let (ok, stderr) = check(&dir);
         assert!(!ok, "{field}: {stderr}");
-        let located = format!("edited.ron:{line}:{column}: {message}");
+        let located = format!("{EDITED}:{line}:{column}: {message}");
         assert!(
             stderr.contains(&located),
             "{field}: wanted {located}\n{stderr}"
@@ -104,7 +106,7 @@ fn a_scene_syntax_error_names_the_scene_file_and_the_pass() {
     assert!(!ok, "{stderr}");
     // RON finds the missing comma where the next field starts.
     assert!(
-        stderr.contains("edited.ron:6:5: Expected comma"),
+        stderr.contains(&format!("{EDITED}:6:5: Expected comma")),
         "{stderr}"
     );
     assert!(
@@ -140,5 +142,55 @@ fn a_frame_override_past_the_range_is_an_error_at_the_frames_pass() {
         "{stderr}"
     );
     assert!(stderr.contains("frame.ron:44:19"), "at the pass: {stderr}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Each procedural count at the edges of its range, in the whole DOOM frame: `fgc check` sets
+/// every pass up with it and either accepts it or refuses it cleanly (the frame's buffers may
+/// hold fewer items than the scene format allows: that is the frame's error, at its pass).
+#[test]
+fn the_edges_of_every_range_set_the_doom_frame_up_or_fail_cleanly() {
+    let dir = scratch("edges");
+    let mut accepted = 0;
+    for (field, edges) in [
+        ("rooms: 3", ["1", "64"]),
+        ("lights: 256", ["0", "4096"]),
+        ("projector_percent: 25", ["0", "100"]),
+        ("decals: 128", ["0", "4096"]),
+        ("probes: 8", ["0", "256"]),
+        ("moving_objects: 4", ["0", "256"]),
+        ("pillars_per_room: 4", ["0", "48"]),
+        ("crates_per_room: 8", ["0", "200"]),
+        ("count: 48", ["0", "256"]),
+    ] {
+        let name = field.split(':').next().unwrap();
+        for value in edges {
+            let scene = SCENE.replacen(field, &format!("{name}: {value}"), 1);
+            frame_with_scene(&dir, "frames/doom.ron", &scene);
+            let output = Command::new(env!("CARGO_BIN_EXE_fgc"))
+                .args(["check", "frame.ron"])
+                .current_dir(&dir)
+                .env("NO_COLOR", "1")
+                .output()
+                .expect("fgc runs");
+            let stderr = String::from_utf8_lossy(&output.stderr);
+            let code = output.status.code();
+            assert!(
+                matches!(code, Some(0 | 1)) && !stderr.contains("panicked"),
+                "{name}: {value}: exit {code:?}\n{stderr}"
+            );
+            if code == Some(0) {
+                accepted += 1;
+            } else {
+                let first = stderr.lines().next().unwrap_or_default();
+                println!("{name}: {value} refused: {first}");
+                assert!(
+                    stderr.contains("frame.ron:"),
+                    "{name}: {value}: at the frame's pass\n{stderr}"
+                );
+            }
+        }
+    }
+    assert!(accepted >= 9, "only {accepted} of 18 edges accepted");
     std::fs::remove_dir_all(&dir).ok();
 }

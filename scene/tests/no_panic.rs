@@ -190,9 +190,10 @@ enum Outcome {
     ErrorAtLine,
 }
 
-/// Parses, builds and bins the first view of `text`: what `fgc check` and the first frame of
-/// `fgc run` do with a scene file. Ok: the counts in range; Err: a message with the line.
-fn load_and_bin(origin: &str, text: &str) -> Result<Outcome, String> {
+/// Parses and builds `text` and makes its first camera, then (with `bin`) bins that view: what
+/// `fgc check` and the first frame of `fgc run` do with a scene file. Ok: the counts in range;
+/// Err: what is wrong with the outcome.
+fn load_and_bin(origin: &str, text: &str, bin: bool) -> Result<Outcome, String> {
     match load_scene(text, origin) {
         Ok(scene) => {
             let counts = [
@@ -210,7 +211,9 @@ fn load_and_bin(origin: &str, text: &str) -> Result<Outcome, String> {
             let camera = scene
                 .camera_at(0.0, 16.0 / 9.0)
                 .map_err(|e| format!("a scene that builds has no camera: {e}"))?;
-            build_clusters(&camera, &scene.cluster_items(), &GridConfig::default());
+            if bin {
+                build_clusters(&camera, &scene.cluster_items(), &GridConfig::default());
+            }
             Ok(Outcome::Built)
         }
         Err(SceneError::Parse {
@@ -252,7 +255,7 @@ fn edited_scenes_build_or_fail_at_a_line() {
         .run(&strategy, |(scene, edits)| {
             let (origin, text) = &scenes[scene];
             let edited = edits.iter().fold(text.clone(), |text, e| apply(&text, e));
-            let (result, growth) = heap_growth(|| load_and_bin(origin, &edited));
+            let (result, growth) = heap_growth(|| load_and_bin(origin, &edited, true));
             peak.set(peak.get().max(growth));
             match result {
                 Ok(outcome) => built.set(built.get() + (outcome == Outcome::Built) as u32),
@@ -273,6 +276,40 @@ fn edited_scenes_build_or_fail_at_a_line() {
     );
 }
 
+/// Every number of every shipped scene, replaced by each of [`NUMBERS`] in turn: the edits of the
+/// issue, exhaustively (one number at a time, as a user edits). Not binned: the cluster build
+/// of the unoptimised test profile would take most of a minute; the random edits bin.
+#[test]
+fn every_single_number_edit_builds_or_fails_at_its_line() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut cases = 0;
+    let mut built = 0;
+    let mut peak = 0;
+    for (origin, text) in shipped_scenes() {
+        for which in 0..numbers(&text).len() {
+            for value in 0..NUMBERS.len() {
+                let edit = Edit::Number { which, value };
+                let edited = apply(&text, &edit);
+                let (result, growth) = heap_growth(|| load_and_bin(&origin, &edited, false));
+                match result {
+                    Ok(outcome) => built += (outcome == Outcome::Built) as u32,
+                    Err(error) => panic!("{origin}, {edit:?}: {error}"),
+                }
+                assert!(
+                    growth <= HEAP_BOUND,
+                    "{edit:?}: the heap grew {growth} bytes"
+                );
+                peak = peak.max(growth);
+                cases += 1;
+            }
+        }
+    }
+    println!(
+        "{cases} single-number edits ({built} built, the rest errors at a line): the heap grew at most {} KiB",
+        peak >> 10
+    );
+}
+
 /// The largest level the ranges allow stays inside the bound, so no edit can leave it.
 #[test]
 fn the_largest_scene_the_ranges_allow_fits_the_bound() {
@@ -289,7 +326,7 @@ fn the_largest_scene_the_ranges_allow_fits_the_bound() {
         limits::PILLARS_PER_ROOM.max,
         limits::CRATES_PER_ROOM.max,
     );
-    let (result, growth) = heap_growth(|| load_and_bin("largest.ron", &largest));
+    let (result, growth) = heap_growth(|| load_and_bin("largest.ron", &largest, true));
     result.unwrap();
     println!(
         "the largest scene: the heap grew {} KiB (bound {} MiB)",

@@ -198,10 +198,13 @@ impl Room {
     pub fn camera(&self, frame: u64, resolution: (u32, u32)) -> Camera {
         let aspect = resolution.0 as f32 / resolution.1.max(1) as f32;
         let time = frame as f32 * self.seconds_per_frame;
+        // Between two keyframes the camera may pass through its target; the first keyframe
+        // (or the default camera of an empty path) always makes one: every keyframe is checked.
+        let first = self.scene.camera_path.keyframes.first();
         self.scene
             .camera_at(time, aspect)
-            .or_else(|_| self.scene.camera_at(0.0, aspect))
-            .expect("the scene's camera path was validated when it was built")
+            .or_else(|_| self.scene.camera_at(first.map_or(0.0, |k| k.time), aspect))
+            .expect("every keyframe of a built scene makes a camera (fg_scene::limits)")
     }
 
     pub fn vertex_buffer(&self, device: &wgpu::Device, label: &str) -> wgpu::Buffer {
