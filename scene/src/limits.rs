@@ -2,11 +2,11 @@
 //! scene to them. Each range follows from what the frame can use (docs/SCENE.md gives the why
 //! of each; a test keeps that page and these constants in step).
 //!
-//! The checks run twice, from one definition: while RON parses a file (the `deserialize_with`
-//! functions here, so an error carries the line and column where the value stands, and a list
-//! stops at the first element past its limit, before anything is allocated for the rest), and
-//! in [`check_desc`], which [`crate::procedural::build_scene`] runs first for descriptions built
-//! in code.
+//! Counts and items ([`Checked`]) are checked twice, from one definition: while RON parses a
+//! file (the `deserialize_with` functions here, so an error carries the line and column where
+//! the value stands, and a list stops at the first element past its limit, before anything is
+//! allocated for the rest), and by [`crate::procedural::build_scene`] ([`check_desc`] first),
+//! for descriptions built in code. Numbers ([`check_number`]) are checked as they are parsed.
 
 use serde::de::{Deserialize, Deserializer, Error as _, SeqAccess, Visitor};
 use std::marker::PhantomData;
