@@ -122,7 +122,18 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
         )));
     }
     let origin = path.display().to_string();
-    let text = fg_scene::read_scene_source(&path).map_err(|e| ctx.error(format!("scene: {e}")))?;
+    // Overrides are the frame's: refused at its pass, before the scene is built.
+    for (range, value) in [
+        (fg_scene::limits::PROCEDURAL_LIGHTS, params.lights),
+        (fg_scene::limits::PROCEDURAL_DECALS, params.decals),
+    ] {
+        if let Some(value) = value {
+            range
+                .check(value as usize)
+                .map_err(|message| ctx.error(format!("scene override: {message}")))?;
+        }
+    }
+    let text = fg_scene::read_scene_source(&path).map_err(|e| ctx.scene_error(e))?;
     let key = (path.clone(), text, params.lights, params.decals);
     let cached = CACHE.lock().ok().and_then(|mut cache| {
         let found = cache.iter().position(|(k, _)| *k == key)?;
@@ -134,8 +145,8 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
     let scene = match cached {
         Some(scene) => scene,
         None => {
-            let mut desc = fg_scene::parse_scene_desc(&key.1, &origin)
-                .map_err(|e| ctx.error(format!("scene: {e}")))?;
+            let mut desc =
+                fg_scene::parse_scene_desc(&key.1, &origin).map_err(|e| ctx.scene_error(e))?;
             if let Some(procedural) = desc.procedural.as_mut() {
                 if let Some(lights) = params.lights {
                     procedural.lights = lights;
@@ -144,9 +155,7 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
                     procedural.decals = decals;
                 }
             }
-            let scene = Arc::new(
-                fg_scene::build_scene(&desc).map_err(|e| ctx.error(format!("scene: {e}")))?,
-            );
+            let scene = Arc::new(fg_scene::build_scene(&desc).map_err(|e| ctx.scene_error(e))?);
             if let Ok(mut cache) = CACHE.lock() {
                 if cache.len() == CACHED_SCENES {
                     cache.remove(0);
@@ -189,10 +198,13 @@ impl Room {
     pub fn camera(&self, frame: u64, resolution: (u32, u32)) -> Camera {
         let aspect = resolution.0 as f32 / resolution.1.max(1) as f32;
         let time = frame as f32 * self.seconds_per_frame;
+        // Between two keyframes the camera may pass through its target; the first keyframe
+        // (or the default camera of an empty path) always makes one: every keyframe is checked.
+        let first = self.scene.camera_path.keyframes.first();
         self.scene
             .camera_at(time, aspect)
-            .or_else(|_| self.scene.camera_at(0.0, aspect))
-            .expect("the scene's camera path was validated when it was built")
+            .or_else(|_| self.scene.camera_at(first.map_or(0.0, |k| k.time), aspect))
+            .expect("every keyframe of a built scene makes a camera (fg_scene::limits)")
     }
 
     pub fn vertex_buffer(&self, device: &wgpu::Device, label: &str) -> wgpu::Buffer {
