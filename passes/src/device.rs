@@ -14,9 +14,10 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// Why no device could be made.
 #[derive(Debug, thiserror::Error)]
 pub enum DeviceError {
+    // The command on a line of its own, so that no terminal wraps it.
     #[error(
-        "no GPU adapter found (backends {backends:?}); on a machine without a GPU driver install the \
-         software Vulkan driver: `apt-get install -y mesa-vulkan-drivers libvulkan1`"
+        "no GPU adapter found (backends {backends:?}); on a machine without a GPU driver, install \
+         the software Vulkan driver (lavapipe):\n\n    apt-get install -y mesa-vulkan-drivers libvulkan1\n"
     )]
     NoAdapter { backends: wgpu::Backends },
     #[error("WGPU_ADAPTER_NAME={wanted:?} matches no adapter; adapters: {available}")]

@@ -274,8 +274,8 @@ mod tests {
 
     #[test]
     fn a_jittered_view_rebuilds_positions_with_the_jittered_inverse() {
-        let projection = glam::Mat4::perspective_rh(1.2, 16.0 / 9.0, 0.1, 100.0)
-            * glam::Mat4::look_at_rh(
+        let projection = glam::camera::rh::proj::directx::perspective(1.2, 16.0 / 9.0, 0.1, 100.0)
+            * glam::camera::rh::view::look_at_mat4(
                 glam::Vec3::new(1.0, 2.0, 3.0),
                 glam::Vec3::ZERO,
                 glam::Vec3::Y,
