@@ -1,6 +1,8 @@
 //! Prints one line per frame of a fixed corpus: its name and a digest of its compiled JSON
 //! contract (with `compile_us` zeroed), under every option set. An optimisation of the
 //! compiler must leave this output unchanged: run it before and after, and diff.
+//! The digest leaves out the contract's `format` string and each read's `sees` (the version it
+//! reads, added by fgc-schedule/2), so schedules from before and after that field compare.
 //! `cargo run --release -p fg-graph --example schedule_digest -- [frames/*.ron]`
 
 use std::hash::{DefaultHasher, Hash, Hasher};
@@ -45,7 +47,7 @@ fn digest(name: &str, desc: &FrameDesc) {
         let text = match compile(&graph, &options) {
             Ok(mut schedule) => {
                 schedule.stats.compile_us = 0.0;
-                contract::to_json(&contract::from_schedule(&graph, &schedule))
+                schedule_text(&contract::to_json(&contract::from_schedule(&graph, &schedule)))
             }
             Err(error) => format!("error: {error}"),
         };
@@ -54,6 +56,22 @@ fn digest(name: &str, desc: &FrameDesc) {
         line.push_str(&format!(" {label}={:016x}", hasher.finish()));
     }
     println!("{line}");
+}
+
+/// The contract's JSON without `format` and without any access's `sees`.
+fn schedule_text(json: &str) -> String {
+    let mut value: serde_json::Value = serde_json::from_str(json).expect("the contract is JSON");
+    if let Some(top) = value.as_object_mut() {
+        top.remove("format");
+    }
+    for submission in value["submissions"].as_array_mut().into_iter().flatten() {
+        for access in submission["accesses"].as_array_mut().into_iter().flatten() {
+            if let Some(access) = access.as_object_mut() {
+                access.remove("sees");
+            }
+        }
+    }
+    value.to_string()
 }
 
 fn main() {
