@@ -212,6 +212,7 @@ fn check(files: &[PathBuf], options: Options) -> ExitCode {
                 continue;
             }
         };
+        print_version_notes(file, &compiled.graph);
         let schedule = contract::from_schedule(&compiled.graph, &compiled.schedule);
         let faults = verify::verify(&compiled.graph, &schedule);
         if !faults.is_empty() {
@@ -269,6 +270,29 @@ fn check(files: &[PathBuf], options: Options) -> ExitCode {
         ExitCode::FAILURE
     } else {
         ExitCode::SUCCESS
+    }
+}
+
+/// Warnings, not errors: each read whose version changed when reads began to see the writer
+/// declared before them (`fg_graph::versions`), at its line and column.
+fn print_version_notes(file: &Path, graph: &fg_graph::Graph) {
+    let notes = fg_graph::versions::changed_reads(graph);
+    if notes.is_empty() {
+        return;
+    }
+    let source = std::fs::read_to_string(file).unwrap_or_default();
+    for note in &notes {
+        let at = note
+            .line_col(&source)
+            .map_or(String::new(), |(l, c)| format!(":{l}:{c}"));
+        eprintln!("{}{at}: warning: {}", file.display(), note.message);
+        for (span, label) in note.labels.iter().skip(1) {
+            let (l, c) = fg_graph::error::line_col(&source, span.start);
+            eprintln!("  {}:{l}:{c}: {label}", file.display());
+        }
+        if let Some(help) = &note.help {
+            eprintln!("  help: {help}");
+        }
     }
 }
 

@@ -4,7 +4,9 @@
 //! Valid frames must compile and verify, then meet each expectation:
 //! `culled P...`, `scheduled P...`, `before A B` (in frame 0), `frames N`,
 //! `peak_transient_bytes N`, `aliased_equals_lower_bound`, `waits_at_least N`,
-//! `overlap A@f B@g` (on a unit-cost two-queue timeline, the two submissions run at once).
+//! `overlap A@f B@g` (on a unit-cost two-queue timeline, the two submissions run at once),
+//! `sees R X W` (in frame 0, R's read of X sees W's write, or `null`), `version_notes N`
+//! (`fgc check` notes N reads whose version changed).
 //! Invalid frames must fail with `error KIND line N "text" ["more text"]`.
 
 use std::path::{Path, PathBuf};
@@ -176,6 +178,32 @@ fn valid_frames_verify_and_meet_their_expectations() {
                         args[0],
                         args[1]
                     );
+                }
+                "sees" => {
+                    // `sees READER RESOURCE WRITER|null`: in frame 0, READER's read of
+                    // RESOURCE sees WRITER's write (the contract's `sees`).
+                    let contract = contract::from_schedule(graph, schedule);
+                    let reader = &contract.submissions[position(&args[0], 0)];
+                    let read = reader
+                        .accesses
+                        .iter()
+                        .find(|a| !a.write && a.instance.starts_with(args[1].as_str()))
+                        .unwrap_or_else(|| panic!("{name}: '{}' reads no '{}'", args[0], args[1]));
+                    let want = match args[2].as_str() {
+                        "null" => None,
+                        writer => Some(position(writer, 0)),
+                    };
+                    assert_eq!(
+                        read.sees,
+                        Some(contract::Sees::One(want)),
+                        "{name}: {} reads {}",
+                        args[0],
+                        args[1]
+                    );
+                }
+                "version_notes" => {
+                    let notes = fg_graph::versions::changed_reads(graph);
+                    assert_eq!(notes.len().to_string(), args[0], "{name}: {notes:#?}");
                 }
                 other => panic!("{name}: unknown expectation '{other}'"),
             }

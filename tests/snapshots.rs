@@ -36,3 +36,20 @@ fn every_frame_schedule_matches_its_snapshot() {
         insta::assert_snapshot!(name, contract::to_ron(&schedule));
     }
 }
+
+/// Reads see the writer declared before them (fgc-schedule/2); until then they saw their
+/// sub-resource's final contents. No frame here relies on the difference, so none changed
+/// meaning: `fgc check` notes none of their reads.
+#[test]
+fn no_frame_reads_a_version_other_than_the_final_one() {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    frame_files(&manifest.join("frames"), &mut files);
+    frame_files(&manifest.join("tests/frames"), &mut files);
+    files.sort();
+    for path in files {
+        let compiled = compile_file(&path, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
+        let notes = fg_graph::versions::changed_reads(&compiled.graph);
+        assert!(notes.is_empty(), "{}: {notes:#?}", path.display());
+    }
+}

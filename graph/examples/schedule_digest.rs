@@ -47,7 +47,9 @@ fn digest(name: &str, desc: &FrameDesc) {
         let text = match compile(&graph, &options) {
             Ok(mut schedule) => {
                 schedule.stats.compile_us = 0.0;
-                schedule_text(&contract::to_json(&contract::from_schedule(&graph, &schedule)))
+                schedule_text(&contract::to_json(&contract::from_schedule(
+                    &graph, &schedule,
+                )))
             }
             Err(error) => format!("error: {error}"),
         };

@@ -1,14 +1,16 @@
-//! The schedule contract of DESIGN.md, exactly: what `fgc compile --emit json` prints and what
-//! outside tools (and [`crate::verify`]) read. Names instead of indices; stable field order.
+//! The schedule contract of docs/SCHEDULE.md, exactly: what `fgc compile --emit json` prints
+//! and what outside tools (and [`crate::verify`]) read. Names instead of indices; stable field
+//! order.
 //!
-//! Bump [`FORMAT`] on any breaking change.
+//! Bump [`FORMAT`] on any breaking change. fgc-schedule/2 added each read's `sees`: the
+//! submission whose write it reads.
 
 use serde::{Deserialize, Serialize};
 
-use crate::graph::{Graph, lifetime_name, queue_name, usage_name};
+use crate::graph::{Graph, lifetime_name, queue_name, subresource_rectangle, usage_name};
 use crate::schedule::{self as ir, InstanceCopy};
 
-pub const FORMAT: &str = "fgc-schedule/1";
+pub const FORMAT: &str = "fgc-schedule/2";
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Schedule {
@@ -84,6 +86,47 @@ pub struct Access {
     pub mips: Option<[u32; 2]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub layers: Option<[u32; 2]>,
+    /// A read's version: which submission's write it sees. Absent on writes.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "inner",
+        deserialize_with = "present"
+    )]
+    pub sees: Option<Sees>,
+}
+
+/// The writer a read sees: a submission index, or null where the contents come from before
+/// the schedule (an earlier frame's, or an imported resource's). One for the whole access when
+/// its sub-resources agree, else one per sub-resource (mip-major, as barriers count them).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Sees {
+    One(Option<usize>),
+    Each(Vec<Option<usize>>),
+}
+
+impl Sees {
+    /// The writer seen by the `k`-th sub-resource of the access.
+    pub fn of(&self, k: usize) -> Option<Option<usize>> {
+        match self {
+            Sees::One(s) => Some(*s),
+            Sees::Each(each) => each.get(k).copied(),
+        }
+    }
+}
+
+/// A present `sees` as its value alone (RON would wrap it in one more `Some`).
+fn inner<S: serde::Serializer>(sees: &Option<Sees>, s: S) -> Result<S::Ok, S::Error> {
+    match sees {
+        Some(sees) => sees.serialize(s),
+        None => s.serialize_none(),
+    }
+}
+
+/// `sees: null` is a read of contents from before the schedule, not an absent field.
+fn present<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Sees>, D::Error> {
+    Sees::deserialize(d).map(Some)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -132,6 +175,7 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
             }
         })
         .collect();
+    let seen = seen_writers(graph, schedule);
     let heaps = schedule
         .heaps
         .iter()
@@ -177,7 +221,8 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
                 .accesses
                 .of(index)
                 .iter()
-                .map(|a| {
+                .zip(&seen[index])
+                .map(|(a, sees)| {
                     let (mips, layers) = extent(a.instance);
                     Access {
                         instance: names[a.instance.index()].clone(),
@@ -185,6 +230,7 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
                         write: a.write,
                         mips: range(a.mips, mips),
                         layers: range(a.layers, layers),
+                        sees: sees.clone(),
                     }
                 })
                 .collect(),
@@ -209,6 +255,46 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
             .collect(),
         stats: schedule.stats.clone(),
     }
+}
+
+/// Per submission and access, the write each read sees: the last submission before it that
+/// writes the sub-resource. Conflicting accesses are ordered by happens-before in submission
+/// order (the verifier's rule 1), so this is the version the read gets on the GPU.
+fn seen_writers(graph: &Graph, schedule: &ir::Schedule) -> Vec<Vec<Option<Sees>>> {
+    // Each instance's sub-resources in one flat table: where they start, and the layer count.
+    let mut base = Vec::with_capacity(schedule.instances.len());
+    let mut total = 0;
+    for instance in &schedule.instances {
+        let r = graph.resource(instance.resource);
+        base.push((total, r.layers()));
+        total += r.subresource_count();
+    }
+    let mut last_write: Vec<Option<usize>> = vec![None; total];
+    let mut seen = Vec::with_capacity(schedule.submissions.len());
+    for s in 0..schedule.submissions.len() {
+        let accesses = schedule.accesses.of(s);
+        let entries = |a: &ir::InstanceAccess| {
+            let (start, layers) = base[a.instance.index()];
+            subresource_rectangle(a.mips, a.layers, layers).map(move |sub| start + sub)
+        };
+        let mine = accesses.iter().map(|a| {
+            (!a.write).then(|| {
+                let each: Vec<Option<usize>> = entries(a).map(|e| last_write[e]).collect();
+                match each.split_first() {
+                    Some((first, rest)) if rest.iter().all(|e| e == first) => Sees::One(*first),
+                    _ => Sees::Each(each),
+                }
+            })
+        });
+        seen.push(mine.collect::<Vec<_>>());
+        // A pass touches each sub-resource once: its writes are seen from the next pass on.
+        for a in accesses.iter().filter(|a| a.write) {
+            for e in entries(a) {
+                last_write[e] = Some(s);
+            }
+        }
+    }
+    seen
 }
 
 /// Pretty JSON of the contract.

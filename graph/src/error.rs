@@ -31,6 +31,10 @@ pub enum ErrorKind {
     ReadBeforeWrite,
     PreviousOfNonHistory,
     HistoryNeverWritten,
+    PersistentNeverWritten,
+    /// Not an error: a read whose version changed when reads began to see the writer declared
+    /// before them (`fgc check` prints it as a note).
+    VersionChanged,
     Cycle,
     DeclarationOrder,
     OutputNeverWritten,

@@ -9,14 +9,25 @@
 //! a buffer has one. Hazards, states and dependencies are tracked per sub-resource, so a pass may
 //! read mip 2 and write mip 3 of one texture. A pass touches each sub-resource at most once.
 //!
-//! **Dependencies within a frame** (held in [`Graph::deps`]), per sub-resource:
-//! - the passes that write it run in declaration order (each writer after the previous one);
-//! - a pass that only reads it runs after its last writer, so a read sees the sub-resource's
-//!   final contents for the frame. To read an intermediate value, write a new resource instead
-//!   (the aliasing stage makes that free).
+//! **Versions and dependencies within a frame** (held in [`Graph::deps`]), per sub-resource,
+//! by declaration order, as in Unreal's RDG and Frostbite's frame graph: every write makes a
+//! new version, and a read sees the version its place in the file gives it.
+//! - the passes that write it run in declaration order (each writer after the previous one: an
+//!   attachment may load, a storage write may cover part of it);
+//! - a pass that only reads it sees the last writer declared before it, and runs after that
+//!   writer; the next writer runs after it (a write-after-read dependency), so the read gets
+//!   that version even where both share memory;
+//! - a read declared before every writer sees what the sub-resource held before the frame's
+//!   writes: last frame's contents for a Persistent, Imported or History resource (the next
+//!   writer again runs after it). A transient holds nothing before its first write, so such a
+//!   read sees the frame's last writer, as if it were declared after it: files may list
+//!   passes in any order;
+//! - a `previous` read sees last frame's last writer of its History copy.
 //!
-//! Declaration order therefore matters only among writers of one sub-resource; everything else
-//! follows from the data, and a cycle is an error that names every pass on it.
+//! A file whose readers all come after their writers therefore means what it did when every
+//! read saw its sub-resource's final contents; [`crate::versions::changed_reads`] names the
+//! reads that differ. Everything else follows from the data, and a cycle is an error that
+//! names every pass on it.
 //!
 //! **Lifetimes and instances.** A `Transient` resource has one instance per frame; it starts
 //! undefined, must be written before it is read, and may share memory with other transients.

@@ -20,6 +20,7 @@ pub mod synth;
 pub mod texel;
 pub mod validate;
 pub mod verify;
+pub mod versions;
 
 use std::sync::Arc;
 use std::time::Instant;

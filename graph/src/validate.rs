@@ -61,7 +61,7 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         &outputs,
         &mut errors,
     );
-    let deps = derive_deps(&touches);
+    let deps = derive_deps(&resources, &touches);
     check_acyclic(&resources, (&passes, &accesses), &deps, &mut errors);
     if !errors.is_empty() {
         return Err(errors);
@@ -709,19 +709,31 @@ fn check_reads_have_writers(
         let (r, sub) = (run[0].resource.index(), run[0].sub as usize);
         let resource = &resources[r];
         let written = run.iter().any(|t| t.kind == TouchKind::Write);
-        if written || reported == Some(r) || resource.lifetime != Lifetime::Transient {
+        let unfed = matches!(
+            resource.lifetime,
+            Lifetime::Transient | Lifetime::Persistent
+        );
+        if written || reported == Some(r) || !unfed {
             continue;
         }
         if let Some(read) = run.iter().find(|t| t.kind == TouchKind::Read) {
             reported = Some(r);
             let pass = &passes[read.pass.index()];
             let what = subresource_name(resource, sub);
-            errors.push(
-                GraphError::new(K::ReadBeforeWrite, format!("pass '{}' reads {what}, which no pass writes", pass.name))
-                    .at(access_span(pass, accesses, ResourceId(r as u32)), "read here")
+            let read_here = access_span(pass, accesses, ResourceId(r as u32));
+            let message = format!("pass '{}' reads {what}, which no pass writes", pass.name);
+            errors.push(if resource.lifetime == Lifetime::Transient {
+                GraphError::new(K::ReadBeforeWrite, message)
+                    .at(read_here, "read here")
                     .at(resource.span.clone(), "transient: undefined at the start of every frame")
-                    .help("add a pass that writes it, or declare it Persistent or Imported if its contents come from elsewhere"),
-            );
+                    .help("add a pass that writes it, or declare it Persistent or Imported if its contents come from elsewhere")
+            } else {
+                // A Persistent resource's contents come from the graph's own earlier frames.
+                GraphError::new(K::PersistentNeverWritten, message)
+                    .at(read_here, "read here")
+                    .at(resource.span.clone(), "persistent: holds only what passes of this graph wrote")
+                    .help("add a pass that writes it (a cached or first-frame bake), or declare it Imported if its contents come from outside the graph")
+            });
         }
     }
     for (r, resource) in resources.iter().enumerate() {
@@ -833,30 +845,48 @@ fn check_outputs_written(
     }
 }
 
-/// The dependency rules of the IR (see [`crate::graph`]), per sub-resource. A run of touches
-/// is sorted by pass, so writers come in declaration order.
-fn derive_deps(touches: &[Touch]) -> Vec<Dep> {
+/// The dependency rules of the IR (see [`crate::graph`]), per sub-resource: a read after the
+/// writer whose version it sees, the next writer after the read. A run of touches is sorted by
+/// pass, so it is walked in declaration order.
+fn derive_deps(resources: &[Resource], touches: &[Touch]) -> Vec<Dep> {
     // Each dependency packed as `to, from, previous` in one u64, whose integer order is
     // `Dep`'s derived order: sorting integers is several times cheaper than sorting structs.
     let pack = |to: PassId, from: PassId, previous: bool| {
         ((to.0 as u64) << 33) | ((from.0 as u64) << 1) | previous as u64
     };
-    // Each touch adds at most one dependency.
+    // A touch adds one dependency, and a read one more when a writer follows it.
     let mut packed = Vec::with_capacity(touches.len());
+    // Reads of the current version (the next writer runs after them), and the reads that see
+    // the frame's last writer: a transient's reads declared before every writer, and `previous`.
+    let (mut current, mut last_version) = (Vec::new(), Vec::new());
     for run in per_subresource(touches) {
-        let mut writers = run
-            .iter()
-            .filter(|t| t.kind == TouchKind::Write)
-            .map(|t| t.pass);
-        let Some(mut last) = writers.next() else {
-            continue;
-        };
-        for next in writers {
-            packed.push(pack(next, last, false));
-            last = next;
+        let transient = resources[run[0].resource.index()].is_transient();
+        let mut writer: Option<PassId> = None;
+        current.clear();
+        last_version.clear();
+        for t in run {
+            match (t.kind, writer) {
+                (TouchKind::Write, _) => {
+                    packed.extend(writer.map(|w| pack(t.pass, w, false)));
+                    packed.extend(current.drain(..).map(|r| pack(t.pass, r, false)));
+                    writer = Some(t.pass);
+                }
+                (TouchKind::Read, Some(w)) => {
+                    packed.push(pack(t.pass, w, false));
+                    current.push(t.pass);
+                }
+                (TouchKind::Read, None) if transient => last_version.push((t.pass, false)),
+                // Last frame's contents: the first writer overwrites them after this read.
+                (TouchKind::Read, None) => current.push(t.pass),
+                (TouchKind::Previous, _) => last_version.push((t.pass, true)),
+            }
         }
-        for t in run.iter().filter(|t| t.kind != TouchKind::Write) {
-            packed.push(pack(t.pass, last, t.kind == TouchKind::Previous));
+        if let Some(last) = writer {
+            packed.extend(
+                last_version
+                    .iter()
+                    .map(|&(r, previous)| pack(r, last, previous)),
+            );
         }
     }
     packed.sort_unstable();
@@ -953,7 +983,7 @@ fn check_acyclic(
             .filter(|m| !cycle.contains(m))
             .map(|&m| passes[m].name.as_str())
             .collect();
-        let mut help = "a pass that only reads a resource runs after all its writers; write a new resource to break the loop".to_string();
+        let mut help = "a read sees the last writer declared before it (a transient read declared before every writer sees the last); declare a pass before the writer whose version it must not see, or write a new resource to break the loop".to_string();
         if !others.is_empty() {
             help.push_str(&format!(" (also tangled in it: {})", others.join(", ")));
         }
@@ -986,12 +1016,30 @@ fn simple_cycle(members: &[usize], deps: &[Dep]) -> Vec<usize> {
     }
 }
 
-/// `from` and `to` are two passes' accesses.
+/// Why `from` runs before `to` (two passes' accesses), naming the version of the resource
+/// they share: the one `from` writes and `to` reads or overwrites, or the one `from` reads
+/// before `to` overwrites it.
 fn shared_resource(resources: &[Resource], from: &[Access], to: &[Access]) -> String {
+    let name = |a: &Access| &resources[a.resource.index()].name;
+    let shared = |a: &Access, write: Option<bool>| {
+        to.iter().any(|b| {
+            b.resource == a.resource && !b.previous && write.is_none_or(|w| b.is_write() == w)
+        })
+    };
+    if let Some(w) = from.iter().find(|a| a.is_write() && shared(a, Some(false))) {
+        return format!(" (it writes the version of '{}' that it reads)", name(w));
+    }
+    if let Some(w) = from.iter().find(|a| a.is_write() && shared(a, None)) {
+        return format!(" (it writes '{}' first)", name(w));
+    }
     from.iter()
-        .filter(|a| a.is_write())
-        .find(|w| to.iter().any(|a| a.resource == w.resource && !a.previous))
-        .map(|w| format!(" (it writes '{}')", resources[w.resource.index()].name))
+        .find(|a| !a.is_write() && !a.previous && shared(a, Some(true)))
+        .map(|r| {
+            format!(
+                " (it reads the version of '{}' that it overwrites)",
+                name(r)
+            )
+        })
         .unwrap_or_default()
 }
 

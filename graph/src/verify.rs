@@ -1,4 +1,5 @@
-//! The verifier: checks a schedule in contract form against the six rules of DESIGN.md.
+//! The verifier: checks a schedule in contract form against the eight rules (0 to 7) of
+//! docs/SCHEDULE.md.
 //!
 //! It shares nothing with the compile stages but the happens-before clocks (built here from the
 //! schedule's own waits), so a bug in a stage shows up as a fault here. Anyone can run it on a
@@ -17,10 +18,15 @@
 //! 4. live passes (reaching an output, or with a side effect) run once in every frame, the
 //!    rest are culled;
 //! 5. a submission's accesses are exactly its pass's declared reads and writes;
-//! 6. a wait names a signal already submitted.
+//! 6. a wait names a signal already submitted;
+//! 7. every read's `sees` names the writer its place in the file gives it, and the read
+//!    happens after that write and before the next write of the sub-resource
+//!    ([`versions`]).
 //!
 //! A barrier from a state to the same state with no hazard since the last barrier is reported
 //! as redundant.
+
+mod versions;
 
 use std::collections::{HashMap, HashSet};
 use std::fmt;
@@ -46,7 +52,9 @@ pub enum Rule {
     Accesses,
     /// Rule 6: waits and signals.
     Signals,
-    /// Not one of the six: a barrier that changes nothing.
+    /// Rule 7: each read sees the version its place in the file gives it.
+    Versions,
+    /// Not one of the eight: a barrier that changes nothing.
     Redundant,
     /// The schedule does not parse into the contract (unknown names, bad ranges).
     Malformed,
@@ -62,6 +70,7 @@ impl Rule {
             Rule::Culling => Some(4),
             Rule::Accesses => Some(5),
             Rule::Signals => Some(6),
+            Rule::Versions => Some(7),
             Rule::Redundant | Rule::Malformed => None,
         }
     }
@@ -215,6 +224,7 @@ pub fn verify(graph: &Graph, schedule: &Schedule) -> Vec<Fault> {
     check_aliasing(schedule, &by_id, &infos, &clocks, &mut faults);
     check_culling(graph, schedule, &mut faults);
     check_accesses(graph, schedule, &mut faults);
+    versions::check_versions(graph, schedule, &by_id, &infos, &clocks, &mut faults);
     faults.0
 }
 
@@ -496,8 +506,9 @@ fn check_aliasing(
     }
 }
 
-/// Rule 4, with its own liveness: from the roots, a pass is live when a live pass reads
-/// (this frame's or last frame's copy of) a sub-resource it writes.
+/// Rule 4, with its own liveness: from the roots, a pass is live when a live pass reads a
+/// version of a sub-resource it writes or builds on: the read sees the writers declared
+/// before it, or (with none before it, and for last frame's copy) every writer.
 fn check_culling(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
     let n = graph.passes.len();
     let mut writers: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
@@ -537,10 +548,16 @@ fn check_culling(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
         {
             let layers = graph.resource(a.resource).layers();
             for sub in a.subresources(layers) {
-                for &w in writers
+                let all = writers
                     .get(&(a.resource.index(), sub))
-                    .map_or(&[][..], Vec::as_slice)
-                {
+                    .map_or(&[][..], Vec::as_slice);
+                let before = all.iter().take_while(|&&w| w < p).count();
+                let seen = if before > 0 && !a.previous {
+                    &all[..before]
+                } else {
+                    all
+                };
+                for &w in seen {
                     if !live[w] {
                         live[w] = true;
                         stack.push(w);

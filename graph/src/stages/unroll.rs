@@ -9,9 +9,13 @@
 //! shadows.
 //!
 //! Cross-frame dependencies come from resources that outlive a frame, per sub-resource:
-//! - Persistent and Imported: frame f+1's first writer runs after frame f's last writer and readers;
+//! - Persistent and Imported: frame f+1's first writer runs after frame f's last writer and
+//!   readers, and frame f+1's readers declared before every writer (they read last frame's
+//!   contents) after frame f's last writer;
 //! - History: frame f's last writer runs before frame f+1's `previous` readers, and frame f+2's
-//!   first writer (same copy) runs after frame f's accesses and frame f+1's `previous` readers.
+//!   first writer (same copy) runs after frame f's accesses and frame f+1's `previous` readers;
+//!   frame f+2's readers of its own copy declared before every writer run after frame f's last
+//!   writer.
 
 use crate::desc::{Lifetime, Queue};
 use smallvec::SmallVec;
@@ -134,6 +138,8 @@ fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Flat
     // (position, (frames back, position it must follow))
     let mut cross: Vec<(u32, (u32, u32))> = Vec::new();
     let (mut writers, mut readers, mut previous) = (Vec::new(), Vec::new(), Vec::new());
+    // Readers declared before every writer of the sub-resource: they see last frame's contents.
+    let mut early = Vec::new();
     for run in per_subresource(&graph.touches) {
         let lifetime = graph.resource(run[0].resource).lifetime;
         if lifetime == Lifetime::Transient {
@@ -142,6 +148,7 @@ fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Flat
         writers.clear();
         readers.clear();
         previous.clear();
+        early.clear();
         for t in run
             .iter()
             .filter(|t| position[t.pass.index()] != usize::MAX)
@@ -149,8 +156,12 @@ fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Flat
             let pos = position[t.pass.index()];
             match t.kind {
                 TouchKind::Write => writers.push(pos),
-                TouchKind::Read => readers.push(pos),
+                TouchKind::Read if writers.is_empty() => early.push(pos),
+                TouchKind::Read => {}
                 TouchKind::Previous => previous.push(pos),
+            }
+            if t.kind == TouchKind::Read {
+                readers.push(pos);
             }
         }
         // Positions are in frame order; writers of one sub-resource keep declaration order.
@@ -161,6 +172,12 @@ fn cross_frame_deps(graph: &Graph, order: &[PassId], position: &[usize]) -> Flat
         };
         let earlier = readers.iter().copied().chain(std::iter::once(last_writer));
         let first = first_writer as u32;
+        let own_copy_back = if lifetime == Lifetime::History { 2 } else { 1 };
+        cross.extend(
+            early
+                .iter()
+                .map(|&p| (p as u32, (own_copy_back, last_writer as u32))),
+        );
         if lifetime == Lifetime::History {
             for &p in &previous {
                 cross.push((p as u32, (1, last_writer as u32)));
