@@ -846,18 +846,20 @@ fn check_outputs_written(
 }
 
 /// The dependency rules of the IR (see [`crate::graph`]), per sub-resource: a read after the
-/// writer whose version it sees, the next writer after the read. A run of touches is sorted by
-/// pass, so it is walked in declaration order.
+/// writer whose version it sees, every later writer after the read. A run of touches is
+/// sorted by pass, so it is walked in declaration order. A file whose reads all follow their
+/// writers has no write-after-read dependency.
 fn derive_deps(resources: &[Resource], touches: &[Touch]) -> Vec<Dep> {
     // Each dependency packed as `to, from, previous` in one u64, whose integer order is
     // `Dep`'s derived order: sorting integers is several times cheaper than sorting structs.
     let pack = |to: PassId, from: PassId, previous: bool| {
         ((to.0 as u64) << 33) | ((from.0 as u64) << 1) | previous as u64
     };
-    // A touch adds one dependency, and a read one more when a writer follows it.
+    // A touch adds one dependency, and a read one more for each writer after it.
     let mut packed = Vec::with_capacity(touches.len());
-    // Reads of the current version (the next writer runs after them), and the reads that see
-    // the frame's last writer: a transient's reads declared before every writer, and `previous`.
+    // Reads of earlier versions (every later writer runs after them: culling may drop the
+    // writer right after a read and keep a later one), and the reads that see the frame's
+    // last writer: a transient's reads declared before every writer, and `previous`.
     let (mut current, mut last_version) = (Vec::new(), Vec::new());
     for run in per_subresource(touches) {
         let transient = resources[run[0].resource.index()].is_transient();
@@ -868,7 +870,7 @@ fn derive_deps(resources: &[Resource], touches: &[Touch]) -> Vec<Dep> {
             match (t.kind, writer) {
                 (TouchKind::Write, _) => {
                     packed.extend(writer.map(|w| pack(t.pass, w, false)));
-                    packed.extend(current.drain(..).map(|r| pack(t.pass, r, false)));
+                    packed.extend(current.iter().map(|&r| pack(t.pass, r, false)));
                     writer = Some(t.pass);
                 }
                 (TouchKind::Read, Some(w)) => {

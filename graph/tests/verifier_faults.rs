@@ -214,3 +214,140 @@ fn a_stray_transition_racing_an_access_on_the_other_queue_is_a_hazard() {
         "{faults:#?}"
     );
 }
+
+/// The DOOM transparency step on two queues: `blur` (async compute) reads `lit` as `opaque`
+/// left it, then `transparents` (graphics) overwrites `lit` in place, so it waits for `blur`.
+const READ_THEN_OVERWRITE: &str = r#"Frame(
+    name: "read_then_overwrite",
+    outputs: ["out"],
+    resources: [
+        Texture(name: "lit", format: "rgba16float"),
+        Texture(name: "chain", format: "rgba16float", size: Relative(0.5)),
+        Texture(name: "out", format: "rgba8unorm"),
+    ],
+    passes: [
+        Pass(name: "opaque", kind: "k", writes: [(resource: "lit", usage: ColorAttachment)]),
+        Pass(name: "blur", kind: "k", queue: AsyncCompute,
+            reads: [(resource: "lit", usage: Sampled)],
+            writes: [(resource: "chain", usage: StorageWrite)]),
+        Pass(name: "transparents", kind: "k",
+            reads: [(resource: "chain", usage: Sampled)],
+            writes: [(resource: "lit", usage: ColorAttachment)]),
+        Pass(name: "resolve", kind: "k",
+            reads: [(resource: "lit", usage: Sampled)],
+            writes: [(resource: "out", usage: ColorAttachment)]),
+    ],
+)"#;
+
+fn versioned() -> (Graph, Schedule) {
+    let compiled = fg_graph::compile_source(
+        "read_then_overwrite.ron",
+        READ_THEN_OVERWRITE,
+        &Options::default(),
+    )
+    .unwrap();
+    let schedule = contract::from_schedule(&compiled.graph, &compiled.schedule);
+    assert!(
+        verify(&compiled.graph, &schedule).is_empty(),
+        "the unbroken schedule must verify"
+    );
+    (compiled.graph, schedule)
+}
+
+/// `blur`'s read of `lit` in frame 0.
+fn blur_read(schedule: &mut Schedule) -> &mut contract::Access {
+    let s = index_of(schedule, "blur", 0);
+    schedule.submissions[s]
+        .accesses
+        .iter_mut()
+        .find(|a| a.instance == "lit@0")
+        .unwrap()
+}
+
+fn versions_fault_at(graph: &Graph, schedule: &Schedule, submission: usize) -> bool {
+    verify(graph, schedule)
+        .iter()
+        .any(|f| f.rule == Rule::Versions && f.submission == Some(submission))
+}
+
+#[test]
+fn the_read_between_two_writers_sees_the_first_and_the_second_waits_for_it() {
+    let (_, mut schedule) = versioned();
+    let (opaque, transparents) = (
+        index_of(&schedule, "opaque", 0),
+        index_of(&schedule, "transparents", 0),
+    );
+    assert_eq!(
+        blur_read(&mut schedule).sees,
+        Some(contract::Sees::One(Some(opaque)))
+    );
+    assert!(
+        !schedule.submissions[transparents].waits.is_empty(),
+        "the overwrite waits for the async read"
+    );
+}
+
+#[test]
+fn a_read_claiming_the_later_writers_version_is_a_versions_fault() {
+    let (graph, mut schedule) = versioned();
+    let transparents = index_of(&schedule, "transparents", 0);
+    blur_read(&mut schedule).sees = Some(contract::Sees::One(Some(transparents)));
+    assert!(versions_fault_at(
+        &graph,
+        &schedule,
+        index_of(&schedule, "blur", 0)
+    ));
+}
+
+#[test]
+fn a_read_claiming_contents_from_before_the_schedule_is_a_versions_fault() {
+    let (graph, mut schedule) = versioned();
+    blur_read(&mut schedule).sees = Some(contract::Sees::One(None));
+    assert!(versions_fault_at(
+        &graph,
+        &schedule,
+        index_of(&schedule, "blur", 0)
+    ));
+}
+
+#[test]
+fn a_read_without_sees_is_a_versions_fault() {
+    let (graph, mut schedule) = versioned();
+    blur_read(&mut schedule).sees = None;
+    assert!(versions_fault_at(
+        &graph,
+        &schedule,
+        index_of(&schedule, "blur", 0)
+    ));
+}
+
+#[test]
+fn an_overwrite_not_waiting_for_the_read_of_the_old_version_is_a_versions_fault() {
+    let (graph, mut schedule) = versioned();
+    let transparents = index_of(&schedule, "transparents", 0);
+    schedule.submissions[transparents].waits.clear();
+    let faults = verify(&graph, &schedule);
+    let blur = index_of(&schedule, "blur", 0);
+    assert!(
+        faults.iter().any(|f| f.rule == Rule::Versions
+            && f.submission == Some(blur)
+            && f.message
+                .contains(&format!("before submission {transparents}"))),
+        "{faults:#?}"
+    );
+}
+
+#[test]
+fn a_read_moved_before_the_writer_it_sees_is_a_versions_fault() {
+    let (graph, mut schedule) = versioned();
+    // blur on the compute queue no longer waits for opaque: its read of lit races the write.
+    let blur = index_of(&schedule, "blur", 0);
+    schedule.submissions[blur].waits.clear();
+    let faults = verify(&graph, &schedule);
+    assert!(
+        faults.iter().any(|f| f.rule == Rule::Versions
+            && f.submission == Some(blur)
+            && f.message.contains("not ordered after")),
+        "{faults:#?}"
+    );
+}

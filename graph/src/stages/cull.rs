@@ -4,9 +4,10 @@
 //! version) or a live pass reads it (the version its place in the file gives it; see
 //! [`crate::graph`]). Every pass that writes a needed version or an earlier one of that
 //! sub-resource is live (a later writer may only blend over an earlier one, so all earlier
-//! writers count), and so is every pass with `side_effect`. A writer no needed version
-//! depends on is culled: one whose result nothing reads, or one declared after every read of
-//! a sub-resource that is not an output.
+//! writers count), and so is every pass with `side_effect`. So a writer is culled when no
+//! needed version builds on it: one whose sub-resource nothing reads, or one declared after
+//! every read of a sub-resource that is no output. (A `storage_read_write` counts as a write
+//! only, as it always has: it keeps no earlier writer alive by itself.)
 
 use crate::graph::{Graph, PassId, ResourceId, TouchKind};
 
@@ -16,7 +17,7 @@ pub const NO_PATH_TO_OUTPUT: &str = "no path to an output";
 pub fn cull(graph: &Graph) -> Vec<bool> {
     let mut live = vec![false; graph.passes.len()];
     let mut stack: Vec<usize> = Vec::with_capacity(graph.passes.len());
-    // `reader`: the pass whose read needs the version, or None for the last version (an
+    // `reader`: the live pass reading the sub-resource, or None for its last version (an
     // output, a `previous` read).
     let need = |(resource, sub): (ResourceId, usize),
                 reader: Option<PassId>,
