@@ -32,7 +32,7 @@ enum Command {
         #[command(flatten)]
         switches: Switches,
     },
-    /// Compile frame descriptions and verify their schedules against the six rules.
+    /// Compile frame descriptions and verify their schedules against the eight rules of docs/SCHEDULE.md.
     Check {
         #[arg(required = true)]
         files: Vec<PathBuf>,

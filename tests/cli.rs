@@ -160,6 +160,28 @@ fn check_refuses_a_cycle() {
     assert!(stderr.contains("dependency cycle"), "{stderr}");
 }
 
+/// A read declared before a later writer of its sub-resource changed meaning with versions:
+/// `fgc check` warns at the read's line and column (and the writer's), and still passes.
+#[test]
+fn check_warns_at_each_read_whose_version_changed() {
+    let output = fgc(&["check", "frames/learn/06_versions.ron"]);
+    let (stdout, stderr) = text(&output);
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("frames/learn/06_versions.ron:24:50: warning: pass 'blur' reads the version 'opaque' writes of 'lit'"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(
+            "frames/learn/06_versions.ron:26:19: declared later, writes 'lit' after this read"
+        ),
+        "{stderr}"
+    );
+    let output = fgc(&["check", "frames/minimal.ron"]);
+    let (_, stderr) = text(&output);
+    assert!(!stderr.contains("warning"), "{stderr}");
+}
+
 #[test]
 fn check_fails_when_any_file_fails() {
     let output = fgc(&[

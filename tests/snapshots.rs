@@ -38,10 +38,10 @@ fn every_frame_schedule_matches_its_snapshot() {
 }
 
 /// Reads see the writer declared before them (fgc-schedule/2); until then they saw their
-/// sub-resource's final contents. No frame here relies on the difference, so none changed
-/// meaning: `fgc check` notes none of their reads.
+/// sub-resource's final contents. Only the lesson on versions relies on the difference (one
+/// read, noted by `fgc check`), so no other frame changed meaning.
 #[test]
-fn no_frame_reads_a_version_other_than_the_final_one() {
+fn only_the_versions_lesson_reads_a_version_other_than_the_final_one() {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
     frame_files(&manifest.join("frames"), &mut files);
@@ -50,6 +50,7 @@ fn no_frame_reads_a_version_other_than_the_final_one() {
     for path in files {
         let compiled = compile_file(&path, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
         let notes = fg_graph::versions::changed_reads(&compiled.graph);
-        assert!(notes.is_empty(), "{}: {notes:#?}", path.display());
+        let expected = usize::from(path.ends_with("learn/06_versions.ron"));
+        assert_eq!(notes.len(), expected, "{}: {notes:#?}", path.display());
     }
 }

@@ -32,7 +32,9 @@
 //! **Lifetimes and instances.** A `Transient` resource has one instance per frame; it starts
 //! undefined, must be written before it is read, and may share memory with other transients.
 //! `Persistent` and `Imported` resources have one instance shared by every frame: frame f+1's
-//! first writer runs after frame f's last access. A `History` resource has two instances:
+//! first writer runs after frame f's last access, and its reads declared before every writer
+//! after frame f's last writer. A Persistent resource holds only what its writers wrote, so
+//! one that is read must have a writer (an Imported one need not). A `History` resource has two instances:
 //! frame f writes copy `f % 2` and may read (with `previous: true`) last frame's copy
 //! `(f + 1) % 2`. History, Persistent and Imported memory never aliases.
 //!

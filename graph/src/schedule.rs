@@ -1,6 +1,6 @@
 //! The compiled schedule, as the compile stages produce it: indices into the [`Graph`], no strings.
 //!
-//! [`crate::contract`] turns it into the JSON contract of DESIGN.md (names instead of indices);
+//! [`crate::contract`] turns it into the JSON contract of docs/SCHEDULE.md (names instead of indices);
 //! the executor reads this form directly.
 //!
 //! Submission order is a topological order of the unrolled frames. Each queue runs its own
