@@ -36,3 +36,21 @@ fn every_frame_schedule_matches_its_snapshot() {
         insta::assert_snapshot!(name, contract::to_ron(&schedule));
     }
 }
+
+/// Reads see the writer declared before them (fgc-schedule/2); until then they saw their
+/// sub-resource's final contents. Only the lesson on versions relies on the difference (one
+/// read, noted by `fgc check`), so no other frame changed meaning.
+#[test]
+fn only_the_versions_lesson_reads_a_version_other_than_the_final_one() {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    frame_files(&manifest.join("frames"), &mut files);
+    frame_files(&manifest.join("tests/frames"), &mut files);
+    files.sort();
+    for path in files {
+        let compiled = compile_file(&path, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
+        let notes = fg_graph::versions::changed_reads(&compiled.graph);
+        let expected = usize::from(path.ends_with("learn/06_versions.ron"));
+        assert_eq!(notes.len(), expected, "{}: {notes:#?}", path.display());
+    }
+}
