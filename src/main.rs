@@ -67,14 +67,29 @@ enum Shape {
         chain: usize,
     },
     /// A random valid frame.
-    Random {
-        #[arg(long, default_value_t = 100)]
-        passes: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        #[arg(long, default_value_t = 2)]
-        frames_in_flight: u32,
-    },
+    Random(RandomArgs),
+    /// A random valid frame whose transients live long: reads up to a dozen passes back, mip
+    /// chains, a History at the end.
+    LongLived(RandomArgs),
+}
+
+#[derive(clap::Args)]
+struct RandomArgs {
+    #[arg(long, default_value_t = 100)]
+    passes: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 2)]
+    frames_in_flight: u32,
+}
+
+impl RandomArgs {
+    fn spec(&self) -> synth::RandomSpec {
+        synth::RandomSpec {
+            frames_in_flight: self.frames_in_flight,
+            ..synth::RandomSpec::new(self.passes, self.seed)
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -129,14 +144,8 @@ fn main() -> ExitCode {
         Command::Synth { shape } => {
             let desc = match shape {
                 Shape::FanChain { chain } => synth::fan_chain(chain),
-                Shape::Random {
-                    passes,
-                    seed,
-                    frames_in_flight,
-                } => synth::random(&synth::RandomSpec {
-                    frames_in_flight,
-                    ..synth::RandomSpec::new(passes, seed)
-                }),
+                Shape::Random(args) => synth::random(&args.spec()),
+                Shape::LongLived(args) => synth::long_lived(&args.spec()),
             };
             match fg_graph::parse::to_ron(&desc) {
                 Ok(text) => print_out(&text),
@@ -375,21 +384,40 @@ fn verify_json(schedule_path: &Path, frame: &Path) -> ExitCode {
 
 fn stats(files: &[PathBuf]) -> ExitCode {
     println!(
-        "{:<28} {:>6} {:>6} {:>12} {:>12} {:>12} {:>8} {:>6}  barriers/frame",
-        "frame", "passes", "culled", "aliased MiB", "unaliased", "lower bound", "ratio", "waits"
+        "{:<28} {:>6} {:>6} {:>12} {:>12} {:>12} {:>8} {:>12} {:>8} {:>6}  barriers/frame",
+        "frame",
+        "passes",
+        "culled",
+        "aliased MiB",
+        "unaliased",
+        "lower bound",
+        "ratio",
+        "heaps bound",
+        "ratio",
+        "waits"
     );
     let mut failed = false;
     for file in files {
         match load(file, Options::default()) {
             Ok(c) => {
                 let st = &c.schedule.stats;
-                let ratio = if st.transient_bytes_lower_bound > 0 {
-                    st.transient_bytes_aliased as f64 / st.transient_bytes_lower_bound as f64
-                } else {
-                    1.0
+                let ratio = |bound: u64| {
+                    if bound > 0 {
+                        st.transient_bytes_aliased as f64 / bound as f64
+                    } else {
+                        1.0
+                    }
                 };
+                // Textures and buffers never share a heap: the sum of the heaps' own peaks is
+                // the bound a placement can reach.
+                let heaps_bound: u64 = fg_graph::stages::alias::heap_lower_bounds(
+                    &c.schedule.instances,
+                    &c.schedule.heaps,
+                )
+                .iter()
+                .sum();
                 println!(
-                    "{:<28} {:>6} {:>6} {:>12.2} {:>12.2} {:>12.2} {:>8.4} {:>6}  {:?}",
+                    "{:<28} {:>6} {:>6} {:>12.2} {:>12.2} {:>12.2} {:>8.4} {:>12.2} {:>8.4} {:>6}  {:?}",
                     file.file_name()
                         .map_or(String::new(), |n| n.to_string_lossy().into_owned()),
                     st.passes,
@@ -397,7 +425,9 @@ fn stats(files: &[PathBuf]) -> ExitCode {
                     mib(st.transient_bytes_aliased),
                     mib(st.transient_bytes_unaliased),
                     mib(st.transient_bytes_lower_bound),
-                    ratio,
+                    ratio(st.transient_bytes_lower_bound),
+                    mib(heaps_bound),
+                    ratio(heaps_bound),
                     st.cross_queue_waits,
                     c.schedule.barriers_per_frame()
                 );

@@ -1,9 +1,12 @@
 //! Compile time, whole pipeline from a parsed description (`FrameDesc`) to a `Schedule`:
-//! validation plus every stage. Fan/chain at 20 and 200 passes (the peers' graph), and random
-//! frames from 100 to 10,000 passes for the growth curve.
+//! validation plus every stage. Fan/chain at 20 and 200 passes (the peers' graph), random
+//! frames from 100 to 10,000 passes for the growth curve, and the large frames of two frames
+//! in flight (two queues), today's random shape and the long-lived one, at 1,000 to 10,000
+//! passes: graph to schedule, with each frame's memory against its bounds printed beside.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use fg_graph::synth::{RandomSpec, fan_chain, random};
+use fg_graph::stages::alias;
+use fg_graph::synth::{RandomSpec, fan_chain, long_lived, random};
 use fg_graph::{Options, compile, validate::validate};
 use std::hint::black_box;
 
@@ -50,5 +53,43 @@ fn random_bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, fan_chain_bench, random_bench);
+/// Two frames in flight, both shapes: compile time (graph to schedule), and the memory the
+/// schedule aliases against the lower bound and against the per-heap bound, printed once per
+/// frame (criterion reports only time). Few samples: a 10,000-pass compile takes milliseconds.
+fn two_in_flight_bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("two_in_flight");
+    group.sample_size(10);
+    for (shape, make) in [
+        (
+            "random",
+            random as fn(&RandomSpec) -> fg_graph::desc::FrameDesc,
+        ),
+        ("long_lived", long_lived),
+    ] {
+        for passes in [1_000, 3_000, 10_000] {
+            let graph =
+                validate(&make(&RandomSpec::new(passes, 1)), &Default::default()).expect("valid");
+            let schedule = compile(&graph, &Options::default()).expect("compiles");
+            let st = &schedule.stats;
+            let heaps: u64 = alias::heap_lower_bounds(&schedule.instances, &schedule.heaps)
+                .iter()
+                .sum();
+            println!(
+                "two_in_flight/{shape}/{passes}: {} submissions, aliased / lower bound {:.4}, \
+                 aliased / per-heap bound {:.4}",
+                st.submissions,
+                st.transient_bytes_aliased as f64 / st.transient_bytes_lower_bound as f64,
+                st.transient_bytes_aliased as f64 / heaps as f64,
+            );
+            group.bench_with_input(
+                BenchmarkId::new(format!("{shape}/graph_to_schedule"), passes),
+                &graph,
+                |b, g| b.iter(|| compile(black_box(g), &Options::default()).unwrap()),
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, fan_chain_bench, random_bench, two_in_flight_bench);
 criterion_main!(benches);

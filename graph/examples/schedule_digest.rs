@@ -6,7 +6,7 @@
 use std::hash::{DefaultHasher, Hash, Hasher};
 
 use fg_graph::desc::FrameDesc;
-use fg_graph::synth::{RandomSpec, fan_chain, random};
+use fg_graph::synth::{RandomSpec, fan_chain, long_lived, random};
 use fg_graph::{Options, compile, contract, validate::validate};
 
 fn digest(name: &str, desc: &FrameDesc) {
@@ -89,5 +89,11 @@ fn main() {
             };
             digest(&format!("{spec:?}"), &random(&spec));
         }
+    }
+    // The large frames of two frames in flight, both shapes.
+    for passes in [300, 1000, 3000, 10_000] {
+        let spec = RandomSpec::new(passes, 1);
+        digest(&format!("random {spec:?}"), &random(&spec));
+        digest(&format!("long_lived {spec:?}"), &long_lived(&spec));
     }
 }

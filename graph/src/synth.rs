@@ -6,6 +6,10 @@
 //! - [`random`]: random valid frames (acyclic by construction) with both queues, every
 //!   lifetime, mip and layer ranges, chains of writers, last-frame History reads, side effects and
 //!   dead passes; up to tens of thousands of passes.
+//! - [`long_lived`]: random frames whose transients live long: each output is read by passes
+//!   up to a dozen passes later, mip chains are built one mip per pass and read whole, and a
+//!   History resource is written at the end, where the next frame reads it. The shape where heaps
+//!   hold many instances at once.
 
 use crate::desc::{
     AccessDesc, BufferDesc, FrameDesc, Lifetime, PassDesc, Queue, ResourceDesc, SizeDesc,
@@ -367,6 +371,183 @@ pub fn random(spec: &RandomSpec) -> FrameDesc {
         resolution: (1280, 720),
         frames_in_flight: spec.frames_in_flight,
         outputs,
+        resources,
+        passes,
+    }
+}
+
+/// Passes after its writer within which an output of [`long_lived`] is read.
+pub const LONG_LIVED_REACH: usize = 12;
+
+/// A read of a [`long_lived`] output, due at a later pass.
+#[derive(Clone, Copy)]
+enum Due {
+    /// The whole resource (every mip written).
+    Whole(usize),
+    /// The next step of a mip chain: read mip k - 1, write mip k.
+    ChainStep(usize, u32),
+}
+
+/// A random valid frame with long-lived transients (see the module docs). Every output is
+/// read by one to three passes up to [`LONG_LIVED_REACH`] passes later (reads are scheduled
+/// when it is made, so the graph is acyclic by construction); one pass in ten starts a mip
+/// chain of 4 to 7 mips, one mip per later pass, read whole once complete; the last pass writes
+/// `history`, which it and a few passes of the second half read as last frame's copy.
+pub fn long_lived(spec: &RandomSpec) -> FrameDesc {
+    struct Output {
+        name: String,
+        buffer: bool,
+        depth: bool,
+        mips: u32,
+    }
+    let mut rng = Rng::new(spec.seed);
+    let mut outputs: Vec<Output> = Vec::new();
+    let mut resources = Vec::new();
+    let mut passes = Vec::with_capacity(spec.passes);
+    let mut due: Vec<Vec<Due>> = vec![Vec::new(); spec.passes + 1];
+    let schedule_reads = |rng: &mut Rng, due: &mut Vec<Vec<Due>>, from: usize, r: usize| {
+        for _ in 0..1 + rng.below(3) {
+            let at = (from + 1 + rng.below(LONG_LIVED_REACH)).min(spec.passes.saturating_sub(1));
+            if at > from {
+                due[at].push(Due::Whole(r));
+            }
+        }
+    };
+    resources.push(texture(
+        "history",
+        "rgba16float",
+        SizeDesc::Relative(1.0),
+        Lifetime::History,
+    ));
+    for index in 0..spec.passes {
+        let last = index + 1 == spec.passes;
+        let queue = if !last && rng.chance(spec.async_compute) {
+            Queue::AsyncCompute
+        } else {
+            Queue::Graphics
+        };
+        let compute = queue == Queue::AsyncCompute;
+        let mut reads: Vec<AccessDesc> = Vec::new();
+        let mut writes: Vec<AccessDesc> = Vec::new();
+        let mut touched: Vec<usize> = Vec::new();
+        // Last frame's history is read at the end (as TAA does) and now and then in the
+        // frame's second half, so the next frame's first half may overlap this one's end.
+        if last || (2 * index >= spec.passes && rng.chance(0.01)) {
+            reads.push(AccessDesc {
+                previous: true,
+                ..access("history", Usage::Sampled)
+            });
+        }
+        for d in std::mem::take(&mut due[index]) {
+            let r = match d {
+                Due::Whole(r) | Due::ChainStep(r, _) => r,
+            };
+            let o = &outputs[r];
+            // A pass touches a resource once.
+            if touched.contains(&r) {
+                continue;
+            }
+            touched.push(r);
+            let usage = read_usage(&mut rng, o.buffer, o.depth, compute);
+            match d {
+                Due::Whole(_) => reads.push(access(&o.name, usage)),
+                Due::ChainStep(_, k) => {
+                    reads.push(AccessDesc {
+                        mips: Some((k - 1, 1)),
+                        ..access(&o.name, usage)
+                    });
+                    writes.push(AccessDesc {
+                        mips: Some((k, 1)),
+                        ..access(&o.name, write_usage(&mut rng, false, false, compute))
+                    });
+                    if k + 1 < o.mips {
+                        due[index + 1 + rng.below(3).min(spec.passes - index - 1)]
+                            .push(Due::ChainStep(r, k + 1));
+                    } else {
+                        schedule_reads(&mut rng, &mut due, index, r);
+                    }
+                }
+            }
+        }
+        let made = if last { 0 } else { 1 + rng.below(2) };
+        for _ in 0..made {
+            let r = outputs.len();
+            let name = format!("t{r}");
+            let chain = !compute && rng.chance(0.1) && index + 2 < spec.passes;
+            let buffer = !chain && rng.chance(0.15);
+            let depth = !buffer && !chain && !compute && rng.chance(0.1);
+            let mips = if chain { 4 + rng.below(4) as u32 } else { 1 };
+            let size = match rng.below(3) {
+                0 => SizeDesc::Relative(1.0),
+                1 => SizeDesc::Relative(0.5),
+                _ => SizeDesc::Absolute(256 << rng.below(3), 256),
+            };
+            resources.push(if buffer {
+                ResourceDesc::Buffer(BufferDesc {
+                    name: name.clone(),
+                    bytes: 256 * (1 + rng.below(4096) as u64),
+                    lifetime: Lifetime::Transient,
+                })
+            } else {
+                ResourceDesc::Texture(TextureDesc {
+                    name: name.clone(),
+                    format: if depth {
+                        "depth32float"
+                    } else {
+                        ["rgba8unorm", "rgba16float", "r32float"][rng.below(3)]
+                    }
+                    .into(),
+                    size,
+                    mips,
+                    layers: 1,
+                    lifetime: Lifetime::Transient,
+                })
+            });
+            writes.push(AccessDesc {
+                mips: chain.then_some((0, 1)),
+                ..access(&name, write_usage(&mut rng, buffer, depth, compute))
+            });
+            if chain {
+                due[index + 1].push(Due::ChainStep(r, 1));
+            } else {
+                schedule_reads(&mut rng, &mut due, index, r);
+            }
+            outputs.push(Output {
+                name,
+                buffer,
+                depth,
+                mips,
+            });
+        }
+        if last {
+            writes.push(access("history", Usage::ColorAttachment));
+            resources.push(texture(
+                "final",
+                "rgba8unorm",
+                SizeDesc::Relative(1.0),
+                Lifetime::Transient,
+            ));
+            writes.push(access("final", Usage::ColorAttachment));
+        }
+        passes.push(PassDesc {
+            name: format!("p{index}"),
+            kind: "synthetic".into(),
+            queue,
+            reads,
+            writes,
+            params: None,
+            side_effect: false,
+        });
+    }
+    FrameDesc {
+        name: format!("long_lived_{}_{}", spec.passes, spec.seed),
+        resolution: (1280, 720),
+        frames_in_flight: spec.frames_in_flight,
+        outputs: if spec.passes > 0 {
+            vec!["final".into(), "history".into()]
+        } else {
+            Vec::new()
+        },
         resources,
         passes,
     }

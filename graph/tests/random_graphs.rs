@@ -1,13 +1,22 @@
-//! Property: every random valid frame compiles to a schedule that verifies under the six rules,
-//! with no redundant barrier, and aliasing never goes below the lower bound.
+//! Property: every random valid frame (both shapes) compiles to a schedule that verifies under
+//! the six rules, with no redundant barrier, and aliasing never goes below the lower bound.
 
-use fg_graph::synth::{RandomSpec, random};
+use fg_graph::desc::FrameDesc;
+use fg_graph::synth::{RandomSpec, long_lived, random};
 use fg_graph::verify::verify;
 use fg_graph::{Options, compile, contract, validate::validate};
 use proptest::prelude::*;
 
 fn check(spec: RandomSpec, options: Options) -> Result<(), TestCaseError> {
-    let desc = random(&spec);
+    check_shape(random, spec, options)
+}
+
+fn check_shape(
+    shape: fn(&RandomSpec) -> FrameDesc,
+    spec: RandomSpec,
+    options: Options,
+) -> Result<(), TestCaseError> {
+    let desc = shape(&spec);
     let graph = validate(&desc, &Default::default()).map_err(|e| {
         TestCaseError::fail(format!("random frame {spec:?} does not validate: {e:?}"))
     })?;
@@ -21,6 +30,16 @@ fn check(spec: RandomSpec, options: Options) -> Result<(), TestCaseError> {
     );
     let st = &schedule.stats;
     prop_assert!(st.transient_bytes_aliased >= st.transient_bytes_lower_bound);
+    // Each heap holds at least its own peak, and the heaps' peaks are at least the bound.
+    let heap_bounds =
+        fg_graph::stages::alias::heap_lower_bounds(&schedule.instances, &schedule.heaps);
+    for (heap, bound) in schedule.heaps.iter().zip(&heap_bounds) {
+        prop_assert!(
+            heap.bytes >= *bound,
+            "{spec:?}: heap {heap:?} under its bound {bound}"
+        );
+    }
+    prop_assert!(heap_bounds.iter().sum::<u64>() >= st.transient_bytes_lower_bound);
     prop_assert!(
         st.transient_bytes_aliased
             <= st.transient_bytes_unaliased + 256 * schedule.instances.len() as u64
@@ -46,6 +65,58 @@ proptest! {
         let spec = RandomSpec { frames_in_flight, ..RandomSpec::new(passes, seed) };
         check(spec, Options { no_alias: true, declaration_order: true })?;
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn long_lived_frames_verify(passes in 1usize..=200, seed in any::<u64>(), frames_in_flight in 1u32..=2, async_share in 0.0f64..0.6) {
+        let spec = RandomSpec { frames_in_flight, async_compute: async_share, ..RandomSpec::new(passes, seed) };
+        check_shape(long_lived, spec, Options::default())?;
+    }
+}
+
+#[test]
+fn long_lived_frames_have_mip_chains_history_and_long_reads() {
+    let desc = long_lived(&RandomSpec::new(200, 7));
+    let text = format!("{desc:?}");
+    for needle in [
+        "History",
+        "previous: true",
+        "mips: Some((3, 1))",
+        "AsyncCompute",
+    ] {
+        assert!(
+            text.contains(needle),
+            "long-lived frames should contain {needle}"
+        );
+    }
+    // Reads reach back: some pass reads an output made at least eight passes earlier.
+    let made_by = |name: &str| {
+        desc.passes
+            .iter()
+            .position(|p| p.writes.iter().any(|w| w.resource == name))
+    };
+    let reach = desc
+        .passes
+        .iter()
+        .enumerate()
+        .flat_map(|(i, p)| {
+            p.reads
+                .iter()
+                .filter_map(move |r| i.checked_sub(made_by(&r.resource)?))
+        })
+        .max();
+    assert!(
+        reach >= Some(8),
+        "longest read reaches back {reach:?} passes"
+    );
+}
+
+#[test]
+fn ten_thousand_long_lived_passes_on_two_queues_verify() {
+    check_shape(long_lived, RandomSpec::new(10_000, 3), Options::default()).unwrap();
 }
 
 #[test]

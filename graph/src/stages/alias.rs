@@ -8,18 +8,28 @@
 //!
 //! Textures and buffers go to separate heaps (as real APIs want, and so the executor can
 //! sub-allocate the buffer heap as one arena). History, Persistent and Imported instances are
-//! never placed. Placement is first-fit at the lowest 256-byte-aligned offset among the
-//! instances alive at the same time, tried in several orders, keeping the smallest heap: first
-//! use first (a linear scan over the instances still alive), and, for up to
-//! [`GREEDY_BY_SIZE_LIMIT`] instances (the greedy orders cost O(overlaps log overlaps) each, and
-//! overlaps can grow as n^2), largest first (the classic greedy by size), largest size x
-//! duration first, and longest first.
+//! never placed. Placement is first fit at the lowest 256-byte-aligned offset among the
+//! instances alive at the same time, largest first (the classic greedy by size; ties in first
+//! use order), which meets each heap's bound on most frames. A heap that misses its bound tries
+//! more orders, keeping the smallest heap: up to [`GREEDY_BY_SIZE_LIMIT`] instances, largest
+//! size x duration first, longest first, and first use (a linear scan over the instances still
+//! alive), then for the smallest heaps seeded random orders; at any size, where the heap is
+//! still more than 1% over its bound, best fit (the smallest gap that holds it) by breadth:
+//! the instances alive at the fullest submissions first, which packs a heap of long-lived
+//! instances tighter where it peaks. The bound is the heap's own (its most bytes alive at
+//! once): textures and buffers never share a heap, so where they peak at different
+//! submissions the schedule's `transient_bytes_lower_bound` is out of reach, and
+//! [`heap_lower_bounds`] is the tighter bound to measure against. Each order costs
+//! O(n log n + overlaps log overlaps), and overlaps grow with the instances alive at once
+//! (a few dozen), not with the frame.
 
 use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
 use crate::schedule::{Heap, HeapKind, Instance, InstanceId, Placement};
 
 pub const ALIGNMENT: u64 = 256;
+/// Heaps of up to this many instances that miss their bound try every greedy order; larger
+/// ones try greedy by size and best fit by breadth only.
 pub const GREEDY_BY_SIZE_LIMIT: usize = 4000;
 
 /// Heaps, and the placement of each instance (None for non-transients).
@@ -76,6 +86,23 @@ pub fn alias(
         });
     }
     (heaps, placements)
+}
+
+/// Per heap, the most bytes of its instances alive at once. Textures and buffers never share
+/// a heap, so their sum is a lower bound at least as tight as the schedule's
+/// `transient_bytes_lower_bound` (the most bytes of all transients alive at once): larger
+/// where the two kinds peak at different submissions.
+pub fn heap_lower_bounds(instances: &[Instance], heaps: &[Heap]) -> Vec<u64> {
+    (0..heaps.len() as u32)
+        .map(|heap| {
+            super::lifetimes::peak_bytes(
+                instances
+                    .iter()
+                    .filter(|i| i.placement.is_some_and(|p| p.heap == heap))
+                    .map(|i| (i.first, i.last, i.bytes)),
+            )
+        })
+        .collect()
 }
 
 /// One member of a heap: its live interval in submission order and its size, copied out of
@@ -150,40 +177,52 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
     (lists, peak)
 }
 
-/// Tries orders until one meets the heap's lower bound: (small heaps only) largest first,
-/// largest size x duration, longest; then first use; then, for the smallest heaps, seeded
-/// random orders.
+/// Tries orders until one meets the heap's lower bound (see the module docs): largest first;
+/// for heaps up to [`GREEDY_BY_SIZE_LIMIT`], largest size x duration, longest, first use and,
+/// for the smallest heaps, seeded random orders; then, more than 1% over, best fit by breadth.
 fn best_placement(members: &[Interval]) -> Vec<u64> {
-    if members.len() > GREEDY_BY_SIZE_LIMIT {
+    if members.len() >= 1 << INDEX_BITS {
         return place_by_first_use(members);
     }
     let (overlaps, bound) = overlaps(members);
     let duration = |m: &Interval| (m.last - m.first + 1) as u64;
-    let keys: [&dyn Fn(&Interval) -> u64; 3] =
+    let all_keys: [&dyn Fn(&Interval) -> u64; 3] =
         [&|m| m.bytes, &|m| m.bytes * duration(m), &duration];
+    let keys = if members.len() <= GREEDY_BY_SIZE_LIMIT {
+        &all_keys[..]
+    } else {
+        &all_keys[..1]
+    };
     let mut best: Option<(Vec<u64>, u64)> = None;
     // Each order is a packed sort key per member with the member in its low bits.
     let mut packed: Vec<u64> = Vec::with_capacity(members.len());
     let member = |p: &u64| (p & ((1 << INDEX_BITS) - 1)) as usize;
     // Sized for the longest overlap list, so that it never grows.
     let mut taken = Vec::with_capacity(overlaps.iter().map(<[u32]>::len).max().unwrap_or(0));
-    for key in keys {
-        by_key_descending(members, key, &mut packed);
-        let offsets = place_in_sequence(members, &overlaps, packed.iter().map(member), &mut taken);
+    let keep = |offsets: Vec<u64>, best: &mut Option<(Vec<u64>, u64)>| {
         let height = top(members, &offsets);
         if best.as_ref().is_none_or(|(_, b)| height < *b) {
-            best = Some((offsets, height));
+            *best = Some((offsets, height));
         }
+    };
+    for key in keys {
+        by_key_descending(members, key, &mut packed);
+        let offsets = place_in_sequence(
+            members,
+            &overlaps,
+            packed.iter().map(member),
+            &mut taken,
+            first_fit,
+        );
+        keep(offsets, &mut best);
         if let Some((b, _)) = best.take_if(|(_, b)| *b <= bound) {
             return b;
         }
     }
-    let by_first_use = place_by_first_use(members);
-    let by_first_use_height = top(members, &by_first_use);
-    let (mut best, mut best_height) = match best {
-        Some((b, height)) if height <= by_first_use_height => (b, height),
-        _ => (by_first_use, by_first_use_height),
-    };
+    if members.len() <= GREEDY_BY_SIZE_LIMIT {
+        keep(place_by_first_use(members), &mut best);
+    }
+    let (mut best, mut best_height) = best.expect("at least one order was tried");
     // Small heaps that still miss the bound (alternating chains, where every greedy order
     // stacks the long instances on one offset) get seeded random orders: cheap at this size,
     // and deterministic.
@@ -198,8 +237,13 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
             for i in (1..sequence.len()).rev() {
                 sequence.swap(i, rng.below(i + 1));
             }
-            let offsets =
-                place_in_sequence(members, &overlaps, sequence.iter().copied(), &mut taken);
+            let offsets = place_in_sequence(
+                members,
+                &overlaps,
+                sequence.iter().copied(),
+                &mut taken,
+                first_fit,
+            );
             let height = top(members, &offsets);
             if height < best_height {
                 best = offsets;
@@ -207,15 +251,82 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
             }
         }
     }
+    // Another whole-heap order only where the greedy ones leave more than 1% over the bound.
+    if best_height > bound + bound / 100 {
+        let offsets = place_in_sequence(
+            members,
+            &overlaps,
+            by_breadth(members).into_iter(),
+            &mut taken,
+            best_fit,
+        );
+        let height = top(members, &offsets);
+        if height < best_height {
+            best = offsets;
+        }
+    }
     best
+}
+
+/// The members by breadth descending (the most bytes alive at any submission of their
+/// lifetime), then size descending, then first use. Instances alive at the fullest
+/// submissions are the ones that must stack without gaps; placing them first keeps the
+/// smaller, shorter ones from fragmenting the heap there. A max segment tree over the load
+/// per submission answers each member's breadth in O(log submissions).
+fn by_breadth(members: &[Interval]) -> Vec<usize> {
+    let end = members
+        .iter()
+        .map(|m| m.last as usize + 1)
+        .max()
+        .unwrap_or(0);
+    // Load per submission from per-submission deltas (submissions are dense: no sort).
+    let mut delta = vec![0i64; end + 1];
+    for m in members {
+        delta[m.first as usize] += m.bytes as i64;
+        delta[m.last as usize + 1] -= m.bytes as i64;
+    }
+    // Leaves at end..2 * end, node i the max of 2i and 2i + 1.
+    let mut tree = vec![0u64; 2 * end];
+    let mut live = 0i64;
+    for t in 0..end {
+        live += delta[t];
+        tree[end + t] = live as u64;
+    }
+    for i in (1..end).rev() {
+        tree[i] = tree[2 * i].max(tree[2 * i + 1]);
+    }
+    let breadth = |m: &Interval| {
+        let (mut lo, mut hi) = (m.first as usize + end, m.last as usize + end + 1);
+        let mut most = 0;
+        while lo < hi {
+            if lo & 1 == 1 {
+                most = most.max(tree[lo]);
+                lo += 1;
+            }
+            if hi & 1 == 1 {
+                hi -= 1;
+                most = most.max(tree[hi]);
+            }
+            lo /= 2;
+            hi /= 2;
+        }
+        most
+    };
+    let mut keyed: Vec<(std::cmp::Reverse<(u64, u64)>, usize)> = members
+        .iter()
+        .enumerate()
+        .map(|(k, m)| (std::cmp::Reverse((breadth(m), m.bytes)), k))
+        .collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, k)| k).collect()
 }
 
 const SHUFFLED_LIMIT: usize = 64;
 const SHUFFLES: usize = 64;
 
-/// Bits of a packed sort key that hold the member's index.
-const INDEX_BITS: u32 = 12;
-const _: () = assert!(GREEDY_BY_SIZE_LIMIT < 1 << INDEX_BITS);
+/// Bits of a packed sort key that hold the member's index (a million instances per heap; a
+/// larger heap is placed in first-use order alone).
+const INDEX_BITS: u32 = 20;
 
 /// Fills `packed` with the members by `key` descending, then first use, then member, each
 /// with its index in the low [`INDEX_BITS`] bits. Members come in first-use order, so that is
@@ -262,14 +373,29 @@ fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
     cursor
 }
 
-/// First fit, placing member k for each k of `sequence` in turn, against the placed
-/// members alive at the same time. O(overlaps log overlaps).
+/// The aligned offset where `bytes` fits in the smallest gap between the `taken` ranges, or
+/// above them all.
+fn best_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
+    taken.sort_unstable_by_key(|&(start, _)| start);
+    let (mut cursor, mut best): (u64, Option<(u64, u64)>) = (0, None);
+    for &(start, end) in taken.iter() {
+        if start >= cursor + bytes && best.is_none_or(|(gap, _)| start - cursor < gap) {
+            best = Some((start - cursor, cursor));
+        }
+        cursor = cursor.max(align(end));
+    }
+    best.map_or(cursor, |(_, at)| at)
+}
+
+/// Places member k for each k of `sequence` in turn by `fit`, against the placed members
+/// alive at the same time. O(overlaps log overlaps).
 /// `taken` is scratch space, kept by the caller across orders.
 fn place_in_sequence(
     members: &[Interval],
     overlaps: &FlatLists<u32>,
     sequence: impl Iterator<Item = usize>,
     taken: &mut Vec<(u64, u64)>,
+    fit: fn(&mut [(u64, u64)], u64) -> u64,
 ) -> Vec<u64> {
     // Not yet placed: no real offset is this large. Every member is placed by the end.
     const UNPLACED: u64 = u64::MAX;
@@ -282,7 +408,7 @@ fn place_in_sequence(
                 taken.push((offsets[p], offsets[p] + members[p].bytes));
             }
         }
-        offsets[k] = first_fit(taken, members[k].bytes);
+        offsets[k] = fit(taken, members[k].bytes);
     }
     offsets
 }
@@ -442,6 +568,62 @@ mod tests {
             expected.sort_by_key(|&k| (std::cmp::Reverse(sizes[k]), k));
             assert_eq!(order, expected, "sizes {sizes:?}");
         }
+    }
+
+    #[test]
+    fn best_fit_takes_the_smallest_gap_that_holds_it_else_the_top() {
+        // Gaps: [512, 1536) (1024 bytes), [2048, 2560) (512 bytes); top at 3072.
+        let taken = [(2560, 3072), (0, 512), (1536, 2048)];
+        assert_eq!(best_fit(&mut taken.clone(), 512), 2048);
+        assert_eq!(first_fit(&mut taken.clone(), 512), 512);
+        assert_eq!(best_fit(&mut taken.clone(), 1000), 512);
+        assert_eq!(best_fit(&mut taken.clone(), 2000), 3072);
+    }
+
+    #[test]
+    fn by_breadth_puts_the_instances_alive_at_the_fullest_submission_first() {
+        // Load per submission: 1, 2, 11, 10, 5: the peak is at 2, where 1 and 2 are alive.
+        let spans = [(0, 1, 1), (1, 2, 1), (2, 3, 10), (4, 4, 5)];
+        let members: Vec<Interval> = spans
+            .iter()
+            .map(|&(first, last, bytes)| Interval { first, last, bytes })
+            .collect();
+        // Breadths: 2, 11, 11, 5; ties by size descending.
+        assert_eq!(by_breadth(&members), [2, 1, 3, 0]);
+    }
+
+    #[test]
+    fn heap_lower_bounds_count_each_heap_apart() {
+        let instance = |heap: u32, first, last, bytes| Instance {
+            resource: crate::graph::ResourceId(0),
+            copy: crate::schedule::InstanceCopy::Single,
+            bytes,
+            first,
+            last,
+            placement: Some(Placement { heap, offset: 0 }),
+        };
+        // Textures peak at 0 (300), buffers at 1 (50): together never more than 320 at once.
+        let instances = [
+            instance(0, 0, 0, 200),
+            instance(0, 0, 1, 100),
+            instance(1, 0, 0, 20),
+            instance(1, 1, 1, 50),
+            Instance {
+                placement: None,
+                ..instance(0, 0, 1, 1000)
+            },
+        ];
+        let heaps = [
+            Heap {
+                kind: HeapKind::Textures,
+                bytes: 0,
+            },
+            Heap {
+                kind: HeapKind::Buffers,
+                bytes: 0,
+            },
+        ];
+        assert_eq!(heap_lower_bounds(&instances, &heaps), [300, 50]);
     }
 
     #[test]
