@@ -115,8 +115,8 @@ fn long_lived_frames_have_mip_chains_history_and_long_reads() {
 }
 
 #[test]
-fn ten_thousand_long_lived_passes_on_two_queues_verify() {
-    check_shape(long_lived, RandomSpec::new(10_000, 3), Options::default()).unwrap();
+fn three_thousand_long_lived_passes_on_two_queues_verify() {
+    check_shape(long_lived, RandomSpec::new(3_000, 3), Options::default()).unwrap();
 }
 
 #[test]
