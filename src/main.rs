@@ -52,6 +52,19 @@ enum Command {
     },
     /// Render a frame headless: writes its image (PNG), a report (JSON) and a Chrome trace.
     Run(run::RunArgs),
+    /// Write one self-contained HTML page of the compiled schedule: timeline, heaps, barriers.
+    View {
+        file: PathBuf,
+        /// The page to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Size blocks by the GPU times of this run report (`fgc run` writes it) instead of
+        /// one unit per submission.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        #[command(flatten)]
+        switches: Switches,
+    },
     /// Print a synthetic frame description (RON).
     Synth {
         #[command(subcommand)]
@@ -82,6 +95,8 @@ enum Emit {
     Json,
     Ron,
     Dot,
+    /// The timeline as a static SVG (one unit per submission).
+    Svg,
 }
 
 #[derive(clap::Args, Clone, Copy)]
@@ -119,6 +134,12 @@ fn main() -> ExitCode {
         Command::Check { files, switches } => check(&files, switches.options()),
         Command::Verify { schedule, frame } => verify_json(&schedule, &frame),
         Command::Stats { files } => stats(&files),
+        Command::View {
+            file,
+            out,
+            report,
+            switches,
+        } => view(&file, &out, report.as_deref(), switches.options()),
         Command::Run(args) => match run::run(&args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(error) => {
@@ -189,6 +210,7 @@ fn compile(file: &Path, emit: Emit, output: Option<&Path>, options: Options) -> 
             &compiled.schedule,
         )),
         Emit::Dot => emit::dot::to_dot(&compiled.graph, &compiled.schedule),
+        Emit::Svg => emit::svg::to_svg(&compiled.graph, &compiled.schedule, None),
     };
     match output {
         Some(path) => match std::fs::write(path, text + "\n") {
@@ -196,6 +218,37 @@ fn compile(file: &Path, emit: Emit, output: Option<&Path>, options: Options) -> 
             Err(e) => fail(&format!("cannot write {}: {e}", path.display())),
         },
         None => print_out(&text),
+    }
+}
+
+fn view(file: &Path, out: &Path, report: Option<&Path>, options: Options) -> ExitCode {
+    let compiled = match load(file, options) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    let measured = match report {
+        None => None,
+        Some(path) => {
+            let shown = path.display().to_string();
+            let text = match std::fs::read_to_string(path) {
+                Ok(t) => t,
+                Err(e) => return fail(&format!("cannot read {shown}: {e}")),
+            };
+            match emit::view::measured_from_report(
+                &compiled.graph,
+                &compiled.schedule,
+                &shown,
+                &text,
+            ) {
+                Ok(m) => Some(m),
+                Err(message) => return fail(&message),
+            }
+        }
+    };
+    let page = emit::view::to_html(&compiled.graph, &compiled.schedule, measured.as_ref());
+    match std::fs::write(out, page) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => fail(&format!("cannot write {}: {e}", out.display())),
     }
 }
 
