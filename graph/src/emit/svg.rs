@@ -224,6 +224,53 @@ mod tests {
         assert_eq!(fit_label("tonemap", 12.0), "");
     }
 
+    /// Measured times size the blocks: a pass twice as long is drawn twice as wide.
+    #[test]
+    fn measured_times_size_the_blocks() {
+        let frame = r#"Frame(
+            name: "two", resolution: (64, 64), outputs: ["out"],
+            resources: [Texture(name: "mid", format: "rgba8unorm"), Texture(name: "out", format: "rgba8unorm", lifetime: Imported)],
+            passes: [
+                Pass(name: "first", kind: "clear", writes: [(resource: "mid", usage: ColorAttachment)]),
+                Pass(name: "second", kind: "blit", reads: [(resource: "mid", usage: Sampled)], writes: [(resource: "out", usage: ColorAttachment)]),
+            ],
+        )"#;
+        let c = crate::compile_source("two.ron", frame, &crate::Options::default()).unwrap();
+        // first: 1 ms, second: 2 ms, in every unrolled frame.
+        let times: Vec<f64> = c
+            .schedule
+            .submissions
+            .iter()
+            .map(|s| {
+                if c.graph.pass(s.pass).name.as_str() == "first" {
+                    1.0
+                } else {
+                    2.0
+                }
+            })
+            .collect();
+        let svg = to_svg(&c.graph, &c.schedule, Some(&times));
+        // Each block's first rect is the block itself.
+        let widths: Vec<f64> = svg
+            .split(r#"<g class="block""#)
+            .skip(1)
+            .filter_map(|block| {
+                block
+                    .split(r#"width=""#)
+                    .nth(1)?
+                    .split('"')
+                    .next()?
+                    .parse()
+                    .ok()
+            })
+            .collect();
+        assert_eq!(widths.len(), times.len(), "{svg}");
+        for (w, t) in widths.iter().zip(&times) {
+            assert!((w - widths[0] * t).abs() < 0.05, "{widths:?} for {times:?}");
+        }
+        assert!(svg.contains(" ms makespan"), "{svg}");
+    }
+
     #[test]
     fn escape_makes_names_safe_in_xml() {
         assert_eq!(escape(r#"a<b>&"c""#), "a&lt;b&gt;&amp;&quot;c&quot;");

@@ -128,8 +128,9 @@
         const bx = x(subs.start[s]), bw = Math.max((subs.end[s] - subs.start[s]) * scale, 1), y = laneY(l);
         ctx.fillStyle = frameColour(frame);
         ctx.fillRect(bx, y, bw, DT_BLOCK);
-        ctx.strokeStyle = selected && selected.type === "submission" && selected.index === s ? "#c00" : "#333";
-        ctx.lineWidth = ctx.strokeStyle === "#c00" ? 2.5 : 0.6;
+        const chosen = selected && selected.type === "submission" && selected.index === s;
+        ctx.strokeStyle = chosen ? "#c00" : "#333";
+        ctx.lineWidth = chosen ? 2.5 : 0.6;
         ctx.strokeRect(bx, y, bw, DT_BLOCK);
         const barriers = subs.barriers[s];
         if (barriers) {
