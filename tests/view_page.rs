@@ -31,7 +31,12 @@ fn browser(test: &str) -> Option<PathBuf> {
     match found {
         Some(b) => Some(b),
         None if std::env::var("FGC_SKIP_BROWSER").as_deref() == Ok("1") => {
-            eprintln!("SKIPPED {test}: no chromium on PATH (FGC_SKIP_BROWSER=1)");
+            // Straight to stderr, past the test harness's capture, so the skip is seen.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "SKIPPED {test}: no chromium on PATH (FGC_SKIP_BROWSER=1)"
+            );
             None
         }
         None => panic!(
