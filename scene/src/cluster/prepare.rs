@@ -58,7 +58,7 @@ pub(super) enum ItemView {
 
 /// One item's view and, when it is visible, its clip-space planes (an item out of view is
 /// never tested, so it skips them).
-#[inline]
+#[inline(always)]
 pub(super) fn prepare_item(volume: &ConvexVolume, context: &ViewContext) -> (ItemView, ClipPlanes) {
     let mut planes = ClipPlanes::NEVER_TESTED;
     let view = match screen_range(volume, context) {

@@ -99,7 +99,12 @@ fn rasterise_kind(
     let mut run_count = 0;
     let mut cell_tests = 0u64;
     let planes = inputs.planes[kind];
-    for member in members {
+    for (index, member) in members.iter().enumerate() {
+        // The planes of the member four ahead: written by whichever thread prepared them, they
+        // are often in another core's cache, and each member would start with two misses.
+        if let Some(ahead) = members.get(index + 4) {
+            prefetch(&planes[ahead.item as usize]);
+        }
         let (x_first, x_end) = (member.columns.0 as usize, member.columns.1 as usize + 1);
         let (y_first, y_end) = (member.rows.0 as usize, member.rows.1 as usize + 1);
         let item_planes = &planes[member.item as usize];
@@ -119,6 +124,25 @@ fn rasterise_kind(
         cell_tests += ((x_end - x_first) * (y_end - y_first)) as u64;
     }
     (run_count, cell_tests)
+}
+
+/// Asks for the cache lines of `value` ahead of its use: only a hint, which changes nothing the
+/// program can observe. It pays in the slice stage (compare `cluster_timing`'s
+/// `FG_PROFILE=fast:4096:400` under `perf stat` with and without it).
+#[inline(always)]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let start = (value as *const T).cast::<i8>();
+        for offset in (0..std::mem::size_of::<T>()).step_by(64) {
+            // SAFETY: a prefetch never faults and has no observable effect, whatever the
+            // address (here, within a live reference).
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(start.wrapping_add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
 }
 
 /// The job of one depth slice: rasterise every kind into runs, count each cell's entries and lay
