@@ -10,7 +10,7 @@
 //!
 //! Code map: `desc` the format; `effects` particle emitters and glass panes; `procedural` the level; `scene` runtime types; `camera` camera and
 //! path; `volume` OBB / projector polytopes and the exact reference test; `grid` slices and cell
-//! geometry; `cluster` the build and brute force; `pack` bit layouts; `accuracy` misses and false
+//! geometry; `cluster` the build (one stage a file in `cluster/`) and brute force; `pack` bit layouts; `accuracy` misses and false
 //! positives against the reference; `light_ratio` lights evaluated per light reaching a pixel; `rng` the seeded generator.
 //!
 //! # Packing (see [`pack`])
