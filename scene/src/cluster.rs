@@ -205,7 +205,9 @@ pub fn build_clusters_timed(
     (items.lights.par_iter())
         .chain(&items.decals)
         .chain(&items.probes)
+        // Runs of 64 items, one rayon task each (see `slices::build_slices`).
         .with_min_len(64)
+        .with_max_len(64)
         .map(|volume| prepare::prepare_item(volume, &context))
         .unzip_into_vecs(&mut views, &mut planes);
     let prepared = Instant::now();

@@ -43,11 +43,13 @@ pub(super) struct SliceOutput {
     pub(super) cell_tests: u64,
 }
 
-/// Every slice's job, in parallel. A job's working lists are reused by the next slice its
-/// rayon task takes.
+/// Every slice's job, in parallel, one rayon task each: a thread that steals work takes one
+/// slice, not half of those left, so a thread the system preempts holds up the build by at
+/// most one slice.
 pub(super) fn build_slices(inputs: &SliceInputs) -> Vec<SliceOutput> {
     (0..inputs.geometry.dims[2])
         .into_par_iter()
+        .with_max_len(1)
         .map_init(SliceScratch::default, |scratch, slice| {
             build_slice(slice, inputs, scratch)
         })
