@@ -11,7 +11,7 @@
 //! Code map: `desc` the format; `limits` the range of every count and number (docs/SCENE.md);
 //! `error` scene errors with the file's line and snippet; `effects` particle emitters and glass panes; `procedural` the level; `scene` runtime types; `camera` camera and
 //! path; `volume` OBB / projector polytopes and the exact reference test; `grid` slices and cell
-//! geometry; `cluster` the build and brute force; `pack` bit layouts; `accuracy` misses and false
+//! geometry; `cluster` the build (one stage a file in `cluster/`) and brute force; `pack` bit layouts; `accuracy` misses and false
 //! positives against the reference; `light_ratio` lights evaluated per light reaching a pixel; `rng` the seeded generator.
 //!
 //! # Packing (see [`pack`])
