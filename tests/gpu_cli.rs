@@ -93,7 +93,42 @@ fn run_reports_first_and_steady_frames_that_agree_for_any_frame_count(_: &Gpu) {
     }
 }
 
+/// `fgc view --report` reads the report `fgc run` writes (not one made up in its format).
+fn view_sizes_blocks_by_the_report_fgc_run_writes(_: &Gpu) {
+    let out = std::env::temp_dir().join(format!("fgc-cli-view-report-{}", std::process::id()));
+    let dir = out.to_str().unwrap();
+    let run = fgc(&[
+        "run",
+        "frames/minimal.ron",
+        "--resolution",
+        "64x36",
+        "--frames",
+        "2",
+        "--out",
+        dir,
+    ]);
+    assert!(run.status.success(), "{:?}", text(&run));
+    let page = out.join("minimal.html");
+    let report = out.join("minimal.report.json");
+    let view = fgc(&[
+        "view",
+        "frames/minimal.ron",
+        "--out",
+        page.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let html = std::fs::read_to_string(&page).unwrap_or_default();
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(view.status.success(), "{:?}", text(&view));
+    assert!(
+        html.contains("minimal.report.json"),
+        "the page names the report it was sized by"
+    );
+}
+
 gpu_tests!(
     run_refuses_a_kind_the_pass_library_does_not_have,
+    view_sizes_blocks_by_the_report_fgc_run_writes,
     run_reports_first_and_steady_frames_that_agree_for_any_frame_count,
 );

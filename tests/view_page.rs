@@ -316,12 +316,12 @@ fn report_sizes_the_blocks_by_measured_gpu_time() {
         .graph
         .passes
         .iter()
-        .map(|p| serde_json::json!({ "pass": p.name.as_str(), "kind": p.kind.as_str(), "gpu_ms": p.name.len() as f64 * 0.1 }))
+        .map(|p| serde_json::json!({ "pass": p.name.as_str(), "kind": p.kind.as_str(), "steady_ms": p.name.len() as f64 * 0.1, "first_frame_ms": 100.0 }))
         .collect();
     let report = dir.join("run.json");
     std::fs::write(
         &report,
-        serde_json::json!({ "format": "fgc-run/1", "passes": passes }).to_string(),
+        serde_json::json!({ "format": "fgc-run/2", "passes": passes }).to_string(),
     )
     .unwrap();
     let page = dir.join("doom.html");

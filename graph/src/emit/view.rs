@@ -38,10 +38,15 @@ struct Report {
 #[derive(Deserialize)]
 struct ReportPass {
     pass: String,
-    gpu_ms: Option<f64>,
+    steady_ms: Option<f64>,
+    first_frame_ms: Option<f64>,
 }
 
-/// Each submission's GPU time from a run report's per-pass means. `path` names the report in
+/// The run report format read (passes/src/report.rs `FORMAT`).
+const RUN_REPORT: &str = "fgc-run/2";
+
+/// Each submission's GPU time from a run report's per-pass steady means (its first frame's,
+/// for a run of one frame). `path` names the report in
 /// errors; a report of another frame (a scheduled pass it lacks) or without any GPU time
 /// (an adapter without timestamp queries) is refused, saying what to do.
 pub fn measured_from_report(
@@ -57,9 +62,9 @@ pub fn measured_from_report(
             e.column()
         )
     })?;
-    if !report.format.starts_with("fgc-run/") {
+    if report.format != RUN_REPORT {
         return Err(format!(
-            "{path}: format is '{}', not a run report ('fgc-run/…', as `fgc run` writes)",
+            "{path}: format is '{}', not a run report of this fgc ('{RUN_REPORT}'): run `fgc run` again",
             report.format
         ));
     }
@@ -72,7 +77,7 @@ pub fn measured_from_report(
                 "{path}: has no pass '{name}', which the frame schedules: was the report written by `fgc run` of this frame?"
             ));
         };
-        gpu_ms.push(pass.gpu_ms);
+        gpu_ms.push(pass.steady_ms.or(pass.first_frame_ms));
     }
     if gpu_ms.iter().all(Option::is_none) {
         return Err(format!(
@@ -371,21 +376,31 @@ mod tests {
     #[test]
     fn a_report_of_another_frame_is_refused_by_name() {
         let c = tiny();
-        let text = r#"{"format": "fgc-run/1", "passes": [{"pass": "other", "gpu_ms": 1.0}]}"#;
+        let text = r#"{"format": "fgc-run/2", "passes": [{"pass": "other", "steady_ms": 1.0, "first_frame_ms": 3.0}]}"#;
         let err = measured_from_report(&c.graph, &c.schedule, "r.json", text).unwrap_err();
         assert!(err.contains("has no pass 'draw'"), "{err}");
         let err = measured_from_report(&c.graph, &c.schedule, "r.json", "{\n  \"format\": 3 }")
             .unwrap_err();
         assert!(err.starts_with("r.json:2:"), "{err}");
-        let text = r#"{"format": "fgc-run/1", "passes": [{"pass": "draw", "gpu_ms": null}]}"#;
+        let text = r#"{"format": "fgc-run/2", "passes": [{"pass": "draw", "steady_ms": null, "first_frame_ms": null}]}"#;
         let err = measured_from_report(&c.graph, &c.schedule, "r.json", text).unwrap_err();
         assert!(err.contains("no GPU times"), "{err}");
+        let old = r#"{"format": "fgc-run/1", "passes": [{"pass": "draw", "gpu_ms": 1.0}]}"#;
+        let err = measured_from_report(&c.graph, &c.schedule, "r.json", old).unwrap_err();
+        assert!(err.contains("run `fgc run` again"), "{err}");
+        let one_frame = r#"{"format": "fgc-run/2", "passes": [{"pass": "draw", "steady_ms": null, "first_frame_ms": 4.0}]}"#;
+        let measured = measured_from_report(&c.graph, &c.schedule, "r.json", one_frame).unwrap();
+        assert_eq!(
+            measured.gpu_ms[0],
+            Some(4.0),
+            "a run of one frame has its first frame only"
+        );
     }
 
     #[test]
     fn the_page_embeds_the_contract_and_the_measured_times() {
         let c = tiny();
-        let text = r#"{"format": "fgc-run/1", "extra": 1, "passes": [{"pass": "draw", "gpu_ms": 2.5, "kind": "clear"}]}"#;
+        let text = r#"{"format": "fgc-run/2", "extra": 1, "passes": [{"pass": "draw", "steady_ms": 2.5, "first_frame_ms": 9.0, "kind": "clear"}]}"#;
         let measured = measured_from_report(&c.graph, &c.schedule, "r.json", text).unwrap();
         assert_eq!(
             measured.gpu_ms,
