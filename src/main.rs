@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod exercise;
 mod run;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -52,6 +53,9 @@ enum Command {
     },
     /// Render a frame headless: writes its image (PNG), a report (JSON) and a Chrome trace.
     Run(run::RunArgs),
+    /// Run a schedule on raw Vulkan under synchronization validation: memory as placed,
+    /// barriers as scheduled, every read's data checked. Exit 0 only when all is clean.
+    Exercise(exercise::ExerciseArgs),
     /// Print a synthetic frame description (RON).
     Synth {
         #[command(subcommand)]
@@ -126,6 +130,7 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        Command::Exercise(args) => exercise::exercise(&args),
         Command::Synth { shape } => {
             let desc = match shape {
                 Shape::FanChain { chain } => synth::fan_chain(chain),

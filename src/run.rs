@@ -39,7 +39,7 @@ pub struct RunArgs {
     pub validation: bool,
 }
 
-fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
+pub fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text
         .split_once(['x', 'X'])
         .ok_or("expected WIDTHxHEIGHT, e.g. 256x144")?;

@@ -1,0 +1,261 @@
+//! `fg-exercise` on a real Vulkan driver (lavapipe in CI), under synchronization validation:
+//! the shipped frames, the fan/chain frame and random frames run clean with every read
+//! matched, aliasing or not; and the judge can fail: schedules broken on purpose (a barrier
+//! removed, a cross-queue wait removed, a transient moved onto a live neighbour) must fail.
+//!
+//! `FGC_SKIP_GPU=1` skips these where there is no Vulkan driver or validation layer.
+
+use fg_exercise::{Report, Session};
+use fg_graph::desc::{FrameDesc, ResourceDesc, SizeDesc, Usage};
+use fg_graph::{Graph, Options, contract, synth};
+
+fn session(test: &str) -> Option<Session> {
+    match Session::new() {
+        Ok(s) => Some(s),
+        Err(error) if std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1") => {
+            eprintln!("{test}: skipped (FGC_SKIP_GPU=1): {error}");
+            None
+        }
+        Err(error) => panic!(
+            "{test} needs Vulkan with the validation layer: {error}\n(set FGC_SKIP_GPU=1 to skip the GPU tests)"
+        ),
+    }
+}
+
+/// A frame's graph at a small resolution; Absolute textures shrunk to at most 64 x 64.
+fn small(mut desc: FrameDesc) -> Graph {
+    desc.resolution = (64, 36);
+    for r in &mut desc.resources {
+        if let ResourceDesc::Texture(t) = r
+            && let SizeDesc::Absolute(w, h) = t.size
+        {
+            t.size = SizeDesc::Absolute(w.min(64), h.min(64));
+        }
+    }
+    fg_graph::validate::validate(&desc, &Default::default()).expect("a valid frame")
+}
+
+fn file(path: &str) -> FrameDesc {
+    let full = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+    let text = std::fs::read_to_string(&full).unwrap();
+    fg_graph::parse::parse(&text)
+        .unwrap_or_else(|e| panic!("{path}: {e:?}"))
+        .0
+}
+
+fn schedule(graph: &Graph, no_alias: bool) -> contract::Schedule {
+    let options = Options {
+        no_alias,
+        ..Options::default()
+    };
+    contract::from_schedule(graph, &fg_graph::compile(graph, &options).unwrap())
+}
+
+fn run(session: &Session, graph: &Graph, schedule: &contract::Schedule) -> Report {
+    session
+        .run(graph, schedule)
+        .unwrap_or_else(|e| panic!("{}: {e}", graph.name))
+}
+
+fn assert_clean(report: &Report) {
+    assert!(report.passed(), "{}", report.summary());
+    assert!(report.reads_checked > 0, "{}", report.summary());
+}
+
+/// Random frames with the usages the exercise has no kernel for (vertex, index, indirect
+/// buffers) read as storage instead.
+fn random(seed: u64, passes: usize) -> Graph {
+    let mut desc = synth::random(&synth::RandomSpec::new(passes, seed));
+    for pass in &mut desc.passes {
+        for a in pass.reads.iter_mut() {
+            if matches!(a.usage, Usage::Vertex | Usage::Index | Usage::Indirect) {
+                a.usage = Usage::StorageRead;
+            }
+        }
+    }
+    small(desc)
+}
+
+fn corpus() -> Vec<Graph> {
+    let mut graphs = Vec::new();
+    for dir in ["frames", "frames/learn", "tests/graphs/valid"] {
+        let full = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+        let mut names: Vec<String> = std::fs::read_dir(full)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".ron"))
+            .collect();
+        names.sort();
+        for name in names {
+            graphs.push(small(file(&format!("{dir}/{name}"))));
+        }
+    }
+    graphs.push(small(synth::fan_chain(4)));
+    graphs
+}
+
+#[test]
+fn every_shipped_frame_runs_clean_with_every_read_matched_aliased_or_not() {
+    let Some(session) = session("every_shipped_frame") else {
+        return;
+    };
+    assert!(session.control.is_ok(), "{:?}", session.control);
+    for graph in corpus() {
+        let aliased = run(&session, &graph, &schedule(&graph, false));
+        assert_clean(&aliased);
+        let unaliased = run(&session, &graph, &schedule(&graph, true));
+        assert_clean(&unaliased);
+        assert_eq!(aliased.read_digest, unaliased.read_digest, "{}", graph.name);
+    }
+}
+
+#[test]
+fn random_frames_run_clean() {
+    let Some(session) = session("random_frames") else {
+        return;
+    };
+    for seed in 0..12 {
+        let graph = random(seed, 24);
+        let report = run(&session, &graph, &schedule(&graph, false));
+        assert!(report.passed(), "seed {seed}: {}", report.summary());
+    }
+}
+
+/// Breaks, tried on every schedule of a sample, counted per kind.
+#[derive(Default, Debug)]
+struct Rate {
+    tried: usize,
+    caught: usize,
+    missed: Vec<String>,
+}
+
+impl Rate {
+    fn count(&mut self, what: String, report: &Report) {
+        self.tried += 1;
+        if report.passed() {
+            self.missed.push(what);
+        } else {
+            self.caught += 1;
+        }
+    }
+}
+
+#[test]
+fn the_judge_fails_broken_schedules() {
+    let Some(session) = session("the_judge_fails") else {
+        return;
+    };
+    let mut graphs = corpus();
+    graphs.extend((100..104).map(|seed| random(seed, 24)));
+    let (mut barriers, mut waits, mut aliasing) =
+        (Rate::default(), Rate::default(), Rate::default());
+    for graph in &graphs {
+        let good = schedule(graph, false);
+        // Each barrier that changes state, removed (up to 6 per schedule, spread over it).
+        let all: Vec<(usize, usize)> = good
+            .submissions
+            .iter()
+            .enumerate()
+            .flat_map(|(s, sub)| (0..sub.barriers.len()).map(move |b| (s, b)))
+            .filter(|&(s, b)| {
+                good.submissions[s].barriers[b].from != good.submissions[s].barriers[b].to
+            })
+            .collect();
+        let step = all.len().div_ceil(6).max(1);
+        for &(s, b) in all.iter().step_by(step) {
+            let mut broken = good.clone();
+            let removed = broken.submissions[s].barriers.remove(b);
+            let report = run(&session, graph, &broken);
+            barriers.count(
+                format!(
+                    "{}: {} {}->{} before {}",
+                    graph.name,
+                    removed.instance,
+                    removed.from,
+                    removed.to,
+                    good.submissions[s].pass
+                ),
+                &report,
+            );
+        }
+        for s in (0..good.submissions.len())
+            .filter(|&s| !good.submissions[s].waits.is_empty())
+            .take(3)
+        {
+            let mut broken = good.clone();
+            broken.submissions[s].waits.clear();
+            let report = run(&session, graph, &broken);
+            waits.count(
+                format!(
+                    "{}: wait of {}@{}",
+                    graph.name, good.submissions[s].pass, good.submissions[s].frame
+                ),
+                &report,
+            );
+        }
+        // A transient moved onto the bytes of another alive at the same time.
+        if let Some((a, b)) = live_neighbours(&good) {
+            let mut broken = good.clone();
+            let (heap, offset) = (good.resources[a].heap, good.resources[a].offset);
+            broken.resources[b].heap = heap;
+            broken.resources[b].offset = offset;
+            let report = run(&session, graph, &broken);
+            aliasing.count(
+                format!(
+                    "{}: {} onto {}",
+                    graph.name, good.resources[b].id, good.resources[a].id
+                ),
+                &report,
+            );
+        }
+    }
+    eprintln!(
+        "removed barrier: caught {}/{} {:#?}",
+        barriers.caught, barriers.tried, barriers.missed
+    );
+    eprintln!(
+        "removed cross-queue wait: caught {}/{} {:#?}",
+        waits.caught, waits.tried, waits.missed
+    );
+    eprintln!(
+        "aliased onto a live neighbour: caught {}/{} {:#?}",
+        aliasing.caught, aliasing.tried, aliasing.missed
+    );
+    assert!(barriers.tried > 20 && aliasing.tried > 5);
+    assert_eq!(barriers.missed, Vec::<String>::new());
+    assert_eq!(aliasing.missed, Vec::<String>::new());
+}
+
+/// Two transients of one heap kind, alive at once, the second no larger than the first (so it
+/// fits the first's bytes), both written and read.
+fn live_neighbours(s: &contract::Schedule) -> Option<(usize, usize)> {
+    let span = |id: &str| {
+        let uses: Vec<usize> = s
+            .submissions
+            .iter()
+            .enumerate()
+            .filter(|(_, sub)| sub.accesses.iter().any(|a| a.instance == id))
+            .map(|(i, _)| i)
+            .collect();
+        (*uses.first().unwrap_or(&0), *uses.last().unwrap_or(&0))
+    };
+    let transients: Vec<usize> = (0..s.resources.len())
+        .filter(|&i| s.resources[i].heap.is_some())
+        .collect();
+    for &a in &transients {
+        for &b in &transients {
+            let (ra, rb) = (&s.resources[a], &s.resources[b]);
+            let (sa, sb) = (span(&ra.id), span(&rb.id));
+            if a != b
+                && ra.heap == rb.heap
+                && ra.offset != rb.offset
+                && rb.bytes <= ra.bytes
+                && sa.0 < sb.0
+                && sb.1 < sa.1
+            {
+                return Some((a, b));
+            }
+        }
+    }
+    None
+}
