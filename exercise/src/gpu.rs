@@ -168,7 +168,9 @@ impl Gpu {
             let core = vk::PhysicalDeviceFeatures::default()
                 .fragment_stores_and_atomics(true)
                 .shader_storage_image_extended_formats(true);
-            let mut v12 = vk::PhysicalDeviceVulkan12Features::default().timeline_semaphore(true);
+            let mut v12 = vk::PhysicalDeviceVulkan12Features::default()
+                .timeline_semaphore(true)
+                .separate_depth_stencil_layouts(true);
             let mut v13 = vk::PhysicalDeviceVulkan13Features::default()
                 .synchronization2(true)
                 .dynamic_rendering(true);

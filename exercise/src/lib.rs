@@ -262,6 +262,9 @@ fn execute(
         for &p in &recorder.pools {
             gpu.device.destroy_descriptor_pool(p, None);
         }
+        for &f in &recorder.framebuffers {
+            gpu.device.destroy_framebuffer(f, None);
+        }
     }
     drop(recorder);
     pool.destroy(gpu);

@@ -19,6 +19,7 @@ pub struct Kernels {
     pub set_layouts: HashMap<Binding, vk::DescriptorSetLayout>,
     layouts: HashMap<Binding, vk::PipelineLayout>,
     pipelines: HashMap<(Kernel, vk::Format), vk::Pipeline>,
+    render_passes: HashMap<(Kernel, vk::Format), vk::RenderPass>,
     modules: Vec<vk::ShaderModule>,
 }
 
@@ -42,6 +43,7 @@ pub struct Recorder<'a> {
     pub readbacks: Vec<Readback>,
     pub views: Vec<vk::ImageView>,
     pub pools: Vec<vk::DescriptorPool>,
+    pub framebuffers: Vec<vk::Framebuffer>,
     readback_cursor: usize,
     staging_cursor: usize,
 }
@@ -87,6 +89,7 @@ impl Kernels {
             set_layouts: HashMap::new(),
             layouts: HashMap::new(),
             pipelines: HashMap::new(),
+            render_passes: HashMap::new(),
             modules: Vec::new(),
         }
     }
@@ -188,13 +191,7 @@ impl Kernels {
                         .name(c"fs"),
                 ];
                 let colour = matches!(kernel, Kernel::ColorWrite(_));
-                let colour_formats = [format];
-                let mut rendering = if colour {
-                    vk::PipelineRenderingCreateInfo::default()
-                        .color_attachment_formats(&colour_formats)
-                } else {
-                    vk::PipelineRenderingCreateInfo::default().depth_attachment_format(format)
-                };
+                let render_pass = self.render_pass(gpu, kernel, format)?;
                 let vertex = vk::PipelineVertexInputStateCreateInfo::default();
                 let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
                     .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
@@ -236,7 +233,8 @@ impl Kernels {
                     .color_blend_state(&blend)
                     .dynamic_state(&dynamic)
                     .layout(layout)
-                    .push_next(&mut rendering);
+                    .render_pass(render_pass)
+                    .subpass(0);
                 gpu.device
                     .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
                     .map_err(|(_, e)| format!("cannot create the pipeline of {kernel:?}: {e}"))?[0]
@@ -246,9 +244,77 @@ impl Kernels {
         }
     }
 
+    /// The render pass of a draw kernel: one attachment whose layout is the usage's before,
+    /// during and after (no implicit transition, no subpass dependency: the schedule's
+    /// barriers are the only synchronisation). Classic render passes, not dynamic rendering:
+    /// the installed layer's synchronization validation does not see dynamic-rendering
+    /// attachment accesses.
+    fn render_pass(
+        &mut self,
+        gpu: &Gpu,
+        kernel: Kernel,
+        format: vk::Format,
+    ) -> Result<vk::RenderPass, String> {
+        if let Some(&rp) = self.render_passes.get(&(kernel, format)) {
+            return Ok(rp);
+        }
+        let (layout, load, store) = match kernel {
+            Kernel::ColorWrite(_) => (
+                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                vk::AttachmentLoadOp::DONT_CARE,
+                vk::AttachmentStoreOp::STORE,
+            ),
+            Kernel::DepthWrite => (
+                vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+                vk::AttachmentLoadOp::DONT_CARE,
+                vk::AttachmentStoreOp::STORE,
+            ),
+            // Only tested: loaded, never stored.
+            _ => (
+                vk::ImageLayout::DEPTH_READ_ONLY_OPTIMAL,
+                vk::AttachmentLoadOp::LOAD,
+                vk::AttachmentStoreOp::NONE,
+            ),
+        };
+        let attachments = [vk::AttachmentDescription::default()
+            .format(format)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(load)
+            .store_op(store)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(layout)
+            .final_layout(layout)];
+        let reference = [vk::AttachmentReference {
+            attachment: 0,
+            layout,
+        }];
+        let subpass = if matches!(kernel, Kernel::ColorWrite(_)) {
+            vk::SubpassDescription::default()
+                .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+                .color_attachments(&reference)
+        } else {
+            vk::SubpassDescription::default()
+                .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+                .depth_stencil_attachment(&reference[0])
+        };
+        let subpasses = [subpass];
+        let info = vk::RenderPassCreateInfo::default()
+            .attachments(&attachments)
+            .subpasses(&subpasses);
+        // SAFETY: a valid create info; destroyed in `destroy`.
+        let rp = unsafe { gpu.device.create_render_pass(&info, None) }
+            .map_err(|e| format!("cannot create the render pass of {kernel:?}: {e}"))?;
+        self.render_passes.insert((kernel, format), rp);
+        Ok(rp)
+    }
+
     pub fn destroy(&self, gpu: &Gpu) {
         // SAFETY: the device is idle; these are this struct's own objects.
         unsafe {
+            for &rp in self.render_passes.values() {
+                gpu.device.destroy_render_pass(rp, None);
+            }
             for &p in self.pipelines.values() {
                 gpu.device.destroy_pipeline(p, None);
             }
@@ -286,6 +352,7 @@ impl<'a> Recorder<'a> {
             readbacks: Vec::new(),
             views: Vec::new(),
             pools: Vec::new(),
+            framebuffers: Vec::new(),
             readback_cursor: 0,
             staging_cursor: 0,
         }
@@ -719,35 +786,27 @@ impl<'a> Recorder<'a> {
             },
         };
         let reading = kernel == Kernel::DepthRead;
-        let attachment = [vk::RenderingAttachmentInfo::default()
-            .image_view(view)
-            .image_layout(layout_of_view)
-            // Every texel is written (so nothing is loaded), or only tested (so nothing stored).
-            .load_op(if reading {
-                vk::AttachmentLoadOp::LOAD
-            } else {
-                vk::AttachmentLoadOp::DONT_CARE
-            })
-            .store_op(if reading {
-                vk::AttachmentStoreOp::NONE
-            } else {
-                vk::AttachmentStoreOp::STORE
-            })];
-        let info = if matches!(kernel, Kernel::ColorWrite(_)) {
-            vk::RenderingInfo::default()
-                .render_area(area)
-                .layer_count(1)
-                .color_attachments(&attachment)
-        } else {
-            vk::RenderingInfo::default()
-                .render_area(area)
-                .layer_count(1)
-                .depth_attachment(&attachment[0])
-        };
+        let render_pass = self.kernels.render_pass(self.gpu, kernel, format)?;
+        let views = [view];
+        let fb_info = vk::FramebufferCreateInfo::default()
+            .render_pass(render_pass)
+            .attachments(&views)
+            .width(w)
+            .height(h)
+            .layers(1);
+        // SAFETY: a view of this format and extent; destroyed with the run.
+        let framebuffer = unsafe { self.gpu.device.create_framebuffer(&fb_info, None) }
+            .map_err(|e| format!("cannot create a framebuffer: {e}"))?;
+        self.framebuffers.push(framebuffer);
+        let _ = layout_of_view;
+        let info = vk::RenderPassBeginInfo::default()
+            .render_pass(render_pass)
+            .framebuffer(framebuffer)
+            .render_area(area);
         let d = &self.gpu.device;
         // SAFETY: recording state; the pipeline renders to this attachment's format.
         unsafe {
-            d.cmd_begin_rendering(cb, &info);
+            d.cmd_begin_render_pass(cb, &info, vk::SubpassContents::INLINE);
             d.cmd_set_viewport(
                 cb,
                 0,
@@ -767,7 +826,7 @@ impl<'a> Recorder<'a> {
                 d.cmd_push_constants(cb, layout, vk::ShaderStageFlags::ALL, 0, &p.bytes());
                 d.cmd_draw(cb, 3, 1, 0, 0);
             }
-            d.cmd_end_rendering(cb);
+            d.cmd_end_render_pass(cb);
         }
         Ok(())
     }
