@@ -1,4 +1,4 @@
-//! The Vulkan device the exercise runs on: Vulkan 1.3 (synchronization2, dynamic rendering,
+//! The Vulkan device the exercise runs on: Vulkan 1.3 (synchronization2,
 //! timeline semaphores), the Khronos validation layer with synchronization
 //! validation switched on through `VkValidationFeaturesEXT`, and every message it sends
 //! collected by a debug-utils messenger.
@@ -171,9 +171,7 @@ impl Gpu {
             let mut v12 = vk::PhysicalDeviceVulkan12Features::default()
                 .timeline_semaphore(true)
                 .separate_depth_stencil_layouts(true);
-            let mut v13 = vk::PhysicalDeviceVulkan13Features::default()
-                .synchronization2(true)
-                .dynamic_rendering(true);
+            let mut v13 = vk::PhysicalDeviceVulkan13Features::default().synchronization2(true);
             let device_info = vk::DeviceCreateInfo::default()
                 .queue_create_infos(&queues)
                 .enabled_extension_names(&device_extensions)

@@ -6,8 +6,9 @@
 //! - [`gpu`]: the Vulkan 1.3 device with validation and synchronization validation.
 //! - [`memory`]: one `VkDeviceMemory` per compiler heap, instances bound at its offsets; the
 //!   driver's requirements beside the compiler's bytes.
-//! - [`kernels`], [`record`]: the generic kernels (WGSL through naga to SPIR-V) and the
-//!   recording of each submission: its barriers, then its declared accesses.
+//! - [`kernels`], [`pipelines`], [`record`]: the generic kernels (WGSL through naga to
+//!   SPIR-V), their pipelines, and the recording of each submission: its barriers, then its
+//!   declared accesses.
 //!
 //! The schedule runs on one queue in submission order, recorded into one command buffer so the
 //! layer sees every hazard (it checks within a command buffer; cross-queue waits are then
@@ -17,6 +18,7 @@ pub mod gpu;
 pub mod kernels;
 pub mod memory;
 pub mod pattern;
+pub mod pipelines;
 pub mod plan;
 pub mod record;
 pub mod usage;
