@@ -42,7 +42,7 @@ pub struct RunArgs {
     pub no_subgroups: bool,
 }
 
-fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
+pub fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text
         .split_once(['x', 'X'])
         .ok_or("expected WIDTHxHEIGHT, e.g. 256x144")?;
