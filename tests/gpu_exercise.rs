@@ -3,23 +3,22 @@
 //! matched, aliasing or not; and the judge can fail: schedules broken on purpose (a barrier
 //! removed, a cross-queue wait removed, a transient moved onto a live neighbour) must fail.
 //!
-//! `FGC_SKIP_GPU=1` skips these where there is no Vulkan driver or validation layer.
+//! `FGC_SKIP_GPU=1` skips these (reported ignored) where there is no Vulkan driver or
+//! validation layer.
+
+#[macro_use]
+mod common;
 
 use fg_exercise::{Report, Session};
 use fg_graph::desc::{FrameDesc, ResourceDesc, SizeDesc, Usage};
 use fg_graph::{Graph, Options, contract, synth};
 
-fn session(test: &str) -> Option<Session> {
-    match Session::new() {
-        Ok(s) => Some(s),
-        Err(error) if std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1") => {
-            eprintln!("{test}: skipped (FGC_SKIP_GPU=1): {error}");
-            None
-        }
-        Err(error) => panic!(
+fn session(test: &str) -> Session {
+    Session::new().unwrap_or_else(|error| {
+        panic!(
             "{test} needs Vulkan with the validation layer: {error}\n(set FGC_SKIP_GPU=1 to skip the GPU tests)"
-        ),
-    }
+        )
+    })
 }
 
 /// A frame's graph at 128 x 64 (where lavapipe needs no more bytes than the compiler plans;
@@ -94,11 +93,8 @@ fn corpus() -> Vec<Graph> {
     graphs
 }
 
-#[test]
 fn every_shipped_frame_runs_clean_with_every_read_matched_aliased_or_not() {
-    let Some(session) = session("every_shipped_frame") else {
-        return;
-    };
+    let session = session("every_shipped_frame");
     assert!(session.control.is_ok(), "{:?}", session.control);
     let mut reads = 0;
     for graph in corpus() {
@@ -112,11 +108,8 @@ fn every_shipped_frame_runs_clean_with_every_read_matched_aliased_or_not() {
     assert!(reads > 300, "only {reads} reads checked");
 }
 
-#[test]
 fn random_frames_run_clean() {
-    let Some(session) = session("random_frames") else {
-        return;
-    };
+    let session = session("random_frames");
     for seed in 0..12 {
         let graph = random(seed, 24);
         let report = run(&session, &graph, &schedule(&graph, false));
@@ -143,11 +136,8 @@ impl Rate {
     }
 }
 
-#[test]
 fn the_judge_fails_broken_schedules() {
-    let Some(session) = session("the_judge_fails") else {
-        return;
-    };
+    let session = session("the_judge_fails");
     let mut graphs = corpus();
     graphs.extend((100..104).map(|seed| random(seed, 24)));
     let (mut barriers, mut handovers, mut first_uses, mut waits, mut aliasing) = (
@@ -315,11 +305,8 @@ fn live_neighbours(s: &contract::Schedule) -> Option<(usize, usize)> {
 
 /// `fgc exercise` end to end: the compiled schedule exits 0 with a report saying so; the same
 /// schedule with one state-changing barrier removed (`--schedule`) exits non-zero.
-#[test]
 fn fgc_exercise_exits_zero_only_when_clean() {
-    let Some(_) = session("fgc_exercise_exits_zero_only_when_clean") else {
-        return;
-    };
+    session("fgc_exercise_exits_zero_only_when_clean");
     let dir = std::env::temp_dir().join(format!("fgc-exercise-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let fgc = |args: &[&str]| {
@@ -391,3 +378,10 @@ fn fgc_exercise_exits_zero_only_when_clean() {
     assert!(String::from_utf8_lossy(&failed.stdout).contains("FAIL"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+device_tests!(
+    every_shipped_frame_runs_clean_with_every_read_matched_aliased_or_not,
+    random_frames_run_clean,
+    the_judge_fails_broken_schedules,
+    fgc_exercise_exits_zero_only_when_clean,
+);

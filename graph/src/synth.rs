@@ -215,6 +215,45 @@ struct Made {
     read: Vec<bool>,
 }
 
+/// A random buffer (256 bytes to 1 MiB) or texture (depth where `depth`, else one of three
+/// colour formats; full, half or a fixed 256-tall size) of both random shapes.
+fn random_resource(
+    rng: &mut Rng,
+    name: &str,
+    buffer: bool,
+    depth: bool,
+    mips: u32,
+    layers: u32,
+    lifetime: Lifetime,
+) -> ResourceDesc {
+    let size = match rng.below(3) {
+        0 => SizeDesc::Relative(1.0),
+        1 => SizeDesc::Relative(0.5),
+        _ => SizeDesc::Absolute(256 << rng.below(3), 256),
+    };
+    if buffer {
+        ResourceDesc::Buffer(BufferDesc {
+            name: name.into(),
+            bytes: 256 * (1 + rng.below(4096) as u64),
+            lifetime,
+        })
+    } else {
+        ResourceDesc::Texture(TextureDesc {
+            name: name.into(),
+            format: if depth {
+                "depth32float"
+            } else {
+                ["rgba8unorm", "rgba16float", "r32float"][rng.below(3)]
+            }
+            .into(),
+            size,
+            mips,
+            layers,
+            lifetime,
+        })
+    }
+}
+
 /// A random valid frame. Each pass reads a few mips or whole resources written by earlier
 /// passes (or last frame's History copy), and writes new resources or extends a writer chain
 /// on a mip nobody has read yet, so the graph is acyclic by construction.
@@ -310,32 +349,9 @@ pub fn random(spec: &RandomSpec) -> FrameDesc {
             } else {
                 (1, 1)
             };
-            let size = match rng.below(3) {
-                0 => SizeDesc::Relative(1.0),
-                1 => SizeDesc::Relative(0.5),
-                _ => SizeDesc::Absolute(256 << rng.below(3), 256),
-            };
-            resources.push(if buffer {
-                ResourceDesc::Buffer(BufferDesc {
-                    name: name.clone(),
-                    bytes: 256 * (1 + rng.below(4096) as u64),
-                    lifetime,
-                })
-            } else {
-                ResourceDesc::Texture(TextureDesc {
-                    name: name.clone(),
-                    format: if depth {
-                        "depth32float"
-                    } else {
-                        ["rgba8unorm", "rgba16float", "r32float"][rng.below(3)]
-                    }
-                    .into(),
-                    size,
-                    mips,
-                    layers,
-                    lifetime,
-                })
-            });
+            resources.push(random_resource(
+                &mut rng, &name, buffer, depth, mips, layers, lifetime,
+            ));
             writes.push(AccessDesc {
                 resource: name.clone(),
                 usage: write_usage(&mut rng, buffer, depth, compute),
@@ -477,32 +493,15 @@ pub fn long_lived(spec: &RandomSpec) -> FrameDesc {
             let buffer = !chain && rng.chance(0.15);
             let depth = !buffer && !chain && !compute && rng.chance(0.1);
             let mips = if chain { 4 + rng.below(4) as u32 } else { 1 };
-            let size = match rng.below(3) {
-                0 => SizeDesc::Relative(1.0),
-                1 => SizeDesc::Relative(0.5),
-                _ => SizeDesc::Absolute(256 << rng.below(3), 256),
-            };
-            resources.push(if buffer {
-                ResourceDesc::Buffer(BufferDesc {
-                    name: name.clone(),
-                    bytes: 256 * (1 + rng.below(4096) as u64),
-                    lifetime: Lifetime::Transient,
-                })
-            } else {
-                ResourceDesc::Texture(TextureDesc {
-                    name: name.clone(),
-                    format: if depth {
-                        "depth32float"
-                    } else {
-                        ["rgba8unorm", "rgba16float", "r32float"][rng.below(3)]
-                    }
-                    .into(),
-                    size,
-                    mips,
-                    layers: 1,
-                    lifetime: Lifetime::Transient,
-                })
-            });
+            resources.push(random_resource(
+                &mut rng,
+                &name,
+                buffer,
+                depth,
+                mips,
+                1,
+                Lifetime::Transient,
+            ));
             writes.push(AccessDesc {
                 mips: chain.then_some((0, 1)),
                 ..access(&name, write_usage(&mut rng, buffer, depth, compute))

@@ -15,9 +15,41 @@ macro_rules! gpu_tests {
     };
 }
 
-/// Runs `tests` under libtest's command line (filters, `--list`, `--test-threads` ...).
+/// `device_tests!(a, b)`: the same for tests that make their own device (`fn a()`).
+#[allow(unused_macros)]
+macro_rules! device_tests {
+    ($($test:ident),* $(,)?) => {
+        fn main() -> std::process::ExitCode {
+            common::run_device_tests(&[$((stringify!($test), $test as fn())),*])
+        }
+    };
+}
+
+/// Runs `tests` under libtest's command line (filters, `--list`, `--test-threads` ...), each on
+/// a wgpu device of its own.
 #[allow(dead_code)] // each test binary uses its own part of this module
 pub fn run_gpu_tests(tests: &[(&'static str, fn(&Gpu))]) -> std::process::ExitCode {
+    harness(
+        tests
+            .iter()
+            .map(|&(name, test)| (name, Box::new(move || test(&gpu(name))) as Box<_>))
+            .collect(),
+    )
+}
+
+#[allow(dead_code)]
+pub fn run_device_tests(tests: &[(&'static str, fn())]) -> std::process::ExitCode {
+    harness(
+        tests
+            .iter()
+            .map(|&(name, test)| (name, Box::new(test) as Box<_>))
+            .collect(),
+    )
+}
+
+/// Tests that need a device: with FGC_SKIP_GPU=1 each is reported ignored.
+#[allow(dead_code)]
+fn harness(tests: Vec<(&'static str, Box<dyn FnOnce() + Send>)>) -> std::process::ExitCode {
     let arguments = libtest_mimic::Arguments::from_args();
     let skip = std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1");
     if skip {
@@ -27,10 +59,10 @@ pub fn run_gpu_tests(tests: &[(&'static str, fn(&Gpu))]) -> std::process::ExitCo
         );
     }
     let trials = tests
-        .iter()
-        .map(|&(name, test)| {
+        .into_iter()
+        .map(|(name, test)| {
             libtest_mimic::Trial::test(name, move || {
-                test(&gpu(name));
+                test();
                 Ok(())
             })
             .with_ignored_flag(skip)

@@ -206,7 +206,8 @@ fn fit_label(name: &str, width: f64) -> String {
     }
 }
 
-fn escape(s: &str) -> String {
+/// `s` safe in XML and HTML text and attributes.
+pub(super) fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

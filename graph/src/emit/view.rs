@@ -311,7 +311,7 @@ pub fn to_html(graph: &Graph, schedule: &Schedule, measured: Option<&Measured>) 
     fill(
         TEMPLATE,
         &[
-            ("{{title}}", &html_escape(&graph.name)),
+            ("{{title}}", &super::svg::escape(&graph.name)),
             ("{{draw}}", &script_json(&draw)),
             ("{{script}}", SCRIPT),
             ("{{details}}", &script_json(&details)),
@@ -344,13 +344,6 @@ fn fill(template: &str, values: &[(&str, &str)]) -> String {
     }
     out.push_str(rest);
     out
-}
-
-fn html_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 #[cfg(test)]
