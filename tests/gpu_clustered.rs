@@ -49,8 +49,8 @@ fn clustered_lbuffer_equals_brute_force_at_16_64_256_lights(gpu: &Gpu) {
     let resolution = (160, 90);
     for lights in [16, 64, 256] {
         // Two frames: the second camera differs and its upload goes through the second staging slot.
-        let clustered = lbuffer(&gpu, resolution, lights, "clustered", 2);
-        let reference = lbuffer(&gpu, resolution, lights, "brute_force", 2);
+        let clustered = lbuffer(gpu, resolution, lights, "clustered", 2);
+        let reference = lbuffer(gpu, resolution, lights, "brute_force", 2);
         let mut largest = 0f32;
         let mut differing = 0;
         for (a, b) in clustered.texels.iter().zip(&reference.texels) {
@@ -79,7 +79,7 @@ fn clustered_lbuffer_equals_brute_force_at_16_64_256_lights(gpu: &Gpu) {
             "{lights} lights: clustered differs from brute force by {largest} ({differing} pixels)"
         );
     }
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// The talk's four rows ("Leveraging Access Patterns"): per-lane iteration (default), serialised
@@ -93,8 +93,8 @@ fn scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights(gpu: &Gpu) 
     );
     let resolution = (160, 90);
     let lights = 64;
-    let reference = lbuffer(&gpu, resolution, lights, "brute_force", 2);
-    let default = lbuffer(&gpu, resolution, lights, "clustered", 2);
+    let reference = lbuffer(gpu, resolution, lights, "brute_force", 2);
+    let default = lbuffer(gpu, resolution, lights, "clustered", 2);
     for (iteration, fast_path) in [
         ("per_lane", false),
         ("scalarised", false),
@@ -105,8 +105,8 @@ fn scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights(gpu: &Gpu) 
             r#"mode: "clustered""#,
             &format!(r#"mode: "clustered", iteration: "{iteration}", fast_path: {fast_path}"#),
         );
-        let executor = run(&gpu, &source, 2);
-        let image = read_hdr(&gpu, &executor, "lbuffer").unwrap();
+        let executor = run(gpu, &source, 2);
+        let image = read_hdr(gpu, &executor, "lbuffer").unwrap();
         let differing = image
             .texels
             .iter()
@@ -132,7 +132,7 @@ fn scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights(gpu: &Gpu) 
             "{iteration}, fast path {fast_path}: differs from brute force by {largest}"
         );
     }
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// On a device without subgroup operations (as GL is) the kinds that use them run the same
@@ -178,7 +178,7 @@ fn a_device_without_subgroups_renders_the_same_room_bit_for_bit(gpu: &Gpu) {
 
 fn clusters_miss_no_light_that_reaches_a_pixel(gpu: &Gpu) {
     for lights in [64, 256] {
-        let counts = lbuffer(&gpu, (160, 90), lights, "count", 1);
+        let counts = lbuffer(gpu, (160, 90), lights, "count", 1);
         let (mut evaluated, mut found, mut reaching, mut misses) = (0f64, 0f64, 0f64, 0);
         for t in &counts.texels {
             evaluated += f64::from(t[0]);
@@ -230,16 +230,16 @@ fn clusters_miss_no_light_that_reaches_a_pixel(gpu: &Gpu) {
             );
         }
     }
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn doom_room_renders_a_lit_room(gpu: &Gpu) {
     let source = ROOM.replace("resolution: (640, 360)", "resolution: (192, 108)");
-    let executor = run(&gpu, &source, 3);
+    let executor = run(gpu, &source, 3);
     let image = executor.read_output("backbuffer").unwrap();
     assert_eq!((image.width, image.height), (192, 108));
     common::assert_lit(&image);
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// An item list too small for the room: the build cuts cells (never writes past the buffer) and
@@ -252,7 +252,7 @@ fn a_full_item_list_is_a_warning_naming_the_fix(gpu: &Gpu) {
             r#"Buffer(name: "cluster_items", bytes: 4096)"#,
         );
     assert!(source.contains("bytes: 4096)"));
-    let executor = run(&gpu, &source, 2);
+    let executor = run(gpu, &source, 2);
     let warnings = executor.pass_warnings();
     assert_eq!(warnings.len(), 1, "{warnings:?}");
     let (pass, message) = &warnings[0];
@@ -262,12 +262,12 @@ fn a_full_item_list_is_a_warning_naming_the_fix(gpu: &Gpu) {
         "{message}"
     );
     let untouched = run(
-        &gpu,
+        gpu,
         &ROOM.replace("resolution: (640, 360)", "resolution: (64, 36)"),
         2,
     );
     assert_eq!(untouched.pass_warnings(), Vec::<(String, String)>::new());
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// Every room pass of a frame draws one scene: an opaque pass told to use 64 lights while the
@@ -285,7 +285,7 @@ fn room_passes_that_disagree_on_the_scene_are_refused(gpu: &Gpu) {
     let compiled = fg_graph::compile_source("doom_room.ron", &source, &Default::default())
         .unwrap_or_else(|e| panic!("{:?}", e.reports()));
     let error = match Executor::new(
-        &gpu,
+        gpu,
         &compiled.graph,
         &compiled.schedule,
         &fg_passes::Registry::builtin(),
@@ -300,7 +300,7 @@ fn room_passes_that_disagree_on_the_scene_are_refused(gpu: &Gpu) {
             && error.contains("draws one scene"),
         "{error}"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 gpu_tests!(

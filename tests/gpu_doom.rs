@@ -41,7 +41,7 @@ fn run(
 
 fn doom_frame_renders_the_lit_room_and_matches_its_reference(gpu: &Gpu) {
     let executor = run(
-        &gpu,
+        gpu,
         &at_resolution(256, 144),
         Default::default(),
         Default::default(),
@@ -56,7 +56,7 @@ fn doom_frame_renders_the_lit_room_and_matches_its_reference(gpu: &Gpu) {
         "the default frame leaves nothing out"
     );
     common::assert_matches_reference(&image, REFERENCE, FLIP_TOLERANCE);
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// The compiler's memory plan, barriers and order on the real frame: separate memory for every
@@ -65,7 +65,7 @@ fn doom_frame_renders_the_lit_room_and_matches_its_reference(gpu: &Gpu) {
 fn doom_frame_is_unchanged_by_no_alias_clobber_and_declaration_order(gpu: &Gpu) {
     let source = at_resolution(128, 72);
     let image = |options: fg_graph::Options, exec: ExecOptions| {
-        run(&gpu, &source, options, exec, 3)
+        run(gpu, &source, options, exec, 3)
             .read_output("backbuffer")
             .unwrap()
     };
@@ -109,7 +109,7 @@ fn doom_frame_is_unchanged_by_no_alias_clobber_and_declaration_order(gpu: &Gpu) 
         "--declaration-order changed the image (mean FLIP {})",
         plain.flip_mean(&in_declaration_order).unwrap()
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 gpu_tests!(

@@ -112,11 +112,11 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
     };
     let frames = 4;
     take_stats();
-    let cached = hdr(&gpu, &run(&gpu, &lit(&[]), frames), "hdr");
+    let cached = hdr(gpu, &run(gpu, &lit(&[]), frames), "hdr");
     let cached_stats = take_stats();
     let rerendered = hdr(
-        &gpu,
-        &run(&gpu, &lit(&[("cached: true", "cached: false")]), frames),
+        gpu,
+        &run(gpu, &lit(&[("cached: true", "cached: false")]), frames),
         "hdr",
     );
     let rerendered_stats = take_stats();
@@ -177,7 +177,7 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
 
     // A static camera: after the first frame nothing is re-rendered.
     let (scene, still) = scene_edit(None, 0.0);
-    run(&gpu, &frame(&[(scene.as_str(), still.as_str())], &[]), 3);
+    run(gpu, &frame(&[(scene.as_str(), still.as_str())], &[]), 3);
     let still_stats = take_stats();
     assert_eq!(
         still_stats
@@ -186,7 +186,7 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
             .collect::<Vec<_>>(),
         vec![8 * 6 + 16, 0, 0]
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does(gpu: &Gpu) {
@@ -194,7 +194,7 @@ fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pix
     let lbuffer = |extra: &[(&str, &str)]| {
         let mut edits = vec![scene_file, NO_COMPOSITE_EFFECTS];
         edits.extend_from_slice(extra);
-        hdr(&gpu, &run(&gpu, &frame(&edits, &["hdr"]), 1), "hdr")
+        hdr(gpu, &run(gpu, &frame(&edits, &["hdr"]), 1), "hdr")
     };
     let shadowed = lbuffer(&[]);
     let unshadowed = lbuffer(&[(
@@ -285,7 +285,7 @@ fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pix
         "pixels in view of the lights keep only {}",
         mean(&seen)
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// The scene at frame 0 and its camera's view-projection for [`RESOLUTION`].
@@ -358,8 +358,8 @@ fn pixel(view_proj: glam::Mat4, point: Vec3, size: (u32, u32)) -> Option<(u32, u
 }
 
 fn ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor(gpu: &Gpu) {
-    let executor = run(&gpu, &frame(&[], &["ssao"]), 1);
-    let (width, height, ao) = read_raw(&gpu, &executor, "ssao", 1);
+    let executor = run(gpu, &frame(&[], &["ssao"]), 1);
+    let (width, height, ao) = read_raw(gpu, &executor, "ssao", 1);
     let (scene, view_proj, eye) = scene_and_camera(None);
     let boxes = scene.boxes_at(0.0);
     let sample = |point: Vec3| {
@@ -428,19 +428,19 @@ fn ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor(gpu: &Gpu) {
         mean(&creases),
         mean(&open)
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_history(gpu: &Gpu) {
-    let mut executor = run(&gpu, &frame(&[], &["ssr", "specular"]), 1);
-    let first = hdr(&gpu, &executor, "ssr");
+    let mut executor = run(gpu, &frame(&[], &["ssr", "specular"]), 1);
+    let first = hdr(gpu, &executor, "ssr");
     assert!(
         first.texels.iter().all(|t| t[3] == 0.0),
         "SSR is confident on the first frame, before any history"
     );
     common::advance(&mut executor, 2);
-    let traced = hdr(&gpu, &executor, "ssr");
-    let (width, _, specular) = read_raw(&gpu, &executor, "specular", 4);
+    let traced = hdr(gpu, &executor, "ssr");
+    let (width, _, specular) = read_raw(gpu, &executor, "specular", 4);
     let mut rough = 0;
     for y in 0..traced.height {
         for x in 0..traced.width {
@@ -481,7 +481,7 @@ fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_hist
             .any(|t| luminance(t) > 0.01),
         "reflections are black"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// The composite's probes come from the pixel's cluster cell: the same L-buffer, bit for bit, as
@@ -490,8 +490,8 @@ fn composite_cluster_probes_equal_every_probe_for_every_pixel(gpu: &Gpu) {
     let lbuffer = |mode: &str| {
         let edit = format!(r#"params: (fog: false, ssr: false, mode: "{mode}")"#);
         hdr(
-            &gpu,
-            &run(&gpu, &frame(&[("params: (fog: true)", &edit)], &["hdr"]), 1),
+            gpu,
+            &run(gpu, &frame(&[("params: (fog: true)", &edit)], &["hdr"]), 1),
             "hdr",
         )
     };
@@ -509,8 +509,8 @@ fn composite_cluster_probes_equal_every_probe_for_every_pixel(gpu: &Gpu) {
     );
     // The reflections are there to compare: the composite changed the L-buffer.
     let without = hdr(
-        &gpu,
-        &run(&gpu, &without_pass(&frame(&[], &["hdr"]), "composite"), 1),
+        gpu,
+        &run(gpu, &without_pass(&frame(&[], &["hdr"]), "composite"), 1),
         "hdr",
     );
     let changed = clustered
@@ -523,7 +523,7 @@ fn composite_cluster_probes_equal_every_probe_for_every_pixel(gpu: &Gpu) {
         changed > clustered.texels.len() / 4,
         "only {changed} pixels reflect"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward_reflections(
@@ -531,10 +531,10 @@ fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward
 ) {
     // Identity: a composite with no reflections and no fog blends src 0, alpha 1.
     let without = without_pass(&frame(&[], &["hdr"]), "composite");
-    let forward_only = hdr(&gpu, &run(&gpu, &without, 1), "hdr");
+    let forward_only = hdr(gpu, &run(gpu, &without, 1), "hdr");
     let identity = hdr(
-        &gpu,
-        &run(&gpu, &frame(&[NO_COMPOSITE_EFFECTS], &["hdr"]), 1),
+        gpu,
+        &run(gpu, &frame(&[NO_COMPOSITE_EFFECTS], &["hdr"]), 1),
         "hdr",
     );
     assert!(
@@ -550,11 +550,11 @@ fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward
         ),
         "composite",
     );
-    let forward = hdr(&gpu, &run(&gpu, &forward_reflections, 1), "hdr");
+    let forward = hdr(gpu, &run(gpu, &forward_reflections, 1), "hdr");
     let deferred = hdr(
-        &gpu,
+        gpu,
         &run(
-            &gpu,
+            gpu,
             &frame(
                 &[(
                     "params: (fog: true)",
@@ -607,9 +607,9 @@ fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward
 
     // Fog: with a dense fog every pixel moves toward the fog colour.
     let foggy = hdr(
-        &gpu,
+        gpu,
         &run(
-            &gpu,
+            gpu,
             &frame(
                 &[(
                     "params: (fog: true)",
@@ -631,7 +631,7 @@ fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward
         redder * 10 > foggy.texels.len() * 9,
         "fog reached only {redder} pixels"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn debug_view_draws_world_normals_the_floor_green(gpu: &Gpu) {
@@ -642,7 +642,7 @@ fn debug_view_draws_world_normals_the_floor_green(gpu: &Gpu) {
         )],
         &["debug_view"],
     );
-    let executor = run(&gpu, &source, 1);
+    let executor = run(gpu, &source, 1);
     let image = executor.read_output("debug_view").unwrap();
     let (x, y) = (image.width / 2, image.height - 2);
     let at = 4 * (y * image.width + x) as usize;
@@ -658,7 +658,7 @@ fn debug_view_draws_world_normals_the_floor_green(gpu: &Gpu) {
         "the view shows {} colours only",
         distinct.len()
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 gpu_tests!(

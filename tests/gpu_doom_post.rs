@@ -138,7 +138,7 @@ fn hdr(gpu: &Gpu, executor: &Executor, name: &str) -> HdrImage {
 
 fn post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error(gpu: &Gpu) {
     let source = FRAME.replace("resolution: (320, 180)", "resolution: (160, 90)");
-    let executor = run(&gpu, &source, 3);
+    let executor = run(gpu, &source, 3);
     let image = executor.read_output("backbuffer").unwrap();
     let lit = image
         .pixels
@@ -146,7 +146,7 @@ fn post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error(gpu: &Gpu)
         .filter(|p| p[0].max(p[1]).max(p[2]) > 60)
         .count();
     assert!(lit > image.pixels.len() / 4 / 5, "only {lit} pixels lit");
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// With the particles pass and without it (particle_atlas then has no reader and its pass is
@@ -155,8 +155,8 @@ fn post_frame_renders_a_lit_room_with_the_hud_and_no_validation_error(gpu: &Gpu)
 fn particles_change_hdr_only_inside_emitter_footprints_and_nothing_without_emitters(gpu: &Gpu) {
     // Without it, particle_atlas has no reader and particle_lighting is culled too.
     let without_particles = remove_pass(&frame(&["hdr"], &[]), "particles");
-    let reference = hdr(&gpu, &run(&gpu, &without_particles, 1), "hdr");
-    let with_particles = hdr(&gpu, &run(&gpu, &frame(&["hdr"], &[]), 1), "hdr");
+    let reference = hdr(gpu, &run(gpu, &without_particles, 1), "hdr");
+    let with_particles = hdr(gpu, &run(gpu, &frame(&["hdr"], &[]), 1), "hdr");
 
     let (view_proj, scene) = camera_and_scene(SCENE_FILE);
     let footprints: Vec<[i64; 4]> = scene
@@ -205,8 +205,8 @@ fn particles_change_hdr_only_inside_emitter_footprints_and_nothing_without_emitt
     let empty = scene_variant("no_emitters", Some(""), None);
     let no_emitters = frame(&["hdr"], &[]).replace(SCENE_FILE, &empty);
     let reference_empty = remove_pass(&no_emitters, "particles");
-    let a = hdr(&gpu, &run(&gpu, &no_emitters, 1), "hdr");
-    let b = hdr(&gpu, &run(&gpu, &reference_empty, 1), "hdr");
+    let a = hdr(gpu, &run(gpu, &no_emitters, 1), "hdr");
+    let b = hdr(gpu, &run(gpu, &reference_empty, 1), "hdr");
     let changed = a
         .texels
         .iter()
@@ -217,7 +217,7 @@ fn particles_change_hdr_only_inside_emitter_footprints_and_nothing_without_emitt
         changed, 0,
         "particles of a scene without emitters changed {changed} pixels"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// `source` without the pass named `name` (its whole `Pass( ... ),` entry).
@@ -264,8 +264,8 @@ fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher(gpu: &Gpu) {
     for (tag, roughness) in [("clear", 0.05f32), ("rough", 0.95)] {
         let file = scene_variant(tag, None, Some(&pane(roughness)));
         let source = frame(&["hdr", "scene"], &[]).replace(SCENE_FILE, &file);
-        let executor = run(&gpu, &source, 1);
-        let (hdr_image, scene_image) = (hdr(&gpu, &executor, "hdr"), hdr(&gpu, &executor, "scene"));
+        let executor = run(gpu, &source, 1);
+        let (hdr_image, scene_image) = (hdr(gpu, &executor, "hdr"), hdr(gpu, &executor, "scene"));
         let (view_proj, scene) = camera_and_scene(&file);
         let rect = footprint(view_proj, &scene.glass_panes[0].corners(), 1.0)
             .expect("the pane is in front of the camera");
@@ -304,7 +304,7 @@ fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher(gpu: &Gpu) {
         variances[1],
         variances[0]
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn mean_abs_difference(a: &RgbaImage, b: &RgbaImage) -> f64 {
@@ -326,7 +326,7 @@ fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_reg
         let compiled = fg_graph::compile_source("doom_post.ron", source, &Default::default())
             .unwrap_or_else(|e| panic!("{:?}", e.reports()));
         let mut executor = Executor::new(
-            &gpu,
+            gpu,
             &compiled.graph,
             &compiled.schedule,
             &fg_passes::Registry::builtin(),
@@ -366,7 +366,7 @@ fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_reg
     );
 
     // Flat regions: where the composed scene's 3x3 neighbourhood is nearly constant.
-    let scene = hdr(&gpu, &taa, "scene");
+    let scene = hdr(gpu, &taa, "scene");
     let (w, h) = (RESOLUTION.0 as usize, RESOLUTION.1 as usize);
     let (a, b) = (&taa_images[frames - 1], &raw_images[frames - 1]);
     let (mut flat, mut mismatched) = (0, 0);
@@ -396,14 +396,14 @@ fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_reg
         mismatched * 20 <= flat,
         "{mismatched} of {flat} flat pixels differ"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// The bloom target is lit around the image's brightest pixels and reaches texels whose own
 /// block holds nothing above the threshold.
 fn bloom_spreads_light_from_bright_sources(gpu: &Gpu) {
-    let executor = run(&gpu, &frame(&["scene", "bloom"], &[]), 1);
-    let (scene, bloom) = (hdr(&gpu, &executor, "scene"), hdr(&gpu, &executor, "bloom"));
+    let executor = run(gpu, &frame(&["scene", "bloom"], &[]), 1);
+    let (scene, bloom) = (hdr(gpu, &executor, "scene"), hdr(gpu, &executor, "bloom"));
     let (bw, bh) = (bloom.width as usize, bloom.height as usize);
     let scale = scene.width as usize / bw;
     let threshold = 1.0;
@@ -434,7 +434,7 @@ fn bloom_spreads_light_from_bright_sources(gpu: &Gpu) {
         spread > sources,
         "bloom did not spread: {spread} lit texels for {sources} sources"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// Where bloom is zero, tonemap_upsample writes what the `tonemap` kind writes for the same
@@ -466,12 +466,12 @@ fn tonemap_upsample_equals_tonemap_where_bloom_is_zero(gpu: &Gpu) {
             ),
         ],
     );
-    let executor = run(&gpu, &source, 2);
+    let executor = run(gpu, &source, 2);
     let (ldr, reference) = (
         executor.read_output("ldr").unwrap(),
         executor.read_output("ldr_reference").unwrap(),
     );
-    let bloom = hdr(&gpu, &executor, "bloom");
+    let bloom = hdr(gpu, &executor, "bloom");
     let (w, bw) = (RESOLUTION.0 as usize, bloom.width as usize);
     let scale = w / bw;
     let (mut compared, mut differing, mut bloomed_differ) = (0, 0, 0);
@@ -506,12 +506,12 @@ fn tonemap_upsample_equals_tonemap_where_bloom_is_zero(gpu: &Gpu) {
         "{differing} pixels without bloom differ from `tonemap`"
     );
     assert!(bloomed_differ > 0, "bloom changed no pixel");
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// The backbuffer equals ldr outside the HUD's rectangles and differs inside them.
 fn ui_writes_only_its_hud_regions(gpu: &Gpu) {
-    let executor = run(&gpu, &frame(&["ldr"], &[]), 1);
+    let executor = run(gpu, &frame(&["ldr"], &[]), 1);
     let (ldr, backbuffer) = (
         executor.read_output("ldr").unwrap(),
         executor.read_output("backbuffer").unwrap(),
@@ -552,7 +552,7 @@ fn ui_writes_only_its_hud_regions(gpu: &Gpu) {
         inside_changed * 10 >= inside_total * 9,
         "the HUD drew only {inside_changed} of {inside_total} pixels"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 /// Bad parameters are errors that name the pass and point into the frame file, never panics:
@@ -562,7 +562,7 @@ fn bad_params_are_errors_at_their_pass(gpu: &Gpu) {
         let compiled = fg_graph::compile_source("doom_post.ron", source, &Default::default())
             .unwrap_or_else(|e| panic!("{:?}", e.reports()));
         match Executor::new(
-            &gpu,
+            gpu,
             &compiled.graph,
             &compiled.schedule,
             &fg_passes::Registry::builtin(),
@@ -645,7 +645,7 @@ fn particle_lighting_is_shadowed_like_the_room(gpu: &Gpu) {
     let params = start + shadowed[start..].find("params: (").unwrap() + "params: (".len();
     let mut unshadowed = shadowed.clone();
     unshadowed.insert_str(params, "shadows: false, ");
-    let atlas = |source: &str| hdr(&gpu, &run(&gpu, source, 2), "particle_atlas");
+    let atlas = |source: &str| hdr(gpu, &run(gpu, source, 2), "particle_atlas");
     let (with, without) = (atlas(&shadowed), atlas(&unshadowed));
     let (mut brighter, mut darker, mut lit) = (0, 0, 0);
     for (a, b) in with.texels.iter().zip(&without.texels) {
@@ -664,7 +664,7 @@ fn particle_lighting_is_shadowed_like_the_room(gpu: &Gpu) {
     assert!(lit > 1000, "only {lit} atlas texels lit");
     assert_eq!(brighter, 0, "shadows brightened {brighter} atlas texels");
     assert!(darker > 0, "no atlas texel is in a shadow");
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 gpu_tests!(

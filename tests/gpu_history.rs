@@ -120,10 +120,10 @@ fn history_pair_ping_pongs_frame_to_frame(gpu: &Gpu) {
     // frames_in_flight 1: the schedule unrolls 2 frames; 2: 3 frames (odd, so whole repetitions
     // alternate which copy is which). Steps mix whole, partial and single-frame repetitions.
     for frames_in_flight in [1, 2] {
-        drive(&gpu, frames_in_flight, &[1, 1, 1, 1, 1]);
-        drive(&gpu, frames_in_flight, &[3, 2, 1, 3]);
+        drive(gpu, frames_in_flight, &[1, 1, 1, 1, 1]);
+        drive(gpu, frames_in_flight, &[3, 2, 1, 3]);
     }
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 gpu_tests!(history_pair_ping_pongs_frame_to_frame,);

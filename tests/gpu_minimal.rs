@@ -24,7 +24,7 @@ fn render(gpu: &Gpu, options: fg_graph::Options, exec: ExecOptions, frames: u32)
 }
 
 fn minimal_renders_and_matches_its_reference(gpu: &Gpu) {
-    let image = render(&gpu, Default::default(), Default::default(), 4);
+    let image = render(gpu, Default::default(), Default::default(), 4);
     assert_eq!((image.width, image.height), (256, 144));
     let lit = image
         .pixels
@@ -36,17 +36,17 @@ fn minimal_renders_and_matches_its_reference(gpu: &Gpu) {
         "only {lit} lit pixels: the lights did not reach the terrain"
     );
     common::assert_matches_reference(&image, REFERENCE, FLIP_TOLERANCE);
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn no_alias_gives_the_same_image_as_aliasing(gpu: &Gpu) {
-    let aliased = render(&gpu, Default::default(), Default::default(), 3);
+    let aliased = render(gpu, Default::default(), Default::default(), 3);
     let no_alias = fg_graph::Options {
         no_alias: true,
         ..Default::default()
     };
     let separate = render(
-        &gpu,
+        gpu,
         no_alias,
         ExecOptions {
             no_alias: true,
@@ -59,13 +59,13 @@ fn no_alias_gives_the_same_image_as_aliasing(gpu: &Gpu) {
         "--no-alias changed the image (mean FLIP {})",
         aliased.flip_mean(&separate).unwrap()
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn clobbering_transients_does_not_change_the_image(gpu: &Gpu) {
-    let plain = render(&gpu, Default::default(), Default::default(), 3);
+    let plain = render(gpu, Default::default(), Default::default(), 3);
     let clobbered = render(
-        &gpu,
+        gpu,
         Default::default(),
         ExecOptions {
             clobber: true,
@@ -83,10 +83,10 @@ fn clobbering_transients_does_not_change_the_image(gpu: &Gpu) {
         ..Default::default()
     };
     assert!(
-        plain == render(&gpu, declaration_order, Default::default(), 3),
+        plain == render(gpu, declaration_order, Default::default(), 3),
         "--declaration-order changed the image"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 fn never_created(ctx: &SetupContext<'_>) -> Result<Box<dyn fg_passes::Pass>, SetupError> {
@@ -111,7 +111,7 @@ fn a_pass_whose_shader_binds_an_undeclared_resource_is_refused(gpu: &Gpu) {
     let compiled =
         fg_graph::compile_source("frames/minimal.ron", MINIMAL, &Default::default()).unwrap();
     let result = Executor::new(
-        &gpu,
+        gpu,
         &compiled.graph,
         &compiled.schedule,
         &registry,
@@ -127,7 +127,7 @@ fn a_pass_whose_shader_binds_an_undeclared_resource_is_refused(gpu: &Gpu) {
         fg_passes::check_bindings(&compiled.graph).is_empty(),
         "the built-in tonemap is fine"
     );
-    assert_clean(&gpu);
+    assert_clean(gpu);
 }
 
 gpu_tests!(

@@ -25,10 +25,16 @@ macro_rules! device_tests {
     };
 }
 
+/// A test by name, given a device.
+pub type GpuTest = (&'static str, fn(&Gpu));
+
+/// A test by name that makes its own device, ready to run.
+type DeviceTest = (&'static str, Box<dyn FnOnce() + Send>);
+
 /// Runs `tests` under libtest's command line (filters, `--list`, `--test-threads` ...), each on
 /// a wgpu device of its own.
 #[allow(dead_code)] // each test binary uses its own part of this module
-pub fn run_gpu_tests(tests: &[(&'static str, fn(&Gpu))]) -> std::process::ExitCode {
+pub fn run_gpu_tests(tests: &[GpuTest]) -> std::process::ExitCode {
     harness(
         tests
             .iter()
@@ -49,7 +55,7 @@ pub fn run_device_tests(tests: &[(&'static str, fn())]) -> std::process::ExitCod
 
 /// Tests that need a device: with FGC_SKIP_GPU=1 each is reported ignored.
 #[allow(dead_code)]
-fn harness(tests: Vec<(&'static str, Box<dyn FnOnce() + Send>)>) -> std::process::ExitCode {
+fn harness(tests: Vec<DeviceTest>) -> std::process::ExitCode {
     let arguments = libtest_mimic::Arguments::from_args();
     let skip = std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1");
     if skip {
