@@ -1,5 +1,5 @@
 //! Property: every random valid frame (both shapes) compiles to a schedule that verifies under
-//! the six rules, with no redundant barrier, and aliasing never goes below the lower bound.
+//! the eight rules (docs/SCHEDULE.md), with no redundant barrier, and aliasing never goes below the lower bound.
 
 use fg_graph::desc::FrameDesc;
 use fg_graph::synth::{RandomSpec, long_lived, random};
