@@ -7,18 +7,21 @@
 //! random frame within the two seconds.
 //!
 //! Needs Chromium (Debian's `chromium`; .ci/run installs it; `FGC_CHROMIUM` names another
-//! binary). Without one the tests fail saying how to get it, unless `FGC_SKIP_BROWSER=1`, which
-//! skips them with a loud SKIPPED line (as `FGC_SKIP_GPU=1` does for the GPU tests).
+//! binary). Without one the tests fail saying how to get it, unless `FGC_SKIP_BROWSER=1`: then
+//! each is reported ignored (as `FGC_SKIP_GPU=1` does for the GPU tests), never passed.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+mod common;
 
 use serde_json::Value;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-fn browser(test: &str) -> Option<PathBuf> {
-    let found = std::env::var_os("FGC_CHROMIUM")
+/// Chromium: FGC_CHROMIUM, or the first of its names on PATH.
+fn find_browser() -> Option<PathBuf> {
+    std::env::var_os("FGC_CHROMIUM")
         .map(PathBuf::from)
         .or_else(|| {
             let path = std::env::var_os("PATH")?;
@@ -27,22 +30,15 @@ fn browser(test: &str) -> Option<PathBuf> {
                     ["chromium", "chromium-browser", "google-chrome"].map(|b| dir.join(b))
                 })
                 .find(|p| p.is_file())
-        });
-    match found {
-        Some(b) => Some(b),
-        None if std::env::var("FGC_SKIP_BROWSER").as_deref() == Ok("1") => {
-            // Straight to stderr, past the test harness's capture, so the skip is seen.
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "SKIPPED {test}: no chromium on PATH (FGC_SKIP_BROWSER=1)"
-            );
-            None
-        }
-        None => panic!(
+        })
+}
+
+fn browser(test: &str) -> PathBuf {
+    find_browser().unwrap_or_else(|| {
+        panic!(
             "{test} needs headless Chromium: `apt-get install chromium` (or FGC_CHROMIUM=/path/to/it); FGC_SKIP_BROWSER=1 skips the browser tests"
-        ),
-    }
+        )
+    })
 }
 
 fn scratch(test: &str) -> PathBuf {
@@ -279,11 +275,8 @@ fn check_against_schedule(check: &Value, frame: &Path, gpu_ms: &[f64]) {
     );
 }
 
-#[test]
 fn doom_page_draws_every_submission_and_heap_rectangle() {
-    let Some(browser) = browser("doom_page_draws_every_submission_and_heap_rectangle") else {
-        return;
-    };
+    let browser = browser("doom_page_draws_every_submission_and_heap_rectangle");
     let dir = scratch("doom");
     let page = dir.join("doom.html");
     fgc(&["view", "frames/doom.ron", "--out", page.to_str().unwrap()]);
@@ -303,11 +296,8 @@ fn doom_page_draws_every_submission_and_heap_rectangle() {
 }
 
 /// With a run report, blocks are as long as the report's per-pass GPU times.
-#[test]
 fn report_sizes_the_blocks_by_measured_gpu_time() {
-    let Some(browser) = browser("report_sizes_the_blocks_by_measured_gpu_time") else {
-        return;
-    };
+    let browser = browser("report_sizes_the_blocks_by_measured_gpu_time");
     let dir = scratch("report");
     let frame = Path::new(ROOT).join("frames/doom.ron");
     let compiled = fg_graph::compile_file(&frame, &Default::default()).unwrap();
@@ -345,11 +335,8 @@ fn report_sizes_the_blocks_by_measured_gpu_time() {
 }
 
 /// The screenshot shows the timeline: its frame colours cover many pixels.
-#[test]
 fn doom_page_screenshot_shows_the_timeline() {
-    let Some(browser) = browser("doom_page_screenshot_shows_the_timeline") else {
-        return;
-    };
+    let browser = browser("doom_page_screenshot_shows_the_timeline");
     let dir = scratch("screenshot");
     let page = dir.join("doom.html");
     fgc(&["view", "frames/doom.ron", "--out", page.to_str().unwrap()]);
@@ -374,11 +361,8 @@ fn doom_page_screenshot_shows_the_timeline() {
 
 /// The speed goal: the 10,000-pass random frame (about 30,000 submissions) is drawn
 /// within two seconds of navigation start, everything in it counted.
-#[test]
 fn random_10000_pass_page_renders_within_two_seconds() {
-    let Some(browser) = browser("random_10000_pass_page_renders_within_two_seconds") else {
-        return;
-    };
+    let browser = browser("random_10000_pass_page_renders_within_two_seconds");
     let dir = scratch("random");
     let frame = dir.join("random.ron");
     std::fs::write(
@@ -418,4 +402,34 @@ fn random_10000_pass_page_renders_within_two_seconds() {
         "10,000-pass page ({n} submissions, {rects} heap rectangles): rendered {ms:.0} ms after navigation start"
     );
     assert!(ms < 2000.0, "rendered after {ms:.0} ms");
+}
+
+/// The harness: without Chromium and with FGC_SKIP_BROWSER=1, each test is reported ignored.
+fn main() -> std::process::ExitCode {
+    let skip = find_browser().is_none() && std::env::var("FGC_SKIP_BROWSER").as_deref() == Ok("1");
+    let tests: [(&'static str, fn()); 4] = [
+        (
+            "doom_page_draws_every_submission_and_heap_rectangle",
+            doom_page_draws_every_submission_and_heap_rectangle,
+        ),
+        (
+            "report_sizes_the_blocks_by_measured_gpu_time",
+            report_sizes_the_blocks_by_measured_gpu_time,
+        ),
+        (
+            "doom_page_screenshot_shows_the_timeline",
+            doom_page_screenshot_shows_the_timeline,
+        ),
+        (
+            "random_10000_pass_page_renders_within_two_seconds",
+            random_10000_pass_page_renders_within_two_seconds,
+        ),
+    ];
+    common::run_or_skip(
+        tests
+            .iter()
+            .map(|&(name, test)| (name, Box::new(test) as Box<_>))
+            .collect(),
+        skip.then_some("FGC_SKIP_BROWSER=1 and no chromium on PATH"),
+    )
 }

@@ -29,7 +29,7 @@ macro_rules! device_tests {
 pub type GpuTest = (&'static str, fn(&Gpu));
 
 /// A test by name that makes its own device, ready to run.
-type DeviceTest = (&'static str, Box<dyn FnOnce() + Send>);
+pub type DeviceTest = (&'static str, Box<dyn FnOnce() + Send>);
 
 /// Runs `tests` under libtest's command line (filters, `--list`, `--test-threads` ...), each on
 /// a wgpu device of its own.
@@ -56,13 +56,17 @@ pub fn run_device_tests(tests: &[(&'static str, fn())]) -> std::process::ExitCod
 /// Tests that need a device: with FGC_SKIP_GPU=1 each is reported ignored.
 #[allow(dead_code)]
 fn harness(tests: Vec<DeviceTest>) -> std::process::ExitCode {
-    let arguments = libtest_mimic::Arguments::from_args();
     let skip = std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1");
-    if skip {
-        eprintln!(
-            "FGC_SKIP_GPU=1: the {} GPU tests here are skipped",
-            tests.len()
-        );
+    run_or_skip(tests, skip.then_some("FGC_SKIP_GPU=1"))
+}
+
+/// Runs `tests` under libtest's command line; with a reason to skip, each is reported ignored
+/// (the summary counts it as skipped, never as passed) and the reason printed once.
+#[allow(dead_code)]
+pub fn run_or_skip(tests: Vec<DeviceTest>, skip: Option<&str>) -> std::process::ExitCode {
+    let arguments = libtest_mimic::Arguments::from_args();
+    if let Some(reason) = skip {
+        eprintln!("{reason}: the {} tests here are skipped", tests.len());
     }
     let trials = tests
         .into_iter()
@@ -71,10 +75,25 @@ fn harness(tests: Vec<DeviceTest>) -> std::process::ExitCode {
                 test();
                 Ok(())
             })
-            .with_ignored_flag(skip)
+            .with_ignored_flag(skip.is_some())
         })
         .collect();
-    libtest_mimic::run(&arguments, trials).exit_code()
+    let conclusion = libtest_mimic::run(&arguments, trials);
+    exit_without_driver_teardown(conclusion.exit_code())
+}
+
+/// Ends the test process once every result is printed, without the C library's exit handlers:
+/// Mesa's lavapipe has been seen to corrupt its heap while it tears down after every test of a
+/// file had passed ("corrupted size vs. prev_size in fastbins"), which would fail the run
+/// after the fact. Every device the tests made is dropped by then; nothing is left to flush
+/// but the standard streams.
+fn exit_without_driver_teardown(code: std::process::ExitCode) -> std::process::ExitCode {
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    let _ = std::io::stderr().flush();
+    let failed = code != std::process::ExitCode::SUCCESS;
+    // SAFETY: `_exit` ends the process at once; no Rust state is used after it.
+    unsafe { libc::_exit(if failed { 101 } else { 0 }) }
 }
 
 /// A device with validation on; without one the test fails, saying how to get one.
