@@ -33,11 +33,7 @@ impl Measurements {
     /// The repetitions after the first (warm-up), or the first when there is only one: for the
     /// executor's own wall and CPU times, which are measured a repetition at a time.
     fn steady(&self) -> &[Repetition] {
-        if self.repetitions.len() > 1 {
-            &self.repetitions[1..]
-        } else {
-            &self.repetitions
-        }
+        steady_or_first(&self.repetitions)
     }
 
     /// `pick(repetition)[s]` summed per frame and pass: a repetition runs frames `start ..
@@ -240,16 +236,21 @@ fn mean_per_pass(frames: &[Vec<Option<f64>>], passes: usize) -> Vec<Option<f64>>
         .collect()
 }
 
+/// The frames after the first, or the first when it is the only one.
+fn steady_or_first<T>(frames: &[T]) -> &[T] {
+    if frames.len() > 1 {
+        &frames[1..]
+    } else {
+        frames
+    }
+}
+
 /// Per pass, its steady GPU ms: the mean over the frames after the first, or the first frame's
 /// when it is the only one. `None` without timestamps.
 fn steady_gpu_ms_per_pass(executor: &Executor, measurements: &Measurements) -> Option<Vec<f64>> {
     let passes = executor.graph.passes.len();
     let frames = measurements.gpu_ms_per_frame(&executor.schedule, passes);
-    let steady = if frames.len() > 1 {
-        &frames[1..]
-    } else {
-        &frames[..]
-    };
+    let steady = steady_or_first(&frames);
     let means = mean_per_pass(steady, passes);
     means
         .iter()
@@ -308,17 +309,9 @@ pub fn report(
     let passes = graph.passes.len();
     let gpu = measurements.gpu_ms_per_frame(schedule, passes);
     let record = measurements.record_ms_per_frame(schedule, passes);
-    let after_first = |frames: &[Vec<Option<f64>>]| frames.get(1..).unwrap_or(&[]).to_vec();
     let first_gpu = gpu.first().cloned().unwrap_or_else(|| vec![None; passes]);
-    let steady_gpu = mean_per_pass(&after_first(&gpu), passes);
-    let steady_record = mean_per_pass(
-        if record.len() > 1 {
-            &record[1..]
-        } else {
-            &record[..]
-        },
-        passes,
-    );
+    let steady_gpu = mean_per_pass(gpu.get(1..).unwrap_or(&[]), passes);
+    let steady_record = mean_per_pass(steady_or_first(&record), passes);
     let scheduled = executor.scheduled_passes();
     let pass_times: Vec<PassTimes> = scheduled
         .iter()
