@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 mod exercise;
 mod run;
+mod sweep;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use fg_graph::{Compiled, FrameErrors, Options, contract, emit, synth, verify};
@@ -69,6 +70,9 @@ enum Command {
     /// Run a schedule on raw Vulkan under synchronization validation: memory as placed,
     /// barriers as scheduled, every read's data checked. Exit 0 only when all is clean.
     Exercise(exercise::ExerciseArgs),
+    /// Sweep each technique's knob: GPU time against error (FLIP, PSNR) to its reference;
+    /// writes results.csv, a chart a technique and a summary chart.
+    Sweep(sweep::SweepArgs),
     /// Print a synthetic frame description (RON).
     Synth {
         #[command(subcommand)]
@@ -167,6 +171,13 @@ fn main() -> ExitCode {
             }
         },
         Command::Exercise(args) => exercise::exercise(&args),
+        Command::Sweep(args) => match sweep::sweep(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(error) => {
+                eprintln!("{error:?}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Synth { shape } => {
             let desc = match shape {
                 Shape::FanChain { chain } => synth::fan_chain(chain),
@@ -383,8 +394,8 @@ fn set_up_passes(
         &compiled.schedule,
         registry,
         &fg_passes::ExecOptions {
-            clobber: false,
             no_alias: options.no_alias,
+            ..Default::default()
         },
     )
     .map_err(|error| {

@@ -106,6 +106,7 @@ fn build(gpu: &Gpu, registry: &Registry, args: &RunArgs, source: &str) -> miette
     let options = ExecOptions {
         clobber: args.clobber,
         no_alias: args.no_alias,
+        ..Default::default()
     };
     Executor::new(gpu, &compiled.graph, &compiled.schedule, registry, &options)
         .map_err(|error| located(&path, source, error))
@@ -116,8 +117,18 @@ fn compile(path: &str, source: &str, args: &RunArgs) -> Result<Compiled, FrameEr
         declaration_order: args.declaration_order,
         no_alias: args.no_alias,
     };
-    let Some(resolution) = args.resolution else {
-        return fg_graph::compile_source(path, source, &options);
+    compile_at(path, source, &options, args.resolution)
+}
+
+/// Compiles `source`, at `resolution` when given instead of the description's.
+pub fn compile_at(
+    path: &str,
+    source: &str,
+    options: &Options,
+    resolution: Option<(u32, u32)>,
+) -> Result<Compiled, FrameErrors> {
+    let Some(resolution) = resolution else {
+        return fg_graph::compile_source(path, source, options);
     };
     let errors = |errors| FrameErrors {
         path: path.to_string(),
@@ -127,7 +138,7 @@ fn compile(path: &str, source: &str, args: &RunArgs) -> Result<Compiled, FrameEr
     let (mut desc, map) = fg_graph::parse::parse(source).map_err(|e| errors(vec![e]))?;
     desc.resolution = resolution;
     let graph = fg_graph::validate::validate(&desc, &map).map_err(errors)?;
-    let schedule = fg_graph::compile(&graph, &options).map_err(|e| errors(vec![e]))?;
+    let schedule = fg_graph::compile(&graph, options).map_err(|e| errors(vec![e]))?;
     Ok(Compiled { graph, schedule })
 }
 

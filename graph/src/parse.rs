@@ -175,6 +175,37 @@ impl SourceMap {
     }
 }
 
+/// The top-level fields of one RON struct value (`(a: 1, b: (2, 3))` or `Name(..)`), for
+/// tools that edit a field in place (`fgc sweep` sets pass params in the frame's text).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StructFields {
+    /// Byte offset just after the struct's opening parenthesis.
+    pub open: usize,
+    /// Each field's name and the span of its value, in order.
+    pub fields: Vec<(String, Span)>,
+}
+
+/// The fields of the struct `text` holds, with spans relative to `text`; `None` when `text` is
+/// not a parenthesised struct. Run it on text ron has accepted.
+pub fn struct_fields(text: &str) -> Option<StructFields> {
+    let mut reader = Reader {
+        src: text.as_bytes(),
+        pos: 0,
+    };
+    let node = reader.value()?;
+    node.children.as_ref()?;
+    let open = node.span.start + text[node.span.clone()].find('(')? + 1;
+    let name = text[node.span.start..open - 1].trim_end();
+    if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_') {
+        return None; // a list or a map, not a struct
+    }
+    let fields = node
+        .fields()
+        .map(|(name, value)| (name.to_string(), value.span.clone()))
+        .collect();
+    Some(StructFields { open, fields })
+}
+
 /// A node of the concrete syntax tree: a bracketed group, or an atom (string, number, identifier).
 #[derive(Debug)]
 struct Node {
@@ -423,6 +454,25 @@ fn is_ident(text: &[u8]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn struct_fields_span_each_top_level_value() {
+        let text = "Settings( // a comment\n  grid: (16, 8, 24), name: \"a, b\", on: true )";
+        let fields = struct_fields(text).unwrap();
+        let values: Vec<(&str, &str)> = fields
+            .fields
+            .iter()
+            .map(|(name, span)| (name.as_str(), &text[span.clone()]))
+            .collect();
+        assert_eq!(
+            values,
+            [("grid", "(16, 8, 24)"), ("name", "\"a, b\""), ("on", "true")]
+        );
+        assert_eq!(&text[..fields.open], "Settings(");
+        assert_eq!(struct_fields("()").unwrap().fields, []);
+        assert_eq!(struct_fields("[(a: 1)]"), None);
+        assert_eq!(struct_fields("12"), None);
+    }
 
     #[test]
     fn source_map_points_at_items_and_fields() {

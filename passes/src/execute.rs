@@ -40,6 +40,35 @@ pub struct ExecOptions {
     pub clobber: bool,
     /// Every transient texture its own (the schedule decides buffer offsets: compile it with `no_alias` too).
     pub no_alias: bool,
+    /// Which frame of the scene (camera path, world time) each rendered frame shows.
+    pub scene_clock: SceneClock,
+}
+
+/// The scene frame a rendered frame shows. The executor's own frame counter (history parity,
+/// TAA jitter, once-only passes) always runs; the scene's may start later or stand still, so a
+/// sweep can settle TAA on one camera of the path, or approach it along the path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneClock {
+    /// Rendered frame `n` shows scene frame `start + n`.
+    Running { start: u64 },
+    /// Every rendered frame shows scene frame `at` (the camera and the world stand still).
+    Held { at: u64 },
+}
+
+impl Default for SceneClock {
+    fn default() -> Self {
+        SceneClock::Running { start: 0 }
+    }
+}
+
+impl SceneClock {
+    /// The scene frame rendered frame `frame` shows, and the one before it (for velocity).
+    pub fn scene_frames(self, frame: u64) -> (u64, u64) {
+        match self {
+            SceneClock::Running { start } => (start + frame, (start + frame).saturating_sub(1)),
+            SceneClock::Held { at } => (at, at),
+        }
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -153,6 +182,8 @@ pub struct Executor {
     timer: Option<Timer>,
     scratch: Scratch,
     frames: u64,
+    /// Which scene frame each rendered frame shows; `restart` changes it.
+    scene_clock: SceneClock,
 }
 
 impl Executor {
@@ -276,6 +307,7 @@ impl Executor {
                 spans: Vec::with_capacity(schedule.submissions.len()),
             },
             frames: 0,
+            scene_clock: options.scene_clock,
         })
     }
 
@@ -295,6 +327,14 @@ impl Executor {
     }
 
     /// Frames rendered so far.
+    /// Starts the run again from frame 0, showing the scene frames `clock` gives: passes see no
+    /// history (TAA's first frame, SSR's), as on a fresh executor, while pipelines, pooled memory
+    /// and caches are kept. A sweep measures many cameras on one executor this way.
+    pub fn restart(&mut self, clock: SceneClock) {
+        self.frames = 0;
+        self.scene_clock = clock;
+    }
+
     pub fn frames(&self) -> u64 {
         self.frames
     }
@@ -348,12 +388,16 @@ impl Executor {
             if let Some(timer) = &self.timer {
                 timer.write(&mut encoder, scratch.spans.len());
             }
+            let frame = self.frames + submission.frame as u64;
+            let (scene_frame, previous_scene_frame) = self.scene_clock.scene_frames(frame);
             let inputs = PassInputs {
                 name: &self.graph.pass(submission.pass).name,
                 label: &prepared.label,
                 resources: &prepared.inputs,
                 bind_group: prepared.bind_group.as_ref(),
-                frame: self.frames + submission.frame as u64,
+                frame,
+                scene_frame,
+                previous_scene_frame,
             };
             let pass_started = Stamp::now();
             if let Some(pass) = self.passes[submission.pass.index()].as_mut() {

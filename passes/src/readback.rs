@@ -58,6 +58,12 @@ impl RgbaImage {
 
     /// Mean FLIP error against `reference` (0: identical, 1: as different as can be).
     pub fn flip_mean(&self, reference: &RgbaImage) -> Result<f32, ReadbackError> {
+        let map = self.flip_map(reference)?;
+        Ok(map.iter().sum::<f32>() / map.len().max(1) as f32)
+    }
+
+    /// FLIP error per pixel against `reference`, rows top to bottom.
+    pub fn flip_map(&self, reference: &RgbaImage) -> Result<Vec<f32>, ReadbackError> {
         if (self.width, self.height) != (reference.width, reference.height) {
             return Err(ReadbackError::Size(
                 self.width,
@@ -81,7 +87,7 @@ impl RgbaImage {
             test_image,
             nv_flip::DEFAULT_PIXELS_PER_DEGREE,
         );
-        Ok(nv_flip::FlipPool::from_image(&error_map).mean())
+        Ok(error_map.to_vec())
     }
 }
 

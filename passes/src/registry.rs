@@ -40,8 +40,12 @@ pub struct PassInputs<'a> {
     pub resources: &'a [(Usage, Bound)],
     /// `@group(0)`: the bindable accesses (sampled, storage, uniform), bound as the shader declares them.
     pub bind_group: Option<&'a wgpu::BindGroup>,
-    /// Frame index since the run started.
+    /// Frame index since the run started (history parity, jitter, once-only work).
     pub frame: u64,
+    /// The scene frame this frame shows: its camera and world time (`ExecOptions::scene_clock`).
+    pub scene_frame: u64,
+    /// The scene frame the frame before showed (equal to `scene_frame` while the scene is held).
+    pub previous_scene_frame: u64,
 }
 
 impl PassInputs<'_> {

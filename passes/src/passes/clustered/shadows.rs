@@ -409,7 +409,7 @@ impl Pass for Shadows {
         else {
             return;
         };
-        let camera = self.room.camera(inputs.frame, self.resolution);
+        let camera = self.room.camera(inputs.scene_frame, self.resolution);
         let keep_cache = self.cached && self.initialised;
         let wanted_cubes = self.select(&camera, true, self.cubes.len());
         let wanted_spots = self.select(&camera, false, self.spots.len());

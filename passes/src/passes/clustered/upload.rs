@@ -147,10 +147,10 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
 
 impl Pass for Upload {
     fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
-        let camera = self.room.camera(inputs.frame, self.resolution);
+        let camera = self.room.camera(inputs.scene_frame, self.resolution);
         let previous = self
             .room
-            .camera(inputs.frame.saturating_sub(1), self.resolution);
+            .camera(inputs.previous_scene_frame, self.resolution);
         let clusters = fg_scene::build_clusters(&camera, &self.items, &self.grid);
         let scene = &self.room.scene;
         let (lights, decals, probes) = gpu::items(scene, &clusters);

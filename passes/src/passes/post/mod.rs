@@ -272,13 +272,14 @@ impl OwnGroup {
         }
     }
 
-    /// Writes frame `frame`'s clock into its slot; returns the dynamic offset to bind with.
-    fn tick(&self, frame: u64, seconds_per_frame: f32) -> u32 {
+    /// Writes frame `frame`'s clock (its scene time `seconds`) into its slot; returns the
+    /// dynamic offset to bind with.
+    fn tick(&self, frame: u64, seconds: f64) -> u32 {
         let slot = frame % self.slots;
         let clock = FrameClock {
             frame: frame as u32,
             history_valid: u32::from(frame > 0),
-            seconds: (frame as f64 * f64::from(seconds_per_frame)) as f32,
+            seconds: seconds as f32,
             pad: 0,
         };
         self.queue

@@ -190,7 +190,8 @@ impl Pass for Particles {
         let Some(target) = inputs.nth(Usage::ColorAttachment, 0).and_then(|b| b.view()) else {
             return;
         };
-        let offset = self.own.tick(inputs.frame, self.seconds_per_frame);
+        let seconds = inputs.scene_frame as f64 * f64::from(self.seconds_per_frame);
+        let offset = self.own.tick(inputs.frame, seconds);
         let mut pass = super::begin_render(encoder, inputs.label, target, false, Some(depth));
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);

@@ -1,0 +1,331 @@
+//! `fgc sweep SPEC.ron --out DIR`: each technique's knob swept over its values with every other
+//! technique at its default, each point's GPU time (timestamps of the passes it owns, steady
+//! frames) and its error against the technique's reference (FLIP and PSNR of the display image),
+//! written as `results.csv`, one chart a technique and a summary chart.
+
+mod chart;
+mod edit;
+mod measure;
+mod metrics;
+mod spec;
+
+use std::path::{Path, PathBuf};
+
+use fg_passes::{DeviceOptions, Gpu, Registry, RgbaImage};
+use miette::{IntoDiagnostic, WrapErr, miette};
+
+use edit::ParamEdit;
+use measure::{Measured, Plan};
+use metrics::ImageError;
+use spec::{Motion, Spec, Technique, ron_text};
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct SweepArgs {
+    /// The sweep file (RON): frame, resolution, cameras and per technique its knob and reference.
+    pub spec: PathBuf,
+    /// Where results.csv, the charts and every point's images go.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Only these techniques (by name; all when not given).
+    #[arg(long = "only")]
+    pub only: Vec<String>,
+}
+
+/// One point of the sweep: a row of results.csv.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub technique: String,
+    pub knob: String,
+    /// The knob's value as RON, or the reference's edits.
+    pub value: String,
+    pub gpu_ms: Option<f64>,
+    pub frame_gpu_ms: Option<f64>,
+    pub flip_mean: f64,
+    pub flip_p99: f64,
+    pub psnr: f64,
+    pub is_reference: bool,
+    pub is_default: bool,
+    pub pareto: bool,
+}
+
+pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
+    let spec = Spec::load(&args.spec)?;
+    let frame_path = spec.frame_path(&args.spec);
+    let source = std::fs::read_to_string(&frame_path)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot read {} (the sweep's frame)", frame_path.display()))?;
+    let techniques: Vec<&Technique> = spec
+        .techniques
+        .iter()
+        .filter(|t| args.only.is_empty() || args.only.contains(&t.name))
+        .collect();
+    if let Some(name) = args.only.iter().find(|n| !spec.techniques.iter().any(|t| &t.name == *n)) {
+        let names: Vec<&str> = spec.techniques.iter().map(|t| t.name.as_str()).collect();
+        miette::bail!("no technique '{name}' in {} ({})", args.spec.display(), names.join(", "));
+    }
+    // Every point's frame text first: a misspelt pass or param fails before the GPU work.
+    let points: Vec<Vec<Point>> = techniques
+        .iter()
+        .map(|t| points(t, &source))
+        .collect::<Result<_, _>>()
+        .map_err(|e| miette!("{}: {e}", args.spec.display()))?;
+    let images = args.out.join("images");
+    std::fs::create_dir_all(&images)
+        .into_diagnostic()
+        .wrap_err_with(|| format!("cannot create {}", images.display()))?;
+
+    let gpu = Gpu::new(&DeviceOptions::default()).into_diagnostic()?;
+    let adapter = format!("{}, {}", gpu.adapter.name, gpu.adapter.backend);
+    eprintln!("adapter: {adapter}");
+    let registry = Registry::builtin();
+    let total: usize = points.iter().flatten().count() * spec.cameras.len();
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} points x cameras, {elapsed} elapsed, eta {eta}  {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut rows = Vec::new();
+    for (technique, points) in techniques.iter().zip(&points) {
+        let mut measured = Vec::new();
+        for point in points {
+            bar.set_message(format!("{} = {}", technique.name, point.value));
+            let label = format!("{} [{} = {}]", frame_path.display(), technique.name, point.value);
+            let plan = Plan {
+                label: &label,
+                source: &point.source,
+                resolution: spec.resolution,
+                passes: &technique.passes,
+                cameras: &spec.cameras,
+                motion: if point.is_reference { Motion::Held } else { technique.motion },
+                settle_frames: if point.is_reference {
+                    technique
+                        .reference_frames
+                        .unwrap_or(spec.settle_frames + spec.measure_frames)
+                        .saturating_sub(spec.measure_frames.min(1))
+                } else {
+                    spec.settle_frames
+                },
+                measure_frames: if point.is_reference { 1 } else { spec.measure_frames },
+            };
+            let result = measure::measure(&gpu, &registry, &plan, || bar.inc(1))?;
+            save_images(&images, &technique.name, point, &spec.cameras, &result.images)?;
+            measured.push(result);
+        }
+        rows.extend(technique_rows(technique, points, &measured)?);
+    }
+    bar.finish_and_clear();
+    let errors = gpu.validation_errors();
+    if !errors.is_empty() {
+        miette::bail!(
+            "{} wgpu validation error(s) during the sweep; first: {}",
+            errors.len(),
+            errors[0]
+        );
+    }
+
+    let csv = args.out.join("results.csv");
+    std::fs::write(&csv, to_csv(&rows)).into_diagnostic()?;
+    println!("wrote {}", csv.display());
+    for technique in &techniques {
+        let own: Vec<&Row> = rows.iter().filter(|r| r.technique == technique.name).collect();
+        match chart::technique(&args.out, &technique.name, &own, &adapter) {
+            Ok(()) => println!("wrote {}", args.out.join(format!("{}.svg", technique.name)).display()),
+            Err(e) => eprintln!("warning: chart of '{}' not drawn: {e}", technique.name),
+        }
+    }
+    match chart::summary(&args.out, &rows, &adapter) {
+        Ok(()) => println!("wrote {}", args.out.join("summary.svg").display()),
+        Err(e) => eprintln!("warning: summary chart not drawn: {e}"),
+    }
+    print_table(&rows);
+    Ok(())
+}
+
+/// One point's frame: the knob at one value, or the reference.
+struct Point {
+    value: String,
+    source: String,
+    is_reference: bool,
+    is_default: bool,
+}
+
+/// The technique's reference first (every other point is compared with it), then its values.
+fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String> {
+    let context = |e: String| format!("technique '{}': {e}", technique.name);
+    let reference: Vec<ParamEdit> = technique
+        .reference
+        .iter()
+        .map(|e| ParamEdit {
+            pass: e.pass.clone(),
+            param: e.param.clone(),
+            value: ron_text(&e.value),
+        })
+        .collect();
+    let mut points = vec![Point {
+        value: "reference".into(),
+        source: edit::apply(source, &reference).map_err(context)?,
+        is_reference: true,
+        is_default: false,
+    }];
+    for value in technique.values() {
+        let edit = ParamEdit {
+            pass: technique.knob.pass.clone(),
+            param: technique.knob.param.clone(),
+            value: ron_text(&value),
+        };
+        points.push(Point {
+            source: edit::apply(source, std::slice::from_ref(&edit)).map_err(context)?,
+            value: edit.value,
+            is_reference: false,
+            is_default: value == technique.default,
+        });
+    }
+    Ok(points)
+}
+
+fn technique_rows(
+    technique: &Technique,
+    points: &[Point],
+    measured: &[Measured],
+) -> miette::Result<Vec<Row>> {
+    let reference = &measured[0].images;
+    let mut rows: Vec<Row> = Vec::new();
+    for (point, result) in points.iter().zip(measured) {
+        let mut error = ImageError::default();
+        for (image, reference) in result.images.iter().zip(reference) {
+            error
+                .add(image, reference)
+                .map_err(|e| miette!("technique '{}' = {}: {e}", technique.name, point.value))?;
+        }
+        rows.push(Row {
+            technique: technique.name.clone(),
+            knob: format!("{}.{}", technique.knob.pass, technique.knob.param),
+            value: point.value.clone(),
+            gpu_ms: result.gpu_ms,
+            frame_gpu_ms: result.frame_gpu_ms,
+            flip_mean: error.flip_mean(),
+            flip_p99: error.flip_p99(),
+            psnr: error.psnr(),
+            is_reference: point.is_reference,
+            is_default: point.is_default,
+            pareto: false,
+        });
+    }
+    let costs: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.gpu_ms.unwrap_or(f64::INFINITY), r.flip_mean))
+        .collect();
+    for (row, on_front) in rows.iter_mut().zip(metrics::pareto(&costs)) {
+        row.pareto = on_front && row.gpu_ms.is_some();
+    }
+    Ok(rows)
+}
+
+fn save_images(
+    dir: &Path,
+    technique: &str,
+    point: &Point,
+    cameras: &[u64],
+    images: &[RgbaImage],
+) -> miette::Result<()> {
+    let value: String = point
+        .value
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' })
+        .collect();
+    for (camera, image) in cameras.iter().zip(images) {
+        let path = dir.join(format!("{technique}.{value}.camera{camera}.png"));
+        image.save_png(&path).into_diagnostic()?;
+    }
+    Ok(())
+}
+
+pub const CSV_HEADER: &str =
+    "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto";
+
+fn to_csv(rows: &[Row]) -> String {
+    let mut out = String::from(CSV_HEADER);
+    out.push('\n');
+    let ms = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
+    for r in rows {
+        let fields = [
+            quoted(&r.technique),
+            quoted(&r.knob),
+            quoted(&r.value),
+            ms(r.gpu_ms),
+            ms(r.frame_gpu_ms),
+            format!("{:.5}", r.flip_mean),
+            format!("{:.5}", r.flip_p99),
+            if r.psnr.is_finite() { format!("{:.3}", r.psnr) } else { "inf".into() },
+            u8::from(r.is_reference).to_string(),
+            u8::from(r.is_default).to_string(),
+            u8::from(r.pareto).to_string(),
+        ];
+        out.push_str(&fields.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// A CSV field, quoted when it holds a comma or a quote (values such as `(16, 8, 24)`).
+fn quoted(field: &str) -> String {
+    if field.contains([',', '"', '\n']) {
+        format!("\"{}\"", field.replace('"', "\"\""))
+    } else {
+        field.to_string()
+    }
+}
+
+fn print_table(rows: &[Row]) {
+    println!(
+        "  {:22} {:26} {:>10} {:>10} {:>9} {:>8}",
+        "technique", "value", "gpu ms", "FLIP mean", "FLIP p99", "PSNR"
+    );
+    for r in rows {
+        let mark = match (r.is_reference, r.is_default, r.pareto) {
+            (true, _, _) => " reference",
+            (_, true, true) => " default, on the front",
+            (_, true, false) => " default",
+            (_, _, true) => " on the front",
+            _ => "",
+        };
+        println!(
+            "  {:22} {:26} {:>10} {:>10.4} {:>9.4} {:>8.2}{mark}",
+            r.technique,
+            r.value,
+            r.gpu_ms.map_or("n/a".into(), |v| format!("{v:.3}")),
+            r.flip_mean,
+            r.flip_p99,
+            r.psnr
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_with_commas_are_quoted() {
+        let row = Row {
+            technique: "clusters".into(),
+            knob: "cluster_upload.grid".into(),
+            value: "(16, 8, 24)".into(),
+            gpu_ms: Some(1.5),
+            frame_gpu_ms: None,
+            flip_mean: 0.0,
+            flip_p99: 0.0,
+            psnr: f64::INFINITY,
+            is_reference: false,
+            is_default: true,
+            pareto: true,
+        };
+        let csv = to_csv(&[row]);
+        assert_eq!(
+            csv.lines().nth(1).unwrap(),
+            "clusters,cluster_upload.grid,\"(16, 8, 24)\",1.5000,,0.00000,0.00000,inf,0,1,1"
+        );
+    }
+}

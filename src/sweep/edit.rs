@@ -1,0 +1,132 @@
+//! A sweep point is the frame's own text with some pass params set: the edits are made in the
+//! text (params are read from it, with their line and column), so a point's frame is exactly
+//! what a user would get by editing the file by hand.
+
+use fg_graph::parse::{SourceMap, struct_fields};
+
+/// One param of one pass set to a value (RON text).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamEdit {
+    pub pass: String,
+    pub param: String,
+    pub value: String,
+}
+
+/// `source` with every edit applied; errors name the pass or param that cannot be edited.
+pub fn apply(source: &str, edits: &[ParamEdit]) -> Result<String, String> {
+    let mut text = source.to_string();
+    // One edit at a time against fresh spans: edits may touch the same pass.
+    for edit in edits {
+        text = apply_one(&text, edit)?;
+    }
+    Ok(text)
+}
+
+fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
+    let (desc, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
+    let index = desc
+        .passes
+        .iter()
+        .position(|p| p.name == edit.pass)
+        .ok_or_else(|| {
+            let names: Vec<&str> = desc.passes.iter().map(|p| p.name.as_str()).collect();
+            format!(
+                "no pass '{}' in the frame (its passes: {})",
+                edit.pass,
+                names.join(", ")
+            )
+        })?;
+    let spans = map.pass(index);
+    let field = format!("{}: {}", edit.param, edit.value);
+    let (at, replaced, insert) = match &spans.params {
+        Some((params, offset)) => {
+            let fields = struct_fields(params).ok_or_else(|| {
+                format!(
+                    "the params of pass '{}' are not a struct `(name: value, ..)`",
+                    edit.pass
+                )
+            })?;
+            match fields.fields.iter().find(|(name, _)| *name == edit.param) {
+                Some((_, span)) => (offset + span.start, span.len(), edit.value.clone()),
+                None => (offset + fields.open, 0, format!("{field}, ")),
+            }
+        }
+        None => (
+            pass_open(&map, index, source).ok_or("the pass has no `Pass(` to add params to")?,
+            0,
+            format!("params: ({field}), "),
+        ),
+    };
+    let mut text = String::with_capacity(source.len() + insert.len());
+    text.push_str(&source[..at]);
+    text.push_str(&insert);
+    text.push_str(&source[at + replaced..]);
+    Ok(text)
+}
+
+/// Just after the opening parenthesis of pass `index`.
+fn pass_open(map: &SourceMap, index: usize, source: &str) -> Option<usize> {
+    let item = map.pass(index).spans.item.clone();
+    Some(item.start + source.get(item)?.find('(')? + 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FRAME: &str = r#"Frame(
+    name: "t",
+    resolution: (64, 32),
+    resources: [Texture(name: "a", format: "rgba8unorm")],
+    passes: [
+        Pass(name: "one", kind: "k", writes: [(resource: "a", usage: ColorAttachment)],
+             params: (samples: 12, /* kept */ mode: "screen")),
+        Pass(name: "two", kind: "k", reads: [(resource: "a", usage: Sampled)], side_effect: true),
+    ],
+)"#;
+
+    fn edit(pass: &str, param: &str, value: &str) -> ParamEdit {
+        ParamEdit {
+            pass: pass.into(),
+            param: param.into(),
+            value: value.into(),
+        }
+    }
+
+    fn params_of(text: &str, pass: &str) -> ron::Value {
+        let (desc, _) = fg_graph::parse::parse(text).unwrap();
+        desc.passes
+            .into_iter()
+            .find(|p| p.name == pass)
+            .unwrap()
+            .params
+            .unwrap()
+    }
+
+    #[test]
+    fn an_existing_param_is_replaced_and_the_rest_of_the_text_kept() {
+        let text = apply(FRAME, &[edit("one", "samples", "48")]).unwrap();
+        assert_eq!(text, FRAME.replace("samples: 12", "samples: 48"));
+    }
+
+    #[test]
+    fn a_missing_param_or_params_field_is_added() {
+        let text = apply(
+            FRAME,
+            &[edit("one", "radius", "2.0"), edit("two", "mode", "\"reference\"")],
+        )
+        .unwrap();
+        let one: ron::Value = ron::from_str(r#"(radius: 2.0, samples: 12, mode: "screen")"#).unwrap();
+        assert_eq!(params_of(&text, "one"), one);
+        assert_eq!(
+            params_of(&text, "two"),
+            ron::from_str::<ron::Value>(r#"(mode: "reference")"#).unwrap()
+        );
+    }
+
+    #[test]
+    fn an_unknown_pass_is_an_error_naming_the_passes() {
+        let error = apply(FRAME, &[edit("three", "samples", "1")]).unwrap_err();
+        assert!(error.contains("no pass 'three'") && error.contains("one, two"), "{error}");
+    }
+}

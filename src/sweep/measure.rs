@@ -1,0 +1,137 @@
+//! One sweep point on the device: the edited frame built once, then per camera restarted from a
+//! cold history, settled, measured (GPU timestamps of the technique's passes) and read back.
+
+use fg_graph::Options;
+use fg_passes::{ExecOptions, Executor, Gpu, Registry, RgbaImage, SceneClock};
+
+use super::spec::Motion;
+
+/// What to render for one point.
+pub struct Plan<'a> {
+    pub label: &'a str,
+    pub source: &'a str,
+    pub resolution: (u32, u32),
+    pub passes: &'a [String],
+    pub cameras: &'a [u64],
+    pub motion: Motion,
+    pub settle_frames: u32,
+    pub measure_frames: u32,
+}
+
+pub struct Measured {
+    /// Mean GPU ms per frame of the technique's passes over the measured frames of every camera;
+    /// `None` when the adapter has no timestamps.
+    pub gpu_ms: Option<f64>,
+    /// The whole frame's mean GPU ms over the same frames.
+    pub frame_gpu_ms: Option<f64>,
+    /// The display image at each camera (the last frame's).
+    pub images: Vec<RgbaImage>,
+}
+
+/// Builds the point's frame, renders it at every camera and measures it; `progress` is called
+/// after each camera.
+pub fn measure(
+    gpu: &Gpu,
+    registry: &Registry,
+    plan: &Plan<'_>,
+    mut progress: impl FnMut(),
+) -> miette::Result<Measured> {
+    let compiled =
+        crate::run::compile_at(plan.label, plan.source, &Options::default(), Some(plan.resolution))
+            .map_err(|errors| {
+                for report in errors.reports() {
+                    eprintln!("{report:?}");
+                }
+                miette::miette!("{}: {} error(s)", plan.label, errors.errors.len())
+            })?;
+    let wanted: Vec<usize> = plan
+        .passes
+        .iter()
+        .map(|name| {
+            compiled
+                .graph
+                .passes
+                .iter()
+                .position(|p| p.name.as_str() == name)
+                .ok_or_else(|| miette::miette!("{}: the frame has no pass '{name}'", plan.label))
+        })
+        .collect::<miette::Result<_>>()?;
+    let mut executor = Executor::new(
+        gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        registry,
+        &ExecOptions::default(),
+    )
+    .map_err(|error| crate::run::located(plan.label, plan.source, error))?;
+    let output = display_output(&executor)?;
+    let frames = plan.settle_frames + plan.measure_frames;
+    let (mut technique_ms, mut frame_ms, mut timed_frames) = (0.0, 0.0, 0u32);
+    let mut images = Vec::new();
+    for &camera in plan.cameras {
+        executor.restart(match plan.motion {
+            Motion::Held => SceneClock::Held { at: camera },
+            // The last frame shows `camera` (or frame `frames - 1`, for cameras nearer the start).
+            Motion::Moving => SceneClock::Running {
+                start: camera.saturating_sub(u64::from(frames - 1)),
+            },
+        });
+        render(&mut executor, plan.settle_frames, |_| {});
+        render(&mut executor, plan.measure_frames, |per_pass| {
+            if let Some(per_pass) = per_pass {
+                technique_ms += wanted.iter().map(|&p| per_pass[p]).sum::<f64>();
+                frame_ms += per_pass.iter().sum::<f64>();
+                timed_frames += 1;
+            }
+        });
+        images.push(
+            executor
+                .read_output(&output)
+                .map_err(|e| miette::miette!("{}: {e}", plan.label))?,
+        );
+        progress();
+    }
+    let mean = |sum: f64| (timed_frames > 0).then(|| sum / f64::from(timed_frames));
+    Ok(Measured {
+        gpu_ms: mean(technique_ms),
+        frame_gpu_ms: mean(frame_ms),
+        images,
+    })
+}
+
+/// Renders `frames` frames; `per_frame` gets each frame's GPU ms per pass (graph pass index), or
+/// `None` when a frame has no timestamps.
+fn render(executor: &mut Executor, frames: u32, mut per_frame: impl FnMut(Option<&[f64]>)) {
+    let per_repetition = executor.schedule.frames.max(1);
+    let passes = executor.graph.passes.len();
+    let mut left = frames;
+    while left > 0 {
+        let repetition = executor.run_repetition(left.min(per_repetition));
+        left -= repetition.frames;
+        for frame in 0..repetition.frames {
+            let mut per_pass = vec![0.0; passes];
+            let mut timed = true;
+            for (s, submission) in executor.schedule.submissions.iter().enumerate() {
+                if submission.frame != frame {
+                    continue;
+                }
+                match repetition.gpu_ms[s] {
+                    Some(ms) => per_pass[submission.pass.index()] += ms,
+                    None => timed = false,
+                }
+            }
+            per_frame(timed.then_some(per_pass.as_slice()));
+        }
+    }
+}
+
+/// The frame's display image: its first output that reads back as RGBA8 (the backbuffer).
+fn display_output(executor: &Executor) -> miette::Result<String> {
+    let name = executor
+        .graph
+        .outputs
+        .first()
+        .map(|&output| executor.graph.resource(output).name.to_string())
+        .ok_or_else(|| miette::miette!("the frame has no output to compare"))?;
+    Ok(name)
+}

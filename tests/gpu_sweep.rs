@@ -1,0 +1,95 @@
+//! `fgc sweep` end to end on the adapter: the CSV and the charts drawn from it agree.
+
+#[macro_use]
+mod common;
+
+use common::{fgc, text};
+use fg_passes::Gpu;
+
+/// A CSV line's fields (the tiny sweep's values hold no commas or quotes).
+fn fields(line: &str) -> Vec<&str> {
+    line.split(',').collect()
+}
+
+fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
+    let out = std::env::temp_dir().join(format!("fgc-sweep-tiny-{}", std::process::id()));
+    let output = fgc(&["sweep", "tests/sweeps/tiny.ron", "--out", out.to_str().unwrap()]);
+    let (stdout, stderr) = text(&output);
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(fields).collect();
+    // The reference, the default (12, not among the values) and the two values.
+    let values: Vec<&str> = rows.iter().map(|r| r[2]).collect();
+    assert_eq!(values, ["reference", "12", "2", "24"]);
+    let flag = |r: &Vec<&str>, i: usize| r[i] == "1";
+    assert_eq!(rows.iter().filter(|r| flag(r, 8)).count(), 1, "{csv}");
+    assert_eq!(rows.iter().filter(|r| flag(r, 9)).map(|r| r[2]).collect::<Vec<_>>(), ["12"]);
+    let reference = &rows[0];
+    assert_eq!((reference[5], reference[6], reference[7]), ("0.00000", "0.00000", "inf"));
+    // Every other point differs from the reference, and the front is the one the CSV implies.
+    let points: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r[3].parse().unwrap(), r[5].parse().unwrap()))
+        .collect();
+    assert!(points[1..].iter().all(|&(_, flip)| flip > 0.0), "{csv}");
+    for (row, &(ms, flip)) in rows.iter().zip(&points) {
+        let beaten = points
+            .iter()
+            .any(|&(m, f)| m <= ms && f <= flip && (m < ms || f < flip));
+        assert_eq!(flag(row, 10), !beaten, "pareto of {row:?} in\n{csv}");
+    }
+    // The chart labels each point once, the default and the reference as such, and names the
+    // adapter on its axis.
+    let svg = std::fs::read_to_string(out.join("ssao.svg")).unwrap();
+    let document = roxmltree::Document::parse(&svg).unwrap();
+    let texts: Vec<String> = document
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .map(|n| n.text().unwrap_or("").trim().to_string())
+        .collect();
+    for label in ["reference", "12 (default)", "2", "24"] {
+        assert_eq!(
+            texts.iter().filter(|t| *t == label).count(),
+            1,
+            "label {label} in {texts:?}"
+        );
+    }
+    assert!(texts.iter().any(|t| t.starts_with("GPU ms per frame")), "{texts:?}");
+    assert!(texts.iter().any(|t| t == "Pareto front"), "{texts:?}");
+    let circles = document.descendants().filter(|n| n.has_tag_name("circle")).count();
+    assert_eq!(circles, rows.len(), "one marker a row");
+    for file in ["ssao.png", "summary.svg", "summary.png", "images/ssao.reference.camera20.png"] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+fn sweep_names_a_misspelt_pass_before_rendering(_: &Gpu) {
+    let dir = std::env::temp_dir().join(format!("fgc-sweep-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = std::fs::read_to_string("tests/sweeps/tiny.ron")
+        .unwrap()
+        .replace("knob: (pass: \"ssao\"", "knob: (pass: \"ssoa\"")
+        .replace("frames/doom.ron", &format!("{}/frames/doom.ron", env!("CARGO_MANIFEST_DIR")));
+    let path = dir.join("bad.ron");
+    std::fs::write(&path, spec).unwrap();
+    let output = fgc(&["sweep", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
+    let (stdout, stderr) = text(&output);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!output.status.success(), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("technique 'ssao': no pass 'ssoa' in the frame"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("adapter:"), "failed before making a device: {stderr}");
+}
+
+gpu_tests!(
+    sweep_writes_a_csv_whose_rows_match_its_charts,
+    sweep_names_a_misspelt_pass_before_rendering,
+);
