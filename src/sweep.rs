@@ -46,6 +46,8 @@ pub struct Row {
     pub is_reference: bool,
     pub is_default: bool,
     pub pareto: bool,
+    /// The knee of the front ([`metrics::knee`]).
+    pub knee: bool,
 }
 
 pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
@@ -139,8 +141,49 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         Ok(()) => println!("wrote {}", args.out.join("summary.svg").display()),
         Err(e) => eprintln!("warning: summary chart not drawn: {e}"),
     }
+    let summary = args.out.join("summary.md");
+    std::fs::write(&summary, summary_markdown(&rows, &adapter, &spec)).into_diagnostic()?;
+    println!("wrote {}", summary.display());
     print_table(&rows);
     Ok(())
+}
+
+/// Per technique: its default, its reference and its knee, in one table (RESULTS.md quotes it).
+fn summary_markdown(rows: &[Row], adapter: &str, spec: &Spec) -> String {
+    let ms = |r: Option<&Row>| r.and_then(|r| r.gpu_ms).map_or("n/a".into(), |v| format!("{v:.3}"));
+    let flip = |r: Option<&Row>| r.map_or("n/a".into(), |r| format!("{:.4}", r.flip_mean));
+    let value = |r: Option<&Row>| r.map_or("none".into(), |r| format!("`{}`", r.value));
+    let mut out = format!(
+        "{} at {}x{} on {adapter}, cameras {:?}, {} settle + {} measured frames a point.\n\n\
+         | technique | knob | default | default ms | default FLIP | reference ms | knee | knee ms | knee FLIP |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
+        spec.frame.display(),
+        spec.resolution.0,
+        spec.resolution.1,
+        spec.cameras,
+        spec.settle_frames,
+        spec.measure_frames
+    );
+    let mut names: Vec<&str> = rows.iter().map(|r| r.technique.as_str()).collect();
+    names.dedup();
+    for name in names {
+        let own = || rows.iter().filter(move |r| r.technique == name);
+        let default = own().find(|r| r.is_default);
+        let reference = own().find(|r| r.is_reference);
+        let knee = own().find(|r| r.knee);
+        out.push_str(&format!(
+            "| {name} | `{}` | {} | {} | {} | {} | {} | {} | {} |\n",
+            default.map_or("", |r| r.knob.as_str()),
+            value(default),
+            ms(default),
+            flip(default),
+            ms(reference),
+            value(knee),
+            ms(knee),
+            flip(knee),
+        ));
+    }
+    out
 }
 
 /// One point's frame: the knob at one value, or the reference.
@@ -211,6 +254,7 @@ fn technique_rows(
             is_reference: point.is_reference,
             is_default: point.is_default,
             pareto: false,
+            knee: false,
         });
     }
     let costs: Vec<(f64, f64)> = rows
@@ -219,6 +263,11 @@ fn technique_rows(
         .collect();
     for (row, on_front) in rows.iter_mut().zip(metrics::pareto(&costs)) {
         row.pareto = on_front && row.gpu_ms.is_some();
+    }
+    let front: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].pareto).collect();
+    let front_points: Vec<(f64, f64)> = front.iter().map(|&i| costs[i]).collect();
+    if let Some(k) = metrics::knee(&front_points) {
+        rows[front[k]].knee = true;
     }
     Ok(rows)
 }
@@ -242,8 +291,7 @@ fn save_images(
     Ok(())
 }
 
-pub const CSV_HEADER: &str =
-    "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto";
+pub const CSV_HEADER: &str = "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto,knee";
 
 fn to_csv(rows: &[Row]) -> String {
     let mut out = String::from(CSV_HEADER);
@@ -262,6 +310,7 @@ fn to_csv(rows: &[Row]) -> String {
             u8::from(r.is_reference).to_string(),
             u8::from(r.is_default).to_string(),
             u8::from(r.pareto).to_string(),
+            u8::from(r.knee).to_string(),
         ];
         out.push_str(&fields.join(","));
         out.push('\n');
@@ -321,11 +370,12 @@ mod tests {
             is_reference: false,
             is_default: true,
             pareto: true,
+            knee: false,
         };
         let csv = to_csv(&[row]);
         assert_eq!(
             csv.lines().nth(1).unwrap(),
-            "clusters,cluster_upload.grid,\"(16, 8, 24)\",1.5000,,0.00000,0.00000,inf,0,1,1"
+            "clusters,cluster_upload.grid,\"(16, 8, 24)\",1.5000,,0.00000,0.00000,inf,0,1,1,0"
         );
     }
 }

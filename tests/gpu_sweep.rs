@@ -20,7 +20,9 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto")
+        Some(
+            "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto,knee"
+        )
     );
     let rows: Vec<Vec<&str>> = lines.map(fields).collect();
     // The reference, the default (12, not among the values) and the two values.
@@ -52,9 +54,16 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
         .filter(|n| n.has_tag_name("text"))
         .map(|n| n.text().unwrap_or("").trim().to_string())
         .collect();
-    for label in ["reference", "12 (default)", "2", "24"] {
+    assert!(rows.iter().filter(|r| flag(r, 11)).all(|r| flag(r, 10)), "the knee is on the front");
+    let labels = rows.iter().map(|r| match (flag(r, 8), flag(r, 9), flag(r, 11)) {
+        (true, _, _) => "reference".to_string(),
+        (_, true, knee) => format!("{} (default{})", r[2], if knee { ", knee" } else { "" }),
+        (_, false, true) => format!("{} (knee)", r[2]),
+        _ => r[2].to_string(),
+    });
+    for label in labels {
         assert_eq!(
-            texts.iter().filter(|t| *t == label).count(),
+            texts.iter().filter(|t| **t == label).count(),
             1,
             "label {label} in {texts:?}"
         );

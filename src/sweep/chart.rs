@@ -85,7 +85,10 @@ fn draw_technique<B: DrawingBackend>(
         let (colour, size, text) = if row.is_reference {
             (RGBColor(40, 140, 60), 7, "reference".to_string())
         } else if row.is_default {
-            (RGBColor(200, 30, 30), 7, format!("{} (default)", row.value))
+            let knee = if row.knee { ", knee" } else { "" };
+            (RGBColor(200, 30, 30), 7, format!("{} (default{knee})", row.value))
+        } else if row.knee {
+            (RGBColor(40, 70, 170), 6, format!("{} (knee)", row.value))
         } else {
             (RGBColor(40, 70, 170), 4, row.value.clone())
         };

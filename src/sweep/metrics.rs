@@ -69,6 +69,27 @@ pub fn pareto(points: &[(f64, f64)]) -> Vec<bool> {
         .collect()
 }
 
+/// The knee of a Pareto front: the front point farthest below the chord from its cheapest point
+/// to its most accurate one, in cost and error scaled to that chord's extent (the point after
+/// which more cost buys the least). `None` for fronts of fewer than three points.
+pub fn knee(front: &[(f64, f64)]) -> Option<usize> {
+    let cheapest = (0..front.len()).min_by(|&a, &b| front[a].0.total_cmp(&front[b].0))?;
+    let best = (0..front.len()).min_by(|&a, &b| front[a].1.total_cmp(&front[b].1))?;
+    let (c0, e0) = front[cheapest];
+    let (c1, e1) = front[best];
+    let (dc, de) = (c1 - c0, e0 - e1);
+    if front.len() < 3 || dc <= 0.0 || de <= 0.0 {
+        return None;
+    }
+    // Scaled so the chord runs from (0, 1) to (1, 0): a point's distance below it is 1 - x - y.
+    (0..front.len())
+        .filter(|&i| i != cheapest && i != best)
+        .map(|i| (i, 1.0 - (front[i].0 - c0) / dc - (front[i].1 - e1) / de))
+        .filter(|&(_, below)| below > 1e-6)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -113,6 +134,16 @@ mod tests {
         other.width = 4;
         other.pixels.truncate(4 * 8 * 4);
         assert!(ImageError::default().add(&other, &image(1)).is_err());
+    }
+
+    #[test]
+    fn the_knee_is_where_more_cost_stops_paying() {
+        // Error falls fast until cost 2, then slowly: the knee is the point at cost 2.
+        let front = [(1.0, 0.5), (2.0, 0.1), (4.0, 0.05), (8.0, 0.0)];
+        assert_eq!(knee(&front), Some(1));
+        // A straight front has no knee.
+        assert_eq!(knee(&[(1.0, 0.3), (2.0, 0.2), (3.0, 0.1), (4.0, 0.0)]), None);
+        assert_eq!(knee(&[(1.0, 0.3), (4.0, 0.0)]), None);
     }
 
     #[test]

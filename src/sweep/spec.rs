@@ -166,10 +166,7 @@ pub fn ron_text(value: &ron::Value) -> String {
         V::Number(n) => match n {
             ron::Number::F32(f) => float_text(f64::from(f.get())),
             ron::Number::F64(f) => float_text(f.get()),
-            other => {
-                let text = ron::to_string(other).unwrap_or_default();
-                text
-            }
+            other => ron::to_string(other).unwrap_or_default(),
         },
         V::Option(None) | V::Unit => "None".into(),
         V::Option(Some(v)) => format!("Some({})", ron_text(v)),
