@@ -43,6 +43,9 @@ pub struct Row {
     pub flip_mean: f64,
     pub flip_p99: f64,
     pub psnr: f64,
+    /// The technique's own term against the reference's (when the technique names one).
+    pub term_flip_mean: Option<f64>,
+    pub term_psnr: Option<f64>,
     pub is_reference: bool,
     pub is_default: bool,
     pub pareto: bool,
@@ -110,9 +113,10 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
                     spec.settle_frames
                 },
                 measure_frames: if point.is_reference { 1 } else { spec.measure_frames },
+                term: technique.term.is_some(),
             };
             let result = measure::measure(&gpu, &registry, &plan, || bar.inc(1))?;
-            save_images(&images, &technique.name, point, &spec.cameras, &result.images)?;
+            save_images(&images, &technique.name, point, &spec.cameras, &result)?;
             measured.push(result);
         }
         rows.extend(technique_rows(technique, points, &measured)?);
@@ -206,6 +210,10 @@ fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String> {
             value: ron_text(&e.value),
         })
         .collect();
+    let source = &match &technique.term {
+        Some(resource) => edit::add_term_view(source, resource).map_err(context)?,
+        None => source.to_string(),
+    };
     let mut points = vec![Point {
         value: "reference".into(),
         source: edit::apply(source, &reference).map_err(context)?,
@@ -233,15 +241,22 @@ fn technique_rows(
     points: &[Point],
     measured: &[Measured],
 ) -> miette::Result<Vec<Row>> {
-    let reference = &measured[0].images;
     let mut rows: Vec<Row> = Vec::new();
     for (point, result) in points.iter().zip(measured) {
-        let mut error = ImageError::default();
-        for (image, reference) in result.images.iter().zip(reference) {
-            error
-                .add(image, reference)
-                .map_err(|e| miette!("technique '{}' = {}: {e}", technique.name, point.value))?;
-        }
+        let compare = |images: &[RgbaImage], references: &[RgbaImage]| -> miette::Result<ImageError> {
+            let mut error = ImageError::default();
+            for (image, reference) in images.iter().zip(references) {
+                error.add(image, reference).map_err(|e| {
+                    miette!("technique '{}' = {}: {e}", technique.name, point.value)
+                })?;
+            }
+            Ok(error)
+        };
+        let error = compare(&result.images, &measured[0].images)?;
+        let term = match technique.term {
+            Some(_) => Some(compare(&result.terms, &measured[0].terms)?),
+            None => None,
+        };
         rows.push(Row {
             technique: technique.name.clone(),
             knob: format!("{}.{}", technique.knob.pass, technique.knob.param),
@@ -251,6 +266,8 @@ fn technique_rows(
             flip_mean: error.flip_mean(),
             flip_p99: error.flip_p99(),
             psnr: error.psnr(),
+            term_flip_mean: term.as_ref().map(ImageError::flip_mean),
+            term_psnr: term.as_ref().map(ImageError::psnr),
             is_reference: point.is_reference,
             is_default: point.is_default,
             pareto: false,
@@ -277,26 +294,32 @@ fn save_images(
     technique: &str,
     point: &Point,
     cameras: &[u64],
-    images: &[RgbaImage],
+    measured: &Measured,
 ) -> miette::Result<()> {
     let value: String = point
         .value
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' })
         .collect();
-    for (camera, image) in cameras.iter().zip(images) {
-        let path = dir.join(format!("{technique}.{value}.camera{camera}.png"));
-        image.save_png(&path).into_diagnostic()?;
+    for (k, camera) in cameras.iter().enumerate() {
+        let name = format!("{technique}.{value}.camera{camera}");
+        if let Some(image) = measured.images.get(k) {
+            image.save_png(&dir.join(format!("{name}.png"))).into_diagnostic()?;
+        }
+        if let Some(term) = measured.terms.get(k) {
+            term.save_png(&dir.join(format!("{name}.term.png"))).into_diagnostic()?;
+        }
     }
     Ok(())
 }
 
-pub const CSV_HEADER: &str = "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto,knee";
+pub const CSV_HEADER: &str = "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto,knee,term_flip_mean,term_psnr";
 
 fn to_csv(rows: &[Row]) -> String {
     let mut out = String::from(CSV_HEADER);
     out.push('\n');
     let ms = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
+    let psnr = |v: f64| if v.is_finite() { format!("{v:.3}") } else { "inf".into() };
     for r in rows {
         let fields = [
             quoted(&r.technique),
@@ -306,11 +329,13 @@ fn to_csv(rows: &[Row]) -> String {
             ms(r.frame_gpu_ms),
             format!("{:.5}", r.flip_mean),
             format!("{:.5}", r.flip_p99),
-            if r.psnr.is_finite() { format!("{:.3}", r.psnr) } else { "inf".into() },
+            psnr(r.psnr),
             u8::from(r.is_reference).to_string(),
             u8::from(r.is_default).to_string(),
             u8::from(r.pareto).to_string(),
             u8::from(r.knee).to_string(),
+            r.term_flip_mean.map_or(String::new(), |v| format!("{v:.5}")),
+            r.term_psnr.map_or(String::new(), psnr),
         ];
         out.push_str(&fields.join(","));
         out.push('\n');
@@ -367,6 +392,8 @@ mod tests {
             flip_mean: 0.0,
             flip_p99: 0.0,
             psnr: f64::INFINITY,
+            term_flip_mean: None,
+            term_psnr: None,
             is_reference: false,
             is_default: true,
             pareto: true,
@@ -375,7 +402,7 @@ mod tests {
         let csv = to_csv(&[row]);
         assert_eq!(
             csv.lines().nth(1).unwrap(),
-            "clusters,cluster_upload.grid,\"(16, 8, 24)\",1.5000,,0.00000,0.00000,inf,0,1,1,0"
+            "clusters,cluster_upload.grid,\"(16, 8, 24)\",1.5000,,0.00000,0.00000,inf,0,1,1,0,,"
         );
     }
 }

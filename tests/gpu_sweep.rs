@@ -21,7 +21,7 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     assert_eq!(
         lines.next(),
         Some(
-            "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto,knee"
+            "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto,knee,term_flip_mean,term_psnr"
         )
     );
     let rows: Vec<Vec<&str>> = lines.map(fields).collect();
@@ -39,6 +39,12 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
         .map(|r| (r[3].parse().unwrap(), r[5].parse().unwrap()))
         .collect();
     assert!(points[1..].iter().all(|&(_, flip)| flip > 0.0), "{csv}");
+    // The AO term itself, read through the term view, differs more than the lit image does.
+    assert_eq!((reference[12], reference[13]), ("0.00000", "inf"));
+    for row in &rows[1..] {
+        let (image, term): (f64, f64) = (row[5].parse().unwrap(), row[12].parse().unwrap());
+        assert!(term > image, "term error {term} should exceed the image's {image}: {row:?}");
+    }
     for (row, &(ms, flip)) in rows.iter().zip(&points) {
         let beaten = points
             .iter()
@@ -72,7 +78,7 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     assert!(texts.iter().any(|t| t == "Pareto front"), "{texts:?}");
     let circles = document.descendants().filter(|n| n.has_tag_name("circle")).count();
     assert_eq!(circles, rows.len(), "one marker a row");
-    for file in ["ssao.png", "summary.svg", "summary.png", "images/ssao.reference.camera20.png"] {
+    for file in ["ssao.png", "summary.svg", "summary.png", "images/ssao.reference.camera20.png", "images/ssao.reference.camera20.term.png"] {
         assert!(out.join(file).is_file(), "{file} missing");
     }
     let _ = std::fs::remove_dir_all(&out);

@@ -64,6 +64,55 @@ fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
     Ok(text)
 }
 
+/// The output a technique's own term is read from (see [`add_term_view`]).
+pub const TERM_OUTPUT: &str = "sweep_term";
+
+/// `source` with one more output, `sweep_term`: a `debug_view` pass showing the first channel of
+/// `resource` (a technique's own output, e.g. the AO term the final image hides) at the frame's
+/// resolution.
+pub fn add_term_view(source: &str, resource: &str) -> Result<String, String> {
+    let (desc, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
+    if !desc.resources.iter().any(|r| r.name() == resource) {
+        return Err(format!("no resource '{resource}' in the frame to read the term from"));
+    }
+    let inserts = [
+        (
+            "resources",
+            format!(
+                "Texture(name: \"{TERM_OUTPUT}\", format: \"rgba8unorm\", lifetime: Imported), "
+            ),
+        ),
+        (
+            "passes",
+            format!(
+                "Pass(name: \"{TERM_OUTPUT}\", kind: \"debug_view\", \
+                 reads: [(resource: \"{resource}\", usage: Sampled)], \
+                 writes: [(resource: \"{TERM_OUTPUT}\", usage: ColorAttachment)], \
+                 params: (show: \"red\")), "
+            ),
+        ),
+        ("outputs", format!("\"{TERM_OUTPUT}\", ")),
+    ];
+    let mut at: Vec<(usize, String)> = inserts
+        .into_iter()
+        .map(|(field, text)| {
+            let span = map.field(field);
+            let open = source
+                .get(span.clone())
+                .and_then(|list| list.find('['))
+                .ok_or_else(|| format!("the frame has no `{field}: [..]` list to add the term view to"))?;
+            Ok((span.start + open + 1, text))
+        })
+        .collect::<Result<_, String>>()?;
+    // From the end, so earlier offsets stay valid.
+    at.sort_by_key(|(offset, _)| std::cmp::Reverse(*offset));
+    let mut text = source.to_string();
+    for (offset, insert) in at {
+        text.insert_str(offset, &insert);
+    }
+    Ok(text)
+}
+
 /// Just after the opening parenthesis of pass `index`.
 fn pass_open(map: &SourceMap, index: usize, source: &str) -> Option<usize> {
     let item = map.pass(index).spans.item.clone();
@@ -122,6 +171,18 @@ mod tests {
             params_of(&text, "two"),
             ron::from_str::<ron::Value>(r#"(mode: "reference")"#).unwrap()
         );
+    }
+
+    #[test]
+    fn a_term_view_adds_a_resource_a_pass_and_an_output() {
+        let frame = FRAME.replace("    passes: [", "    outputs: [\"a\"],\n    passes: [");
+        let text = add_term_view(&frame, "a").unwrap();
+        let (desc, _) = fg_graph::parse::parse(&text).unwrap();
+        assert_eq!(desc.outputs, [TERM_OUTPUT, "a"]);
+        let view = desc.passes.iter().find(|p| p.name == TERM_OUTPUT).unwrap();
+        assert_eq!((view.kind.as_str(), view.reads[0].resource.as_str()), ("debug_view", "a"));
+        assert!(desc.resources.iter().any(|r| r.name() == TERM_OUTPUT));
+        assert!(add_term_view(&frame, "nothing").unwrap_err().contains("no resource 'nothing'"));
     }
 
     #[test]

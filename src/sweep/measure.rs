@@ -4,6 +4,7 @@
 use fg_graph::Options;
 use fg_passes::{ExecOptions, Executor, Gpu, Registry, RgbaImage, SceneClock};
 
+use super::edit::TERM_OUTPUT;
 use super::spec::Motion;
 
 /// What to render for one point.
@@ -16,6 +17,8 @@ pub struct Plan<'a> {
     pub motion: Motion,
     pub settle_frames: u32,
     pub measure_frames: u32,
+    /// Read the technique's term too (the frame has [`TERM_OUTPUT`]).
+    pub term: bool,
 }
 
 pub struct Measured {
@@ -26,6 +29,8 @@ pub struct Measured {
     pub frame_gpu_ms: Option<f64>,
     /// The display image at each camera (the last frame's).
     pub images: Vec<RgbaImage>,
+    /// The technique's term at each camera, when the plan asks for it.
+    pub terms: Vec<RgbaImage>,
 }
 
 /// Builds the point's frame, renders it at every camera and measures it; `progress` is called
@@ -67,7 +72,12 @@ pub fn measure(
     let output = display_output(&executor)?;
     let frames = plan.settle_frames + plan.measure_frames;
     let (mut technique_ms, mut frame_ms, mut timed_frames) = (0.0, 0.0, 0u32);
-    let mut images = Vec::new();
+    let (mut images, mut terms) = (Vec::new(), Vec::new());
+    let read = |executor: &Executor, output: &str| {
+        executor
+            .read_output(output)
+            .map_err(|e| miette::miette!("{}: {e}", plan.label))
+    };
     for &camera in plan.cameras {
         executor.restart(match plan.motion {
             Motion::Held => SceneClock::Held { at: camera },
@@ -84,11 +94,10 @@ pub fn measure(
                 timed_frames += 1;
             }
         });
-        images.push(
-            executor
-                .read_output(&output)
-                .map_err(|e| miette::miette!("{}: {e}", plan.label))?,
-        );
+        images.push(read(&executor, &output)?);
+        if plan.term {
+            terms.push(read(&executor, TERM_OUTPUT)?);
+        }
         progress();
     }
     let mean = |sum: f64| (timed_frames > 0).then(|| sum / f64::from(timed_frames));
@@ -96,6 +105,7 @@ pub fn measure(
         gpu_ms: mean(technique_ms),
         frame_gpu_ms: mean(frame_ms),
         images,
+        terms,
     })
 }
 
@@ -125,13 +135,14 @@ fn render(executor: &mut Executor, frames: u32, mut per_frame: impl FnMut(Option
     }
 }
 
-/// The frame's display image: its first output that reads back as RGBA8 (the backbuffer).
+/// The frame's display image: its first output but the sweep's own term view (the backbuffer).
 fn display_output(executor: &Executor) -> miette::Result<String> {
     let name = executor
         .graph
         .outputs
-        .first()
+        .iter()
         .map(|&output| executor.graph.resource(output).name.to_string())
+        .find(|name| name != TERM_OUTPUT)
         .ok_or_else(|| miette::miette!("the frame has no output to compare"))?;
     Ok(name)
 }

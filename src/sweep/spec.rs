@@ -46,6 +46,10 @@ pub struct Technique {
     /// How the camera reaches each camera position at the measured points.
     #[serde(default)]
     pub motion: Motion,
+    /// A resource holding the technique's own term (e.g. `"ssao"`): its first channel is read
+    /// too and compared with the reference's, where the final image hides the error.
+    #[serde(default)]
+    pub term: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

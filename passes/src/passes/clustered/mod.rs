@@ -11,7 +11,7 @@
 //!   `mode` clustered | brute_force | count (uniform switch, same shader).
 //! - The deferred passes, fullscreen triangles over the thin G-buffer ([`fullscreen`]): `ssao`
 //!   ([`ssao`]), `ssr` ([`ssr`]), `deferred_composite` ([`composite`]: probes + SSR, specular
-//!   occlusion, fog, blended onto the L-buffer) and `debug_view` ([`debug_view`]: normals).
+//!   occlusion, fog, blended onto the L-buffer) and `debug_view` ([`debug_view`]: normals, or one channel).
 
 mod atlas;
 mod composite;
