@@ -17,7 +17,7 @@ use miette::{IntoDiagnostic, WrapErr, miette};
 use edit::ParamEdit;
 use measure::{Measured, Plan};
 use metrics::ImageError;
-use spec::{Motion, Spec, Technique, ron_text};
+use spec::{Case, Motion, Spec, Technique, ron_text};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct SweepArgs {
@@ -29,6 +29,18 @@ pub struct SweepArgs {
     /// Only these techniques (by name; all when not given).
     #[arg(long = "only")]
     pub only: Vec<String>,
+    /// Which points' images to write under DIR/images.
+    #[arg(long, value_enum, default_value_t = Images::All)]
+    pub images: Images,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Images {
+    /// Every point at every camera.
+    All,
+    /// The reference, the default and the knee, at the first camera (what docs/results keeps).
+    Marked,
+    None,
 }
 
 /// One point of the sweep: a row of results.csv.
@@ -83,7 +95,14 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
     let adapter = format!("{}, {}", gpu.adapter.name, gpu.adapter.backend);
     eprintln!("adapter: {adapter}");
     let registry = Registry::builtin();
-    let total: usize = points.iter().flatten().count() * spec.cameras.len();
+    let cases: Vec<&Case> = spec
+        .cases
+        .iter()
+        .filter(|c| techniques.iter().any(|t| t.name == c.technique))
+        .collect();
+    let case_cameras = |case: &Case| case.cameras.clone().unwrap_or_else(|| spec.cameras.clone());
+    let total: usize = points.iter().flatten().count() * spec.cameras.len()
+        + cases.iter().map(|c| 2 * case_cameras(c).len()).sum::<usize>();
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -97,29 +116,43 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         for point in points {
             bar.set_message(format!("{} = {}", technique.name, point.value));
             let label = format!("{} [{} = {}]", frame_path.display(), technique.name, point.value);
-            let plan = Plan {
-                label: &label,
-                source: &point.source,
-                resolution: spec.resolution,
-                passes: &technique.passes,
-                cameras: &spec.cameras,
-                motion: if point.is_reference { Motion::Held } else { technique.motion },
-                settle_frames: if point.is_reference {
-                    technique
-                        .reference_frames
-                        .unwrap_or(spec.settle_frames + spec.measure_frames)
-                        .saturating_sub(spec.measure_frames.min(1))
-                } else {
-                    spec.settle_frames
-                },
-                measure_frames: if point.is_reference { 1 } else { spec.measure_frames },
-                term: technique.term.is_some(),
-            };
-            let result = measure::measure(&gpu, &registry, &plan, || bar.inc(1))?;
-            save_images(&images, &technique.name, point, &spec.cameras, &result)?;
-            measured.push(result);
+            let plan = plan(&spec, technique, &label, &point.source, &spec.cameras, point.is_reference);
+            measured.push(measure::measure(&gpu, &registry, &plan, || bar.inc(1))?);
         }
-        rows.extend(technique_rows(technique, points, &measured)?);
+        let own = technique_rows(technique, points, &measured)?;
+        for (row, result) in own.iter().zip(&measured) {
+            let cameras = match args.images {
+                Images::All => &spec.cameras[..],
+                Images::Marked if row.is_reference || row.is_default || row.knee => &spec.cameras[..1],
+                _ => &[],
+            };
+            save_images(&images, row, cameras, result)?;
+        }
+        rows.extend(own);
+    }
+    let mut case_rows = Vec::new();
+    for case in &cases {
+        bar.set_message(format!("case {}", case.name));
+        let technique = techniques
+            .iter()
+            .find(|t| t.name == case.technique)
+            .expect("Spec::load checks every case's technique");
+        let cameras = case_cameras(case);
+        let (production, reference) = case_sources(technique, case, &source)
+            .map_err(|e| miette!("{}: case '{}': {e}", args.spec.display(), case.name))?;
+        let label = |what: &str| format!("{} [case {}, {what}]", frame_path.display(), case.name);
+        let (production_label, reference_label) = (label("default"), label("reference"));
+        let measured = [
+            (&production_label, &production, false),
+            (&reference_label, &reference, true),
+        ]
+        .map(|(label, source, is_reference)| {
+            let plan = plan(&spec, technique, label, source, &cameras, is_reference);
+            measure::measure(&gpu, &registry, &plan, || bar.inc(1))
+        });
+        let [production, reference] = measured;
+        let (production, reference) = (production?, reference?);
+        case_rows.push(case_row(case, &production, &reference, &args.out)?);
     }
     bar.finish_and_clear();
     let errors = gpu.validation_errors();
@@ -145,8 +178,14 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         Ok(()) => println!("wrote {}", args.out.join("summary.svg").display()),
         Err(e) => eprintln!("warning: summary chart not drawn: {e}"),
     }
+    if !case_rows.is_empty() {
+        let path = args.out.join("cases.csv");
+        std::fs::write(&path, cases_csv(&case_rows)).into_diagnostic()?;
+        println!("wrote {}", path.display());
+    }
     let summary = args.out.join("summary.md");
-    std::fs::write(&summary, summary_markdown(&rows, &adapter, &spec)).into_diagnostic()?;
+    let text = summary_markdown(&rows, &adapter, &spec) + &cases_markdown(&case_rows);
+    std::fs::write(&summary, text).into_diagnostic()?;
     println!("wrote {}", summary.display());
     print_table(&rows);
     Ok(())
@@ -188,6 +227,37 @@ fn summary_markdown(rows: &[Row], adapter: &str, spec: &Spec) -> String {
         ));
     }
     out
+}
+
+/// How to render one point: a reference holds the camera and renders `reference_frames` (its
+/// cost is measured over the last `measure_frames` of them).
+fn plan<'a>(
+    spec: &Spec,
+    technique: &'a Technique,
+    label: &'a str,
+    source: &'a str,
+    cameras: &'a [u64],
+    is_reference: bool,
+) -> Plan<'a> {
+    let (settle_frames, motion) = if is_reference {
+        let frames = technique
+            .reference_frames
+            .unwrap_or(spec.settle_frames + spec.measure_frames);
+        (frames.saturating_sub(spec.measure_frames), Motion::Held)
+    } else {
+        (spec.settle_frames, technique.motion)
+    };
+    Plan {
+        label,
+        source,
+        resolution: spec.resolution,
+        passes: &technique.passes,
+        cameras,
+        motion,
+        settle_frames,
+        measure_frames: spec.measure_frames,
+        term: technique.term.is_some(),
+    }
 }
 
 /// One point's frame: the knob at one value, or the reference.
@@ -289,14 +359,129 @@ fn technique_rows(
     Ok(rows)
 }
 
-fn save_images(
-    dir: &Path,
-    technique: &str,
-    point: &Point,
-    cameras: &[u64],
-    measured: &Measured,
-) -> miette::Result<()> {
-    let value: String = point
+/// A case's two frames: the technique at its default and its reference, both under the case's
+/// edits (and with the technique's term view when it has one).
+fn case_sources(technique: &Technique, case: &Case, source: &str) -> Result<(String, String), String> {
+    let edits = |list: &[spec::Edit]| -> Vec<ParamEdit> {
+        list.iter()
+            .map(|e| ParamEdit {
+                pass: e.pass.clone(),
+                param: e.param.clone(),
+                value: ron_text(&e.value),
+            })
+            .collect()
+    };
+    let source = match &technique.term {
+        Some(resource) => edit::add_term_view(source, resource)?,
+        None => source.to_string(),
+    };
+    let production = edit::apply(&source, &edits(&case.edits))?;
+    let mut reference = edits(&technique.reference);
+    reference.extend(edits(&case.edits));
+    Ok((production, edit::apply(&source, &reference)?))
+}
+
+/// One row of cases.csv; writes the case's images at its first camera: the default, the
+/// reference and the FLIP map between them (and the same for the term).
+fn case_row(case: &Case, production: &Measured, reference: &Measured, out: &Path) -> miette::Result<CaseRow> {
+    let dir = out.join("cases");
+    std::fs::create_dir_all(&dir).into_diagnostic()?;
+    let fail = |e: String| miette!("case '{}': {e}", case.name);
+    let mut error = ImageError::default();
+    for (image, reference) in production.images.iter().zip(&reference.images) {
+        error.add(image, reference).map_err(fail)?;
+    }
+    let mut term_error = ImageError::default();
+    for (image, reference) in production.terms.iter().zip(&reference.terms) {
+        term_error.add(image, reference).map_err(fail)?;
+    }
+    let pairs = [
+        ("", production.images.first(), reference.images.first()),
+        (".term", production.terms.first(), reference.terms.first()),
+    ];
+    for (suffix, image, reference) in pairs {
+        let (Some(image), Some(reference)) = (image, reference) else {
+            continue;
+        };
+        let path = |what: &str| dir.join(format!("{}{suffix}.{what}.png", case.name));
+        image.save_png(&path("default")).into_diagnostic()?;
+        reference.save_png(&path("reference")).into_diagnostic()?;
+        let heatmap = image.flip_heatmap(reference).map_err(|e| fail(e.to_string()))?;
+        heatmap.save_png(&path("flip")).into_diagnostic()?;
+    }
+    Ok(CaseRow {
+        case: case.name.clone(),
+        technique: case.technique.clone(),
+        about: case.about.clone(),
+        gpu_ms: production.gpu_ms,
+        reference_gpu_ms: reference.gpu_ms,
+        flip_mean: error.flip_mean(),
+        flip_p99: error.flip_p99(),
+        psnr: error.psnr(),
+        term_flip_mean: (!production.terms.is_empty()).then(|| term_error.flip_mean()),
+    })
+}
+
+/// A failure case measured: the technique's default against its reference under the case.
+pub struct CaseRow {
+    pub case: String,
+    pub technique: String,
+    pub about: String,
+    pub gpu_ms: Option<f64>,
+    pub reference_gpu_ms: Option<f64>,
+    pub flip_mean: f64,
+    pub flip_p99: f64,
+    pub psnr: f64,
+    pub term_flip_mean: Option<f64>,
+}
+
+fn cases_csv(rows: &[CaseRow]) -> String {
+    let mut out =
+        String::from("case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean\n");
+    let opt = |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{v:.digits$}"));
+    for r in rows {
+        let fields = [
+            quoted(&r.case),
+            quoted(&r.technique),
+            opt(r.gpu_ms, 4),
+            opt(r.reference_gpu_ms, 4),
+            format!("{:.5}", r.flip_mean),
+            format!("{:.5}", r.flip_p99),
+            if r.psnr.is_finite() { format!("{:.3}", r.psnr) } else { "inf".into() },
+            opt(r.term_flip_mean, 5),
+        ];
+        out.push_str(&fields.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+fn cases_markdown(rows: &[CaseRow]) -> String {
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "\n| case | technique | FLIP mean | FLIP p99 | PSNR | term FLIP | what breaks |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "| {} | {} | {:.4} | {:.4} | {:.2} | {} | {} |\n",
+            r.case,
+            r.technique,
+            r.flip_mean,
+            r.flip_p99,
+            r.psnr,
+            r.term_flip_mean.map_or("n/a".into(), |v| format!("{v:.4}")),
+            r.about
+        ));
+    }
+    out
+}
+
+/// `DIR/images/<technique>.<value>.camera<c>.png` (and `.term.png`) at each of `cameras`.
+fn save_images(dir: &Path, row: &Row, cameras: &[u64], measured: &Measured) -> miette::Result<()> {
+    let technique = &row.technique;
+    let value: String = row
         .value
         .chars()
         .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' })

@@ -78,6 +78,17 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     assert!(texts.iter().any(|t| t == "Pareto front"), "{texts:?}");
     let circles = document.descendants().filter(|n| n.has_tag_name("circle")).count();
     assert_eq!(circles, rows.len(), "one marker a row");
+    // The case: its row, and the default, reference and FLIP map of the image and the term.
+    let cases = std::fs::read_to_string(out.join("cases.csv")).unwrap();
+    let case: Vec<&str> = cases.lines().nth(1).map(fields).unwrap();
+    assert_eq!((case[0], case[1]), ("ssao_wide_radius", "ssao"), "{cases}");
+    assert!(case[4].parse::<f64>().unwrap() > 0.0, "{cases}");
+    for what in ["default", "reference", "flip", "term.default", "term.reference", "term.flip"] {
+        let file = format!("cases/ssao_wide_radius.{what}.png");
+        assert!(out.join(&file).is_file(), "{file} missing");
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("| ssao_wide_radius | ssao |"), "{summary}");
     for file in ["ssao.png", "summary.svg", "summary.png", "images/ssao.reference.camera20.png", "images/ssao.reference.camera20.term.png"] {
         assert!(out.join(file).is_file(), "{file} missing");
     }

@@ -64,6 +64,23 @@ impl RgbaImage {
 
     /// FLIP error per pixel against `reference`, rows top to bottom.
     pub fn flip_map(&self, reference: &RgbaImage) -> Result<Vec<f32>, ReadbackError> {
+        Ok(self.flip_error(reference)?.to_vec())
+    }
+
+    /// The FLIP error map against `reference` in FLIP's magma colours (black: no error).
+    pub fn flip_heatmap(&self, reference: &RgbaImage) -> Result<RgbaImage, ReadbackError> {
+        let rgb = self
+            .flip_error(reference)?
+            .apply_color_lut(&nv_flip::magma_lut())
+            .to_vec();
+        Ok(RgbaImage {
+            width: self.width,
+            height: self.height,
+            pixels: rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect(),
+        })
+    }
+
+    fn flip_error(&self, reference: &RgbaImage) -> Result<nv_flip::FlipImageFloat, ReadbackError> {
         if (self.width, self.height) != (reference.width, reference.height) {
             return Err(ReadbackError::Size(
                 self.width,
@@ -82,12 +99,11 @@ impl RgbaImage {
         let reference_image =
             nv_flip::FlipImageRgb8::with_data(reference.width, reference.height, &rgb(reference));
         let test_image = nv_flip::FlipImageRgb8::with_data(self.width, self.height, &rgb(self));
-        let error_map = nv_flip::flip(
+        Ok(nv_flip::flip(
             reference_image,
             test_image,
             nv_flip::DEFAULT_PIXELS_PER_DEGREE,
-        );
-        Ok(error_map.to_vec())
+        ))
     }
 }
 

@@ -21,6 +21,26 @@ pub struct Spec {
     /// Frames whose GPU times are averaged; the image is the last one's.
     pub measure_frames: u32,
     pub techniques: Vec<Technique>,
+    /// Where a technique is known to break: its default and its reference, both under the case's
+    /// edits, side by side.
+    #[serde(default)]
+    pub cases: Vec<Case>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Case")]
+pub struct Case {
+    pub name: String,
+    /// The technique whose default and reference are compared (by name).
+    pub technique: String,
+    /// What makes it break (a faster camera, a thinner object), applied to both.
+    #[serde(default)]
+    pub edits: Vec<Edit>,
+    /// Cameras instead of the sweep's.
+    #[serde(default)]
+    pub cameras: Option<Vec<u64>>,
+    /// One sentence for the reader: what breaks and what the frame does about it.
+    pub about: String,
 }
 
 #[derive(Debug, Deserialize)]
@@ -132,6 +152,17 @@ impl Spec {
             }
             if t.reference_frames == Some(0) {
                 return Err(format!("technique '{}': `reference_frames` must be at least 1", t.name));
+            }
+        }
+        for case in &self.cases {
+            if !self.techniques.iter().any(|t| t.name == case.technique) {
+                return Err(format!(
+                    "case '{}': no technique '{}' in this sweep",
+                    case.name, case.technique
+                ));
+            }
+            if case.cameras.as_ref().is_some_and(Vec::is_empty) {
+                return Err(format!("case '{}': `cameras` is empty", case.name));
             }
         }
         Ok(())
