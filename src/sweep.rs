@@ -76,9 +76,17 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         .iter()
         .filter(|t| args.only.is_empty() || args.only.contains(&t.name))
         .collect();
-    if let Some(name) = args.only.iter().find(|n| !spec.techniques.iter().any(|t| &t.name == *n)) {
+    if let Some(name) = args
+        .only
+        .iter()
+        .find(|n| !spec.techniques.iter().any(|t| &t.name == *n))
+    {
         let names: Vec<&str> = spec.techniques.iter().map(|t| t.name.as_str()).collect();
-        miette::bail!("no technique '{name}' in {} ({})", args.spec.display(), names.join(", "));
+        miette::bail!(
+            "no technique '{name}' in {} ({})",
+            args.spec.display(),
+            names.join(", ")
+        );
     }
     // Every point's frame text first: a misspelt pass or param fails before the GPU work.
     let points: Vec<Vec<Point>> = techniques
@@ -102,7 +110,10 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         .collect();
     let case_cameras = |case: &Case| case.cameras.clone().unwrap_or_else(|| spec.cameras.clone());
     let total: usize = points.iter().flatten().count() * spec.cameras.len()
-        + cases.iter().map(|c| 2 * case_cameras(c).len()).sum::<usize>();
+        + cases
+            .iter()
+            .map(|c| 2 * case_cameras(c).len())
+            .sum::<usize>();
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -115,15 +126,29 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         let mut measured = Vec::new();
         for point in points {
             bar.set_message(format!("{} = {}", technique.name, point.value));
-            let label = format!("{} [{} = {}]", frame_path.display(), technique.name, point.value);
-            let plan = plan(&spec, technique, &label, &point.source, &spec.cameras, point.is_reference);
+            let label = format!(
+                "{} [{} = {}]",
+                frame_path.display(),
+                technique.name,
+                point.value
+            );
+            let plan = plan(
+                &spec,
+                technique,
+                &label,
+                &point.source,
+                &spec.cameras,
+                point.is_reference,
+            );
             measured.push(measure::measure(&gpu, &registry, &plan, || bar.inc(1))?);
         }
         let own = technique_rows(technique, points, &measured)?;
         for (row, result) in own.iter().zip(&measured) {
             let cameras = match args.images {
                 Images::All => &spec.cameras[..],
-                Images::Marked if row.is_reference || row.is_default || row.knee => &spec.cameras[..1],
+                Images::Marked if row.is_reference || row.is_default || row.knee => {
+                    &spec.cameras[..1]
+                }
                 _ => &[],
             };
             save_images(&images, row, cameras, result)?;
@@ -168,9 +193,15 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
     std::fs::write(&csv, to_csv(&rows)).into_diagnostic()?;
     println!("wrote {}", csv.display());
     for technique in &techniques {
-        let own: Vec<&Row> = rows.iter().filter(|r| r.technique == technique.name).collect();
+        let own: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.technique == technique.name)
+            .collect();
         match chart::technique(&args.out, &technique.name, &own, &adapter) {
-            Ok(()) => println!("wrote {}", args.out.join(format!("{}.svg", technique.name)).display()),
+            Ok(()) => println!(
+                "wrote {}",
+                args.out.join(format!("{}.svg", technique.name)).display()
+            ),
             Err(e) => eprintln!("warning: chart of '{}' not drawn: {e}", technique.name),
         }
     }
@@ -193,7 +224,10 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
 
 /// Per technique: its default, its reference and its knee, in one table (RESULTS.md quotes it).
 fn summary_markdown(rows: &[Row], adapter: &str, spec: &Spec) -> String {
-    let ms = |r: Option<&Row>| r.and_then(|r| r.gpu_ms).map_or("n/a".into(), |v| format!("{v:.3}"));
+    let ms = |r: Option<&Row>| {
+        r.and_then(|r| r.gpu_ms)
+            .map_or("n/a".into(), |v| format!("{v:.3}"))
+    };
     let flip = |r: Option<&Row>| r.map_or("n/a".into(), |r| format!("{:.4}", r.flip_mean));
     let value = |r: Option<&Row>| r.map_or("none".into(), |r| format!("`{}`", r.value));
     let mut out = format!(
@@ -271,22 +305,11 @@ struct Point {
 /// The technique's reference first (every other point is compared with it), then its values.
 fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String> {
     let context = |e: String| format!("technique '{}': {e}", technique.name);
-    let reference: Vec<ParamEdit> = technique
-        .reference
-        .iter()
-        .map(|e| ParamEdit {
-            pass: e.pass.clone(),
-            param: e.param.clone(),
-            value: ron_text(&e.value),
-        })
-        .collect();
-    let source = &match &technique.term {
-        Some(resource) => edit::add_term_view(source, resource).map_err(context)?,
-        None => source.to_string(),
-    };
+    let source = &technique_frame(technique, source).map_err(context)?;
+    let reference_source = reference_frame(technique, source, &[]).map_err(context)?;
     let mut points = vec![Point {
         value: "reference".into(),
-        source: edit::apply(source, &reference).map_err(context)?,
+        source: reference_source,
         is_reference: true,
         is_default: false,
     }];
@@ -300,7 +323,7 @@ fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String> {
             source: edit::apply(source, std::slice::from_ref(&edit)).map_err(context)?,
             value: edit.value,
             is_reference: false,
-            is_default: value == technique.default,
+            is_default: ron_text(&value) == ron_text(&technique.default),
         });
     }
     Ok(points)
@@ -313,15 +336,16 @@ fn technique_rows(
 ) -> miette::Result<Vec<Row>> {
     let mut rows: Vec<Row> = Vec::new();
     for (point, result) in points.iter().zip(measured) {
-        let compare = |images: &[RgbaImage], references: &[RgbaImage]| -> miette::Result<ImageError> {
-            let mut error = ImageError::default();
-            for (image, reference) in images.iter().zip(references) {
-                error.add(image, reference).map_err(|e| {
-                    miette!("technique '{}' = {}: {e}", technique.name, point.value)
-                })?;
-            }
-            Ok(error)
-        };
+        let compare =
+            |images: &[RgbaImage], references: &[RgbaImage]| -> miette::Result<ImageError> {
+                let mut error = ImageError::default();
+                for (image, reference) in images.iter().zip(references) {
+                    error.add(image, reference).map_err(|e| {
+                        miette!("technique '{}' = {}: {e}", technique.name, point.value)
+                    })?;
+                }
+                Ok(error)
+            };
         let error = compare(&result.images, &measured[0].images)?;
         let term = match technique.term {
             Some(_) => Some(compare(&result.terms, &measured[0].terms)?),
@@ -361,29 +385,60 @@ fn technique_rows(
 
 /// A case's two frames: the technique at its default and its reference, both under the case's
 /// edits (and with the technique's term view when it has one).
-fn case_sources(technique: &Technique, case: &Case, source: &str) -> Result<(String, String), String> {
-    let edits = |list: &[spec::Edit]| -> Vec<ParamEdit> {
-        list.iter()
-            .map(|e| ParamEdit {
-                pass: e.pass.clone(),
-                param: e.param.clone(),
-                value: ron_text(&e.value),
-            })
-            .collect()
-    };
-    let source = match &technique.term {
-        Some(resource) => edit::add_term_view(source, resource)?,
-        None => source.to_string(),
-    };
-    let production = edit::apply(&source, &edits(&case.edits))?;
-    let mut reference = edits(&technique.reference);
-    reference.extend(edits(&case.edits));
-    Ok((production, edit::apply(&source, &reference)?))
+fn case_sources(
+    technique: &Technique,
+    case: &Case,
+    source: &str,
+) -> Result<(String, String), String> {
+    let source = technique_frame(technique, source)?;
+    let production = edit::apply(&source, &param_edits(&case.edits))?;
+    Ok((
+        production,
+        reference_frame(technique, &source, &case.edits)?,
+    ))
+}
+
+/// The frame every point of `technique` starts from: `source` with the term view, if any.
+fn technique_frame(technique: &Technique, source: &str) -> Result<String, String> {
+    match &technique.term {
+        Some(resource) => edit::add_term_view(source, resource),
+        None => Ok(source.to_string()),
+    }
+}
+
+/// The reference's frame: the reference's edits, then `more`, then its extra reads.
+fn reference_frame(
+    technique: &Technique,
+    source: &str,
+    more: &[spec::Edit],
+) -> Result<String, String> {
+    let mut edits = param_edits(&technique.reference);
+    edits.extend(param_edits(more));
+    let mut text = edit::apply(source, &edits)?;
+    for extra in &technique.reference_reads {
+        text = edit::add_reads(&text, &extra.pass, &[ron_text(&extra.read)])?;
+    }
+    Ok(text)
+}
+
+fn param_edits(list: &[spec::Edit]) -> Vec<ParamEdit> {
+    list.iter()
+        .map(|e| ParamEdit {
+            pass: e.pass.clone(),
+            param: e.param.clone(),
+            value: ron_text(&e.value),
+        })
+        .collect()
 }
 
 /// One row of cases.csv; writes the case's images at its first camera: the default, the
 /// reference and the FLIP map between them (and the same for the term).
-fn case_row(case: &Case, production: &Measured, reference: &Measured, out: &Path) -> miette::Result<CaseRow> {
+fn case_row(
+    case: &Case,
+    production: &Measured,
+    reference: &Measured,
+    out: &Path,
+) -> miette::Result<CaseRow> {
     let dir = out.join("cases");
     std::fs::create_dir_all(&dir).into_diagnostic()?;
     let fail = |e: String| miette!("case '{}': {e}", case.name);
@@ -406,7 +461,9 @@ fn case_row(case: &Case, production: &Measured, reference: &Measured, out: &Path
         let path = |what: &str| dir.join(format!("{}{suffix}.{what}.png", case.name));
         image.save_png(&path("default")).into_diagnostic()?;
         reference.save_png(&path("reference")).into_diagnostic()?;
-        let heatmap = image.flip_heatmap(reference).map_err(|e| fail(e.to_string()))?;
+        let heatmap = image
+            .flip_heatmap(reference)
+            .map_err(|e| fail(e.to_string()))?;
         heatmap.save_png(&path("flip")).into_diagnostic()?;
     }
     Ok(CaseRow {
@@ -436,8 +493,9 @@ pub struct CaseRow {
 }
 
 fn cases_csv(rows: &[CaseRow]) -> String {
-    let mut out =
-        String::from("case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean\n");
+    let mut out = String::from(
+        "case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean\n",
+    );
     let opt = |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{v:.digits$}"));
     for r in rows {
         let fields = [
@@ -447,7 +505,11 @@ fn cases_csv(rows: &[CaseRow]) -> String {
             opt(r.reference_gpu_ms, 4),
             format!("{:.5}", r.flip_mean),
             format!("{:.5}", r.flip_p99),
-            if r.psnr.is_finite() { format!("{:.3}", r.psnr) } else { "inf".into() },
+            if r.psnr.is_finite() {
+                format!("{:.3}", r.psnr)
+            } else {
+                "inf".into()
+            },
             opt(r.term_flip_mean, 5),
         ];
         out.push_str(&fields.join(","));
@@ -484,15 +546,24 @@ fn save_images(dir: &Path, row: &Row, cameras: &[u64], measured: &Measured) -> m
     let value: String = row
         .value
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     for (k, camera) in cameras.iter().enumerate() {
         let name = format!("{technique}.{value}.camera{camera}");
         if let Some(image) = measured.images.get(k) {
-            image.save_png(&dir.join(format!("{name}.png"))).into_diagnostic()?;
+            image
+                .save_png(&dir.join(format!("{name}.png")))
+                .into_diagnostic()?;
         }
         if let Some(term) = measured.terms.get(k) {
-            term.save_png(&dir.join(format!("{name}.term.png"))).into_diagnostic()?;
+            term.save_png(&dir.join(format!("{name}.term.png")))
+                .into_diagnostic()?;
         }
     }
     Ok(())
@@ -504,7 +575,13 @@ fn to_csv(rows: &[Row]) -> String {
     let mut out = String::from(CSV_HEADER);
     out.push('\n');
     let ms = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
-    let psnr = |v: f64| if v.is_finite() { format!("{v:.3}") } else { "inf".into() };
+    let psnr = |v: f64| {
+        if v.is_finite() {
+            format!("{v:.3}")
+        } else {
+            "inf".into()
+        }
+    };
     for r in rows {
         let fields = [
             quoted(&r.technique),
@@ -519,7 +596,8 @@ fn to_csv(rows: &[Row]) -> String {
             u8::from(r.is_default).to_string(),
             u8::from(r.pareto).to_string(),
             u8::from(r.knee).to_string(),
-            r.term_flip_mean.map_or(String::new(), |v| format!("{v:.5}")),
+            r.term_flip_mean
+                .map_or(String::new(), |v| format!("{v:.5}")),
             r.term_psnr.map_or(String::new(), psnr),
         ];
         out.push_str(&fields.join(","));

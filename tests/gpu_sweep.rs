@@ -13,7 +13,12 @@ fn fields(line: &str) -> Vec<&str> {
 
 fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     let out = std::env::temp_dir().join(format!("fgc-sweep-tiny-{}", std::process::id()));
-    let output = fgc(&["sweep", "tests/sweeps/tiny.ron", "--out", out.to_str().unwrap()]);
+    let output = fgc(&[
+        "sweep",
+        "tests/sweeps/tiny.ron",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let (stdout, stderr) = text(&output);
     assert!(output.status.success(), "{stdout}\n{stderr}");
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
@@ -30,9 +35,18 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     assert_eq!(values, ["reference", "12", "2", "24"]);
     let flag = |r: &Vec<&str>, i: usize| r[i] == "1";
     assert_eq!(rows.iter().filter(|r| flag(r, 8)).count(), 1, "{csv}");
-    assert_eq!(rows.iter().filter(|r| flag(r, 9)).map(|r| r[2]).collect::<Vec<_>>(), ["12"]);
+    assert_eq!(
+        rows.iter()
+            .filter(|r| flag(r, 9))
+            .map(|r| r[2])
+            .collect::<Vec<_>>(),
+        ["12"]
+    );
     let reference = &rows[0];
-    assert_eq!((reference[5], reference[6], reference[7]), ("0.00000", "0.00000", "inf"));
+    assert_eq!(
+        (reference[5], reference[6], reference[7]),
+        ("0.00000", "0.00000", "inf")
+    );
     // Every other point differs from the reference, and the front is the one the CSV implies.
     let points: Vec<(f64, f64)> = rows
         .iter()
@@ -43,7 +57,10 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     assert_eq!((reference[12], reference[13]), ("0.00000", "inf"));
     for row in &rows[1..] {
         let (image, term): (f64, f64) = (row[5].parse().unwrap(), row[12].parse().unwrap());
-        assert!(term > image, "term error {term} should exceed the image's {image}: {row:?}");
+        assert!(
+            term > image,
+            "term error {term} should exceed the image's {image}: {row:?}"
+        );
     }
     for (row, &(ms, flip)) in rows.iter().zip(&points) {
         let beaten = points
@@ -60,13 +77,18 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
         .filter(|n| n.has_tag_name("text"))
         .map(|n| n.text().unwrap_or("").trim().to_string())
         .collect();
-    assert!(rows.iter().filter(|r| flag(r, 11)).all(|r| flag(r, 10)), "the knee is on the front");
-    let labels = rows.iter().map(|r| match (flag(r, 8), flag(r, 9), flag(r, 11)) {
-        (true, _, _) => "reference".to_string(),
-        (_, true, knee) => format!("{} (default{})", r[2], if knee { ", knee" } else { "" }),
-        (_, false, true) => format!("{} (knee)", r[2]),
-        _ => r[2].to_string(),
-    });
+    assert!(
+        rows.iter().filter(|r| flag(r, 11)).all(|r| flag(r, 10)),
+        "the knee is on the front"
+    );
+    let labels = rows
+        .iter()
+        .map(|r| match (flag(r, 8), flag(r, 9), flag(r, 11)) {
+            (true, _, _) => "reference".to_string(),
+            (_, true, knee) => format!("{} (default{})", r[2], if knee { ", knee" } else { "" }),
+            (_, false, true) => format!("{} (knee)", r[2]),
+            _ => r[2].to_string(),
+        });
     for label in labels {
         assert_eq!(
             texts.iter().filter(|t| **t == label).count(),
@@ -74,22 +96,41 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
             "label {label} in {texts:?}"
         );
     }
-    assert!(texts.iter().any(|t| t.starts_with("GPU ms per frame")), "{texts:?}");
+    assert!(
+        texts.iter().any(|t| t.starts_with("GPU ms per frame")),
+        "{texts:?}"
+    );
     assert!(texts.iter().any(|t| t == "Pareto front"), "{texts:?}");
-    let circles = document.descendants().filter(|n| n.has_tag_name("circle")).count();
+    let circles = document
+        .descendants()
+        .filter(|n| n.has_tag_name("circle"))
+        .count();
     assert_eq!(circles, rows.len(), "one marker a row");
     // The case: its row, and the default, reference and FLIP map of the image and the term.
     let cases = std::fs::read_to_string(out.join("cases.csv")).unwrap();
     let case: Vec<&str> = cases.lines().nth(1).map(fields).unwrap();
     assert_eq!((case[0], case[1]), ("ssao_wide_radius", "ssao"), "{cases}");
     assert!(case[4].parse::<f64>().unwrap() > 0.0, "{cases}");
-    for what in ["default", "reference", "flip", "term.default", "term.reference", "term.flip"] {
+    for what in [
+        "default",
+        "reference",
+        "flip",
+        "term.default",
+        "term.reference",
+        "term.flip",
+    ] {
         let file = format!("cases/ssao_wide_radius.{what}.png");
         assert!(out.join(&file).is_file(), "{file} missing");
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("| ssao_wide_radius | ssao |"), "{summary}");
-    for file in ["ssao.png", "summary.svg", "summary.png", "images/ssao.reference.camera20.png", "images/ssao.reference.camera20.term.png"] {
+    for file in [
+        "ssao.png",
+        "summary.svg",
+        "summary.png",
+        "images/ssao.reference.camera20.png",
+        "images/ssao.reference.camera20.term.png",
+    ] {
         assert!(out.join(file).is_file(), "{file} missing");
     }
     let _ = std::fs::remove_dir_all(&out);
@@ -101,10 +142,18 @@ fn sweep_names_a_misspelt_pass_before_rendering(_: &Gpu) {
     let spec = std::fs::read_to_string("tests/sweeps/tiny.ron")
         .unwrap()
         .replace("knob: (pass: \"ssao\"", "knob: (pass: \"ssoa\"")
-        .replace("frames/doom.ron", &format!("{}/frames/doom.ron", env!("CARGO_MANIFEST_DIR")));
+        .replace(
+            "frames/doom.ron",
+            &format!("{}/frames/doom.ron", env!("CARGO_MANIFEST_DIR")),
+        );
     let path = dir.join("bad.ron");
     std::fs::write(&path, spec).unwrap();
-    let output = fgc(&["sweep", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
+    let output = fgc(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
     let (stdout, stderr) = text(&output);
     let _ = std::fs::remove_dir_all(&dir);
     assert!(!output.status.success(), "{stdout}\n{stderr}");
@@ -112,7 +161,10 @@ fn sweep_names_a_misspelt_pass_before_rendering(_: &Gpu) {
         stderr.contains("technique 'ssao': no pass 'ssoa' in the frame"),
         "{stderr}"
     );
-    assert!(!stderr.contains("adapter:"), "failed before making a device: {stderr}");
+    assert!(
+        !stderr.contains("adapter:"),
+        "failed before making a device: {stderr}"
+    );
 }
 
 gpu_tests!(

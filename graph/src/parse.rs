@@ -466,7 +466,11 @@ mod tests {
             .collect();
         assert_eq!(
             values,
-            [("grid", "(16, 8, 24)"), ("name", "\"a, b\""), ("on", "true")]
+            [
+                ("grid", "(16, 8, 24)"),
+                ("name", "\"a, b\""),
+                ("on", "true")
+            ]
         );
         assert_eq!(&text[..fields.open], "Settings(");
         assert_eq!(struct_fields("()").unwrap().fields, []);

@@ -76,7 +76,10 @@ impl RgbaImage {
         Ok(RgbaImage {
             width: self.width,
             height: self.height,
-            pixels: rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect(),
+            pixels: rgb
+                .chunks_exact(3)
+                .flat_map(|p| [p[0], p[1], p[2], 255])
+                .collect(),
         })
     }
 

@@ -40,9 +40,19 @@ const SIZE: (u32, u32) = (900, 600);
 pub fn technique(dir: &Path, name: &str, rows: &[&Row], adapter: &str) -> Result<(), String> {
     register_font()?;
     let svg = dir.join(format!("{name}.svg"));
-    draw_technique(SVGBackend::new(&svg, SIZE).into_drawing_area(), name, rows, adapter)?;
+    draw_technique(
+        SVGBackend::new(&svg, SIZE).into_drawing_area(),
+        name,
+        rows,
+        adapter,
+    )?;
     let png = dir.join(format!("{name}.png"));
-    draw_technique(BitMapBackend::new(&png, SIZE).into_drawing_area(), name, rows, adapter)
+    draw_technique(
+        BitMapBackend::new(&png, SIZE).into_drawing_area(),
+        name,
+        rows,
+        adapter,
+    )
 }
 
 fn draw_technique<B: DrawingBackend>(
@@ -58,15 +68,23 @@ fn draw_technique<B: DrawingBackend>(
     let max_ms = timed.iter().filter_map(|r| r.gpu_ms).fold(0.0, f64::max);
     let max_flip = rows.iter().map(|r| r.flip_mean).fold(0.0, f64::max);
     let mut chart = ChartBuilder::on(&area)
-        .caption(format!("{name}: GPU time against error, knob '{knob}'"), ("sans-serif", 22))
+        .caption(
+            format!("{name}: GPU time against error, knob '{knob}'"),
+            ("sans-serif", 22),
+        )
         .margin(16)
         .x_label_area_size(48)
         .y_label_area_size(64)
-        .build_cartesian_2d(0.0..(max_ms * 1.15).max(1e-3), 0.0..(max_flip * 1.2).max(1e-3))
+        .build_cartesian_2d(
+            0.0..(max_ms * 1.15).max(1e-3),
+            0.0..(max_flip * 1.2).max(1e-3),
+        )
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc(format!("GPU ms per frame of the technique's passes ({adapter})"))
+        .x_desc(format!(
+            "GPU ms per frame of the technique's passes ({adapter})"
+        ))
         .y_desc("FLIP mean against the reference")
         .label_style(("sans-serif", 14))
         .draw()
@@ -75,7 +93,10 @@ fn draw_technique<B: DrawingBackend>(
     let mut front: Vec<(f64, f64)> = timed.iter().filter(|r| r.pareto).map(|r| xy(r)).collect();
     front.sort_by(|a, b| a.0.total_cmp(&b.0));
     chart
-        .draw_series(LineSeries::new(front, RGBColor(220, 120, 30).stroke_width(2)))
+        .draw_series(LineSeries::new(
+            front,
+            RGBColor(220, 120, 30).stroke_width(2),
+        ))
         .map_err(err)?
         .label("Pareto front")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], RGBColor(220, 120, 30)));
@@ -86,7 +107,11 @@ fn draw_technique<B: DrawingBackend>(
             (RGBColor(40, 140, 60), 7, "reference".to_string())
         } else if row.is_default {
             let knee = if row.knee { ", knee" } else { "" };
-            (RGBColor(200, 30, 30), 7, format!("{} (default{knee})", row.value))
+            (
+                RGBColor(200, 30, 30),
+                7,
+                format!("{} (default{knee})", row.value),
+            )
         } else if row.knee {
             (RGBColor(40, 70, 170), 6, format!("{} (knee)", row.value))
         } else {
@@ -113,9 +138,17 @@ fn draw_technique<B: DrawingBackend>(
 pub fn summary(dir: &Path, rows: &[Row], adapter: &str) -> Result<(), String> {
     register_font()?;
     let svg = dir.join("summary.svg");
-    draw_summary(SVGBackend::new(&svg, SIZE).into_drawing_area(), rows, adapter)?;
+    draw_summary(
+        SVGBackend::new(&svg, SIZE).into_drawing_area(),
+        rows,
+        adapter,
+    )?;
     let png = dir.join("summary.png");
-    draw_summary(BitMapBackend::new(&png, SIZE).into_drawing_area(), rows, adapter)
+    draw_summary(
+        BitMapBackend::new(&png, SIZE).into_drawing_area(),
+        rows,
+        adapter,
+    )
 }
 
 fn draw_summary<B: DrawingBackend>(
@@ -129,7 +162,9 @@ fn draw_summary<B: DrawingBackend>(
     names.dedup();
     let cost = |name: &str, reference: bool| {
         rows.iter()
-            .find(|r| r.technique == name && r.is_reference == reference && (reference || r.is_default))
+            .find(|r| {
+                r.technique == name && r.is_reference == reference && (reference || r.is_default)
+            })
             .and_then(|r| r.gpu_ms)
     };
     let max_ms = names
@@ -138,16 +173,24 @@ fn draw_summary<B: DrawingBackend>(
         .flatten()
         .fold(0.0, f64::max);
     let mut chart = ChartBuilder::on(&area)
-        .caption("Each technique's default beside its reference", ("sans-serif", 22))
+        .caption(
+            "Each technique's default beside its reference",
+            ("sans-serif", 22),
+        )
         .margin(16)
         .x_label_area_size(64)
         .y_label_area_size(64)
-        .build_cartesian_2d(-0.5..names.len() as f64 - 0.5, 0.0..(max_ms * 1.15).max(1e-3))
+        .build_cartesian_2d(
+            -0.5..names.len() as f64 - 0.5,
+            0.0..(max_ms * 1.15).max(1e-3),
+        )
         .map_err(err)?;
     let label = |x: &f64| {
         let i = x.round();
         if (x - i).abs() < 1e-6 && i >= 0.0 {
-            names.get(i as usize).map_or(String::new(), |n| n.to_string())
+            names
+                .get(i as usize)
+                .map_or(String::new(), |n| n.to_string())
         } else {
             String::new()
         }
@@ -170,7 +213,10 @@ fn draw_summary<B: DrawingBackend>(
             .draw_series(names.iter().enumerate().filter_map(|(i, n)| {
                 let ms = cost(n, reference)?;
                 let x = i as f64 + shift;
-                Some(Rectangle::new([(x - 0.18, 0.0), (x + 0.18, ms)], colour.filled()))
+                Some(Rectangle::new(
+                    [(x - 0.18, 0.0), (x + 0.18, ms)],
+                    colour.filled(),
+                ))
             }))
             .map_err(err)?
             .label(legend)

@@ -64,6 +64,38 @@ fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
     Ok(text)
 }
 
+/// `source` with `reads` (`(resource: "x", usage: StorageRead)` items, RON text) added to the
+/// front of pass `pass`'s reads: for a reference mode that binds more than production does.
+pub fn add_reads(source: &str, pass: &str, reads: &[String]) -> Result<String, String> {
+    if reads.is_empty() {
+        return Ok(source.to_string());
+    }
+    let (desc, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
+    let index = desc
+        .passes
+        .iter()
+        .position(|p| p.name == pass)
+        .ok_or_else(|| format!("no pass '{pass}' in the frame to add reads to"))?;
+    let items = reads.join(", ");
+    let spans = &map.pass(index).spans;
+    let (at, insert) = match spans.fields.get("reads") {
+        Some(list) => {
+            let open = source
+                .get(list.clone())
+                .and_then(|l| l.find('['))
+                .ok_or_else(|| format!("the reads of pass '{pass}' are not a list"))?;
+            (list.start + open + 1, format!("{items}, "))
+        }
+        None => (
+            pass_open(&map, index, source).ok_or("the pass has no `Pass(` to add reads to")?,
+            format!("reads: [{items}], "),
+        ),
+    };
+    let mut text = source.to_string();
+    text.insert_str(at, &insert);
+    Ok(text)
+}
+
 /// The output a technique's own term is read from (see [`add_term_view`]).
 pub const TERM_OUTPUT: &str = "sweep_term";
 
@@ -73,7 +105,9 @@ pub const TERM_OUTPUT: &str = "sweep_term";
 pub fn add_term_view(source: &str, resource: &str) -> Result<String, String> {
     let (desc, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
     if !desc.resources.iter().any(|r| r.name() == resource) {
-        return Err(format!("no resource '{resource}' in the frame to read the term from"));
+        return Err(format!(
+            "no resource '{resource}' in the frame to read the term from"
+        ));
     }
     let inserts = [
         (
@@ -100,7 +134,9 @@ pub fn add_term_view(source: &str, resource: &str) -> Result<String, String> {
             let open = source
                 .get(span.clone())
                 .and_then(|list| list.find('['))
-                .ok_or_else(|| format!("the frame has no `{field}: [..]` list to add the term view to"))?;
+                .ok_or_else(|| {
+                    format!("the frame has no `{field}: [..]` list to add the term view to")
+                })?;
             Ok((span.start + open + 1, text))
         })
         .collect::<Result<_, String>>()?;
@@ -162,10 +198,14 @@ mod tests {
     fn a_missing_param_or_params_field_is_added() {
         let text = apply(
             FRAME,
-            &[edit("one", "radius", "2.0"), edit("two", "mode", "\"reference\"")],
+            &[
+                edit("one", "radius", "2.0"),
+                edit("two", "mode", "\"reference\""),
+            ],
         )
         .unwrap();
-        let one: ron::Value = ron::from_str(r#"(radius: 2.0, samples: 12, mode: "screen")"#).unwrap();
+        let one: ron::Value =
+            ron::from_str(r#"(radius: 2.0, samples: 12, mode: "screen")"#).unwrap();
         assert_eq!(params_of(&text, "one"), one);
         assert_eq!(
             params_of(&text, "two"),
@@ -180,14 +220,45 @@ mod tests {
         let (desc, _) = fg_graph::parse::parse(&text).unwrap();
         assert_eq!(desc.outputs, [TERM_OUTPUT, "a"]);
         let view = desc.passes.iter().find(|p| p.name == TERM_OUTPUT).unwrap();
-        assert_eq!((view.kind.as_str(), view.reads[0].resource.as_str()), ("debug_view", "a"));
+        assert_eq!(
+            (view.kind.as_str(), view.reads[0].resource.as_str()),
+            ("debug_view", "a")
+        );
         assert!(desc.resources.iter().any(|r| r.name() == TERM_OUTPUT));
-        assert!(add_term_view(&frame, "nothing").unwrap_err().contains("no resource 'nothing'"));
+        assert!(
+            add_term_view(&frame, "nothing")
+                .unwrap_err()
+                .contains("no resource 'nothing'")
+        );
+    }
+
+    #[test]
+    fn reads_are_added_before_the_declared_ones_or_as_a_new_list() {
+        let read = r#"(resource: "a", usage: StorageRead)"#.to_string();
+        let text = add_reads(FRAME, "two", std::slice::from_ref(&read)).unwrap();
+        let text = add_reads(&text, "one", &[read]).unwrap();
+        let (desc, _) = fg_graph::parse::parse(&text).unwrap();
+        let reads = |name: &str| -> Vec<(String, fg_graph::desc::Usage)> {
+            let pass = desc.passes.iter().find(|p| p.name == name).unwrap();
+            pass.reads
+                .iter()
+                .map(|r| (r.resource.clone(), r.usage))
+                .collect()
+        };
+        use fg_graph::desc::Usage::{Sampled, StorageRead};
+        assert_eq!(
+            reads("two"),
+            [("a".into(), StorageRead), ("a".into(), Sampled)]
+        );
+        assert_eq!(reads("one"), [("a".into(), StorageRead)]);
     }
 
     #[test]
     fn an_unknown_pass_is_an_error_naming_the_passes() {
         let error = apply(FRAME, &[edit("three", "samples", "1")]).unwrap_err();
-        assert!(error.contains("no pass 'three'") && error.contains("one, two"), "{error}");
+        assert!(
+            error.contains("no pass 'three'") && error.contains("one, two"),
+            "{error}"
+        );
     }
 }

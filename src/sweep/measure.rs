@@ -41,14 +41,18 @@ pub fn measure(
     plan: &Plan<'_>,
     mut progress: impl FnMut(),
 ) -> miette::Result<Measured> {
-    let compiled =
-        crate::run::compile_at(plan.label, plan.source, &Options::default(), Some(plan.resolution))
-            .map_err(|errors| {
-                for report in errors.reports() {
-                    eprintln!("{report:?}");
-                }
-                miette::miette!("{}: {} error(s)", plan.label, errors.errors.len())
-            })?;
+    let compiled = crate::run::compile_at(
+        plan.label,
+        plan.source,
+        &Options::default(),
+        Some(plan.resolution),
+    )
+    .map_err(|errors| {
+        for report in errors.reports() {
+            eprintln!("{report:?}");
+        }
+        miette::miette!("{}: {} error(s)", plan.label, errors.errors.len())
+    })?;
     let wanted: Vec<usize> = plan
         .passes
         .iter()

@@ -14,11 +14,13 @@ pub struct ImageError {
 impl ImageError {
     /// Adds `test` against `reference`; sizes must match.
     pub fn add(&mut self, test: &RgbaImage, reference: &RgbaImage) -> Result<(), String> {
-        let map = test
-            .flip_map(reference)
-            .map_err(|e| format!("FLIP: {e}"))?;
+        let map = test.flip_map(reference).map_err(|e| format!("FLIP: {e}"))?;
         self.flip.extend(map);
-        for (a, b) in test.pixels.chunks_exact(4).zip(reference.pixels.chunks_exact(4)) {
+        for (a, b) in test
+            .pixels
+            .chunks_exact(4)
+            .zip(reference.pixels.chunks_exact(4))
+        {
             for c in 0..3 {
                 let d = f64::from(a[c]) - f64::from(b[c]);
                 self.squared_error_sum += d * d;
@@ -62,9 +64,9 @@ pub fn pareto(points: &[(f64, f64)]) -> Vec<bool> {
     points
         .iter()
         .map(|&(cost, error)| {
-            !points.iter().any(|&(c, e)| {
-                c <= cost && e <= error && (c < cost || e < error)
-            })
+            !points
+                .iter()
+                .any(|&(c, e)| c <= cost && e <= error && (c < cost || e < error))
         })
         .collect()
 }
@@ -142,7 +144,10 @@ mod tests {
         let front = [(1.0, 0.5), (2.0, 0.1), (4.0, 0.05), (8.0, 0.0)];
         assert_eq!(knee(&front), Some(1));
         // A straight front has no knee.
-        assert_eq!(knee(&[(1.0, 0.3), (2.0, 0.2), (3.0, 0.1), (4.0, 0.0)]), None);
+        assert_eq!(
+            knee(&[(1.0, 0.3), (2.0, 0.2), (3.0, 0.1), (4.0, 0.0)]),
+            None
+        );
         assert_eq!(knee(&[(1.0, 0.3), (4.0, 0.0)]), None);
     }
 

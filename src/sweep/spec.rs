@@ -6,6 +6,10 @@ use std::path::{Path, PathBuf};
 use miette::{LabeledSpan, NamedSource, miette};
 use serde::Deserialize;
 
+/// A RON value kept as written (`12`, `"reference"`, `(16, 8, 24)`, `StorageRead`): it goes
+/// into the frame's text as it is.
+pub type RonText = Box<ron::value::RawValue>;
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Sweep")]
 pub struct Spec {
@@ -53,12 +57,16 @@ pub struct Technique {
     /// The param of one pass the sweep varies.
     pub knob: Knob,
     /// The values tried, as RON values (a list `[a, b]` is written as the tuple `(a, b)`).
-    pub values: Vec<ron::Value>,
+    pub values: Vec<RonText>,
     /// The value the frame ships with (added to `values` when missing).
-    pub default: ron::Value,
+    pub default: RonText,
     /// The param edits that select the technique's reference (with every other technique at its
     /// default).
     pub reference: Vec<Edit>,
+    /// Accesses the reference mode reads beyond production's, added to the front of a pass's
+    /// reads in the reference's frame (a mode that binds more than production declares).
+    #[serde(default)]
+    pub reference_reads: Vec<ExtraRead>,
     /// Frames the reference renders before it is read (default `settle_frames + measure_frames`):
     /// an accumulating reference needs more.
     #[serde(default)]
@@ -84,7 +92,16 @@ pub struct Knob {
 pub struct Edit {
     pub pass: String,
     pub param: String,
-    pub value: ron::Value,
+    pub value: RonText,
+}
+
+/// One access added to a pass's reads, e.g. `(pass: "particles", read: (resource:
+/// "light_data", usage: StorageRead))`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExtraRead {
+    pub pass: String,
+    pub read: RonText,
 }
 
 /// The camera during a point's frames. The reference always holds it: a reference is the
@@ -108,8 +125,7 @@ impl Spec {
         let spec: Spec = fg_graph::parse::ron_options()
             .from_str(&text)
             .map_err(|e| {
-                let at =
-                    fg_graph::error::offset_of(&text, e.span.start.line, e.span.start.col);
+                let at = fg_graph::error::offset_of(&text, e.span.start.line, e.span.start.col);
                 miette!(
                     labels = vec![LabeledSpan::at(at..at, "here")],
                     help = "docs/RESULTS.md shows a sweep file field by field",
@@ -121,7 +137,8 @@ impl Spec {
                 )
                 .with_source_code(named())
             })?;
-        spec.check().map_err(|message| miette!("{}: {message}", path.display()))?;
+        spec.check()
+            .map_err(|message| miette!("{}: {message}", path.display()))?;
         Ok(spec)
     }
 
@@ -134,7 +151,9 @@ impl Spec {
         }
         let (w, h) = self.resolution;
         if !(1..=8192).contains(&w) || !(1..=8192).contains(&h) {
-            return Err(format!("resolution {w}x{h}: expected 1..=8192 on each side"));
+            return Err(format!(
+                "resolution {w}x{h}: expected 1..=8192 on each side"
+            ));
         }
         let mut names = std::collections::HashSet::new();
         for t in &self.techniques {
@@ -151,7 +170,10 @@ impl Spec {
                 ));
             }
             if t.reference_frames == Some(0) {
-                return Err(format!("technique '{}': `reference_frames` must be at least 1", t.name));
+                return Err(format!(
+                    "technique '{}': `reference_frames` must be at least 1",
+                    t.name
+                ));
             }
         }
         for case in &self.cases {
@@ -174,83 +196,58 @@ impl Spec {
         if self.frame.is_absolute() || self.frame.exists() {
             return self.frame.clone();
         }
-        let root = spec_path.parent().and_then(Path::parent).unwrap_or(Path::new("."));
+        let root = spec_path
+            .parent()
+            .and_then(Path::parent)
+            .unwrap_or(Path::new("."));
         root.join(&self.frame)
     }
 }
 
 impl Technique {
-    /// The knob's values, the default among them (first when it was missing).
-    pub fn values(&self) -> Vec<ron::Value> {
+    /// The knob's values, the default among them (first when it was missing; values are
+    /// compared as written).
+    pub fn values(&self) -> Vec<RonText> {
         let mut values = self.values.clone();
-        if !values.contains(&self.default) {
+        if !values
+            .iter()
+            .any(|v| ron_text(v) == ron_text(&self.default))
+        {
             values.insert(0, self.default.clone());
         }
         values
     }
 }
 
-/// A RON value as param text. ron's `Value` has no tuples, so a list prints as a tuple: the
-/// params that take several numbers (`grid: (16, 8, 24)`) are tuples.
-pub fn ron_text(value: &ron::Value) -> String {
-    use ron::Value as V;
-    match value {
-        V::Bool(b) => b.to_string(),
-        V::Char(c) => format!("'{c}'"),
-        V::String(s) => format!("{s:?}"),
-        V::Number(n) => match n {
-            ron::Number::F32(f) => float_text(f64::from(f.get())),
-            ron::Number::F64(f) => float_text(f.get()),
-            other => ron::to_string(other).unwrap_or_default(),
-        },
-        V::Option(None) | V::Unit => "None".into(),
-        V::Option(Some(v)) => format!("Some({})", ron_text(v)),
-        V::Seq(items) => format!(
-            "({})",
-            items.iter().map(ron_text).collect::<Vec<_>>().join(", ")
-        ),
-        V::Map(map) => format!(
-            "({})",
-            map.iter()
-                .map(|(k, v)| format!("{}: {}", unquoted(k), ron_text(v)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        V::Bytes(bytes) => format!("{bytes:?}"),
-    }
-}
-
-fn float_text(f: f64) -> String {
-    if f.fract() == 0.0 && f.abs() < 1e15 {
-        format!("{f:.1}")
-    } else {
-        f.to_string()
-    }
-}
-
-fn unquoted(key: &ron::Value) -> String {
-    match key {
-        ron::Value::String(s) => s.clone(),
-        other => ron_text(other),
-    }
+/// A value's RON text, trimmed.
+pub fn ron_text(value: &RonText) -> String {
+    value.trim().get_ron().to_string()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn value(text: &str) -> ron::Value {
+    fn value(text: &str) -> RonText {
         ron::from_str(text).unwrap()
     }
 
     #[test]
-    fn values_print_as_the_param_text_a_pass_reads() {
-        assert_eq!(ron_text(&value("12")), "12");
-        assert_eq!(ron_text(&value("0.5")), "0.5");
-        assert_eq!(ron_text(&value("2.0")), "2.0");
-        assert_eq!(ron_text(&value("\"reference\"")), "\"reference\"");
-        assert_eq!(ron_text(&value("true")), "true");
-        assert_eq!(ron_text(&value("(16, 8, 24)")), "(16, 8, 24)");
+    fn values_keep_the_text_they_were_written_with() {
+        for text in [
+            "12",
+            "0.5",
+            "\"reference\"",
+            "true",
+            "(16, 8, 24)",
+            "(file: \"a.ron\")",
+        ] {
+            assert_eq!(ron_text(&value(text)), text);
+        }
+        assert_eq!(
+            ron_text(&value(" (resource: \"a\", usage: StorageRead) ")),
+            "(resource: \"a\", usage: StorageRead)"
+        );
     }
 
     #[test]

@@ -44,9 +44,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         "normals" => 0,
         "red" => 1,
         other => {
-            return Err(ctx.error(format!(
-                "show '{other}': expected \"normals\" or \"red\""
-            )));
+            return Err(ctx.error(format!("show '{other}': expected \"normals\" or \"red\"")));
         }
     };
     let settings = Settings { show, pad: [0; 3] };
