@@ -64,8 +64,9 @@ fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
     Ok(text)
 }
 
-/// `source` with `reads` (`(resource: "x", usage: StorageRead)` items, RON text) added to the
-/// front of pass `pass`'s reads: for a reference mode that binds more than production does.
+/// `source` with `reads` (`(resource: "x", usage: StorageRead)` items, RON text) added after
+/// pass `pass`'s declared reads: for a reference mode that binds more than production does, its
+/// extra bindings after production's.
 pub fn add_reads(source: &str, pass: &str, reads: &[String]) -> Result<String, String> {
     if reads.is_empty() {
         return Ok(source.to_string());
@@ -80,11 +81,13 @@ pub fn add_reads(source: &str, pass: &str, reads: &[String]) -> Result<String, S
     let spans = &map.pass(index).spans;
     let (at, insert) = match spans.fields.get("reads") {
         Some(list) => {
-            let open = source
-                .get(list.clone())
-                .and_then(|l| l.find('['))
-                .ok_or_else(|| format!("the reads of pass '{pass}' are not a list"))?;
-            (list.start + open + 1, format!("{items}, "))
+            let text = source.get(list.clone()).unwrap_or("");
+            let (Some(open), Some(close)) = (text.find('['), text.rfind(']')) else {
+                return Err(format!("the reads of pass '{pass}' are not a list"));
+            };
+            let inside = text[open + 1..close].trim_end();
+            let separator = if inside.trim().is_empty() || inside.ends_with(',') { " " } else { ", " };
+            (list.start + open + 1 + inside.len(), format!("{separator}{items}"))
         }
         None => (
             pass_open(&map, index, source).ok_or("the pass has no `Pass(` to add reads to")?,
@@ -233,7 +236,7 @@ mod tests {
     }
 
     #[test]
-    fn reads_are_added_before_the_declared_ones_or_as_a_new_list() {
+    fn reads_are_added_after_the_declared_ones_or_as_a_new_list() {
         let read = r#"(resource: "a", usage: StorageRead)"#.to_string();
         let text = add_reads(FRAME, "two", std::slice::from_ref(&read)).unwrap();
         let text = add_reads(&text, "one", &[read]).unwrap();

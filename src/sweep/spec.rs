@@ -63,7 +63,7 @@ pub struct Technique {
     /// The param edits that select the technique's reference (with every other technique at its
     /// default).
     pub reference: Vec<Edit>,
-    /// Accesses the reference mode reads beyond production's, added to the front of a pass's
+    /// Accesses the reference mode reads beyond production's, added after a pass's declared
     /// reads in the reference's frame (a mode that binds more than production declares).
     #[serde(default)]
     pub reference_reads: Vec<ExtraRead>,
