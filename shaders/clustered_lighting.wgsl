@@ -8,7 +8,8 @@
 // cluster_lights.wgsl (the lights: bindings 1..3, ClusterLight, Surface, direct_light) before
 // it, and the including pass defines `probe_sample(layer_base, direction, lod) -> vec3<f32>` and
 // `shadow_visibility(light, surface) -> f32` (the fraction of the light reaching the surface:
-// the opaque pass's PCF lookup into the shadow atlas, 1 for a pass without shadows).
+// the opaque pass's PCF lookup into the shadow atlas or its ray-traced reference, 1 for a pass
+// without shadows).
 
 struct ClusterDecal {
     // The talk's M_decalProj = M_scale * M_decal^-1: world to [0, 1]^3 inside the box.

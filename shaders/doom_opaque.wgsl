@@ -1,7 +1,8 @@
 // opaque (kind `forward_opaque`): the room lit through the clusters (or, with mode brute_force,
 // through every item) by shade_surface, depth-tested against prez. Outputs the HDR L-buffer,
 // octahedral world normals (rg16float) and specular colour + smoothness (rgba8unorm). Lights with
-// a shadow tile are attenuated by the PCF lookup of shaders/shadows.wgsl into the atlas.
+// a shadow tile are attenuated by the PCF lookup of shaders/shadows.wgsl into the atlas, or (the
+// reference, `shadows: "ray_traced"`) by one ray to the light against the scene's boxes.
 
 // The probes' cube maps: layer 6 * probe + face, faces as cube_face_sample_coords reads them.
 @group(0) @binding(7) var probe_cubes: texture_2d_array<f32>;
@@ -18,26 +19,53 @@ struct OpaqueSettings {
     // The single-cell fast path (0 or 1).
     fast_path: u32,
     ambient: vec4<f32>,
-    // Sample the shadow atlas (0: every light unshadowed, the comparison switch).
+    // SHADOWS_NONE, SHADOWS_PCF or SHADOWS_RAY_TRACED.
     shadows: u32,
     // Leave the probes' reflections to the deferred composite (0: add them here).
     deferred_reflections: u32,
+    // The PCF kernel: taps per side, and their spacing in atlas texels.
+    pcf_taps: u32,
+    pcf_spacing: f32,
+    // How many boxes `boxes` holds.
+    box_count: u32,
 };
+
+const SHADOWS_NONE: u32 = 0u;
+const SHADOWS_PCF: u32 = 1u;
+// The reference: one ray to the light against every box (exact hard shadows).
+const SHADOWS_RAY_TRACED: u32 = 2u;
 
 @group(1) @binding(0) var<uniform> settings: OpaqueSettings;
 @group(1) @binding(1) var decal_sampler: sampler;
 @group(1) @binding(2) var shadow_sampler: sampler_comparison;
+// The scene's boxes (moving objects at time 0, as the mesh), for the ray-traced shadows.
+@group(1) @binding(3) var<storage, read> boxes: array<RayBox>;
+
+// Whether the segment from the surface (lifted off it) to the light enters no box.
+fn light_visible(position: vec3<f32>, normal: vec3<f32>, light_position: vec3<f32>) -> bool {
+    let origin = position + normal * RAY_ORIGIN_OFFSET;
+    let inverse = ray_inverse(light_position - origin);
+    for (var i = 0u; i < settings.box_count; i++) {
+        if (ray_enters_box(origin, inverse, 1.0, boxes[i])) {
+            return false;
+        }
+    }
+    return true;
+}
 
 fn shadow_visibility(light: ClusterLight, surface: Surface) -> f32 {
-    if (settings.shadows == 0u) {
+    if (settings.shadows == SHADOWS_NONE) {
         return 1.0;
     }
     let caster = shadow_casters[u32(light.axis_z.w)];
-    // A uniform branch per light: most lights have no tile.
+    // A uniform branch per light: most lights have no tile. The reference shadows the same lights.
     if (caster.rect.z <= 0.0) {
         return 1.0;
     }
-    return shadow_pcf(shadow_atlas, shadow_sampler, caster, surface.position, surface.normal, light.position.xyz);
+    if (settings.shadows == SHADOWS_RAY_TRACED) {
+        return select(0.0, 1.0, light_visible(surface.position, surface.normal, light.position.xyz));
+    }
+    return shadow_pcf(shadow_atlas, shadow_sampler, caster, surface.position, surface.normal, light.position.xyz, settings.pcf_taps, settings.pcf_spacing);
 }
 
 fn probe_sample(layer_base: u32, direction: vec3<f32>, lod: f32) -> vec3<f32> {

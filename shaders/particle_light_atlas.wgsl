@@ -18,7 +18,7 @@ fn shadow_visibility(light: ClusterLight, surface: Surface) -> f32 {
     if (caster.rect.z <= 0.0) {
         return 1.0;
     }
-    return shadow_pcf(shadow_atlas, shadow_compare, caster, surface.position, surface.normal, light.position.xyz);
+    return shadow_pcf(shadow_atlas, shadow_compare, caster, surface.position, surface.normal, light.position.xyz, 3u, 1.0);
 }
 
 @group(0) @binding(6) var particle_atlas: texture_storage_2d<rgba16float, write>;

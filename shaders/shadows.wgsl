@@ -19,10 +19,11 @@ struct ShadowCaster {
     depth_range: vec4<f32>,
 };
 
-// Fraction of the light reaching `position` (1 lit, 0 shadowed): a 3 x 3 grid of bilinear
-// comparisons (16 texels) clamped inside the tile, after a normal offset that grows with the
-// distance to the light (a texel covers more of the world further away).
-fn shadow_pcf(atlas: texture_depth_2d, compare: sampler_comparison, caster: ShadowCaster, position: vec3<f32>, normal: vec3<f32>, light_position: vec3<f32>) -> f32 {
+// Fraction of the light reaching `position` (1 lit, 0 shadowed): a `taps` x `taps` grid of
+// bilinear comparisons `spacing` texels apart (the opaque pass's default 3 x 3, 1 apart: 16
+// texels) clamped inside the tile, after a normal offset that grows with the distance to the
+// light (a texel covers more of the world further away).
+fn shadow_pcf(atlas: texture_depth_2d, compare: sampler_comparison, caster: ShadowCaster, position: vec3<f32>, normal: vec3<f32>, light_position: vec3<f32>, taps: u32, spacing: f32) -> f32 {
     let distance = length(light_position - position);
     let offset_position = position + normal * (caster.filtering.y * distance);
     var origin = caster.rect.xy;
@@ -55,15 +56,19 @@ fn shadow_pcf(atlas: texture_depth_2d, compare: sampler_comparison, caster: Shad
     }
     reference -= caster.filtering.z;
     let texel = caster.filtering.x;
-    let lowest = origin + vec2<f32>(1.5 * texel);
-    let highest = origin + caster.rect.zw - vec2<f32>(1.5 * texel);
+    let count = max(taps, 1u);
+    // Half the kernel's extent in texels, and the bilinear footprint's half texel.
+    let half = 0.5 * f32(count - 1u) * spacing;
+    let lowest = origin + vec2<f32>((0.5 + half) * texel);
+    let highest = origin + caster.rect.zw - vec2<f32>((0.5 + half) * texel);
     let uv = clamp(origin + tile_uv * caster.rect.zw, lowest, highest);
     var lit = 0.0;
-    for (var j = -1; j <= 1; j++) {
-        for (var i = -1; i <= 1; i++) {
-            let tap = clamp(uv + vec2<f32>(f32(i), f32(j)) * texel, lowest, highest);
+    for (var j = 0u; j < count; j++) {
+        for (var i = 0u; i < count; i++) {
+            let shift = vec2<f32>(f32(i), f32(j)) * spacing - vec2<f32>(half);
+            let tap = clamp(uv + shift * texel, lowest, highest);
             lit += textureSampleCompareLevel(atlas, compare, tap, reference);
         }
     }
-    return lit / 9.0;
+    return lit / f32(count * count);
 }

@@ -4,6 +4,9 @@
 // buffer and counts it occluded when the surface seen there lies in front of it, weighted down
 // when that surface is far outside the radius (a range check, so silhouettes do not darken the
 // background). Writes 1 (open) .. 0 (occluded) into r8unorm; the composite blurs on its 2x upsample.
+// `mode` 1 is the reference this approximates (a uniform branch of the same shader): from the same
+// world point, `reference_rays` cosine-weighted rays against the scene's boxes (box_raycast.wgsl),
+// each `radius` metres long; AO is the fraction that escape (no strength, no range check).
 
 // Depth bound as an unfilterable float texture: GL cannot textureLoad a depth texture.
 @group(0) @binding(1) var depth: texture_2d<f32>;
@@ -15,9 +18,54 @@ struct SsaoSettings {
     samples: u32,
     // Depth difference (metres) below which a sample counts as unoccluded (self-occlusion).
     bias: f32,
+    // 0: screen space; 1: the ray-cast reference.
+    mode: u32,
+    reference_rays: u32,
+    // How many boxes `boxes` holds.
+    box_count: u32,
+    pad: u32,
 };
 
 @group(1) @binding(0) var<uniform> settings: SsaoSettings;
+// The scene's boxes (moving objects at time 0, as every room pass draws them).
+@group(1) @binding(2) var<storage, read> boxes: array<RayBox>;
+
+// The most boxes a pixel's radius sphere keeps in its local list; beyond it every box is tested.
+const LOCAL_BOXES: u32 = 24u;
+
+// The reference: the fraction of cosine-weighted rays leaving the radius without entering a box,
+// against the boxes near the point only (a local list, culled by the radius sphere).
+fn reference_ao(position: vec3<f32>, normal: vec3<f32>) -> f32 {
+    let radius = settings.radius;
+    let origin = position + normal * RAY_ORIGIN_OFFSET;
+    var local: array<u32, LOCAL_BOXES>;
+    var near = 0u;
+    for (var i = 0u; i < settings.box_count; i++) {
+        if (box_near_sphere(boxes[i], origin, radius)) {
+            if (near < LOCAL_BOXES) {
+                local[near] = i;
+            }
+            near++;
+        }
+    }
+    let overflow = near > LOCAL_BOXES;
+    let tested = select(near, settings.box_count, overflow);
+    let count = max(settings.reference_rays, 1u);
+    var open = 0u;
+    for (var k = 0u; k < count; k++) {
+        let inverse = ray_inverse(cosine_direction(k, count, normal));
+        var hit = false;
+        for (var j = 0u; j < tested && !hit; j++) {
+            var index = j;
+            if (!overflow) {
+                index = local[j];
+            }
+            hit = ray_enters_box(origin, inverse, radius, boxes[index]);
+        }
+        open += select(1u, 0u, hit);
+    }
+    return f32(open) / f32(count);
+}
 
 fn view_depth(position: vec3<f32>) -> f32 {
     return -(view.world_to_view * vec4<f32>(position, 1.0)).z;
@@ -34,6 +82,10 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
     let uv = (vec2<f32>(texel) + vec2<f32>(0.5)) / size;
     let position = world_from_depth(view.inv_view_proj, uv, d);
     let normal = octahedral_decode(textureLoad(normals, texel, 0).xy);
+    if (settings.mode == 1u) {
+        let ao = reference_ao(position, normal);
+        return vec4<f32>(ao, ao, ao, 1.0);
+    }
     // A tangent frame around the normal.
     let helper = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 0.0, 1.0), abs(normal.x) > 0.5);
     let tangent = normalize(cross(helper, normal));

@@ -22,6 +22,7 @@ mod opaque;
 mod pipeline;
 mod prez;
 mod probes;
+pub mod raycast;
 pub mod readback;
 pub mod room;
 pub mod shadows;
@@ -44,6 +45,8 @@ pub(super) const CUBE_FACES: &str = include_str!("../../../../shaders/cube_faces
 pub(super) const PROBES: &str = include_str!("../../../../shaders/probes.wgsl");
 const FULLSCREEN: &str = include_str!("../../../../shaders/fullscreen.wgsl");
 pub(super) const SHADOWS: &str = include_str!("../../../../shaders/shadows.wgsl");
+/// The references' ray cast against the scene's boxes ([`raycast`] is its CPU mirror).
+const BOX_RAYCAST: &str = include_str!("../../../../shaders/box_raycast.wgsl");
 
 pub fn kinds() -> Vec<Kind> {
     vec![
@@ -88,6 +91,7 @@ pub fn kinds() -> Vec<Kind> {
                 CUBE_FACES,
                 PROBES,
                 SHADOWS,
+                BOX_RAYCAST,
                 CLUSTER_LIGHTS,
                 CLUSTERED,
                 include_str!("../../../../shaders/doom_opaque.wgsl"),
@@ -99,6 +103,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 FULLSCREEN,
+                BOX_RAYCAST,
                 include_str!("../../../../shaders/ssao.wgsl"),
             ],
             create: ssao::create,
@@ -204,6 +209,14 @@ fn uniform_sampler_layout(
     dynamic: bool,
     with_sampler: bool,
 ) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &uniform_sampler_entries(dynamic, with_sampler),
+    })
+}
+
+/// [`uniform_sampler_layout`]'s entries (a pass adds its own after them).
+fn uniform_sampler_entries(dynamic: bool, with_sampler: bool) -> Vec<wgpu::BindGroupLayoutEntry> {
     let mut entries = vec![wgpu::BindGroupLayoutEntry {
         binding: 0,
         visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
@@ -222,8 +235,5 @@ fn uniform_sampler_layout(
             count: None,
         });
     }
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some(label),
-        entries: &entries,
-    })
+    entries
 }

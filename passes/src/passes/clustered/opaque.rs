@@ -6,7 +6,12 @@
 //! `iteration` ("per_lane" | "scalarised") and `fast_path` are uniform switches of the same shader
 //! too: how the cell lists are walked (subgroup operations), never what a pixel sums.
 //! Lights holding a tile of the shadow atlas (the `shadow_atlas` pass) are attenuated by a PCF
-//! lookup; `shadows: false` is the uniform switch that ignores the atlas. `deferred_reflections`
+//! lookup; `shadows` is a uniform switch of how: `"pcf"` (or `true`, the default), `"none"` (or
+//! `false`: every light unshadowed) or `"ray_traced"`, the reference: one ray from the shaded
+//! point to the light against every box of the scene (exact hard shadows, shaders/box_raycast.wgsl;
+//! the boxes are bound in group 1 beside the settings), for the same lights (those holding a
+//! tile). `pcf_taps` (default 3: a 3 x 3 grid of bilinear comparisons, 1..=7) and `pcf_spacing`
+//! (texels between taps, default 1, 0..=8) shape the PCF kernel. `deferred_reflections`
 //! leaves the probes' reflections to `deferred_composite`, which blends them with SSR.
 
 use std::sync::Arc;
@@ -36,8 +41,11 @@ struct Params {
     /// Probe reflections and diffuse indirect light (false: `ambient` instead).
     probes: bool,
     ambient: (f32, f32, f32),
-    /// Sample the shadow atlas (false: every light unshadowed).
-    shadows: bool,
+    /// How the lights holding a shadow tile are shadowed.
+    shadows: Shadowing,
+    /// The PCF kernel's taps per side and their spacing in atlas texels.
+    pcf_taps: u32,
+    pcf_spacing: f32,
     /// Leave the probes' reflections to the deferred composite.
     deferred_reflections: bool,
 }
@@ -51,11 +59,26 @@ impl Default for Params {
             fast_path: false,
             probes: true,
             ambient: (0.03, 0.03, 0.035),
-            shadows: true,
+            shadows: Shadowing::On(true),
+            pcf_taps: 3,
+            pcf_spacing: 1.0,
             deferred_reflections: false,
         }
     }
 }
+
+/// `shadows`: a bool (the switch it always was) or a mode's name.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum Shadowing {
+    On(bool),
+    Mode(String),
+}
+
+/// shaders/doom_opaque.wgsl's SHADOWS_* values.
+const SHADOWS_NONE: u32 = 0;
+const SHADOWS_PCF: u32 = 1;
+const SHADOWS_RAY_TRACED: u32 = 2;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -67,7 +90,10 @@ struct Settings {
     ambient: [f32; 4],
     shadows: u32,
     deferred_reflections: u32,
-    pad: [u32; 2],
+    pcf_taps: u32,
+    pcf_spacing: f32,
+    box_count: u32,
+    pad: [u32; 3],
 }
 
 struct Opaque {
@@ -133,7 +159,30 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     } else {
         (0, false)
     };
+    let shadows = match &params.shadows {
+        Shadowing::On(false) => SHADOWS_NONE,
+        Shadowing::On(true) => SHADOWS_PCF,
+        Shadowing::Mode(mode) => match mode.as_str() {
+            "none" => SHADOWS_NONE,
+            "pcf" => SHADOWS_PCF,
+            "ray_traced" => SHADOWS_RAY_TRACED,
+            other => {
+                return Err(ctx.error(format!(
+                    "shadows '{other}': expected \"pcf\", \"ray_traced\" or \"none\" (or true / false)"
+                )));
+            }
+        },
+    };
+    // NaN is in no range.
+    if !((1..=7).contains(&params.pcf_taps) && (0.0..=8.0).contains(&params.pcf_spacing)) {
+        return Err(ctx.error(format!(
+            "pcf_taps {} and pcf_spacing {}: expected 1..=7 taps a side, 0..=8 texels apart",
+            params.pcf_taps, params.pcf_spacing
+        )));
+    }
     let room = room::load(ctx, &params.scene)?;
+    let (boxes, box_count) =
+        super::raycast::box_buffer(ctx.device, ctx.name(), &room.scene.boxes_at(0.0));
     let depth = super::attachment_format(ctx, Usage::DepthRead, 0)?;
     let targets: Vec<Option<wgpu::ColorTargetState>> = (0..3)
         .map(|n| super::attachment_format(ctx, Usage::ColorAttachment, n).map(|f| Some(f.into())))
@@ -144,9 +193,12 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         iteration,
         fast_path: fast_path as u32,
         ambient: crate::passes::check_colour(ctx, "ambient", params.ambient)?,
-        shadows: params.shadows as u32,
+        shadows,
         deferred_reflections: params.deferred_reflections as u32,
-        pad: [0; 2],
+        pcf_taps: params.pcf_taps,
+        pcf_spacing: params.pcf_spacing,
+        box_count,
+        pad: [0; 3],
     };
     let buffer = ctx
         .device
@@ -174,6 +226,10 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
                 binding: 2,
                 resource: wgpu::BindingResource::Sampler(&shadow_sampler),
             },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: boxes.as_entire_binding(),
+            },
         ],
     });
     let pipeline =
@@ -187,7 +243,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     }))
 }
 
-/// Group 1: the settings, the decal and probe sampler, the shadow comparison sampler.
+/// Group 1: the settings, the decal and probe sampler, the shadow comparison sampler, the boxes.
 fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some(label),
@@ -214,6 +270,7 @@ fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout 
                 ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
                 count: None,
             },
+            super::raycast::storage_entry(3),
         ],
     })
 }

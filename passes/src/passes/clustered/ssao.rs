@@ -1,12 +1,19 @@
 //! `ssao`: half-resolution hemisphere ambient occlusion (shaders/ssao.wgsl) from the frame's view
 //! (uniform), depth and the G-buffer normals (sampled), into an r8unorm colour attachment (1 open,
 //! 0 occluded). Params: `radius` (metres, default 1), `strength` (1.5), `samples` (12), `bias`
-//! (metres, 0.02).
+//! (metres, 0.02); `mode`: "screen" (default, the screen-space approximation) or "reference"
+//! (a uniform branch of the same shader: `reference_rays` (default 256, 1..=4096)
+//! cosine-weighted rays of `radius` metres from each pixel's world point against the scene's
+//! boxes; AO is the fraction that escape, `strength`, `samples` and `bias` unused). The
+//! reference needs `scene` (the frame's scene params, as the room passes take them) for its boxes,
+//! which it binds in group 1 (binding 2) beside its settings.
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
+use wgpu::util::DeviceExt;
 
+use super::room::{self, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -16,6 +23,11 @@ struct Params {
     strength: f32,
     samples: u32,
     bias: f32,
+    /// "screen" or "reference".
+    mode: String,
+    /// The scene whose boxes the reference casts against (needed by "reference" only).
+    scene: Option<SceneParams>,
+    reference_rays: u32,
 }
 
 impl Default for Params {
@@ -25,6 +37,9 @@ impl Default for Params {
             strength: 1.5,
             samples: 12,
             bias: 0.02,
+            mode: "screen".into(),
+            scene: None,
+            reference_rays: 256,
         }
     }
 }
@@ -36,6 +51,10 @@ struct Settings {
     strength: f32,
     samples: u32,
     bias: f32,
+    mode: u32,
+    reference_rays: u32,
+    box_count: u32,
+    pad: u32,
 }
 
 struct Ssao {
@@ -55,20 +74,83 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     if !(1..=64).contains(&params.samples) {
         return Err(ctx.error(format!("samples {}: expected 1..=64", params.samples)));
     }
+    let mode = match params.mode.as_str() {
+        "screen" => 0,
+        "reference" => 1,
+        other => {
+            return Err(ctx.error(format!(
+                "mode '{other}': expected \"screen\" or \"reference\""
+            )));
+        }
+    };
+    if !(1..=4096).contains(&params.reference_rays) {
+        return Err(ctx.error(format!(
+            "reference_rays {}: expected 1..=4096",
+            params.reference_rays
+        )));
+    }
+    // The boxes: the scene's for the reference; screen space binds an unread placeholder.
+    let boxes = match (&params.scene, mode) {
+        (Some(scene), _) => room::load(ctx, scene)?.scene.boxes_at(0.0),
+        (None, 1) => {
+            return Err(ctx.error(
+                "mode \"reference\" casts rays against the scene's boxes: give it `scene: (file: ...)` \
+                 as the frame's room passes have it",
+            ));
+        }
+        (None, _) => Vec::new(),
+    };
+    let (boxes, box_count) = super::raycast::box_buffer(ctx.device, ctx.name(), &boxes);
     let settings = Settings {
         radius: params.radius,
         strength: params.strength,
         samples: params.samples,
         bias: params.bias,
+        mode,
+        reference_rays: params.reference_rays,
+        box_count,
+        pad: 0,
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
-    let (layout, mut groups) =
-        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)]);
+    let layout = settings_layout(ctx.device, ctx.name());
+    let uniform = ctx
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(ctx.name()),
+            contents: bytemuck::bytes_of(&settings),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+    let sampler = super::linear_sampler(ctx.device, ctx.name());
+    let settings = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(ctx.name()),
+        layout: &layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: boxes.as_entire_binding(),
+            },
+        ],
+    });
     let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), format.into())?;
-    Ok(Box::new(Ssao {
-        pipeline,
-        settings: groups.remove(0),
-    }))
+    Ok(Box::new(Ssao { pipeline, settings }))
+}
+
+/// Group 1: the deferred passes' settings uniform and sampler, then the boxes (storage).
+fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
+    let mut entries = super::uniform_sampler_entries(false, true);
+    entries.push(super::raycast::storage_entry(2));
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &entries,
+    })
 }
 
 impl Pass for Ssao {

@@ -1,0 +1,129 @@
+//! The ray cast of shaders/box_raycast.wgsl on the CPU, step for step (the tests check the GPU
+//! references against it), and the boxes' upload: a storage buffer of `RayBox`es that a pass
+//! binds in its own group 1 (group 0 stays the graph's accesses).
+
+use bytemuck::{Pod, Zeroable};
+use fg_scene::SceneBox;
+use glam::Vec3;
+use wgpu::util::DeviceExt;
+
+/// shaders/box_raycast.wgsl's `RayBox`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct RayBox {
+    pub min: [f32; 4],
+    pub max: [f32; 4],
+}
+
+/// The lift of a reference ray's origin off its surface (box_raycast.wgsl's RAY_ORIGIN_OFFSET).
+pub const RAY_ORIGIN_OFFSET: f32 = 0.01;
+
+/// The boxes as a storage buffer and their count. A storage binding cannot be empty: no boxes
+/// upload one that the count leaves unread.
+pub fn box_buffer(device: &wgpu::Device, label: &str, boxes: &[SceneBox]) -> (wgpu::Buffer, u32) {
+    let mut data: Vec<RayBox> = boxes
+        .iter()
+        .map(|b| RayBox {
+            min: b.min.extend(0.0).to_array(),
+            max: b.max.extend(0.0).to_array(),
+        })
+        .collect();
+    let count = data.len() as u32;
+    if data.is_empty() {
+        data.push(RayBox::zeroed());
+    }
+    let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    (buffer, count)
+}
+
+/// A read-only storage buffer entry for a fragment shader's group 1.
+pub(super) fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// `ray_inverse`: 1 / direction, zero components nudged.
+pub fn ray_inverse(direction: Vec3) -> Vec3 {
+    let nudge = |d: f32| {
+        if d.abs() < 1e-12 {
+            if d < 0.0 { -1e-12 } else { 1e-12 }
+        } else {
+            d
+        }
+    };
+    Vec3::new(
+        1.0 / nudge(direction.x),
+        1.0 / nudge(direction.y),
+        1.0 / nudge(direction.z),
+    )
+}
+
+/// `ray_enters_box`: the ray enters the box at some 0 <= t < t_max.
+pub fn ray_enters_box(origin: Vec3, inverse: Vec3, t_max: f32, b: &SceneBox) -> bool {
+    let t0 = (b.min - origin) * inverse;
+    let t1 = (b.max - origin) * inverse;
+    let near = t0.min(t1).max_element();
+    let far = t0.max(t1).min_element();
+    near <= far && near >= 0.0 && near < t_max
+}
+
+/// `cosine_direction`: ray k of `count` of the Fibonacci spiral over the cosine-weighted
+/// hemisphere around `normal`.
+pub fn cosine_direction(k: u32, count: u32, normal: Vec3) -> Vec3 {
+    let helper = if normal.x.abs() > 0.5 {
+        Vec3::Z
+    } else {
+        Vec3::X
+    };
+    let tangent = helper.cross(normal).normalize();
+    let bitangent = normal.cross(tangent);
+    let t = (k as f32 + 0.5) / count as f32;
+    let angle = std::f32::consts::TAU * (k as f32 * 0.618034).fract();
+    let sin_theta = t.sqrt();
+    tangent * (angle.cos() * sin_theta)
+        + bitangent * (angle.sin() * sin_theta)
+        + normal * (1.0 - t).max(0.0).sqrt()
+}
+
+/// The AO reference at `point` (on a surface facing `normal`): the fraction of `rays`
+/// cosine-weighted rays that leave `radius` metres without entering a box.
+pub fn ambient_occlusion(
+    boxes: &[SceneBox],
+    point: Vec3,
+    normal: Vec3,
+    radius: f32,
+    rays: u32,
+) -> f32 {
+    let origin = point + normal * RAY_ORIGIN_OFFSET;
+    let open = (0..rays)
+        .filter(|&k| {
+            let inverse = ray_inverse(cosine_direction(k, rays, normal));
+            !boxes
+                .iter()
+                .any(|b| ray_enters_box(origin, inverse, radius, b))
+        })
+        .count();
+    open as f32 / rays.max(1) as f32
+}
+
+/// The shadow reference: whether the segment from `point` (lifted along `normal`) to `light`
+/// enters no box.
+pub fn light_visible(boxes: &[SceneBox], point: Vec3, normal: Vec3, light: Vec3) -> bool {
+    let origin = point + normal * RAY_ORIGIN_OFFSET;
+    let inverse = ray_inverse(light - origin);
+    !boxes
+        .iter()
+        .any(|b| ray_enters_box(origin, inverse, 1.0, b))
+}
