@@ -19,8 +19,11 @@ fn ray_inverse(direction: vec3<f32>) -> vec3<f32> {
 // A box the origin is inside does not count: only an entry in front blocks, so a point that
 // depth precision put a hair inside its own surface does not see itself.
 fn ray_enters_box(origin: vec3<f32>, inverse: vec3<f32>, t_max: f32, b: RayBox) -> bool {
-    let t0 = (b.min.xyz - origin) * inverse;
-    let t1 = (b.max.xyz - origin) * inverse;
+    return slabs_entered((b.min.xyz - origin) * inverse, (b.max.xyz - origin) * inverse, t_max);
+}
+
+// The slab test from the distances to the box's two corner planes on each axis.
+fn slabs_entered(t0: vec3<f32>, t1: vec3<f32>, t_max: f32) -> bool {
     let near = max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z));
     let far = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
     return near <= far && near >= 0.0 && near < t_max;

@@ -34,16 +34,19 @@ struct SsaoSettings {
 const LOCAL_BOXES: u32 = 24u;
 
 // The reference: the fraction of cosine-weighted rays leaving the radius without entering a box,
-// against the boxes near the point only (a local list, culled by the radius sphere).
+// against the boxes near the point only: a local list culled by the radius sphere, held relative
+// to the ray origin (each ray's slab test is then two multiplies and the min/max).
 fn reference_ao(position: vec3<f32>, normal: vec3<f32>) -> f32 {
     let radius = settings.radius;
     let origin = position + normal * RAY_ORIGIN_OFFSET;
-    var local: array<u32, LOCAL_BOXES>;
+    var low: array<vec3<f32>, LOCAL_BOXES>;
+    var high: array<vec3<f32>, LOCAL_BOXES>;
     var near = 0u;
     for (var i = 0u; i < settings.box_count; i++) {
         if (box_near_sphere(boxes[i], origin, radius)) {
             if (near < LOCAL_BOXES) {
-                local[near] = i;
+                low[near] = boxes[i].min.xyz - origin;
+                high[near] = boxes[i].max.xyz - origin;
             }
             near++;
         }
@@ -56,11 +59,11 @@ fn reference_ao(position: vec3<f32>, normal: vec3<f32>) -> f32 {
         let inverse = ray_inverse(cosine_direction(k, count, normal));
         var hit = false;
         for (var j = 0u; j < tested && !hit; j++) {
-            var index = j;
-            if (!overflow) {
-                index = local[j];
+            if (overflow) {
+                hit = ray_enters_box(origin, inverse, radius, boxes[j]);
+            } else {
+                hit = slabs_entered(low[j] * inverse, high[j] * inverse, radius);
             }
-            hit = ray_enters_box(origin, inverse, radius, boxes[index]);
         }
         open += select(1u, 0u, hit);
     }

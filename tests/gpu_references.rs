@@ -28,6 +28,12 @@ const NO_COMPOSITE_EFFECTS: (&str, &str) = (
     "params: (fog: false, reflections: false)",
 );
 
+/// The scene has no decals: a small atlas (baking doom_lit.ron's takes seconds on lavapipe).
+const DECAL_ATLAS: (&str, &str) = (
+    "size: Absolute(512, 512), mips: 6, layers: 2",
+    "size: Absolute(16, 16), mips: 1, layers: 2",
+);
+
 /// doom_lit.ron at [`RESOLUTION`] on the reference room, `ssao` given `ssao` params and the
 /// opaque pass `opaque` more params, `imported` textures made readable.
 fn frame(ssao: &str, opaque: &str, imported: &[&str]) -> String {
@@ -37,7 +43,8 @@ fn frame(ssao: &str, opaque: &str, imported: &[&str]) -> String {
             &format!("resolution: ({}, {})", RESOLUTION.0, RESOLUTION.1),
         )
         .replace("scene/scenes/doom_room.ron", SCENE_FILE)
-        .replace(NO_COMPOSITE_EFFECTS.0, NO_COMPOSITE_EFFECTS.1);
+        .replace(NO_COMPOSITE_EFFECTS.0, NO_COMPOSITE_EFFECTS.1)
+        .replace(DECAL_ATLAS.0, DECAL_ATLAS.1);
     let ssao_writes = r#"writes: [(resource: "ssao", usage: ColorAttachment)],"#;
     assert!(text.contains(ssao_writes));
     text = text.replace(
