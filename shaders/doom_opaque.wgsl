@@ -32,8 +32,10 @@ struct OpaqueSettings {
 
 const SHADOWS_NONE: u32 = 0u;
 const SHADOWS_PCF: u32 = 1u;
-// The reference: one ray to the light against every box (exact hard shadows).
+// The references: one ray to the light against every box (exact hard shadows), for the lights
+// holding a shadow tile (PCF's own reference) or for every light (the atlas's choice of lights too).
 const SHADOWS_RAY_TRACED: u32 = 2u;
+const SHADOWS_RAY_TRACED_ALL: u32 = 3u;
 
 @group(1) @binding(0) var<uniform> settings: OpaqueSettings;
 @group(1) @binding(1) var decal_sampler: sampler;
@@ -56,6 +58,9 @@ fn light_visible(position: vec3<f32>, normal: vec3<f32>, light_position: vec3<f3
 fn shadow_visibility(light: ClusterLight, surface: Surface) -> f32 {
     if (settings.shadows == SHADOWS_NONE) {
         return 1.0;
+    }
+    if (settings.shadows == SHADOWS_RAY_TRACED_ALL) {
+        return select(0.0, 1.0, light_visible(surface.position, surface.normal, light.position.xyz));
     }
     let caster = shadow_casters[u32(light.axis_z.w)];
     // A uniform branch per light: most lights have no tile. The reference shadows the same lights.

@@ -4,7 +4,8 @@
 //! analytic open floor (AO 1) and floor beside a tall wall (a circular segment of the projected
 //! disk); the screen-space SSAO's error against it as its samples grow; `forward_opaque`'s
 //! `shadows: "ray_traced"` is exactly dark where the CPU finds both lights hidden, exactly the
-//! unshadowed L-buffer where it finds both in view, and matches PCF over most lit pixels.
+//! unshadowed L-buffer where it finds both in view, and matches PCF over most lit pixels;
+//! `"ray_traced_all"` needs no shadow tile.
 //! Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
 
 #[macro_use]
@@ -14,6 +15,7 @@ use common::assert_clean;
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::raycast;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
+use fg_passes::passes::clustered::shadows::take_stats;
 use fg_passes::{Executor, Gpu};
 use fg_scene::SceneBox;
 use glam::{Vec2, Vec3};
@@ -419,11 +421,17 @@ fn screen_space_ao_error_against_the_reference_falls_as_its_samples_grow(gpu: &G
 /// The L-buffer with the opaque pass given `opaque` params (no probes, no ambient: a floor pixel
 /// holds only the direct light).
 fn lbuffer(gpu: &Gpu, opaque: &str) -> HdrImage {
+    lbuffer_with_atlas(gpu, opaque, "")
+}
+
+/// [`lbuffer`] with the `shadow_atlas` pass given `atlas` params too.
+fn lbuffer_with_atlas(gpu: &Gpu, opaque: &str, atlas: &str) -> HdrImage {
     let source = frame(
         "",
         &format!(", probes: false, ambient: (0.0, 0.0, 0.0){opaque}"),
         &["hdr"],
-    );
+    )
+    .replace("cached: true", &format!("cached: true{atlas}"));
     read_hdr(gpu, &run(gpu, &source), "hdr").unwrap()
 }
 
@@ -526,6 +534,18 @@ fn ray_traced_shadows_are_exact_where_the_cpu_knows_and_match_pcf_over_most_lit_
         error(&one),
         error(&pcf),
         error(&five)
+    );
+    // Every light ray traced does not need the atlas: with no light holding a tile it equals
+    // the ray-traced lights that hold one (here both lights do).
+    take_stats();
+    let every = lbuffer_with_atlas(
+        gpu,
+        r#", shadows: "ray_traced_all""#,
+        ", point_lights: Some(0), projectors: Some(0)",
+    );
+    assert!(
+        every.texels == traced.texels,
+        "ray_traced_all depends on the atlas"
     );
     assert!(
         one.texels != pcf.texels && five.texels != pcf.texels,

@@ -10,7 +10,9 @@
 //! `false`: every light unshadowed) or `"ray_traced"`, the reference: one ray from the shaded
 //! point to the light against every box of the scene (exact hard shadows, shaders/box_raycast.wgsl;
 //! the boxes are bound in group 1 beside the settings), for the same lights (those holding a
-//! tile). `pcf_taps` (default 3: a 3 x 3 grid of bilinear comparisons, 1..=7) and `pcf_spacing`
+//! tile), or `"ray_traced_all"`: the same ray for every light, whether it holds a tile or not
+//! (the reference of the atlas's choice of lights too: it does not change with `tile`).
+//! `pcf_taps` (default 3: a 3 x 3 grid of bilinear comparisons, 1..=7) and `pcf_spacing`
 //! (texels between taps, default 1, 0..=8) shape the PCF kernel. `deferred_reflections`
 //! leaves the probes' reflections to `deferred_composite`, which blends them with SSR.
 
@@ -79,6 +81,7 @@ enum Shadowing {
 const SHADOWS_NONE: u32 = 0;
 const SHADOWS_PCF: u32 = 1;
 const SHADOWS_RAY_TRACED: u32 = 2;
+const SHADOWS_RAY_TRACED_ALL: u32 = 3;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -166,9 +169,10 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             "none" => SHADOWS_NONE,
             "pcf" => SHADOWS_PCF,
             "ray_traced" => SHADOWS_RAY_TRACED,
+            "ray_traced_all" => SHADOWS_RAY_TRACED_ALL,
             other => {
                 return Err(ctx.error(format!(
-                    "shadows '{other}': expected \"pcf\", \"ray_traced\" or \"none\" (or true / false)"
+                    "shadows '{other}': expected \"pcf\", \"ray_traced\", \"ray_traced_all\" or \"none\" (or true / false)"
                 )));
             }
         },
