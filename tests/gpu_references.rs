@@ -488,14 +488,19 @@ fn ray_traced_shadows_are_exact_where_the_cpu_knows_and_match_pcf_over_most_lit_
         }
     }
     let size = (RESOLUTION.0, RESOLUTION.1);
+    // The lights are dim: luminance x 16, tone mapped; and |ray traced - PCF| x 16.
     for (name, image) in [("shadows_traced.png", &traced), ("shadows_pcf.png", &pcf)] {
         let tone: Vec<f32> = image
             .texels
             .iter()
-            .map(|t| luminance(t) / (1.0 + luminance(t)))
+            .map(|t| 16.0 * luminance(t) / (1.0 + 16.0 * luminance(t)))
             .collect();
         save_grey(name, size.0, size.1, &tone);
     }
+    let difference: Vec<f32> = (0..traced.texels.len())
+        .map(|p| 16.0 * (luminance(&traced.texels[p]) - luminance(&pcf.texels[p])).abs())
+        .collect();
+    save_grey("shadows_difference.png", size.0, size.1, &difference);
     let dark = hidden.iter().filter(|&&l| l == 0.0).count();
     let same = seen.iter().filter(|(t, o)| t == o).count();
     let agreement = agree as f32 / lit as f32;
