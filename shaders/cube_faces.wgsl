@@ -24,3 +24,20 @@ fn cube_face_sample_coords(d: vec3<f32>) -> vec3<f32> {
     let ndc = vec2<f32>(dot(d, right), dot(d, up)) / depth;
     return vec3<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5, f32(face));
 }
+
+// The inverse of cube_face_sample_coords: the direction through uv (0..1, v down) of face `face`.
+fn cube_face_direction(face: u32, uv: vec2<f32>) -> vec3<f32> {
+    var forward = vec3<f32>(1.0, 0.0, 0.0);
+    var up = vec3<f32>(0.0, 1.0, 0.0);
+    switch face {
+        case 0u: { forward = vec3<f32>(1.0, 0.0, 0.0); }
+        case 1u: { forward = vec3<f32>(-1.0, 0.0, 0.0); }
+        case 2u: { forward = vec3<f32>(0.0, 1.0, 0.0); up = vec3<f32>(0.0, 0.0, -1.0); }
+        case 3u: { forward = vec3<f32>(0.0, -1.0, 0.0); up = vec3<f32>(0.0, 0.0, 1.0); }
+        case 4u: { forward = vec3<f32>(0.0, 0.0, 1.0); }
+        default: { forward = vec3<f32>(0.0, 0.0, -1.0); }
+    }
+    let right = normalize(cross(forward, up));
+    let ndc = vec2<f32>(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0);
+    return normalize(forward + right * ndc.x + up * ndc.y);
+}

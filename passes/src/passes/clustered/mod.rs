@@ -21,6 +21,7 @@ pub mod gpu;
 mod opaque;
 mod pipeline;
 mod prez;
+pub mod probe_filter;
 mod probes;
 pub mod readback;
 pub mod room;

@@ -2,7 +2,13 @@
 //! its six faces of the Persistent cube-map array (layer `6 * probe + face`, faces looking along
 //! +X -X +Y -Y +Z -Z as `cube_face_sample_coords` in shaders/cube_faces.wgsl reads them),
 //! shaded by the same `shade_surface` as the opaque pass (every light and decal, no probes), then
-//! box-filters the mip chain the opaque pass reads for rough reflections and diffuse light.
+//! filters the mip chain the opaque pass reads for rough reflections and diffuse light
+//! ([`super::probe_filter`]).
+//!
+//! Params: `scene`, `once`, `ambient`; `filter`: `"box"` (default, production: each mip a 2x2
+//! box of the one above) or `"ggx"` (the reference: mip m is mip 0 GGX-prefiltered at roughness
+//! min(m / 3, 1), Karis' split sum with N = V = R); `ggx_samples` (default 4096, 1..=16384):
+//! Hammersley samples per texel of `ggx`. Capture runs once, so the reference's cost is a one-off.
 
 use std::sync::Arc;
 
@@ -12,6 +18,7 @@ use glam::Vec3;
 use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
+use super::probe_filter::{Filter, ProbeFilter};
 use super::room::{self, Room, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
@@ -23,7 +30,14 @@ struct Params {
     once: bool,
     /// What a probe sees where other probes would light it.
     ambient: (f32, f32, f32),
+    /// How the roughness mips are made: `box` (production) or `ggx` (the reference).
+    filter: String,
+    /// Hammersley samples per texel of the `ggx` filter.
+    ggx_samples: u32,
 }
+
+/// A one-off cost, but a bound keeps a typo from hanging the device.
+const MAX_GGX_SAMPLES: u32 = 16384;
 
 impl Default for Params {
     fn default() -> Self {
@@ -31,6 +45,8 @@ impl Default for Params {
             scene: SceneParams::default(),
             once: true,
             ambient: (0.03, 0.03, 0.035),
+            filter: "box".into(),
+            ggx_samples: 4096,
         }
     }
 }
@@ -58,8 +74,7 @@ pub fn cube_face_basis(face: usize) -> (Vec3, Vec3) {
 struct Capture {
     pipeline: wgpu::RenderPipeline,
     depth_only: wgpu::RenderPipeline,
-    downsample: wgpu::RenderPipeline,
-    downsample_layout: wgpu::BindGroupLayout,
+    filter: ProbeFilter,
     faces: wgpu::BindGroup,
     depth: wgpu::TextureView,
     vertices: wgpu::Buffer,
@@ -173,70 +188,23 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         true,
         None,
     )?;
-    // Handed to wgpu as naga IR, like every kind's shader (WGSL source would carry an OpSource
-    // the Vulkan validation layer does not know).
-    let downsample_module = {
-        let checked = crate::shader::check_shader(
-            "mip_downsample.wgsl",
-            include_str!("../../../../shaders/mip_downsample.wgsl"),
-        )
-        .map_err(|e| ctx.error(e))?;
-        ctx.device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("mip_downsample"),
-                source: wgpu::ShaderSource::Naga(std::borrow::Cow::Owned(checked.module)),
-            })
+    let samples = params.ggx_samples;
+    if !(1..=MAX_GGX_SAMPLES).contains(&samples) {
+        return Err(ctx.error(format!(
+            "ggx_samples must be 1..={MAX_GGX_SAMPLES}, not {samples}"
+        )));
+    }
+    let Some(kind) = Filter::parse(&params.filter) else {
+        return Err(ctx.error(format!(
+            "filter must be \"box\" or \"ggx\", not {:?}",
+            params.filter
+        )));
     };
-    let downsample_layout = ctx
-        .device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("mip_downsample"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2Array,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
-    let downsample = ctx
-        .device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mip_downsample"),
-            layout: Some(
-                &ctx.device
-                    .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                        label: Some("mip_downsample"),
-                        bind_group_layouts: &[Some(&downsample_layout)],
-                        immediate_size: 0,
-                    }),
-            ),
-            vertex: wgpu::VertexState {
-                module: &downsample_module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &downsample_module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(format.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+    let filter = ProbeFilter::new(ctx.device, format, kind, samples).map_err(|e| ctx.error(e))?;
     Ok(Box::new(Capture {
         pipeline,
         depth_only,
-        downsample,
-        downsample_layout,
+        filter,
         faces,
         depth,
         vertices: room.vertex_buffer(ctx.device, ctx.name()),
@@ -306,37 +274,8 @@ impl Pass for Capture {
                 pass.draw(0..self.room.vertex_count(), 0..1);
             }
         }
-        for mip in 1..self.mips {
-            let source = texture.create_view(&wgpu::TextureViewDescriptor {
-                label: Some("mip_downsample source"),
-                dimension: Some(wgpu::TextureViewDimension::D2Array),
-                base_mip_level: mip - 1,
-                mip_level_count: Some(1),
-                ..Default::default()
-            });
-            let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("mip_downsample"),
-                layout: &self.downsample_layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&source),
-                }],
-            });
-            for layer in 0..layers {
-                let target = super::layer_view(texture, mip, layer);
-                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("probe mips"),
-                    color_attachments: &[colour_attachment(&target)],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
-                pass.set_pipeline(&self.downsample);
-                pass.set_bind_group(0, &group, &[]);
-                pass.draw(0..3, layer..layer + 1); // the instance is the layer
-            }
-        }
+        self.filter
+            .record(&self.device, encoder, texture, self.mips, layers);
         self.done = true;
     }
 }
