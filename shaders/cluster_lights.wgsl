@@ -2,8 +2,10 @@
 // lighting function. The light layout, the cluster lists, the per-light BRDF and falloff and the
 // walk over a cell's lights live here so that every lit pass, fragment or compute, sums lights
 // the same way: shade_surface (clustered_lighting.wgsl) for surfaces, particle_light_atlas for
-// particles. Needs doom_view.wgsl (binding 0) and lighting.wgsl before it; binds 1..3. The
-// including pass defines `shadow_visibility(light, surface) -> f32` (1 where it has no shadows).
+// particles. Needs doom_view.wgsl (binding 0) and lighting.wgsl before it; binds CLUSTER_BINDING
+// and the two after it. The including pass defines `const CLUSTER_BINDING: u32` (1 for the
+// surfaces and the particle atlas, 2 for the particles' per-pixel reference, whose binding 1 is
+// the atlas) and `shadow_visibility(light, surface) -> f32` (1 where it has no shadows).
 
 // Every light is lit through its clip volume: up to 6 planes, inside when dot(xyz, p) + w <= 0.
 struct ClusterLight {
@@ -20,10 +22,10 @@ struct ClusterLight {
 };
 
 // Offset list: .x item-list offset, .y light count bits 0..12, decal 12..24, probe 24..32.
-@group(0) @binding(1) var<storage, read> cluster_offsets: array<vec2<u32>>;
+@group(0) @binding(CLUSTER_BINDING) var<storage, read> cluster_offsets: array<vec2<u32>>;
 // Item list rows: light bits 0..12, decal 12..24, probe 24..32.
-@group(0) @binding(2) var<storage, read> cluster_items: array<u32>;
-@group(0) @binding(3) var<storage, read> light_data: array<ClusterLight>;
+@group(0) @binding(CLUSTER_BINDING + 1u) var<storage, read> cluster_items: array<u32>;
+@group(0) @binding(CLUSTER_BINDING + 2u) var<storage, read> light_data: array<ClusterLight>;
 
 // No item: above every 12-bit index.
 const NO_ITEM: u32 = 0xffffffffu;

@@ -22,6 +22,8 @@ struct ClusterDecal {
 };
 
 
+// cluster_lights.wgsl's lists and lights at 1..3.
+const CLUSTER_BINDING: u32 = 1u;
 @group(0) @binding(4) var<storage, read> decal_data: array<ClusterDecal>;
 @group(0) @binding(5) var<storage, read> probe_data: array<ClusterProbe>;
 // Layer 0: albedo and coverage; layer 1: normal xy (0..1), specular, smoothness.

@@ -2,14 +2,29 @@
 // L-buffer (premultiplied: smoke covers what is behind it, embers only add), depth-tested against
 // pre-Z without writing. Each particle is a pure function of its emitter, its index and the
 // clock's seconds: no simulation state. Smoke reads its light from its emitter's tile of the
-// particle atlas through a bicubic kernel, as the talk does.
+// particle atlas through a bicubic kernel, as the talk does (fs_main). The reference,
+// fs_per_pixel_reference, lights every smoke fragment at its own world point by particle_light
+// (particle_lighting.wgsl), the function the atlas texels are lit by; it binds the cluster
+// lists, lights and shadow atlas after the atlas, which only a frame selecting it declares
+// (shader.rs, REFERENCE_SUFFIX).
 
 @group(0) @binding(1) var particle_atlas: texture_2d<f32>;
+const CLUSTER_BINDING: u32 = 2u;
+@group(0) @binding(5) var shadow_atlas: texture_depth_2d;
+@group(0) @binding(6) var<storage, read> shadow_casters: array<ShadowCaster>;
 
 struct ParticleSettings {
     // xy: atlas size in texels.
     atlas: vec4<f32>,
+    // The per-pixel reference's: rgb ambient (as particle_light_atlas's); counts.x 1 when
+    // shadows are sampled.
+    ambient: vec4<f32>,
+    counts: vec4<u32>,
 };
+
+fn particle_shadows() -> bool {
+    return settings.counts.x != 0u;
+}
 
 @group(1) @binding(0) var<uniform> settings: ParticleSettings;
 
@@ -21,6 +36,8 @@ struct ParticleVaryings {
     // Opacity of smoke, brightness of embers.
     @location(2) strength: f32,
     @location(3) @interpolate(flat) emitter: u32,
+    // The billboard's world point (the per-pixel reference lights it).
+    @location(4) world: vec3<f32>,
 };
 
 fn hash(x: u32) -> u32 {
@@ -68,6 +85,7 @@ fn vs_main(@builtin(vertex_index) vertex: u32, @builtin(instance_index) instance
     out.atlas_uv = atlas_uv;
     out.strength = strength;
     out.emitter = index;
+    out.world = world;
     return out;
 }
 
@@ -97,15 +115,36 @@ fn sample_bicubic(uv: vec2<f32>) -> vec3<f32> {
     return g0.y * (g0.x * a + g1.x * b) + g1.y * (g0.x * c + g1.x * d);
 }
 
-@fragment
-fn fs_main(in: ParticleVaryings) -> @location(0) vec4<f32> {
+// Smoke lit by `light` covers what is behind it; embers only add.
+fn particle_colour(in: ParticleVaryings, light: vec3<f32>) -> vec4<f32> {
     let e = emitters[in.emitter];
     let falloff = clamp(1.0 - dot(in.corner, in.corner), 0.0, 1.0);
     let shape = falloff * falloff;
     if (u32(e.motion.z) == EMITTER_SMOKE) {
-        let light = sample_bicubic(in.atlas_uv);
         let alpha = in.strength * shape;
         return vec4<f32>(light * e.colour.rgb * alpha, alpha);
     }
     return vec4<f32>(e.colour.rgb * in.strength * shape, 0.0);
+}
+
+fn is_smoke(in: ParticleVaryings) -> bool {
+    return u32(emitters[in.emitter].motion.z) == EMITTER_SMOKE;
+}
+
+@fragment
+fn fs_main(in: ParticleVaryings) -> @location(0) vec4<f32> {
+    var light = vec3<f32>(0.0);
+    if (is_smoke(in)) {
+        light = sample_bicubic(in.atlas_uv);
+    }
+    return particle_colour(in, light);
+}
+
+@fragment
+fn fs_per_pixel_reference(in: ParticleVaryings) -> @location(0) vec4<f32> {
+    var light = vec3<f32>(0.0);
+    if (is_smoke(in)) {
+        light = particle_light(in.world, settings.ambient.rgb);
+    }
+    return particle_colour(in, light);
 }

@@ -4,6 +4,8 @@
 //! declaration order, are `@group(0) @binding(0..n)`. The check refuses a binding the description
 //! does not declare, a declared access the shader does not bind, a binding whose type does not fit
 //! the usage, and a declared storage write the shader only reads. It needs no GPU: `fgc check` runs it.
+//! A binding only reference entry points use ([`crate::shader::REFERENCE_SUFFIX`]) may be left
+//! undeclared; declared, it is checked like any other.
 //!
 //! A pass whose kind the registry does not have is not checked (a frame may describe passes before
 //! the library implements them, as the teaching frames in frames/learn/ do); [`unknown_kinds`]
@@ -198,6 +200,8 @@ pub fn check_bindings_with(graph: &Graph, registry: &Registry) -> Vec<BindingErr
                         errors.push(error(access.span.clone(), problem));
                     }
                 }
+                // Bound only by a reference entry point: the pass checks it when selected.
+                None if shader_binding.optional => {}
                 None => errors.push(error(
                     pass.span.clone(),
                     Problem::Undeclared {
@@ -441,6 +445,49 @@ mod tests {
                 layers: 1,
                 ..
             }]
+        ));
+    }
+
+    #[test]
+    fn a_binding_only_a_reference_entry_point_uses_may_be_undeclared_but_must_fit_if_declared() {
+        let wgsl = r#"@group(0) @binding(0) var src: texture_2d<f32>;
+            @group(0) @binding(1) var dst: texture_storage_2d<rgba8unorm, write>;
+            @group(0) @binding(2) var<storage, read> extra: array<f32>;
+            @compute @workgroup_size(1) fn main() {
+                textureStore(dst, vec2(0u), textureLoad(src, vec2(0u), 0));
+            }
+            @compute @workgroup_size(1) fn main_reference() {
+                textureStore(dst, vec2(0u), textureLoad(src, vec2(0u), 0) * extra[0]);
+            }"#;
+        assert_eq!(check(wgsl, FRAME), []);
+        // Declared, as a storage write where the shader reads: refused like any binding.
+        let declared = FRAME
+            .replace(r#"outputs: ["dst"]"#, r#"outputs: ["dst", "b"]"#)
+            .replace(
+                r#"Texture(name: "dst", format: "rgba8unorm")"#,
+                r#"Texture(name: "dst", format: "rgba8unorm"), Buffer(name: "b", bytes: 256)"#,
+            )
+            .replace(
+                r#"writes: [(resource: "dst", usage: StorageWrite)]"#,
+                r#"writes: [(resource: "dst", usage: StorageWrite), (resource: "b", usage: StorageWrite)]"#,
+            );
+        assert!(
+            matches!(
+                &check(wgsl, &declared)[..],
+                [Problem::Mismatch { binding: 2, .. }]
+            ),
+            "{:?}",
+            check(wgsl, &declared)
+        );
+        // Used by a production entry point too: no longer optional.
+        let both = wgsl.replace(
+            "textureStore(dst, vec2(0u), textureLoad(src, vec2(0u), 0));",
+            "textureStore(dst, vec2(0u), textureLoad(src, vec2(0u), 0) * extra[1]);",
+        );
+        let both: &'static str = Box::leak(both.into_boxed_str());
+        assert!(matches!(
+            &check(both, FRAME)[..],
+            [Problem::Undeclared { binding: 2, .. }]
         ));
     }
 

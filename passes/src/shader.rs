@@ -41,7 +41,16 @@ pub struct ShaderBinding {
     pub ty: BindingType,
     /// Some function stores to it (image store, store through a pointer into it, or an atomic).
     pub written: bool,
+    /// Only reference entry points (named `*_reference`) use it: a pass that runs none of them
+    /// may leave it undeclared (see [`REFERENCE_SUFFIX`]).
+    pub optional: bool,
 }
+
+/// Entry points whose name ends so are a kind's reference mode (e.g. `particles`' per-pixel
+/// lighting): they may bind group-0 resources the production entry points do not, which a
+/// frame declares only where the pass selects that mode. The binding check lets such a binding
+/// go undeclared; the pass refuses its reference mode unless the frame declares it.
+pub const REFERENCE_SUFFIX: &str = "_reference";
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum BindingType {
@@ -108,7 +117,11 @@ pub fn check_shader(label: &str, source: &str) -> Result<CheckedShader, String> 
     let info = validator
         .validate(&module)
         .map_err(|e| e.emit_to_string_with_path(source, label))?;
-    let bindings = reflect(&module);
+    let mut bindings = reflect(&module);
+    let optional = reference_only_globals(&module, &info);
+    for binding in &mut bindings {
+        binding.optional = optional.contains(&binding.binding);
+    }
     // Whatever fails to validate without the subgroup capabilities uses subgroup operations.
     let needs_subgroups =
         naga::valid::Validator::new(naga::valid::ValidationFlags::all(), without_subgroups())
@@ -217,11 +230,37 @@ pub fn reflect(module: &naga::Module) -> Vec<ShaderBinding> {
                     .unwrap_or_else(|| format!("binding {}", binding.binding)),
                 ty,
                 written: written.contains(&handle),
+                optional: false,
             })
         })
         .collect();
     bindings.sort_by_key(|b| b.binding);
     bindings
+}
+
+/// The group-0 binding numbers used by some reference entry point and by no other.
+fn reference_only_globals(module: &naga::Module, info: &naga::valid::ModuleInfo) -> Vec<u32> {
+    let used = |reference: bool| -> Vec<u32> {
+        module
+            .entry_points
+            .iter()
+            .enumerate()
+            .filter(|(_, ep)| ep.name.ends_with(REFERENCE_SUFFIX) == reference)
+            .flat_map(|(i, _)| {
+                let ep = info.get_entry_point(i);
+                module
+                    .global_variables
+                    .iter()
+                    .filter(move |(handle, _)| !ep[*handle].is_empty())
+                    .filter_map(|(_, var)| var.binding.as_ref().filter(|b| b.group == 0))
+                    .map(|b| b.binding)
+            })
+            .collect()
+    };
+    let production = used(false);
+    let mut only = used(true);
+    only.retain(|b| !production.contains(b));
+    only
 }
 
 /// Globals that some function or entry point stores to.

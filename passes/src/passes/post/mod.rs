@@ -16,7 +16,7 @@
 mod bloom;
 mod downsample;
 mod glass;
-mod particle_light_atlas;
+pub mod particle_light_atlas;
 pub mod particles;
 mod taa;
 mod tonemap_upsample;
@@ -32,6 +32,7 @@ use crate::registry::{Kind, Pass, PassInputs, SetupContext, SetupError};
 
 const POST: &str = include_str!("../../../../shaders/post_common.wgsl");
 const PARTICLE: &str = include_str!("../../../../shaders/particle_common.wgsl");
+const PARTICLE_LIGHTING: &str = include_str!("../../../../shaders/particle_lighting.wgsl");
 
 pub fn kinds() -> Vec<Kind> {
     vec![
@@ -45,6 +46,7 @@ pub fn kinds() -> Vec<Kind> {
                 CLUSTER_LIGHTS,
                 POST,
                 PARTICLE,
+                PARTICLE_LIGHTING,
                 include_str!("../../../../shaders/particle_light_atlas.wgsl"),
             ],
             create: particle_light_atlas::create,
@@ -53,8 +55,13 @@ pub fn kinds() -> Vec<Kind> {
             name: "particles",
             shader: vec![
                 VIEW,
+                CLUSTERED_LIGHTING,
+                CUBE_FACES,
+                SHADOWS,
+                CLUSTER_LIGHTS,
                 POST,
                 PARTICLE,
+                PARTICLE_LIGHTING,
                 include_str!("../../../../shaders/particles.wgsl"),
             ],
             create: particles::create,

@@ -1,8 +1,14 @@
 //! `particle_light_atlas`: the talk's decoupled particle lighting (shaders/particle_light_atlas.wgsl).
-//! Each emitter of the scene owns a 32x32 tile of the atlas (rgba16float; the talk's 4k atlas is
-//! R11G11B10); every texel is lit once per frame at its world point by the same light walk as
-//! the surfaces (`direct_light`, shaders/cluster_lights.wgsl), so particle lighting costs the
-//! same at any screen resolution. `particles` reads the tiles.
+//! Each emitter of the scene owns a `tile_size` x `tile_size` tile of the atlas (default 32;
+//! rgba16float; the talk's 4k atlas is R11G11B10); every texel is lit once per frame at its world
+//! point by the same light walk as the surfaces (`particle_light`, shaders/particle_lighting.wgsl,
+//! through `direct_light`, shaders/cluster_lights.wgsl), so particle lighting costs the same at
+//! any screen resolution. `particles` reads the tiles, and takes the tile size, `ambient` and
+//! `shadows` from this pass (its per-pixel reference lights like the atlas).
+//!
+//! Params: `scene`; `ambient` (default (0.03, 0.03, 0.035)); `shadows` (default true);
+//! `tile_size` (texels per side of an emitter's tile, default 32, 8..=1024: the knob the sweep
+//! charts the atlas's error against).
 //!
 //! Reads: view (uniform), cluster offsets, cluster items, light data (storage), the shadow atlas
 //! (sampled) and its records (storage); writes the atlas (storage). Shadows are the opaque
@@ -27,6 +33,50 @@ struct Params {
     ambient: (f32, f32, f32),
     /// Sample the shadow atlas (off: every light reaches every card point).
     shadows: bool,
+    /// Texels per side of an emitter's tile.
+    tile_size: u32,
+}
+
+/// What `particles` takes from the atlas pass: its tile size, ambient and shadows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AtlasLighting {
+    pub tile_size: u32,
+    pub ambient: [f32; 3],
+    pub shadows: bool,
+}
+
+/// The bicubic read keeps 2 texels inside the tile (particles.wgsl): fewer than 8 leaves no
+/// interior; more than 1024 fills the largest atlas with one tile.
+const TILE_SIZES: std::ops::RangeInclusive<u32> = 8..=1024;
+
+/// The validated lighting params of the `particle_light_atlas` pass `pass`.
+pub fn lighting_of(
+    ctx: &SetupContext<'_>,
+    pass: fg_graph::graph::PassId,
+) -> Result<AtlasLighting, SetupError> {
+    let params: Params = ctx.params_of(pass)?;
+    let name = &ctx.graph.pass(pass).name;
+    if !TILE_SIZES.contains(&params.tile_size) {
+        return Err(ctx.error(format!(
+            "tile_size of '{name}' must be in {}..={}, not {}",
+            TILE_SIZES.start(),
+            TILE_SIZES.end(),
+            params.tile_size
+        )));
+    }
+    let (r, g, b) = params.ambient;
+    for (label, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {
+        if !(value.is_finite() && (0.0..=1e4).contains(&value)) {
+            return Err(ctx.error(format!(
+                "{label} of '{name}' must be a number in [0, 10000], not {value}"
+            )));
+        }
+    }
+    Ok(AtlasLighting {
+        tile_size: params.tile_size,
+        ambient: [r, g, b],
+        shadows: params.shadows,
+    })
 }
 
 impl Default for Params {
@@ -35,6 +85,7 @@ impl Default for Params {
             scene: SceneParams::default(),
             ambient: (0.03, 0.03, 0.035),
             shadows: true,
+            tile_size: TILE_SIZE,
         }
     }
 }
@@ -50,6 +101,7 @@ struct ParticleLightAtlas {
     pipeline: wgpu::ComputePipeline,
     own: OwnGroup,
     emitters: u32,
+    tile_size: u32,
     _room: Arc<Room>,
 }
 
@@ -61,11 +113,12 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::StorageWrite, 1)?;
     let room = room::load(ctx, &params.scene)?;
     let (atlas, _) = super::texture_access(ctx, Usage::StorageWrite, 0)?;
-    let emitters = gpu_emitters(&room.scene, atlas).map_err(|e| ctx.error(e))?;
     let (r, g, b) = params.ambient;
     for (name, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {
         super::check_param(ctx, name, value, 0.0..=1e4)?;
     }
+    let tile_size = lighting_of(ctx, ctx.pass)?.tile_size;
+    let emitters = gpu_emitters(&room.scene, atlas, tile_size).map_err(|e| ctx.error(e))?;
     let settings = Settings {
         ambient: [r, g, b, 0.0],
         counts: [emitters.len() as u32, u32::from(params.shadows), 0, 0],
@@ -80,6 +133,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         pipeline,
         own,
         emitters: emitters.len() as u32,
+        tile_size,
         _room: room,
     }))
 }
@@ -90,7 +144,7 @@ impl Pass for ParticleLightAtlas {
             return;
         }
         let offset = self.own.tick(inputs.frame, 0.0);
-        let groups = TILE_SIZE.div_ceil(8);
+        let groups = self.tile_size.div_ceil(8);
         super::dispatch(
             encoder,
             inputs,
