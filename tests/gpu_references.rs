@@ -387,6 +387,15 @@ fn ggx_prefilter_converges_on_the_room_probes_and_box_mips_are_measured_against_
             );
         }
     }
+    if let Ok(dir) = std::env::var("FGC_REFERENCE_IMAGES") {
+        let dir = std::path::Path::new(&dir);
+        save_png(&probe_sheet(&boxed, 0), &dir.join("probe0_box.png"), 1.0);
+        save_png(
+            &probe_sheet(&runs[3].1, 0),
+            &dir.join("probe0_ggx4096.png"),
+            1.0,
+        );
+    }
     let box_error = relative_error(&boxed, &runs[3].1);
     eprintln!("box against ggx 4096: per-mip relative error {box_error:.4?}");
     assert!(
@@ -394,6 +403,30 @@ fn ggx_prefilter_converges_on_the_room_probes_and_box_mips_are_measured_against_
         "the box mips equal the GGX mips: {box_error:?}"
     );
     assert_clean(gpu);
+}
+
+/// Probe `probe`'s six faces (columns) at every mip (rows), each upsampled to CUBE x CUBE.
+fn probe_sheet(mips: &[Layers], probe: usize) -> HdrImage {
+    let (width, height) = (6 * CUBE, MIPS * CUBE);
+    let mut texels = vec![[0.0; 4]; (width * height) as usize];
+    for (m, mip) in mips.iter().enumerate() {
+        let size = CUBE >> m;
+        for face in 0..6u32 {
+            let layer = &mip[6 * probe + face as usize];
+            for y in 0..CUBE {
+                for x in 0..CUBE {
+                    let source = (y * size / CUBE) * size + x * size / CUBE;
+                    let at = (m as u32 * CUBE + y) * width + face * CUBE + x;
+                    texels[at as usize] = layer[source as usize];
+                }
+            }
+        }
+    }
+    HdrImage {
+        width,
+        height,
+        texels,
+    }
 }
 
 /// The filter alone on one cube-map array of 8 probes, box and GGX at 256/512/1024 samples
