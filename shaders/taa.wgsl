@@ -4,6 +4,8 @@
 // colour box in YCoCg (mean +- gamma sigma, inside min..max: the variance clip), and blended
 // with the current frame. No valid history (the first frame, or a reprojection off screen):
 // the current frame alone.
+// Mode accumulate (the reference): the running mean of every frame since the run started, the
+// history at the same pixel weighted n / (n + 1) on frame n (the clock's frame, from 0).
 
 @group(0) @binding(0) var scene: texture_2d<f32>;
 // Current minus previous screen position, uv units (prez).
@@ -14,7 +16,7 @@
 @group(0) @binding(4) var resolved: texture_storage_2d<rgba16float, write>;
 
 struct TaaSettings {
-    // x: weight of the current frame; y: gamma of the variance clip.
+    // x: weight of the current frame; y: gamma of the variance clip; z: 1 accumulate, 0 filter.
     blend: vec4<f32>,
 };
 
@@ -78,6 +80,15 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let pixel = vec2<i32>(id.xy);
     let last = vec2<i32>(size) - vec2<i32>(1);
     let current = textureLoad(scene, pixel, 0).rgb;
+    if (settings.blend.z > 0.5) {
+        var mean = current;
+        if (clock.history_valid != 0u) {
+            let n = f32(clock.frame);
+            mean = mix(textureLoad(history, pixel, 0).rgb, current, 1.0 / (n + 1.0));
+        }
+        textureStore(resolved, id.xy, vec4<f32>(mean, 1.0));
+        return;
+    }
     var mean = vec3<f32>(0.0);
     var square = vec3<f32>(0.0);
     var low = vec3<f32>(1e30);

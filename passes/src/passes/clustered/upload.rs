@@ -33,6 +33,9 @@ struct Params {
     /// the same offset, so prez's velocity stays the motion alone. The cluster build and the
     /// cell lookup keep the unjittered grid (an offset under a pixel against cells 20+ pixels wide).
     jitter: bool,
+    /// Halton positions before the jitter repeats (8 for TAA's filter; TAA's `accumulate`
+    /// reference wants at least as many as the frames it averages).
+    jitter_period: u32,
 }
 
 impl Default for Params {
@@ -43,6 +46,7 @@ impl Default for Params {
             near_extended: 2.0,
             far_extended: 100.0,
             jitter: false,
+            jitter_period: 8,
         }
     }
 }
@@ -58,6 +62,7 @@ struct Upload {
     parts: [u64; 6],
     scratch: Vec<u8>,
     jitter: bool,
+    jitter_period: u32,
     /// Frames whose cluster build left something out, and the first such frame's stats.
     drops: Option<Drops>,
 }
@@ -81,6 +86,12 @@ const DESTINATIONS: [&str; 6] = [
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::CopyDst, 6)?;
+    if !(1..=1 << 20).contains(&params.jitter_period) {
+        return Err(ctx.error(format!(
+            "jitter_period {} is outside 1..=1048576 (Halton positions before the jitter repeats)",
+            params.jitter_period
+        )));
+    }
     let room = room::load(ctx, &params.scene)?;
     let scene = &room.scene;
     let sizes: Vec<u64> = ctx
@@ -141,6 +152,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         parts,
         scratch: Vec::new(),
         jitter: params.jitter,
+        jitter_period: params.jitter_period,
         drops: None,
     }))
 }
@@ -166,7 +178,7 @@ impl Pass for Upload {
             ],
         );
         if self.jitter {
-            jitter_view(&mut view, inputs.frame, self.resolution);
+            jitter_view(&mut view, inputs.frame, self.jitter_period, self.resolution);
         }
         let offsets: Vec<u32> = clusters
             .offsets
@@ -242,9 +254,10 @@ fn halton(mut index: u64, base: u64) -> f32 {
     result
 }
 
-/// The sub-pixel offset of `frame` in pixels, each axis in [-0.5, 0.5).
-pub fn jitter_pixels(frame: u64) -> (f32, f32) {
-    let index = frame % 8 + 1;
+/// The sub-pixel offset of `frame` in pixels, each axis in [-0.5, 0.5), repeating every `period`
+/// frames.
+pub fn jitter_pixels(frame: u64, period: u32) -> (f32, f32) {
+    let index = frame % u64::from(period.max(1)) + 1;
     (halton(index, 2) - 0.5, halton(index, 3) - 0.5)
 }
 
@@ -252,8 +265,8 @@ pub fn jitter_pixels(frame: u64) -> (f32, f32) {
 /// samples off the pixel centre, and current minus previous (prez's velocity) is unchanged. The
 /// inverse moves with them, so the deferred passes rebuild from depth the points the jittered
 /// rasteriser drew.
-fn jitter_view(view: &mut View, frame: u64, resolution: (u32, u32)) {
-    let (x, y) = jitter_pixels(frame);
+fn jitter_view(view: &mut View, frame: u64, period: u32, resolution: (u32, u32)) {
+    let (x, y) = jitter_pixels(frame, period);
     let ndc = glam::Vec3::new(
         2.0 * x / resolution.0.max(1) as f32,
         -2.0 * y / resolution.1.max(1) as f32,
@@ -284,7 +297,7 @@ mod tests {
         view.view_proj = projection.to_cols_array_2d();
         view.prev_view_proj = projection.to_cols_array_2d();
         view.inv_view_proj = projection.inverse().to_cols_array_2d();
-        jitter_view(&mut view, 1, (320, 180));
+        jitter_view(&mut view, 1, 8, (320, 180));
         let jittered = glam::Mat4::from_cols_array_2d(&view.view_proj);
         assert_ne!(jittered, projection);
         let point = glam::Vec3::new(0.3, -0.2, 0.5);
@@ -298,7 +311,7 @@ mod tests {
 
     #[test]
     fn jitter_stays_within_half_a_pixel_and_averages_near_zero() {
-        let offsets: Vec<(f32, f32)> = (0..8).map(jitter_pixels).collect();
+        let offsets: Vec<(f32, f32)> = (0..8).map(|f| jitter_pixels(f, 8)).collect();
         assert!(
             offsets
                 .iter()
@@ -309,6 +322,7 @@ mod tests {
             .fold((0.0, 0.0), |m, o| (m.0 + o.0 / 8.0, m.1 + o.1 / 8.0));
         assert!(mean.0.abs() < 0.07 && mean.1.abs() < 0.07, "{mean:?}");
         assert_ne!(offsets[0], offsets[1]);
-        assert_eq!(jitter_pixels(3), jitter_pixels(11));
+        assert_eq!(jitter_pixels(3, 8), jitter_pixels(11, 8));
+        assert_ne!(jitter_pixels(3, 16), jitter_pixels(11, 16));
     }
 }

@@ -4,6 +4,14 @@
 //! refraction offset. The talk's limit of two refraction transfers per frame is not needed: the
 //! chain is built once and every pane reads it.
 //!
+//! `blur: "reference"` replaces the chain by what it approximates: hdr blurred directly, with a
+//! Gaussian of the width the chain gives at the pane's roughness, every hdr texel within 4 sigma
+//! a tap. Each downsample adds 1.75 of its source's texels^2 of variance per axis (the 13-tap
+//! weights, 1.5, plus their bilinear 2 x 2 boxes, 0.25) and the bilinear fetch of mip k a tent
+//! (2^(k+1))^2 / 6; between two levels the variances mix as the chain's blend mixes the images.
+//! doom.ron's chain (half resolution, 4 mips) gives 1.55, 3.38, 6.89 and 13.8 hdr pixels at
+//! roughness 0.25, 0.5, 0.75 and 1.
+//!
 //! Reads: view (uniform), hdr (sampled), the blur chain (sampled, all mips), depth (depth read);
 //! writes `scene` (colour attachment).
 
@@ -24,6 +32,8 @@ struct Params {
     scene: SceneParams,
     /// Screen-space offset (uv units) per unit of the pane normal's view-space xy.
     refraction: f32,
+    /// "chain" (the blur chain's mips) or "reference" (hdr blurred directly, many taps).
+    blur: String,
 }
 
 impl Default for Params {
@@ -31,6 +41,7 @@ impl Default for Params {
         Params {
             scene: SceneParams::default(),
             refraction: 0.01,
+            blur: "chain".into(),
         }
     }
 }
@@ -65,6 +76,18 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::DepthRead, 1)?;
     ctx.expect(Usage::ColorAttachment, 1)?;
     let refraction = super::check_param(ctx, "refraction", params.refraction, 0.0..=0.5)?;
+    let reference = match params.blur.as_str() {
+        "chain" => 0.0,
+        "reference" => 1.0,
+        other => {
+            return Err(ctx.error(format!(
+                "blur '{other}': expected \"chain\" or \"reference\""
+            )));
+        }
+    };
+    if reference != 0.0 {
+        check_reference_kernel(ctx)?;
+    }
     let room = room::load(ctx, &params.scene)?;
     let mut vertices = Vec::new();
     for pane in &room.scene.glass_panes {
@@ -79,7 +102,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         }
     }
     let settings = Settings {
-        refraction: [refraction, 0.0, 0.0, 0.0],
+        refraction: [refraction, reference, 0.0, 0.0],
     };
     let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
     let module = ctx.shader_module()?;
@@ -154,6 +177,30 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         vertex_count: vertices.len() as u32,
         _room: room,
     }))
+}
+
+/// The widest reference kernel (hdr pixels from the centre): (2 r + 1)^2 reads a pane pixel.
+const MAX_REFERENCE_RADIUS: f64 = 128.0;
+
+/// Refuses a chain whose roughest level would need a reference kernel past
+/// [`MAX_REFERENCE_RADIUS`] (shaders/glass.wgsl's `level_variance` for the last level).
+fn check_reference_kernel(ctx: &SetupContext<'_>) -> Result<(), SetupError> {
+    let ((hdr_width, _), _) = super::texture_access(ctx, Usage::Sampled, 0)?;
+    let ((chain_width, _), chain) = super::texture_access(ctx, Usage::Sampled, 1)?;
+    let (mut variance, mut source) = (0.0f64, 1.0f64);
+    for mip in 0..chain.mips {
+        variance += 1.75 * source * source;
+        source = f64::from(hdr_width) / f64::from((chain_width >> mip).max(1));
+    }
+    let radius = (4.0 * (variance + source * source / 6.0).sqrt()).ceil();
+    if radius > MAX_REFERENCE_RADIUS {
+        return Err(ctx.error(format!(
+            "blur 'reference': the chain's last of {} mips needs a kernel of radius {radius} hdr \
+             pixels, over the {MAX_REFERENCE_RADIUS} the reference reads (give glass_chain fewer mips)",
+            chain.mips
+        )));
+    }
+    Ok(())
 }
 
 impl Pass for Glass {

@@ -13,7 +13,7 @@
 //! Every kind here has the same `@group(1)` (shaders/post_common.wgsl): its settings, the frame
 //! clock, a linear clamp sampler and, for some, a read-only storage buffer ([`OwnGroup`]).
 
-mod bloom;
+pub mod bloom;
 mod downsample;
 mod glass;
 mod particle_light_atlas;

@@ -8,6 +8,14 @@
 //! TAA accumulates eight sample positions per pixel. Without jitter it converges to the
 //! un-anti-aliased image and only removes flicker.
 //!
+//! `mode: "accumulate"` is TAA's reference: the exact running mean of every frame since the run
+//! started (frame n, counted from 0 by the frame clock, weighs the history n / (n + 1)), the
+//! history read at the same pixel, no clip and no reprojection. On a static camera with jitter on
+//! it is, after N frames, the N-sample supersampled frame (give `cluster_upload` a
+//! `jitter_period` of at least N, or it repeats its 8 positions). The mean lives in the
+//! rgba16float history: each frame rounds it to f16, so past a few hundred frames a small
+//! change per frame (under half an f16 step of the mean) is lost.
+//!
 //! Reads: the composed scene, velocity, depth, last frame's history (all sampled); writes this
 //! frame's history (storage).
 
@@ -24,6 +32,8 @@ struct Params {
     blend: f32,
     /// Width of the colour box in standard deviations of the neighbourhood.
     gamma: f32,
+    /// "filter" (the TAA above) or "accumulate" (the running mean: the reference).
+    mode: String,
 }
 
 impl Default for Params {
@@ -31,6 +41,7 @@ impl Default for Params {
         Params {
             blend: 0.1,
             gamma: 1.25,
+            mode: "filter".into(),
         }
     }
 }
@@ -61,8 +72,17 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             "a 'taa' pass reads last frame's history: its fourth sampled read, and only that one, needs `previous: true`",
         ));
     }
+    let accumulate = match params.mode.as_str() {
+        "filter" => 0.0,
+        "accumulate" => 1.0,
+        other => {
+            return Err(ctx.error(format!(
+                "mode '{other}': expected \"filter\" or \"accumulate\""
+            )));
+        }
+    };
     let settings = Settings {
-        blend: [blend, gamma, 0.0, 0.0],
+        blend: [blend, gamma, accumulate, 0.0],
     };
     super::TargetCompute::create(ctx, bytemuck::bytes_of(&settings))
 }

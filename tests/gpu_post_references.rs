@@ -1,0 +1,786 @@
+//! GPU tests of the post passes' references (small images, lavapipe): TAA's `accumulate` mode,
+//! bloom's `reference` mode and glass's `blur: "reference"`. Each reference is checked on its
+//! own (it converges, or it is the analytic Gaussian of a lone bright texel) and against the
+//! production approximation it stands for (the same width; the error it measures). The camera is
+//! static (tests/frames/doom_post.ron with the scene's `seconds_per_frame: 0.0`); single bright
+//! texels come from a `spots` kind registered here.
+
+#[macro_use]
+mod common;
+
+use common::assert_clean;
+use fg_graph::desc::Usage;
+use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
+use fg_passes::passes::post::bloom::chain_sigma;
+use fg_passes::{Executor, Gpu, Kind, Pass, Registry, SetupContext, SetupError};
+
+const FRAME: &str = include_str!("frames/doom_post.ron");
+const SCENE_FILE: &str = "scene/scenes/doom_room.ron";
+
+/// `spots`: black, with up to four texels of value `value` (in every channel).
+const SPOTS: &str = r#"
+@group(0) @binding(0) var dst: texture_storage_2d<rgba16float, write>;
+
+struct Spots {
+    at: array<vec4<f32>, 4>, // xy: the texel; z: 1 when used
+    value: vec4<f32>,
+};
+@group(1) @binding(0) var<uniform> spots: Spots;
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = textureDimensions(dst);
+    if (id.x >= size.x || id.y >= size.y) {
+        return;
+    }
+    var c = 0.0;
+    for (var k = 0; k < 4; k++) {
+        let s = spots.at[k];
+        if (s.z > 0.5 && u32(s.x) == id.x && u32(s.y) == id.y) {
+            c = spots.value.x;
+        }
+    }
+    textureStore(dst, id.xy, vec4<f32>(c, c, c, 1.0));
+}
+"#;
+
+#[derive(serde::Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct SpotParams {
+    at: Vec<(u32, u32)>,
+    value: f32,
+}
+
+fn create_spots(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
+    let params: SpotParams = ctx.params()?;
+    ctx.expect(Usage::StorageWrite, 1)?;
+    let mut settings = [0.0f32; 20];
+    for (k, (x, y)) in params.at.iter().take(4).enumerate() {
+        settings[4 * k..4 * k + 3].copy_from_slice(&[*x as f32, *y as f32, 1.0]);
+    }
+    settings[16] = params.value;
+    let bytes: Vec<u8> = settings.iter().flat_map(|v| v.to_le_bytes()).collect();
+    fg_passes::passes::storage_target_compute(ctx, &bytes)
+}
+
+fn registry() -> Registry {
+    let mut registry = Registry::builtin();
+    registry.register(Kind {
+        name: "spots",
+        shader: vec![SPOTS],
+        create: create_spots,
+    });
+    registry
+}
+
+fn executor(gpu: &Gpu, source: &str) -> Executor {
+    let compiled = fg_graph::compile_source("references.ron", source, &Default::default())
+        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+    Executor::new(
+        gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        &registry(),
+        &Default::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn hdr(gpu: &Gpu, executor: &Executor, name: &str) -> HdrImage {
+    read_hdr(gpu, executor, name).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// doom_post.ron at `resolution`, the camera and particles held at time 0, a small decal atlas
+/// and small probe cubes (on lavapipe their first frame took 12 s at full size, 0.6 s so), the
+/// textures in `imported` made Imported, then `edits` (from, to), each of which must match.
+fn frame(resolution: (u32, u32), imported: &[&str], edits: &[(&str, &str)]) -> String {
+    let mut text = FRAME
+        .replace(
+            r#"size: Absolute(512, 512), mips: 6, layers: 2"#,
+            r#"size: Absolute(64, 64), mips: 1, layers: 2"#,
+        )
+        .replace(
+            r#"size: Absolute(32, 32), mips: 5, layers: 48"#,
+            r#"size: Absolute(8, 8), mips: 1, layers: 48"#,
+        )
+        .replace(
+            "resolution: (320, 180)",
+            &format!("resolution: ({}, {})", resolution.0, resolution.1),
+        )
+        .replace(
+            &format!(r#"(file: "{SCENE_FILE}")"#),
+            &format!(r#"(file: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
+        )
+        .replace("seconds_per_frame: 0.033333)", "seconds_per_frame: 0.0)");
+    for name in imported {
+        let from = format!(r#"Texture(name: "{name}", format: "#);
+        let start = text.find(&from).unwrap_or_else(|| panic!("no {name}"));
+        let end = start + text[start..].find("),\n").unwrap();
+        if !text[start..end].contains("lifetime:") {
+            text.insert_str(end, ", lifetime: Imported");
+        }
+    }
+    for (from, to) in edits {
+        assert!(text.contains(from), "the frame has no `{from}`");
+        text = text.replacen(from, to, 1);
+    }
+    text
+}
+
+/// `source` without the pass named `name`.
+fn remove_pass(source: &str, name: &str) -> String {
+    let at = source.find(&format!("name: \"{name}\",")).unwrap();
+    let start = source[..at].rfind("        Pass(").unwrap();
+    let end = at + source[at..].find("\n        ),\n").unwrap() + "\n        ),\n".len();
+    format!("{}{}", &source[..start], &source[end..])
+}
+
+/// Mean over pixels and colour channels of |a - b|, relative to the mean of `b`.
+fn relative_l1(a: &HdrImage, b: &HdrImage) -> f64 {
+    let (mut difference, mut total) = (0.0, 0.0);
+    for (x, y) in a.texels.iter().zip(&b.texels) {
+        for c in 0..3 {
+            difference += f64::from((x[c] - y[c]).abs());
+            total += f64::from(y[c].abs());
+        }
+    }
+    difference / total.max(1e-12)
+}
+
+// ---------------------------------------------------------------------------------------- TAA
+
+const TAA_RESOLUTION: (u32, u32) = (160, 90);
+
+/// TAA's output copied out of its History pair into `taa_out` (History copies cannot be read back).
+const TAA_COPY: &str = r#"        Pass(
+            name: "taa_copy",
+            kind: "present",
+            queue: AsyncCompute,
+            reads: [(resource: "taa_history", usage: CopySrc)],
+            writes: [(resource: "taa_out", usage: CopyDst)],
+            side_effect: true,
+        ),
+        Pass(
+            name: "bloom","#;
+
+/// A second TAA, in accumulate mode, on its own History pair, copied into `reference_out`.
+const TAA_REFERENCE: &str = r#"        Pass(
+            name: "taa_reference",
+            kind: "taa",
+            queue: AsyncCompute,
+            reads: [
+                (resource: "scene", usage: Sampled),
+                (resource: "velocity", usage: Sampled),
+                (resource: "depth", usage: Sampled),
+                (resource: "reference_history", usage: Sampled, previous: true),
+            ],
+            writes: [(resource: "reference_history", usage: StorageWrite)],
+            params: (mode: "accumulate"),
+        ),
+        Pass(
+            name: "reference_copy",
+            kind: "present",
+            queue: AsyncCompute,
+            reads: [(resource: "reference_history", usage: CopySrc)],
+            writes: [(resource: "reference_out", usage: CopyDst)],
+            side_effect: true,
+        ),
+        Pass(
+            name: "bloom","#;
+
+/// The TAA frame with jitter over `period` Halton positions (0: jitter off), `taa_params`, and
+/// TAA's output in `taa_out`; with `reference`, the accumulated reference too, in
+/// `reference_out`.
+fn taa_frame(period: u32, taa_params: &str, reference: bool) -> String {
+    let jitter = if period == 0 {
+        "jitter: false".to_string()
+    } else {
+        format!("jitter: true, jitter_period: {period}")
+    };
+    let text = frame(
+        TAA_RESOLUTION,
+        &["scene"],
+        &[
+            ("jitter: true", &jitter),
+            (
+                r#"kind: "taa","#,
+                &format!(r#"kind: "taa", params: ({taa_params}),"#),
+            ),
+            (
+                r#"        Texture(name: "bloom", "#,
+                r#"        Texture(name: "taa_out", format: "rgba16float", lifetime: Imported),
+        Texture(name: "bloom", "#,
+            ),
+            (
+                r#"        Pass(
+            name: "bloom","#,
+                TAA_COPY,
+            ),
+        ],
+    );
+    if !reference {
+        return text;
+    }
+    text.replacen(
+        r#"        Texture(name: "bloom", "#,
+        r#"        Texture(name: "reference_history", format: "rgba16float", lifetime: History),
+        Texture(name: "reference_out", format: "rgba16float", lifetime: Imported),
+        Texture(name: "bloom", "#,
+        1,
+    )
+    .replacen(
+        r#"        Pass(
+            name: "bloom","#,
+        TAA_REFERENCE,
+        1,
+    )
+}
+
+/// Runs frames one at a time, reading `output` after each frame count in `at`.
+fn outputs(executor: &mut Executor, gpu: &Gpu, output: &str, at: &[u64]) -> Vec<HdrImage> {
+    let mut images = Vec::new();
+    for &frames in at {
+        while executor.frames() < frames {
+            executor.run_repetition(1);
+        }
+        images.push(hdr(gpu, executor, output));
+    }
+    images
+}
+
+fn taa_outputs(gpu: &Gpu, source: &str, at: &[u64]) -> (Vec<HdrImage>, Executor) {
+    let mut executor = executor(gpu, source);
+    let images = outputs(&mut executor, gpu, "taa_out", at);
+    (images, executor)
+}
+
+/// `accumulate` is the running mean: with jitter off (every frame the same image) it is the
+/// plain frame exactly; with jitter on, doubling the frames averaged changes it less and less
+/// (8 -> 16 -> 32 Halton samples), and the first frame's mean is that frame.
+fn taa_accumulate_converges_and_without_jitter_is_the_plain_frame(gpu: &Gpu) {
+    // Without jitter: the mean of eight equal frames is the frame.
+    let (still, plain) = taa_outputs(gpu, &taa_frame(0, r#"mode: "accumulate""#, false), &[8]);
+    let scene = hdr(gpu, &plain, "scene");
+    let differing = still[0]
+        .texels
+        .iter()
+        .zip(&scene.texels)
+        .filter(|(a, b)| a[..3] != b[..3])
+        .count();
+    let worst = still[0]
+        .texels
+        .iter()
+        .zip(&scene.texels)
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs() / b[c].abs().max(1e-3)))
+        .fold(0.0f32, f32::max);
+    eprintln!(
+        "accumulate, jitter off, 8 frames: {differing} of {} pixels differ from the frame, largest relative difference {worst:.2e}",
+        scene.texels.len()
+    );
+    assert!(
+        worst <= 1e-3,
+        "the mean of equal frames is not the frame: {worst}"
+    );
+
+    let mut executor = executor(gpu, &taa_frame(32, r#"mode: "accumulate""#, false));
+    let mut means = outputs(&mut executor, gpu, "taa_out", &[1]);
+    // The first frame's mean is that frame.
+    let scene = hdr(gpu, &executor, "scene");
+    assert!(
+        relative_l1(&means[0], &scene) < 1e-4,
+        "the first frame's mean is not the frame: {}",
+        relative_l1(&means[0], &scene)
+    );
+    means.extend(outputs(&mut executor, gpu, "taa_out", &[8, 16, 32]));
+    let first_to_8 = relative_l1(&means[1], &means[0]);
+    let step_8_16 = relative_l1(&means[2], &means[1]);
+    let step_16_32 = relative_l1(&means[3], &means[2]);
+    eprintln!(
+        "accumulate, jitter on (relative mean abs difference): 1 vs 8 frames {first_to_8:.5}, 8 vs 16 {step_8_16:.5}, 16 vs 32 {step_16_32:.5}"
+    );
+    assert!(
+        first_to_8 > 1e-3,
+        "jitter changed nothing (is the camera jittered?)"
+    );
+    assert!(
+        step_16_32 < 0.02,
+        "16 and 32 frames differ by {step_16_32} (bound 0.02)"
+    );
+    assert!(
+        step_16_32 < 0.75 * step_8_16,
+        "doubling the samples does not shrink the change: {step_8_16} then {step_16_32}"
+    );
+    assert_clean(gpu);
+}
+
+/// The production TAA (`filter`, its default params) against the 32-frame accumulated reference,
+/// both in one frame on the same jitter (32 positions): its error falls as its history fills,
+/// and settles well below the first frames'.
+fn taa_filter_error_against_the_accumulated_reference_falls_as_history_builds(gpu: &Gpu) {
+    let at = [1, 2, 4, 8, 16];
+    let mut executor = executor(gpu, &taa_frame(32, "", true));
+    let filtered = outputs(&mut executor, gpu, "taa_out", &at);
+    let reference = outputs(&mut executor, gpu, "reference_out", &[32]);
+    let errors: Vec<f64> = filtered
+        .iter()
+        .map(|image| relative_l1(image, &reference[0]))
+        .collect();
+    eprintln!("TAA filter vs the 32-sample reference after {at:?} frames: {errors:.5?}");
+    assert!(
+        errors[4] < 0.8 * errors[0],
+        "TAA's error does not fall: {errors:?}"
+    );
+    assert!(
+        errors[3].max(errors[4]) < errors[0].min(errors[1]),
+        "TAA's settled error is not below its first frames': {errors:?}"
+    );
+    assert_clean(gpu);
+}
+
+// -------------------------------------------------------------------------------------- bloom
+
+/// Four lone texels, one at each phase of the chain's 4 x 4 blocks, far enough apart that
+/// their windows (+-31 pixels) do not overlap.
+const BLOOM_SPOTS: [(u32, u32); 4] = [(32, 32), (97, 33), (34, 98), (99, 99)];
+const BLOOM_SIZE: u32 = 136;
+const WINDOW: i64 = 31;
+
+fn bloom_frame() -> String {
+    let at: Vec<String> = BLOOM_SPOTS
+        .iter()
+        .map(|(x, y)| format!("({x}, {y})"))
+        .collect();
+    format!(
+        r#"Frame(
+    name: "bloom_reference",
+    resolution: ({BLOOM_SIZE}, {BLOOM_SIZE}),
+    outputs: ["bloom", "bloom_full"],
+    resources: [
+        Texture(name: "spots", format: "rgba16float"),
+        Texture(name: "bloom", format: "rgba16float", size: Relative(0.25), lifetime: Imported),
+        Texture(name: "bloom_full", format: "rgba16float", lifetime: Imported),
+    ],
+    passes: [
+        Pass(
+            name: "spots",
+            kind: "spots",
+            writes: [(resource: "spots", usage: StorageWrite)],
+            params: (at: [{}], value: 1000.0),
+        ),
+        Pass(
+            name: "bloom",
+            kind: "bloom",
+            reads: [(resource: "spots", usage: Sampled)],
+            writes: [(resource: "bloom", usage: StorageWrite)],
+        ),
+        Pass(
+            name: "bloom_reference",
+            kind: "bloom",
+            reads: [(resource: "spots", usage: Sampled)],
+            writes: [(resource: "bloom_full", usage: StorageWrite)],
+            params: (mode: "reference"),
+        ),
+    ],
+)"#,
+        at.join(", ")
+    )
+}
+
+/// tonemap_upsample's bilinear fetch of `image` (clamped to its edge) at the pixel centres of a
+/// `width` x `height` target, luminance only.
+fn upsample(image: &HdrImage, width: u32, height: u32) -> Vec<f32> {
+    let (w, h) = (image.width as i64, image.height as i64);
+    let at = |x: i64, y: i64| {
+        let t = &image.texels[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
+        luminance(t)
+    };
+    let mut out = Vec::with_capacity((width * height) as usize);
+    for y in 0..height {
+        for x in 0..width {
+            let u = (x as f32 + 0.5) / width as f32 * w as f32 - 0.5;
+            let v = (y as f32 + 0.5) / height as f32 * h as f32 - 0.5;
+            let (x0, y0) = (u.floor(), v.floor());
+            let (fx, fy) = (u - x0, v - y0);
+            let (x0, y0) = (x0 as i64, y0 as i64);
+            let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
+            let bottom = at(x0, y0 + 1) * (1.0 - fx) + at(x0 + 1, y0 + 1) * fx;
+            out.push(top * (1.0 - fy) + bottom * fy);
+        }
+    }
+    out
+}
+
+fn luminance(t: &[f32; 4]) -> f32 {
+    0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
+}
+
+/// Per-axis second moments (x, y) of `values` (row-major, `width` wide) about the centre of
+/// texel `spot`, over the window of +-`window` pixels, and the mean offset of the spread from it.
+fn moments(values: &[f32], width: u32, spot: (u32, u32), window: i64) -> (f64, f64, f64, f64) {
+    let (mut total, mut mx, mut my, mut xx, mut yy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for dy in -window..=window {
+        for dx in -window..=window {
+            let (x, y) = (spot.0 as i64 + dx, spot.1 as i64 + dy);
+            let v = f64::from(values[(y * width as i64 + x) as usize]);
+            total += v;
+            mx += v * dx as f64;
+            my += v * dy as f64;
+            xx += v * (dx * dx) as f64;
+            yy += v * (dy * dy) as f64;
+        }
+    }
+    (xx / total, yy / total, mx / total, my / total)
+}
+
+/// The reference is the analytic Gaussian of a lone texel (of the chain's width: 7.67 source
+/// pixels for doom.ron's sigma 2 at quarter resolution), and the chain, upsampled as
+/// tonemap_upsample upsamples it, spreads a lone texel as wide, averaged over its block phases.
+fn bloom_reference_is_the_analytic_gaussian_and_the_chain_spreads_as_wide(gpu: &Gpu) {
+    let mut executor = executor(gpu, &bloom_frame());
+    executor.run_repetition(1);
+    let full = hdr(gpu, &executor, "bloom_full");
+    let chain = hdr(gpu, &executor, "bloom");
+    let sigma = f64::from(chain_sigma(2.0, 4.0));
+    assert!((sigma - 7.67).abs() < 0.01, "{sigma}");
+    let reference: Vec<f32> = full.texels.iter().map(luminance).collect();
+    let upsampled = upsample(&chain, BLOOM_SIZE, BLOOM_SIZE);
+
+    // Analytic: (value - threshold) * G(d) / sum of G over the kernel's window.
+    let radius = (4.0 * sigma).ceil() as i64;
+    let gauss = |d2: f64| (-d2 / (2.0 * sigma * sigma)).exp();
+    let norm: f64 = (-radius..=radius)
+        .flat_map(|y| (-radius..=radius).map(move |x| gauss((x * x + y * y) as f64)))
+        .sum();
+    let peak = 999.0 / norm;
+    let mut worst = 0.0f64;
+    for &(sx, sy) in &BLOOM_SPOTS {
+        for dy in -WINDOW..=WINDOW {
+            for dx in -WINDOW..=WINDOW {
+                let expected = peak * gauss((dx * dx + dy * dy) as f64);
+                let i = ((sy as i64 + dy) * BLOOM_SIZE as i64 + sx as i64 + dx) as usize;
+                worst = worst.max((f64::from(reference[i]) - expected).abs() / peak);
+            }
+        }
+    }
+    let mut reference_moments = Vec::new();
+    let mut chain_moments = Vec::new();
+    for &spot in &BLOOM_SPOTS {
+        reference_moments.push(moments(&reference, BLOOM_SIZE, spot, WINDOW));
+        chain_moments.push(moments(&upsampled, BLOOM_SIZE, spot, WINDOW));
+    }
+    let mean_variance = |m: &[(f64, f64, f64, f64)]| {
+        m.iter().map(|(x, y, _, _)| x + y).sum::<f64>() / (2.0 * m.len() as f64)
+    };
+    let (reference_variance, chain_variance) = (
+        mean_variance(&reference_moments),
+        mean_variance(&chain_moments),
+    );
+    // The chain against the reference on the same image (luminance, the windows only).
+    let (mut difference, mut mass) = (0.0, 0.0);
+    for (a, b) in upsampled.iter().zip(&reference) {
+        difference += f64::from((a - b).abs());
+        mass += f64::from(*b);
+    }
+    eprintln!(
+        "bloom: reference vs analytic, largest difference {worst:.2e} of the peak; sigma expected \
+         {sigma:.3}, reference {:.3}, chain {:.3} (per phase (var x, var y, mean x, mean y): \
+         {chain_moments:.2?}); chain vs reference relative L1 {:.3}",
+        reference_variance.sqrt(),
+        chain_variance.sqrt(),
+        difference / mass
+    );
+    assert!(worst < 2e-3, "the reference is not the Gaussian: {worst}");
+    assert!(
+        (reference_variance.sqrt() / sigma - 1.0).abs() < 0.01,
+        "reference sigma {} vs {sigma}",
+        reference_variance.sqrt()
+    );
+    assert!(
+        (chain_variance.sqrt() / sigma - 1.0).abs() < 0.02,
+        "chain sigma {} vs {sigma}",
+        chain_variance.sqrt()
+    );
+    assert_clean(gpu);
+}
+
+// -------------------------------------------------------------------------------------- glass
+
+const GLASS_RESOLUTION: (u32, u32) = (256, 128);
+
+/// A scene with one untinted pane a metre in front of the camera, covering the whole view.
+fn pane_scene(roughness: f32) -> String {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut text = std::fs::read_to_string(root.join(SCENE_FILE)).unwrap();
+    let start = text.find("    glass: [").unwrap();
+    let end = start + text[start..].find("\n    ],").unwrap() + "\n    ],".len();
+    let pane = format!(
+        "(center: (0.1, 1.68, -3.0), half_size: (2.5, 1.5), yaw_degrees: 0.0, roughness: {roughness}, tint: (1.0, 1.0, 1.0))"
+    );
+    text.replace_range(start..end, &format!("    glass: [{pane}],"));
+    let path = std::env::temp_dir().join(format!(
+        "fgc_references_pane_{roughness}_{}.ron",
+        std::process::id()
+    ));
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+/// doom_post.ron at `resolution` with the pane scene, refraction off, and a second glass pass
+/// in reference mode writing `scene_reference`; `spots` replaces the lit room in hdr.
+fn glass_frame(resolution: (u32, u32), roughness: f32, spots: Option<&[(u32, u32)]>) -> String {
+    let glass_pass = r#"        Pass(
+            name: "glass",
+            kind: "glass","#;
+    let reference_pass = r#"        Pass(
+            name: "glass_reference",
+            kind: "glass",
+            reads: [
+                (resource: "view", usage: Uniform),
+                (resource: "hdr", usage: Sampled),
+                (resource: "glass_chain", usage: Sampled),
+                (resource: "depth", usage: DepthRead),
+            ],
+            writes: [(resource: "scene_reference", usage: ColorAttachment)],
+            params: (scene: (file: "scene/scenes/doom_room.ron", seconds_per_frame: 0.0), refraction: 0.0, blur: "reference"),
+            side_effect: true,
+        ),
+"#;
+    let mut text = frame(
+        resolution,
+        &["hdr", "scene"],
+        &[
+            (
+                r#"        Texture(name: "scene", "#,
+                r#"        Texture(name: "scene_reference", format: "rgba16float", lifetime: Imported),
+        Texture(name: "scene", "#,
+            ),
+            (glass_pass, &format!("{reference_pass}{glass_pass}")),
+        ],
+    );
+    // The chain pass's params, after the reference's.
+    let at = text.find("name: \"glass\",").unwrap();
+    let params = at + text[at..].find("seconds_per_frame: 0.0)").unwrap();
+    text.insert_str(
+        params + "seconds_per_frame: 0.0)".len(),
+        ", refraction: 0.0",
+    );
+    if let Some(spots) = spots {
+        text = remove_pass(&remove_pass(&text, "opaque"), "particles");
+        let at: Vec<String> = spots.iter().map(|(x, y)| format!("({x}, {y})")).collect();
+        let spot_pass = format!(
+            r#"        Pass(
+            name: "spots",
+            kind: "spots",
+            writes: [(resource: "hdr", usage: StorageWrite)],
+            params: (at: [{}], value: 100.0),
+        ),
+"#,
+            at.join(", ")
+        );
+        let blur = text
+            .find("        Pass(\n            name: \"glass_blur0\"")
+            .unwrap();
+        text.insert_str(blur, &spot_pass);
+    }
+    text.replace(SCENE_FILE, &pane_scene(roughness))
+}
+
+/// The variance (per axis, hdr pixels^2) the chain gives at blur level `k`: 0 for hdr, else
+/// each downsample's 1.75 source texels^2 plus the bilinear fetch's tent of mip k - 1 (2^k wide).
+fn level_variance(k: u32) -> f64 {
+    if k == 0 {
+        return 0.0;
+    }
+    let downsamples: f64 = (0..k).map(|m| 1.75 * 4f64.powi(m as i32)).sum();
+    downsamples + 4f64.powi(k as i32) / 6.0
+}
+
+const GLASS_SPOTS: [(u32, u32); 3] = [(48, 60), (129, 63), (210, 66)];
+
+/// On lone texels behind a pane, the reference is the analytic Gaussian of the width the
+/// roughness picks (a level, or between two the mixed variance), and the chain spreads them
+/// as wide, averaged over three phases.
+fn glass_reference_blurs_with_the_width_the_roughness_picks(gpu: &Gpu) {
+    let window = 30;
+    let (w, _) = GLASS_RESOLUTION;
+    for roughness in [0.25f32, 0.5, 0.625, 0.75] {
+        let level = f64::from(roughness) * 4.0;
+        let (low, t) = (level.floor(), level.fract());
+        let variance = level_variance(low as u32) * (1.0 - t) + level_variance(low as u32 + 1) * t;
+        let source = glass_frame(GLASS_RESOLUTION, roughness, Some(&GLASS_SPOTS));
+        let mut executor = executor(gpu, &source);
+        executor.run_repetition(1);
+        let reference: Vec<f32> = hdr(gpu, &executor, "scene_reference")
+            .texels
+            .iter()
+            .map(luminance)
+            .collect();
+        let chain: Vec<f32> = hdr(gpu, &executor, "scene")
+            .texels
+            .iter()
+            .map(luminance)
+            .collect();
+        let radius = (4.0 * variance.sqrt()).ceil() as i64;
+        let gauss = |d2: f64| (-d2 / (2.0 * variance)).exp();
+        let norm: f64 = (-radius..=radius)
+            .flat_map(|y| (-radius..=radius).map(move |x| gauss((x * x + y * y) as f64)))
+            .sum();
+        let peak = 100.0 / norm;
+        let mut worst = 0.0f64;
+        let (mut reference_variance, mut chain_variance) = (0.0, 0.0);
+        for &(sx, sy) in &GLASS_SPOTS {
+            for dy in -window..=window {
+                for dx in -window..=window {
+                    let i = ((sy as i64 + dy) * w as i64 + sx as i64 + dx) as usize;
+                    let expected = peak * gauss((dx * dx + dy * dy) as f64);
+                    worst = worst.max((f64::from(reference[i]) - expected).abs() / peak);
+                }
+            }
+            let (x, y, _, _) = moments(&reference, w, (sx, sy), window);
+            reference_variance += (x + y) / 6.0;
+            let (x, y, _, _) = moments(&chain, w, (sx, sy), window);
+            chain_variance += (x + y) / 6.0;
+        }
+        eprintln!(
+            "glass roughness {roughness}: sigma expected {:.3}, reference {:.3}, chain {:.3}; \
+             reference vs analytic, largest difference {worst:.2e} of the peak",
+            variance.sqrt(),
+            reference_variance.sqrt(),
+            chain_variance.sqrt()
+        );
+        assert!(
+            worst < 3e-3,
+            "roughness {roughness}: the reference is not the Gaussian: {worst}"
+        );
+        assert!(
+            (reference_variance / variance).sqrt() - 1.0 < 0.01
+                && 1.0 - (reference_variance / variance).sqrt() < 0.01,
+            "roughness {roughness}: reference sigma {} vs {}",
+            reference_variance.sqrt(),
+            variance.sqrt()
+        );
+        assert!(
+            ((chain_variance / variance).sqrt() - 1.0).abs() < 0.05,
+            "roughness {roughness}: chain sigma {} vs {}",
+            chain_variance.sqrt(),
+            variance.sqrt()
+        );
+    }
+    assert_clean(gpu);
+}
+
+/// On the lit room behind a pane covering the view, the chain's error against the reference
+/// (relative mean abs difference) is under 0.06 and under 0.15 of what the blur itself changes, and the pane really is in front of everything (every pixel
+/// of the reference differs from hdr at a rough setting).
+fn glass_chain_error_against_the_reference_is_bounded_on_the_room(gpu: &Gpu) {
+    let resolution = (192, 96);
+    for roughness in [0.25f32, 0.75] {
+        let mut executor = executor(gpu, &glass_frame(resolution, roughness, None));
+        executor.run_repetition(1);
+        let (lit, chain, reference) = (
+            hdr(gpu, &executor, "hdr"),
+            hdr(gpu, &executor, "scene"),
+            hdr(gpu, &executor, "scene_reference"),
+        );
+        let error = relative_l1(&chain, &reference);
+        let blur = relative_l1(&reference, &lit);
+        let covered = reference
+            .texels
+            .iter()
+            .zip(&lit.texels)
+            .filter(|(a, b)| a[..3] != b[..3])
+            .count();
+        eprintln!(
+            "glass on the room, roughness {roughness}: chain vs reference relative L1 {error:.4} \
+             (reference vs unblurred hdr {blur:.4}); {covered} of {} pixels changed",
+            lit.texels.len()
+        );
+        assert!(
+            covered * 10 > lit.texels.len() * 9,
+            "the pane covers only {covered} pixels"
+        );
+        assert!(
+            error < 0.06 && error < 0.15 * blur,
+            "roughness {roughness}: the chain is {error} from the reference (bounds 0.06 and 0.15 \
+             of the blur's own change, {blur})"
+        );
+    }
+    assert_clean(gpu);
+}
+
+/// Bad mode names, and references too wide to run, are setup errors naming the pass.
+fn unknown_reference_modes_are_refused(gpu: &Gpu) {
+    let refused = |source: &str| {
+        let compiled = fg_graph::compile_source("references.ron", source, &Default::default())
+            .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+        match Executor::new(
+            gpu,
+            &compiled.graph,
+            &compiled.schedule,
+            &registry(),
+            &Default::default(),
+        ) {
+            Ok(_) => panic!("accepted"),
+            Err(error) => error.to_string(),
+        }
+    };
+    let taa = refused(&taa_frame(8, r#"mode: "average""#, false));
+    assert!(
+        taa.contains("'taa'") && taa.contains("mode 'average'"),
+        "{taa}"
+    );
+    let bloom = refused(&bloom_frame().replace(r#"mode: "reference""#, r#"mode: "exact""#));
+    assert!(bloom.contains("mode 'exact'"), "{bloom}");
+    let bloom = refused(&bloom_frame().replace(r#"mode: "reference""#, r#"chain_resolution: 0.0"#));
+    assert!(bloom.contains("chain_resolution"), "{bloom}");
+    let glass = refused(
+        &glass_frame(GLASS_RESOLUTION, 0.5, None)
+            .replace(r#"blur: "reference""#, r#"blur: "gaussian""#),
+    );
+    assert!(glass.contains("blur 'gaussian'"), "{glass}");
+    // References whose kernels would stall the GPU are refused, naming the radius.
+    let wide = refused(&bloom_frame().replace(
+        r#"mode: "reference""#,
+        r#"mode: "reference", chain_resolution: 0.05"#,
+    ));
+    assert!(wide.contains("needs a kernel of radius"), "{wide}");
+    let blur = |level: u32| {
+        format!(
+            r#"        Pass(
+            name: "glass_blur{level}",
+            kind: "downsample",
+            reads: [(resource: "glass_chain", usage: Sampled, mips: ({}, 1))],
+            writes: [(resource: "glass_chain", usage: ColorAttachment, mips: ({level}, 1))],
+        ),
+"#,
+            level - 1
+        )
+    };
+    let deep = glass_frame(GLASS_RESOLUTION, 0.5, None)
+        .replace(
+            r#"size: Relative(0.5), mips: 4"#,
+            r#"size: Relative(0.5), mips: 6"#,
+        )
+        .replacen(
+            "        Pass(\n            name: \"glass_reference\"",
+            &format!(
+                "{}{}        Pass(\n            name: \"glass_reference\"",
+                blur(4),
+                blur(5)
+            ),
+            1,
+        );
+    let deep = refused(&deep);
+    assert!(deep.contains("needs a kernel of radius"), "{deep}");
+    let jitter = refused(&taa_frame(8, "", false).replace("jitter_period: 8", "jitter_period: 0"));
+    assert!(jitter.contains("jitter_period 0"), "{jitter}");
+}
+
+gpu_tests!(
+    taa_accumulate_converges_and_without_jitter_is_the_plain_frame,
+    taa_filter_error_against_the_accumulated_reference_falls_as_history_builds,
+    bloom_reference_is_the_analytic_gaussian_and_the_chain_spreads_as_wide,
+    glass_reference_blurs_with_the_width_the_roughness_picks,
+    glass_chain_error_against_the_reference_is_bounded_on_the_room,
+    unknown_reference_modes_are_refused,
+);
