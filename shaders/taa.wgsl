@@ -71,6 +71,16 @@ fn sample_history(uv: vec2<f32>, size: vec2<f32>) -> vec3<f32> {
     return max(sum / weight, vec3<f32>(0.0));
 }
 
+// `x` rounded to the nearest f16. The storage write's own conversion may truncate (lavapipe's
+// does), which biases a running mean down by about half an f16 step per frame (0.5% after 32).
+fn nearest_f16(x: f32) -> f32 {
+    let bits = pack2x16float(vec2<f32>(x, 0.0)) & 0xffffu;
+    let a = unpack2x16float(bits).x;
+    // The next f16 away from zero: the other candidate when `a` was truncated.
+    let b = unpack2x16float(bits + 1u).x;
+    return select(a, b, abs(b - x) < abs(a - x));
+}
+
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(resolved);
@@ -86,7 +96,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             let n = f32(clock.frame);
             mean = mix(textureLoad(history, pixel, 0).rgb, current, 1.0 / (n + 1.0));
         }
-        textureStore(resolved, id.xy, vec4<f32>(mean, 1.0));
+        let rounded = vec3<f32>(nearest_f16(mean.r), nearest_f16(mean.g), nearest_f16(mean.b));
+        textureStore(resolved, id.xy, vec4<f32>(rounded, 1.0));
         return;
     }
     var mean = vec3<f32>(0.0);

@@ -254,49 +254,87 @@ fn taa_outputs(gpu: &Gpu, source: &str, at: &[u64]) -> (Vec<HdrImage>, Executor)
     (images, executor)
 }
 
-/// `accumulate` is the running mean: with jitter off (every frame the same image) it is the
-/// plain frame exactly; with jitter on, doubling the frames averaged changes it less and less
-/// (8 -> 16 -> 32 Halton samples), and the first frame's mean is that frame.
+/// `accumulate` is the running mean. Without jitter (every frame the same image) it is the
+/// plain frame exactly. With jitter it is the mean of the frames it saw (each read back as it
+/// was rendered, averaged on the CPU: within 2e-3, f16 rounding); doubling the frames averaged changes it less
+/// and less (8 -> 16 -> 32 Halton samples); and whole repetitions of the schedule (two frames
+/// in flight: 3 unrolled frames, the History pair swapped every other one) count frames as one
+/// frame at a time does.
 fn taa_accumulate_converges_and_without_jitter_is_the_plain_frame(gpu: &Gpu) {
-    // Without jitter: the mean of eight equal frames is the frame.
-    let (still, plain) = taa_outputs(gpu, &taa_frame(0, r#"mode: "accumulate""#, false), &[8]);
-    let scene = hdr(gpu, &plain, "scene");
-    let differing = still[0]
+    // Without jitter, in whole repetitions: the mean of eight equal frames is the frame.
+    let mut plain = executor(gpu, &taa_frame(0, r#"mode: "accumulate""#, false));
+    common::advance(&mut plain, 8);
+    let (still, scene) = (hdr(gpu, &plain, "taa_out"), hdr(gpu, &plain, "scene"));
+    let differing = still
         .texels
         .iter()
         .zip(&scene.texels)
         .filter(|(a, b)| a[..3] != b[..3])
         .count();
-    let worst = still[0]
+    let worst = still
         .texels
         .iter()
         .zip(&scene.texels)
         .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs() / b[c].abs().max(1e-3)))
         .fold(0.0f32, f32::max);
     eprintln!(
-        "accumulate, jitter off, 8 frames: {differing} of {} pixels differ from the frame, largest relative difference {worst:.2e}",
+        "accumulate, jitter off, 8 frames: {differing} of {} pixels differ from the frame, \
+         largest relative difference {worst:.2e}",
         scene.texels.len()
     );
-    assert!(
-        worst <= 1e-3,
-        "the mean of equal frames is not the frame: {worst}"
+    assert_eq!(
+        differing, 0,
+        "the mean of equal frames is not the frame (largest relative difference {worst})"
     );
 
-    let mut executor = executor(gpu, &taa_frame(32, r#"mode: "accumulate""#, false));
-    let mut means = outputs(&mut executor, gpu, "taa_out", &[1]);
-    // The first frame's mean is that frame.
-    let scene = hdr(gpu, &executor, "scene");
-    assert!(
-        relative_l1(&means[0], &scene) < 1e-4,
-        "the first frame's mean is not the frame: {}",
-        relative_l1(&means[0], &scene)
-    );
-    means.extend(outputs(&mut executor, gpu, "taa_out", &[8, 16, 32]));
+    // With jitter, one frame at a time, each frame's input read back.
+    let source = taa_frame(32, r#"mode: "accumulate""#, false);
+    let mut jittered = executor(gpu, &source);
+    let mut sum = vec![[0.0f64; 3]; scene.texels.len()];
+    let mut means = Vec::new();
+    let mut cpu_mean = None;
+    for frame in 1..=32u64 {
+        jittered.run_repetition(1);
+        for (total, texel) in sum.iter_mut().zip(&hdr(gpu, &jittered, "scene").texels) {
+            for c in 0..3 {
+                total[c] += f64::from(texel[c]);
+            }
+        }
+        if [1, 8, 16, 32].contains(&frame) {
+            means.push(hdr(gpu, &jittered, "taa_out"));
+        }
+        if frame == 32 {
+            cpu_mean = Some(HdrImage {
+                width: scene.width,
+                height: scene.height,
+                texels: sum
+                    .iter()
+                    .map(|t| {
+                        [
+                            (t[0] / 32.0) as f32,
+                            (t[1] / 32.0) as f32,
+                            (t[2] / 32.0) as f32,
+                            1.0,
+                        ]
+                    })
+                    .collect(),
+            });
+        }
+    }
+    let cpu_mean = cpu_mean.unwrap();
+    let against_cpu = relative_l1(&means[3], &cpu_mean);
+
     let first_to_8 = relative_l1(&means[1], &means[0]);
     let step_8_16 = relative_l1(&means[2], &means[1]);
     let step_16_32 = relative_l1(&means[3], &means[2]);
     eprintln!(
-        "accumulate, jitter on (relative mean abs difference): 1 vs 8 frames {first_to_8:.5}, 8 vs 16 {step_8_16:.5}, 16 vs 32 {step_16_32:.5}"
+        "accumulate, jitter on (relative mean abs difference): 32 frames vs their CPU mean \
+         {against_cpu:.2e}; 1 vs 8 frames {first_to_8:.5}, 8 vs 16 {step_8_16:.5}, 16 vs 32 \
+         {step_16_32:.5}"
+    );
+    assert!(
+        against_cpu < 2e-3,
+        "the accumulated image is not the mean of the frames: {against_cpu}"
     );
     assert!(
         first_to_8 > 1e-3,
@@ -309,6 +347,16 @@ fn taa_accumulate_converges_and_without_jitter_is_the_plain_frame(gpu: &Gpu) {
     assert!(
         step_16_32 < 0.75 * step_8_16,
         "doubling the samples does not shrink the change: {step_8_16} then {step_16_32}"
+    );
+
+    // Whole repetitions (3 + 3 + 2 frames) give the 8-frame mean one frame at a time gave.
+    let mut whole = executor(gpu, &source);
+    common::advance(&mut whole, 8);
+    let repetitions = relative_l1(&hdr(gpu, &whole, "taa_out"), &means[1]);
+    eprintln!("accumulate, 8 frames in whole repetitions vs one at a time: {repetitions:.2e}");
+    assert!(
+        repetitions < 1e-5,
+        "whole repetitions count frames differently: {repetitions}"
     );
     assert_clean(gpu);
 }

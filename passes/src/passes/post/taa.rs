@@ -13,8 +13,9 @@
 //! history read at the same pixel, no clip and no reprojection. On a static camera with jitter on
 //! it is, after N frames, the N-sample supersampled frame (give `cluster_upload` a
 //! `jitter_period` of at least N, or it repeats its 8 positions). The mean lives in the
-//! rgba16float history: each frame rounds it to f16, so past a few hundred frames a small
-//! change per frame (under half an f16 step of the mean) is lost.
+//! rgba16float history, rounded to the nearest f16 by the shader every frame (a storage
+//! conversion that truncates, as lavapipe's does, would bias it down 0.5% over 32 frames);
+//! past a few hundred frames a change under half an f16 step of the mean is lost.
 //!
 //! Reads: the composed scene, velocity, depth, last frame's history (all sampled); writes this
 //! frame's history (storage).
