@@ -248,12 +248,6 @@ fn outputs(executor: &mut Executor, gpu: &Gpu, output: &str, at: &[u64]) -> Vec<
     images
 }
 
-fn taa_outputs(gpu: &Gpu, source: &str, at: &[u64]) -> (Vec<HdrImage>, Executor) {
-    let mut executor = executor(gpu, source);
-    let images = outputs(&mut executor, gpu, "taa_out", at);
-    (images, executor)
-}
-
 /// `accumulate` is the running mean. Without jitter (every frame the same image) it is the
 /// plain frame exactly. With jitter it is the mean of the frames it saw (each read back as it
 /// was rendered, averaged on the CPU: within 2e-3, f16 rounding); doubling the frames averaged changes it less
