@@ -396,11 +396,12 @@ fn bloom_frame() -> String {
         r#"Frame(
     name: "bloom_reference",
     resolution: ({BLOOM_SIZE}, {BLOOM_SIZE}),
-    outputs: ["bloom", "bloom_full"],
+    outputs: ["bloom", "bloom_full", "bloom_quarter"],
     resources: [
         Texture(name: "spots", format: "rgba16float"),
         Texture(name: "bloom", format: "rgba16float", size: Relative(0.25), lifetime: Imported),
         Texture(name: "bloom_full", format: "rgba16float", lifetime: Imported),
+        Texture(name: "bloom_quarter", format: "rgba16float", size: Relative(0.25), lifetime: Imported),
     ],
     passes: [
         Pass(
@@ -420,6 +421,13 @@ fn bloom_frame() -> String {
             kind: "bloom",
             reads: [(resource: "spots", usage: Sampled)],
             writes: [(resource: "bloom_full", usage: StorageWrite)],
+            params: (mode: "reference"),
+        ),
+        Pass(
+            name: "bloom_reference_quarter",
+            kind: "bloom",
+            reads: [(resource: "spots", usage: Sampled)],
+            writes: [(resource: "bloom_quarter", usage: StorageWrite)],
             params: (mode: "reference"),
         ),
     ],
@@ -532,6 +540,39 @@ fn bloom_reference_is_the_analytic_gaussian_and_the_chain_spreads_as_wide(gpu: &
         difference / mass
     );
     assert!(worst < 2e-3, "the reference is not the Gaussian: {worst}");
+    // In the chain's quarter-size target: the same Gaussian, at the block centres (pixel corners).
+    let quarter = hdr(gpu, &executor, "bloom_quarter");
+    let corner_norm: f64 = (-radius..=radius)
+        .map(|x| gauss((x as f64 + 0.5).powi(2)))
+        .sum::<f64>()
+        .powi(2);
+    let mut worst_quarter = 0.0f64;
+    for (i, texel) in quarter.texels.iter().enumerate() {
+        let (qx, qy) = (i as u32 % quarter.width, i as u32 / quarter.width);
+        let centre = (f64::from(qx * 4 + 2), f64::from(qy * 4 + 2));
+        let expected: f64 = BLOOM_SPOTS
+            .iter()
+            .map(|&(sx, sy)| {
+                let (dx, dy) = (
+                    f64::from(sx) + 0.5 - centre.0,
+                    f64::from(sy) + 0.5 - centre.1,
+                );
+                if dx.abs() > radius as f64 || dy.abs() > radius as f64 {
+                    0.0
+                } else {
+                    999.0 * gauss(dx * dx + dy * dy) / corner_norm
+                }
+            })
+            .sum();
+        worst_quarter = worst_quarter.max((f64::from(luminance(texel)) - expected).abs() / peak);
+    }
+    eprintln!(
+        "bloom: the reference at quarter size vs analytic, largest difference {worst_quarter:.2e} of the peak"
+    );
+    assert!(
+        worst_quarter < 2e-3,
+        "the quarter-size reference is not the Gaussian: {worst_quarter}"
+    );
     assert!(
         (reference_variance.sqrt() / sigma - 1.0).abs() < 0.01,
         "reference sigma {} vs {sigma}",

@@ -12,7 +12,8 @@
 //! source pixels. The reference is evaluated at the target's texel centres, so it is the
 //! full-resolution reference when the frame declares `bloom` at the source's size
 //! (`size: Relative(1.0)`; tonemap_upsample then reads it 1:1); at the chain's quarter size it
-//! is the same Gaussian sampled there, and the upsample widens it by another tent.
+//! is the same Gaussian sampled there, and the upsample widens it by another tent. It is summed
+//! separably (the shader's `reference`), exactly the square window's sum.
 //!
 //! Reads: the anti-aliased image (sampled); writes bloom (storage).
 
