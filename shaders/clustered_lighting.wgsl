@@ -8,7 +8,8 @@
 // cluster_lights.wgsl (the lights: bindings 1..3, ClusterLight, Surface, direct_light) before
 // it, and the including pass defines `probe_sample(layer_base, direction, lod) -> vec3<f32>` and
 // `shadow_visibility(light, surface) -> f32` (the fraction of the light reaching the surface:
-// the opaque pass's PCF lookup into the shadow atlas, 1 for a pass without shadows).
+// the opaque pass's PCF lookup into the shadow atlas or its ray-traced reference, 1 for a pass
+// without shadows).
 
 struct ClusterDecal {
     // The talk's M_decalProj = M_scale * M_decal^-1: world to [0, 1]^3 inside the box.
@@ -22,6 +23,8 @@ struct ClusterDecal {
 };
 
 
+// cluster_lights.wgsl's lists and lights at 1..3.
+const CLUSTER_BINDING: u32 = 1u;
 @group(0) @binding(4) var<storage, read> decal_data: array<ClusterDecal>;
 @group(0) @binding(5) var<storage, read> probe_data: array<ClusterProbe>;
 // Layer 0: albedo and coverage; layer 1: normal xy (0..1), specular, smoothness.

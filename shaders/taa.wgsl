@@ -4,6 +4,8 @@
 // colour box in YCoCg (mean +- gamma sigma, inside min..max: the variance clip), and blended
 // with the current frame. No valid history (the first frame, or a reprojection off screen):
 // the current frame alone.
+// Mode accumulate (the reference): the running mean of every frame since the run started, the
+// history at the same pixel weighted n / (n + 1) on frame n (the clock's frame, from 0).
 
 @group(0) @binding(0) var scene: texture_2d<f32>;
 // Current minus previous screen position, uv units (prez).
@@ -14,7 +16,7 @@
 @group(0) @binding(4) var resolved: texture_storage_2d<rgba16float, write>;
 
 struct TaaSettings {
-    // x: weight of the current frame; y: gamma of the variance clip.
+    // x: weight of the current frame; y: gamma of the variance clip; z: 1 accumulate, 0 filter.
     blend: vec4<f32>,
 };
 
@@ -69,6 +71,16 @@ fn sample_history(uv: vec2<f32>, size: vec2<f32>) -> vec3<f32> {
     return max(sum / weight, vec3<f32>(0.0));
 }
 
+// `x` rounded to the nearest f16. The storage write's own conversion may truncate (lavapipe's
+// does), which biases a running mean down by about half an f16 step per frame (0.5% after 32).
+fn nearest_f16(x: f32) -> f32 {
+    let bits = pack2x16float(vec2<f32>(x, 0.0)) & 0xffffu;
+    let a = unpack2x16float(bits).x;
+    // The next f16 away from zero: the other candidate when `a` was truncated.
+    let b = unpack2x16float(bits + 1u).x;
+    return select(a, b, abs(b - x) < abs(a - x));
+}
+
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(resolved);
@@ -78,6 +90,16 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let pixel = vec2<i32>(id.xy);
     let last = vec2<i32>(size) - vec2<i32>(1);
     let current = textureLoad(scene, pixel, 0).rgb;
+    if (settings.blend.z > 0.5) {
+        var mean = current;
+        if (clock.history_valid != 0u) {
+            let n = f32(clock.frame);
+            mean = mix(textureLoad(history, pixel, 0).rgb, current, 1.0 / (n + 1.0));
+        }
+        let rounded = vec3<f32>(nearest_f16(mean.r), nearest_f16(mean.g), nearest_f16(mean.b));
+        textureStore(resolved, id.xy, vec4<f32>(rounded, 1.0));
+        return;
+    }
     var mean = vec3<f32>(0.0);
     var square = vec3<f32>(0.0);
     var low = vec3<f32>(1e30);
