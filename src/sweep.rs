@@ -418,6 +418,9 @@ fn reference_frame(
     for extra in &technique.reference_reads {
         text = edit::add_reads(&text, &extra.pass, &[ron_text(&extra.read)])?;
     }
+    for change in &technique.reference_resources {
+        text = edit::set_resource_field(&text, &change.resource, &change.field, &ron_text(&change.value))?;
+    }
     Ok(text)
 }
 

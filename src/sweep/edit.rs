@@ -64,6 +64,39 @@ fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
     Ok(text)
 }
 
+/// `source` with field `field` of resource `resource` set to `value` (RON text), e.g. a
+/// reference that needs a target at full size: `size: Relative(1.0)`.
+pub fn set_resource_field(
+    source: &str,
+    resource: &str,
+    field: &str,
+    value: &str,
+) -> Result<String, String> {
+    let (desc, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
+    let index = desc
+        .resources
+        .iter()
+        .position(|r| r.name() == resource)
+        .ok_or_else(|| format!("no resource '{resource}' in the frame"))?;
+    let spans = map.resource(index);
+    let (at, replaced, insert) = match spans.fields.get(field) {
+        Some(span) => (span.start, span.len(), value.to_string()),
+        None => {
+            let item = spans.item.clone();
+            let open = source
+                .get(item.clone())
+                .and_then(|text| text.find('('))
+                .ok_or_else(|| format!("resource '{resource}' has no `(` to add `{field}` to"))?;
+            (item.start + open + 1, 0, format!("{field}: {value}, "))
+        }
+    };
+    let mut text = String::with_capacity(source.len() + insert.len());
+    text.push_str(&source[..at]);
+    text.push_str(&insert);
+    text.push_str(&source[at + replaced..]);
+    Ok(text)
+}
+
 /// `source` with `reads` (`(resource: "x", usage: StorageRead)` items, RON text) added after
 /// pass `pass`'s declared reads: for a reference mode that binds more than production does, its
 /// extra bindings after production's.
@@ -254,6 +287,19 @@ mod tests {
             [("a".into(), StorageRead), ("a".into(), Sampled)]
         );
         assert_eq!(reads("one"), [("a".into(), StorageRead)]);
+    }
+
+    #[test]
+    fn a_resource_field_is_replaced_or_added() {
+        let text = set_resource_field(FRAME, "a", "format", "\"rgba16float\"").unwrap();
+        let text = set_resource_field(&text, "a", "size", "Relative(0.5)").unwrap();
+        let (desc, _) = fg_graph::parse::parse(&text).unwrap();
+        let fg_graph::desc::ResourceDesc::Texture(texture) = &desc.resources[0] else {
+            panic!("a texture")
+        };
+        assert_eq!(texture.format, "rgba16float");
+        assert_eq!(texture.size, fg_graph::desc::SizeDesc::Relative(0.5));
+        assert!(set_resource_field(FRAME, "b", "size", "Relative(1.0)").is_err());
     }
 
     #[test]

@@ -67,6 +67,10 @@ pub struct Technique {
     /// reads in the reference's frame (a mode that binds more than production declares).
     #[serde(default)]
     pub reference_reads: Vec<ExtraRead>,
+    /// Resource fields the reference needs changed (e.g. a full-size target), as
+    /// `(resource: "bloom", field: "size", value: Relative(1.0))`.
+    #[serde(default)]
+    pub reference_resources: Vec<ResourceEdit>,
     /// Frames the reference renders before it is read (default `settle_frames + measure_frames`):
     /// an accumulating reference needs more.
     #[serde(default)]
@@ -92,6 +96,14 @@ pub struct Knob {
 pub struct Edit {
     pub pass: String,
     pub param: String,
+    pub value: RonText,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResourceEdit {
+    pub resource: String,
+    pub field: String,
     pub value: RonText,
 }
 
