@@ -1,5 +1,5 @@
-// Ray casts against the scene's axis-aligned boxes (the references of `ssao` and of the opaque
-// pass's shadows). No bindings of its own: the including pass binds the boxes (an
+// Ray casts against the scene's axis-aligned boxes (the references of `ssao`, `ssr` and of the
+// opaque pass's shadows). No bindings of its own: the including pass binds the boxes (an
 // `array<RayBox>` in a storage buffer, room::Room::box_buffer) and hands them in one at a time.
 // passes/src/passes/clustered/raycast.rs is the same logic on the CPU (the tests' mirror).
 
@@ -24,6 +24,32 @@ fn ray_enters_box(origin: vec3<f32>, inverse: vec3<f32>, t_max: f32, b: RayBox) 
     let near = max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z));
     let far = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
     return near <= far && near >= 0.0 && near < t_max;
+}
+
+// Where the ray origin + t * direction enters the box: its t when 0 <= t < t_max (the slabs of
+// ray_enters_box), else -1. The nearest hit is the least of these over the boxes (SSR's reference).
+fn ray_box_entry(origin: vec3<f32>, inverse: vec3<f32>, t_max: f32, b: RayBox) -> f32 {
+    let t0 = (b.min.xyz - origin) * inverse;
+    let t1 = (b.max.xyz - origin) * inverse;
+    let near = max(max(min(t0.x, t1.x), min(t0.y, t1.y)), min(t0.z, t1.z));
+    let far = min(min(max(t0.x, t1.x), max(t0.y, t1.y)), max(t0.z, t1.z));
+    return select(-1.0, near, near <= far && near >= 0.0 && near < t_max);
+}
+
+// The outward normal of the face of the box nearest to `point` (a point on its surface: the
+// face it lies on; on an edge the first of the axes, x then y then z).
+fn box_face_normal(b: RayBox, point: vec3<f32>) -> vec3<f32> {
+    let low = abs(point - b.min.xyz);
+    let high = abs(b.max.xyz - point);
+    let d = min(low, high);
+    let side = select(vec3<f32>(1.0), vec3<f32>(-1.0), low < high);
+    if (d.x <= d.y && d.x <= d.z) {
+        return vec3<f32>(side.x, 0.0, 0.0);
+    }
+    if (d.y <= d.z) {
+        return vec3<f32>(0.0, side.y, 0.0);
+    }
+    return vec3<f32>(0.0, 0.0, side.z);
 }
 
 // Whether the box comes within `radius` of `center` (the per-pixel cull of the AO reference).

@@ -113,6 +113,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![
                 VIEW,
                 FULLSCREEN,
+                BOX_RAYCAST,
                 include_str!("../../../../shaders/ssr.wgsl"),
             ],
             create: ssr::create,

@@ -79,6 +79,50 @@ pub fn ray_enters_box(origin: Vec3, inverse: Vec3, t_max: f32, b: &SceneBox) -> 
     near <= far && near >= 0.0 && near < t_max
 }
 
+/// `ray_box_entry`: the t in 0..t_max at which the ray enters the box, if it does.
+pub fn ray_box_entry(origin: Vec3, inverse: Vec3, t_max: f32, b: &SceneBox) -> Option<f32> {
+    let t0 = (b.min - origin) * inverse;
+    let t1 = (b.max - origin) * inverse;
+    let near = t0.min(t1).max_element();
+    let far = t0.max(t1).min_element();
+    (near <= far && near >= 0.0 && near < t_max).then_some(near)
+}
+
+/// `box_face_normal`: the outward normal of the box's face nearest to `point` (x, y, z first on
+/// a tie).
+pub fn box_face_normal(b: &SceneBox, point: Vec3) -> Vec3 {
+    let low = (point - b.min).abs();
+    let high = (b.max - point).abs();
+    let d = low.min(high);
+    let side = |axis: usize| if low[axis] < high[axis] { -1.0 } else { 1.0 };
+    if d.x <= d.y && d.x <= d.z {
+        Vec3::new(side(0), 0.0, 0.0)
+    } else if d.y <= d.z {
+        Vec3::new(0.0, side(1), 0.0)
+    } else {
+        Vec3::new(0.0, 0.0, side(2))
+    }
+}
+
+/// The nearest box the ray `origin + t * direction` enters at 0 <= t < t_max: (t, box index).
+/// The loop of shaders/ssr.wgsl's reference: a later box replaces the hit only when nearer.
+pub fn nearest_hit(
+    boxes: &[SceneBox],
+    origin: Vec3,
+    direction: Vec3,
+    t_max: f32,
+) -> Option<(f32, usize)> {
+    let inverse = ray_inverse(direction);
+    let mut best: Option<(f32, usize)> = None;
+    for (index, b) in boxes.iter().enumerate() {
+        let limit = best.map_or(t_max, |(t, _)| t);
+        if let Some(t) = ray_box_entry(origin, inverse, limit, b) {
+            best = Some((t, index));
+        }
+    }
+    best
+}
+
 /// `cosine_direction`: ray k of `count` of the Fibonacci spiral over the cosine-weighted
 /// hemisphere around `normal`.
 pub fn cosine_direction(k: u32, count: u32, normal: Vec3) -> Vec3 {

@@ -2,12 +2,25 @@
 //! depth, normals, specular + smoothness and last frame's anti-aliased image (`taa_history`,
 //! `previous: true`); writes rgba16float, alpha the confidence. On the pass's first frame the
 //! history holds no image, so every confidence is 0 (the composite then uses the probes).
-//! Params: `max_distance` (metres), `thickness` (metres), `steps`, `min_smoothness`.
+//! Params: `max_distance` (metres, default 12), `thickness` (metres, 0.25), `steps` (32),
+//! `min_smoothness` (0.3); `mode`: "screen" (default, the march) or "reference" (a uniform
+//! branch of the same shader: the same mirror ray's exact nearest hit against the scene's boxes
+//! within `max_distance`, `steps` and `thickness` unused). The reference keeps a hit only where
+//! the frame sees it: inside the viewport, and the depth buffer's surface at the hit's texel on
+//! the plane of the face hit within `reference_tolerance` metres (default 0.02); there it fetches
+//! the history and fades the confidence as the march does, elsewhere it writes the march's "no
+//! hit" (confidence 0), so the composite's probe fallback takes over as it does for the march.
+//! It is the reference of the march (its steps, thickness and distance), not of reflections:
+//! shading hits off screen or behind occluders (with the lighting function) is not part of it;
+//! the probes stand in for both. It needs `scene` (the frame's scene params, as the room passes
+//! take them) for its boxes, which it binds in group 1 (binding 2) beside its settings.
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
+use wgpu::util::DeviceExt;
 
+use super::room::{self, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -17,6 +30,11 @@ struct Params {
     thickness: f32,
     steps: u32,
     min_smoothness: f32,
+    /// "screen" or "reference".
+    mode: String,
+    /// The scene whose boxes the reference casts against (needed by "reference" only).
+    scene: Option<SceneParams>,
+    reference_tolerance: f32,
 }
 
 impl Default for Params {
@@ -26,6 +44,9 @@ impl Default for Params {
             thickness: 0.25,
             steps: 32,
             min_smoothness: 0.3,
+            mode: "screen".into(),
+            scene: None,
+            reference_tolerance: 0.02,
         }
     }
 }
@@ -38,7 +59,9 @@ struct Settings {
     steps: u32,
     history_valid: u32,
     min_smoothness: f32,
-    pad: [f32; 3],
+    mode: u32,
+    box_count: u32,
+    reference_tolerance: f32,
 }
 
 struct Ssr {
@@ -62,31 +85,89 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     if !(0.0..=1.0).contains(&params.min_smoothness) {
         return Err(ctx.error("min_smoothness must be in 0..=1"));
     }
+    let mode = match params.mode.as_str() {
+        "screen" => 0,
+        "reference" => 1,
+        other => {
+            return Err(ctx.error(format!(
+                "mode '{other}': expected \"screen\" or \"reference\""
+            )));
+        }
+    };
+    if !(params.reference_tolerance.is_finite() && params.reference_tolerance > 0.0) {
+        return Err(ctx.error("reference_tolerance must be a finite number of metres > 0"));
+    }
+    // The boxes: the scene's for the reference; the march binds an unread placeholder.
+    let boxes = match (&params.scene, mode) {
+        (Some(scene), _) => room::load(ctx, scene)?.scene.boxes_at(0.0),
+        (None, 1) => {
+            return Err(ctx.error(
+                "mode \"reference\" casts rays against the scene's boxes: give it `scene: (file: ...)` \
+                 as the frame's room passes have it",
+            ));
+        }
+        (None, _) => Vec::new(),
+    };
+    let (boxes, box_count) = super::raycast::box_buffer(ctx.device, ctx.name(), &boxes);
     let settings = |history_valid: u32| Settings {
         max_distance: params.max_distance,
         thickness: params.thickness,
         steps: params.steps,
         history_valid,
         min_smoothness: params.min_smoothness,
-        pad: [0.0; 3],
+        mode,
+        box_count,
+        reference_tolerance: params.reference_tolerance,
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
-    let (layout, mut groups) = super::fullscreen::settings_groups(
-        ctx,
-        &[
-            bytemuck::bytes_of(&settings(0)),
-            bytemuck::bytes_of(&settings(1)),
-        ],
-    );
+    let layout = settings_layout(ctx.device, ctx.name());
+    let sampler = super::linear_sampler(ctx.device, ctx.name());
+    let group = |settings: Settings| {
+        let uniform = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(ctx.name()),
+                contents: bytemuck::bytes_of(&settings),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(ctx.name()),
+            layout: &layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: boxes.as_entire_binding(),
+                },
+            ],
+        })
+    };
+    let first_frame = group(settings(0));
+    let later_frames = group(settings(1));
     let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), format.into())?;
-    let later_frames = groups.pop().expect("two settings variants");
-    let first_frame = groups.pop().expect("two settings variants");
     Ok(Box::new(Ssr {
         pipeline,
         first_frame,
         later_frames,
         first: None,
     }))
+}
+
+/// Group 1: the settings uniform and the history's sampler, then the boxes (storage).
+fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
+    let mut entries = super::uniform_sampler_entries(false, true);
+    entries.push(super::raycast::storage_entry(2));
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &entries,
+    })
 }
 
 impl Pass for Ssr {
