@@ -257,6 +257,11 @@ fn save_ssr(path: &str, image: &HdrImage) {
     .unwrap();
 }
 
+/// At every floor pixel (a flat plane): hit or no hit as the CPU finds them, and at the hits the
+/// confidence (distance fade and screen edge: the hit's distance and position) and the colour
+/// (the CPU's bilinear fetch of the hit's uv). Measured on lavapipe: 6427 of 6427 agree; at 2395
+/// hits the confidence differs by 0.00009 on average (99th percentile 0.00044), and every colour
+/// is within 0.01 + 5%.
 fn the_ssr_reference_on_the_floor_is_the_cpu_ray_cast_of_the_mirror_ray(gpu: &Gpu) {
     let images = render(gpu, &reference());
     let cpu = cpu();
@@ -306,7 +311,7 @@ fn the_ssr_reference_on_the_floor_is_the_cpu_ray_cast_of_the_mirror_ray(gpu: &Gp
     };
     eprintln!(
         "{floor} floor pixels: GPU and CPU agree on hit or no hit at {agree} ({:.2}%); {hits} hits: \
-         |confidence - CPU's| mean {:.5}, 99th percentile {:.5}; colour within 1% + 5% at {colour_close} ({:.2}%)",
+         |confidence - CPU's| mean {:.5}, 99th percentile {:.5}; colour within 0.01 + 5% at {colour_close} ({:.2}%)",
         100.0 * agreement,
         mean(&confidence_error),
         sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(0.0),
