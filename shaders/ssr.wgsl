@@ -120,6 +120,7 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
         hit_distance = exact.w;
     } else {
         let count = max(settings.steps, 1u);
+        let origin_texel = uv * size;
         var before = 0.0;
         var travelled = 0.0;
         var hit = false;
@@ -131,6 +132,13 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
             let projected = project_to_uv(view.view_proj, p);
             if (projected.w <= 0.0 || any(projected.xy < vec2<f32>(0.0)) || any(projected.xy > vec2<f32>(1.0))) {
                 break;
+            }
+            // Within a texel and a half of where it started, the depth buffer holds the ray's
+            // own surface at its texels' centres, in front of the ray on a grazing floor: no hit
+            // there counts (fgc sweep found 32 steps worse than 8 by hitting the surface itself).
+            if (length(projected.xy * size - origin_texel) < 1.5) {
+                before = travelled;
+                continue;
             }
             let behind = ray_view_depth(p) - scene_view_depth(projected.xy, size);
             if (behind > 0.0) {

@@ -411,22 +411,21 @@ fn count(mask: &[bool]) -> usize {
     mask.iter().filter(|m| **m).count()
 }
 
-/// The march's error against the reference for 8 .. 64 steps. Measured on lavapipe (mean
-/// |ssr - reference| over the reflecting pixels): 0.0177, 0.0181, 0.0380, 0.0504 for 8, 16, 32,
-/// 64 steps (128: 0.0504 again): not monotone. The rise is the march stopping on its own surface
-/// (354, 2415, 6209, 7180 pixels of 14400): finer first steps, 2 cm off a grazing floor, fall
-/// behind the depth buffer's texel-constant depth at once. Elsewhere the error falls from 8 to
-/// 32 steps (0.0166, 0.0081, 0.0053), which is what is asserted, then stays near 0.0064.
-fn the_march_error_against_the_reference_falls_with_steps_except_where_it_hits_its_own_surface(
-    gpu: &Gpu,
-) {
+/// The march's error against the reference falls as its steps grow. Measured on lavapipe (mean
+/// |ssr - reference| over the reflecting pixels): 0.0169, 0.0088, 0.0038, 0.0036 for 8, 16, 32,
+/// 64 steps. Before the march ignored hits within a texel and a half of its start it was
+/// 0.0177, 0.0181, 0.0380, 0.0504: finer first steps, 2 cm off a grazing floor, fell behind the
+/// depth buffer's texel-constant depth at once and stopped on their own surface (6209 of 14400
+/// pixels at 32 steps; now about 200, at the room's corners, where the reference too hits within
+/// 0.12 m).
+fn the_march_error_against_the_reference_falls_with_steps(gpu: &Gpu) {
     let reference = render(gpu, &reference());
     let cpu = cpu();
     eprintln!(
         "the reference: {} hits within 0.12 m on the pixel's own colour (corners)",
         count(&hits_on_own_surface(&reference, &cpu))
     );
-    let mut elsewhere = Vec::new();
+    let mut errors = Vec::new();
     for steps in [8, 16, 32, 64] {
         let march = render(gpu, &format!("steps: {steps}"));
         if steps == 32 {
@@ -434,33 +433,31 @@ fn the_march_error_against_the_reference_falls_with_steps_except_where_it_hits_i
         }
         let error = error_against(&march, &reference);
         let own = hits_on_own_surface(&march, &cpu);
-        let rest = error_against_where(&march, &reference, |i| !own[i]);
         eprintln!(
             "SSR steps {steps}: mean |ssr - reference| {:.5} over the reflecting pixels ({:.5} where \
              the reference hits, {:.5} where it does not; hit or miss differs at {:.2}%); {} pixels \
-             hit their own surface; elsewhere {:.5} (hit or miss differs at {:.2}%)",
+             hit within 0.12 m on their own colour",
             error.all,
             error.reference_hits,
             error.reference_misses,
             100.0 * error.disagree,
             count(&own),
-            rest.all,
-            100.0 * rest.disagree
         );
-        elsewhere.push(rest.all);
+        errors.push(error.all);
     }
     assert!(
-        elsewhere[0] > elsewhere[1] && elsewhere[1] > elsewhere[2],
-        "away from its own surface the march's error {elsewhere:?} does not fall from 8 to 32 steps"
+        errors[0] > errors[1] && errors[1] > errors[2] && errors[3] <= errors[2] * 1.05,
+        "the march's error {errors:?} does not fall with 8, 16, 32, 64 steps"
     );
+    assert!(errors[2] < 0.006, "32 steps: error {} (measured 0.0038)", errors[2]);
     assert_clean(gpu);
 }
 
 /// Where the CPU's exact hit is off screen or hidden behind an occluder, the reference reports no
 /// hit (the composite's probes take over), as where nothing lies within max_distance; where the
 /// CPU sees the hit, it reports one. The march's hits in each case are counted (measured at 32
-/// steps, all wrong: 529 of 580 occluded pixels, 506 of them on its own surface; 12 of 1330 off
-/// screen; 2573 of 6311 with nothing within reach, 2525 on its own surface).
+/// steps, all wrong: 33 of 580 occluded pixels; 0 of 1330 off screen; 23 of 6311 with nothing
+/// within reach; before the march skipped its first texel and a half: 529, 12 and 2573).
 fn where_the_exact_hit_is_off_screen_or_hidden_the_reference_reports_none(gpu: &Gpu) {
     let reference = render(gpu, &reference());
     let march = render(gpu, "");
@@ -553,6 +550,6 @@ fn the_reference_params_are_refused_when_wrong(gpu: &Gpu) {
 gpu_tests!(
     the_reference_params_are_refused_when_wrong,
     the_ssr_reference_on_the_floor_is_the_cpu_ray_cast_of_the_mirror_ray,
-    the_march_error_against_the_reference_falls_with_steps_except_where_it_hits_its_own_surface,
+    the_march_error_against_the_reference_falls_with_steps,
     where_the_exact_hit_is_off_screen_or_hidden_the_reference_reports_none,
 );
