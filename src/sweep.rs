@@ -7,6 +7,8 @@ mod chart;
 mod edit;
 mod measure;
 mod metrics;
+mod output;
+mod points;
 mod spec;
 
 use std::path::{Path, PathBuf};
@@ -14,10 +16,11 @@ use std::path::{Path, PathBuf};
 use fg_passes::{DeviceOptions, Gpu, Registry, RgbaImage};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
-use edit::ParamEdit;
-use measure::{Measured, Plan};
+use measure::Measured;
 use metrics::ImageError;
-use spec::{Case, Motion, Spec, Technique, ron_text};
+use output::{cases_csv, cases_markdown, print_table, save_images, summary_markdown, to_csv};
+use points::{Point, case_sources, plan, points};
+use spec::{Case, Spec, Technique};
 
 #[derive(clap::Args, Clone, Debug)]
 pub struct SweepArgs {
@@ -222,113 +225,6 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
     Ok(())
 }
 
-/// Per technique: its default, its reference and its knee, in one table (RESULTS.md quotes it).
-fn summary_markdown(rows: &[Row], adapter: &str, spec: &Spec) -> String {
-    let ms = |r: Option<&Row>| {
-        r.and_then(|r| r.gpu_ms)
-            .map_or("n/a".into(), |v| format!("{v:.3}"))
-    };
-    let flip = |r: Option<&Row>| r.map_or("n/a".into(), |r| format!("{:.4}", r.flip_mean));
-    let value = |r: Option<&Row>| r.map_or("none".into(), |r| format!("`{}`", r.value));
-    let mut out = format!(
-        "{} at {}x{} on {adapter}, cameras {:?}, {} settle + {} measured frames a point.\n\n\
-         | technique | knob | default | default ms | default FLIP | reference ms | knee | knee ms | knee FLIP |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
-        spec.frame.display(),
-        spec.resolution.0,
-        spec.resolution.1,
-        spec.cameras,
-        spec.settle_frames,
-        spec.measure_frames
-    );
-    let mut names: Vec<&str> = rows.iter().map(|r| r.technique.as_str()).collect();
-    names.dedup();
-    for name in names {
-        let own = || rows.iter().filter(move |r| r.technique == name);
-        let default = own().find(|r| r.is_default);
-        let reference = own().find(|r| r.is_reference);
-        let knee = own().find(|r| r.knee);
-        out.push_str(&format!(
-            "| {name} | `{}` | {} | {} | {} | {} | {} | {} | {} |\n",
-            default.map_or("", |r| r.knob.as_str()),
-            value(default),
-            ms(default),
-            flip(default),
-            ms(reference),
-            value(knee),
-            ms(knee),
-            flip(knee),
-        ));
-    }
-    out
-}
-
-/// How to render one point: a reference holds the camera and renders `reference_frames` (its
-/// cost is measured over the last `measure_frames` of them).
-fn plan<'a>(
-    spec: &Spec,
-    technique: &'a Technique,
-    label: &'a str,
-    source: &'a str,
-    cameras: &'a [u64],
-    is_reference: bool,
-) -> Plan<'a> {
-    let (settle_frames, motion) = if is_reference {
-        let frames = technique
-            .reference_frames
-            .unwrap_or(spec.settle_frames + spec.measure_frames);
-        (frames.saturating_sub(spec.measure_frames), Motion::Held)
-    } else {
-        (spec.settle_frames, technique.motion)
-    };
-    Plan {
-        label,
-        source,
-        resolution: spec.resolution,
-        passes: &technique.passes,
-        cameras,
-        motion,
-        settle_frames,
-        measure_frames: spec.measure_frames,
-        term: technique.term.is_some(),
-    }
-}
-
-/// One point's frame: the knob at one value, or the reference.
-struct Point {
-    value: String,
-    source: String,
-    is_reference: bool,
-    is_default: bool,
-}
-
-/// The technique's reference first (every other point is compared with it), then its values.
-fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String> {
-    let context = |e: String| format!("technique '{}': {e}", technique.name);
-    let source = &technique_frame(technique, source).map_err(context)?;
-    let reference_source = reference_frame(technique, source, &[]).map_err(context)?;
-    let mut points = vec![Point {
-        value: "reference".into(),
-        source: reference_source,
-        is_reference: true,
-        is_default: false,
-    }];
-    for value in technique.values() {
-        let edit = ParamEdit {
-            pass: technique.knob.pass.clone(),
-            param: technique.knob.param.clone(),
-            value: ron_text(&value),
-        };
-        points.push(Point {
-            source: edit::apply(source, std::slice::from_ref(&edit)).map_err(context)?,
-            value: edit.value,
-            is_reference: false,
-            is_default: ron_text(&value) == ron_text(&technique.default),
-        });
-    }
-    Ok(points)
-}
-
 fn technique_rows(
     technique: &Technique,
     points: &[Point],
@@ -381,57 +277,6 @@ fn technique_rows(
         rows[front[k]].knee = true;
     }
     Ok(rows)
-}
-
-/// A case's two frames: the technique at its default and its reference, both under the case's
-/// edits (and with the technique's term view when it has one).
-fn case_sources(
-    technique: &Technique,
-    case: &Case,
-    source: &str,
-) -> Result<(String, String), String> {
-    let source = technique_frame(technique, source)?;
-    let production = edit::apply(&source, &param_edits(&case.edits))?;
-    Ok((
-        production,
-        reference_frame(technique, &source, &case.edits)?,
-    ))
-}
-
-/// The frame every point of `technique` starts from: `source` with the term view, if any.
-fn technique_frame(technique: &Technique, source: &str) -> Result<String, String> {
-    match &technique.term {
-        Some(resource) => edit::add_term_view(source, resource),
-        None => Ok(source.to_string()),
-    }
-}
-
-/// The reference's frame: the reference's edits, then `more`, then its extra reads.
-fn reference_frame(
-    technique: &Technique,
-    source: &str,
-    more: &[spec::Edit],
-) -> Result<String, String> {
-    let mut edits = param_edits(&technique.reference);
-    edits.extend(param_edits(more));
-    let mut text = edit::apply(source, &edits)?;
-    for extra in &technique.reference_reads {
-        text = edit::add_reads(&text, &extra.pass, &[ron_text(&extra.read)])?;
-    }
-    for change in &technique.reference_resources {
-        text = edit::set_resource_field(&text, &change.resource, &change.field, &ron_text(&change.value))?;
-    }
-    Ok(text)
-}
-
-fn param_edits(list: &[spec::Edit]) -> Vec<ParamEdit> {
-    list.iter()
-        .map(|e| ParamEdit {
-            pass: e.pass.clone(),
-            param: e.param.clone(),
-            value: ron_text(&e.value),
-        })
-        .collect()
 }
 
 /// One row of cases.csv; writes the case's images at its first camera: the default, the
@@ -493,182 +338,4 @@ pub struct CaseRow {
     pub flip_p99: f64,
     pub psnr: f64,
     pub term_flip_mean: Option<f64>,
-}
-
-fn cases_csv(rows: &[CaseRow]) -> String {
-    let mut out = String::from(
-        "case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean\n",
-    );
-    let opt = |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{v:.digits$}"));
-    for r in rows {
-        let fields = [
-            quoted(&r.case),
-            quoted(&r.technique),
-            opt(r.gpu_ms, 4),
-            opt(r.reference_gpu_ms, 4),
-            format!("{:.5}", r.flip_mean),
-            format!("{:.5}", r.flip_p99),
-            if r.psnr.is_finite() {
-                format!("{:.3}", r.psnr)
-            } else {
-                "inf".into()
-            },
-            opt(r.term_flip_mean, 5),
-        ];
-        out.push_str(&fields.join(","));
-        out.push('\n');
-    }
-    out
-}
-
-fn cases_markdown(rows: &[CaseRow]) -> String {
-    if rows.is_empty() {
-        return String::new();
-    }
-    let mut out = String::from(
-        "\n| case | technique | FLIP mean | FLIP p99 | PSNR | term FLIP | what breaks |\n|---|---|---|---|---|---|---|\n",
-    );
-    for r in rows {
-        out.push_str(&format!(
-            "| {} | {} | {:.4} | {:.4} | {:.2} | {} | {} |\n",
-            r.case,
-            r.technique,
-            r.flip_mean,
-            r.flip_p99,
-            r.psnr,
-            r.term_flip_mean.map_or("n/a".into(), |v| format!("{v:.4}")),
-            r.about
-        ));
-    }
-    out
-}
-
-/// `DIR/images/<technique>.<value>.camera<c>.png` (and `.term.png`) at each of `cameras`.
-fn save_images(dir: &Path, row: &Row, cameras: &[u64], measured: &Measured) -> miette::Result<()> {
-    let technique = &row.technique;
-    let value: String = row
-        .value
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    for (k, camera) in cameras.iter().enumerate() {
-        let name = format!("{technique}.{value}.camera{camera}");
-        if let Some(image) = measured.images.get(k) {
-            image
-                .save_png(&dir.join(format!("{name}.png")))
-                .into_diagnostic()?;
-        }
-        if let Some(term) = measured.terms.get(k) {
-            term.save_png(&dir.join(format!("{name}.term.png")))
-                .into_diagnostic()?;
-        }
-    }
-    Ok(())
-}
-
-pub const CSV_HEADER: &str = "technique,knob,value,gpu_ms,frame_gpu_ms,flip_mean,flip_p99,psnr,is_reference,is_default,pareto,knee,term_flip_mean,term_psnr";
-
-fn to_csv(rows: &[Row]) -> String {
-    let mut out = String::from(CSV_HEADER);
-    out.push('\n');
-    let ms = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
-    let psnr = |v: f64| {
-        if v.is_finite() {
-            format!("{v:.3}")
-        } else {
-            "inf".into()
-        }
-    };
-    for r in rows {
-        let fields = [
-            quoted(&r.technique),
-            quoted(&r.knob),
-            quoted(&r.value),
-            ms(r.gpu_ms),
-            ms(r.frame_gpu_ms),
-            format!("{:.5}", r.flip_mean),
-            format!("{:.5}", r.flip_p99),
-            psnr(r.psnr),
-            u8::from(r.is_reference).to_string(),
-            u8::from(r.is_default).to_string(),
-            u8::from(r.pareto).to_string(),
-            u8::from(r.knee).to_string(),
-            r.term_flip_mean
-                .map_or(String::new(), |v| format!("{v:.5}")),
-            r.term_psnr.map_or(String::new(), psnr),
-        ];
-        out.push_str(&fields.join(","));
-        out.push('\n');
-    }
-    out
-}
-
-/// A CSV field, quoted when it holds a comma or a quote (values such as `(16, 8, 24)`).
-fn quoted(field: &str) -> String {
-    if field.contains([',', '"', '\n']) {
-        format!("\"{}\"", field.replace('"', "\"\""))
-    } else {
-        field.to_string()
-    }
-}
-
-fn print_table(rows: &[Row]) {
-    println!(
-        "  {:22} {:26} {:>10} {:>10} {:>9} {:>8}",
-        "technique", "value", "gpu ms", "FLIP mean", "FLIP p99", "PSNR"
-    );
-    for r in rows {
-        let mark = match (r.is_reference, r.is_default, r.pareto) {
-            (true, _, _) => " reference",
-            (_, true, true) => " default, on the front",
-            (_, true, false) => " default",
-            (_, _, true) => " on the front",
-            _ => "",
-        };
-        println!(
-            "  {:22} {:26} {:>10} {:>10.4} {:>9.4} {:>8.2}{mark}",
-            r.technique,
-            r.value,
-            r.gpu_ms.map_or("n/a".into(), |v| format!("{v:.3}")),
-            r.flip_mean,
-            r.flip_p99,
-            r.psnr
-        );
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn csv_fields_with_commas_are_quoted() {
-        let row = Row {
-            technique: "clusters".into(),
-            knob: "cluster_upload.grid".into(),
-            value: "(16, 8, 24)".into(),
-            gpu_ms: Some(1.5),
-            frame_gpu_ms: None,
-            flip_mean: 0.0,
-            flip_p99: 0.0,
-            psnr: f64::INFINITY,
-            term_flip_mean: None,
-            term_psnr: None,
-            is_reference: false,
-            is_default: true,
-            pareto: true,
-            knee: false,
-        };
-        let csv = to_csv(&[row]);
-        assert_eq!(
-            csv.lines().nth(1).unwrap(),
-            "clusters,cluster_upload.grid,\"(16, 8, 24)\",1.5000,,0.00000,0.00000,inf,0,1,1,0,,"
-        );
-    }
 }

@@ -449,7 +449,11 @@ fn the_march_error_against_the_reference_falls_with_steps(gpu: &Gpu) {
         errors[0] > errors[1] && errors[1] > errors[2] && errors[3] <= errors[2] * 1.05,
         "the march's error {errors:?} does not fall with 8, 16, 32, 64 steps"
     );
-    assert!(errors[2] < 0.006, "32 steps: error {} (measured 0.0038)", errors[2]);
+    assert!(
+        errors[2] < 0.006,
+        "32 steps: error {} (measured 0.0038)",
+        errors[2]
+    );
     assert_clean(gpu);
 }
 

@@ -119,8 +119,15 @@ pub fn add_reads(source: &str, pass: &str, reads: &[String]) -> Result<String, S
                 return Err(format!("the reads of pass '{pass}' are not a list"));
             };
             let inside = text[open + 1..close].trim_end();
-            let separator = if inside.trim().is_empty() || inside.ends_with(',') { " " } else { ", " };
-            (list.start + open + 1 + inside.len(), format!("{separator}{items}"))
+            let separator = if inside.trim().is_empty() || inside.ends_with(',') {
+                " "
+            } else {
+                ", "
+            };
+            (
+                list.start + open + 1 + inside.len(),
+                format!("{separator}{items}"),
+            )
         }
         None => (
             pass_open(&map, index, source).ok_or("the pass has no `Pass(` to add reads to")?,

@@ -1,0 +1,128 @@
+//! What each point renders: the frame's text with the knob at one value, or with the
+//! technique's reference selected, and how many frames it settles and measures.
+
+use super::edit::{self, ParamEdit};
+use super::measure::Plan;
+use super::spec::{self, Case, Motion, Spec, Technique, ron_text};
+
+/// How to render one point: a reference holds the camera and renders `reference_frames` (its
+/// cost is measured over the last `measure_frames` of them).
+pub fn plan<'a>(
+    spec: &Spec,
+    technique: &'a Technique,
+    label: &'a str,
+    source: &'a str,
+    cameras: &'a [u64],
+    is_reference: bool,
+) -> Plan<'a> {
+    let (settle_frames, motion) = if is_reference {
+        let frames = technique
+            .reference_frames
+            .unwrap_or(spec.settle_frames + spec.measure_frames);
+        (frames.saturating_sub(spec.measure_frames), Motion::Held)
+    } else {
+        (spec.settle_frames, technique.motion)
+    };
+    Plan {
+        label,
+        source,
+        resolution: spec.resolution,
+        passes: &technique.passes,
+        cameras,
+        motion,
+        settle_frames,
+        measure_frames: spec.measure_frames,
+        term: technique.term.is_some(),
+    }
+}
+
+/// One point's frame: the knob at one value, or the reference.
+pub struct Point {
+    pub value: String,
+    pub source: String,
+    pub is_reference: bool,
+    pub is_default: bool,
+}
+
+/// The technique's reference first (every other point is compared with it), then its values.
+pub fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String> {
+    let context = |e: String| format!("technique '{}': {e}", technique.name);
+    let source = &technique_frame(technique, source).map_err(context)?;
+    let reference_source = reference_frame(technique, source, &[]).map_err(context)?;
+    let mut points = vec![Point {
+        value: "reference".into(),
+        source: reference_source,
+        is_reference: true,
+        is_default: false,
+    }];
+    for value in technique.values() {
+        let edit = ParamEdit {
+            pass: technique.knob.pass.clone(),
+            param: technique.knob.param.clone(),
+            value: ron_text(&value),
+        };
+        points.push(Point {
+            source: edit::apply(source, std::slice::from_ref(&edit)).map_err(context)?,
+            value: edit.value,
+            is_reference: false,
+            is_default: ron_text(&value) == ron_text(&technique.default),
+        });
+    }
+    Ok(points)
+}
+
+/// A case's two frames: the technique at its default and its reference, both under the case's
+/// edits (and with the technique's term view when it has one).
+pub fn case_sources(
+    technique: &Technique,
+    case: &Case,
+    source: &str,
+) -> Result<(String, String), String> {
+    let source = technique_frame(technique, source)?;
+    let production = edit::apply(&source, &param_edits(&case.edits))?;
+    Ok((
+        production,
+        reference_frame(technique, &source, &case.edits)?,
+    ))
+}
+
+/// The frame every point of `technique` starts from: `source` with the term view, if any.
+pub fn technique_frame(technique: &Technique, source: &str) -> Result<String, String> {
+    match &technique.term {
+        Some(resource) => edit::add_term_view(source, resource),
+        None => Ok(source.to_string()),
+    }
+}
+
+/// The reference's frame: the reference's edits, then `more`, then its extra reads.
+pub fn reference_frame(
+    technique: &Technique,
+    source: &str,
+    more: &[spec::Edit],
+) -> Result<String, String> {
+    let mut edits = param_edits(&technique.reference);
+    edits.extend(param_edits(more));
+    let mut text = edit::apply(source, &edits)?;
+    for extra in &technique.reference_reads {
+        text = edit::add_reads(&text, &extra.pass, &[ron_text(&extra.read)])?;
+    }
+    for change in &technique.reference_resources {
+        text = edit::set_resource_field(
+            &text,
+            &change.resource,
+            &change.field,
+            &ron_text(&change.value),
+        )?;
+    }
+    Ok(text)
+}
+
+pub fn param_edits(list: &[spec::Edit]) -> Vec<ParamEdit> {
+    list.iter()
+        .map(|e| ParamEdit {
+            pass: e.pass.clone(),
+            param: e.param.clone(),
+            value: ron_text(&e.value),
+        })
+        .collect()
+}
