@@ -55,6 +55,11 @@ impl<T: Copy> FlatLists<T> {
         self.items.push(item);
     }
 
+    /// Appends items to the list being filled (one capacity check for a run, not one each).
+    pub fn extend(&mut self, items: impl IntoIterator<Item = T>) {
+        self.items.extend(items);
+    }
+
     /// Closes the list being filled; the next push starts the next list.
     pub fn end_list(&mut self) {
         self.offsets.push(self.items.len() as u32);

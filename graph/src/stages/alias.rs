@@ -21,7 +21,10 @@
 //! submissions the schedule's `transient_bytes_lower_bound` is out of reach, and
 //! [`heap_lower_bounds`] is the tighter bound to measure against. Each order costs
 //! O(n log n + overlaps log overlaps), and overlaps grow with the instances alive at once
-//! (a few dozen), not with the frame.
+//! (a few dozen), not with the frame. Sorting the placed neighbours' ranges is most of an
+//! order, so ranges are packed into one integer each (in 256-byte units: start and end in 32
+//! bits each); a heap whose instances stacked reach 1 TiB, too large to pack, is laid out with
+//! no sharing.
 
 use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
@@ -64,15 +67,7 @@ pub fn alias(
             })
             .collect();
         let offsets = if no_alias {
-            let mut cursor = 0;
-            intervals
-                .iter()
-                .map(|m| {
-                    let at = cursor;
-                    cursor = align(cursor + m.bytes);
-                    at
-                })
-                .collect()
+            stacked(&intervals)
         } else {
             best_placement(&intervals)
         };
@@ -118,6 +113,32 @@ fn align(v: u64) -> u64 {
     v.div_ceil(ALIGNMENT) * ALIGNMENT
 }
 
+/// Each member above the one before: no sharing.
+fn stacked(members: &[Interval]) -> Vec<u64> {
+    let mut cursor = 0;
+    members
+        .iter()
+        .map(|m| {
+            let at = cursor;
+            cursor = align(cursor + m.bytes);
+            at
+        })
+        .collect()
+}
+
+/// A placed member's range in [`ALIGNMENT`] units, packed as `start << 32 | aligned end`, so
+/// that the fits sort plain integers (cheaper than tuples by key, and the sort is most of a
+/// placement). Every range fits where the heap's members stacked do, which
+/// [`best_placement`] checks.
+fn packed_range(offset: u64, bytes: u64) -> u64 {
+    let start = offset / ALIGNMENT;
+    (start << 32) | (start + bytes.div_ceil(ALIGNMENT))
+}
+
+fn unpack_range(range: u64) -> (u64, u64) {
+    (range >> 32, range & u32::MAX as u64)
+}
+
 /// The heap size a placement needs.
 fn top(members: &[Interval], offsets: &[u64]) -> u64 {
     members
@@ -159,17 +180,13 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
         // Every member alive at this start is in `alive` once the last member starting here
         // is reached, so the largest of these sums is the peak.
         peak = peak.max(alive_bytes + m.bytes);
-        for &p in &alive {
-            lists.push(p);
-        }
-        for (b, _) in members
+        // Copied as runs: a slice, then the range of later members.
+        lists.extend(alive.iter().copied());
+        let later = members[a + 1..]
             .iter()
-            .enumerate()
-            .skip(a + 1)
-            .take_while(|(_, other)| other.first <= m.last)
-        {
-            lists.push(b as u32);
-        }
+            .take_while(|other| other.first <= m.last)
+            .count();
+        lists.extend(a as u32 + 1..(a + 1 + later) as u32);
         lists.end_list();
         alive.push(a as u32);
         alive_bytes += m.bytes;
@@ -181,6 +198,11 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
 /// for heaps up to [`GREEDY_BY_SIZE_LIMIT`], largest size x duration, longest, first use and,
 /// for the smallest heaps, seeded random orders; then, more than 1% over, best fit by breadth.
 fn best_placement(members: &[Interval]) -> Vec<u64> {
+    // A heap whose members stacked reach 2^32 - 1 units (1 TiB) has ranges too large to pack.
+    let units: u64 = members.iter().map(|m| m.bytes.div_ceil(ALIGNMENT)).sum();
+    if units >= u32::MAX as u64 {
+        return stacked(members);
+    }
     if members.len() >= 1 << INDEX_BITS {
         return place_by_first_use(members);
     }
@@ -312,13 +334,24 @@ fn by_breadth(members: &[Interval]) -> Vec<usize> {
         }
         most
     };
-    let mut keyed: Vec<(std::cmp::Reverse<(u64, u64)>, usize)> = members
+    // Packed as one integer for the sort, as in [`by_key_descending`]: breadth, then size
+    // (under 2^40: [`best_placement`] checked the heap) and member, each subtracted from its
+    // largest so that ascending is descending.
+    const LARGEST_BYTES: u64 = (1 << (64 - INDEX_BITS)) - 1;
+    let mut keyed: Vec<u128> = members
         .iter()
         .enumerate()
-        .map(|(k, m)| (std::cmp::Reverse((breadth(m), m.bytes)), k))
+        .map(|(k, m)| {
+            let low = ((LARGEST_BYTES - m.bytes) << INDEX_BITS) | k as u64;
+            (((u64::MAX - breadth(m)) as u128) << 64) | low as u128
+        })
         .collect();
     keyed.sort_unstable();
-    keyed.into_iter().map(|(_, k)| k).collect()
+    let member = (1 << INDEX_BITS) - 1;
+    keyed
+        .into_iter()
+        .map(|p| (p as u64 & member) as usize)
+        .collect()
 }
 
 const SHUFFLED_LIMIT: usize = 64;
@@ -359,32 +392,38 @@ fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packe
     }
 }
 
-/// The lowest aligned offset where `bytes` fits between the `taken` ranges.
-fn first_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
-    // By start only: ranges with one start pass the gap test alike, whatever their order.
-    taken.sort_unstable_by_key(|&(start, _)| start);
+/// The lowest aligned offset where `bytes` fits between the `taken` ranges
+/// ([`packed_range`]s).
+fn first_fit(taken: &mut [u64], bytes: u64) -> u64 {
+    // Sorted by start, then end: ranges with one start pass the gap test alike, whatever
+    // their order. Starts and the cursor are in units, so `bytes` is rounded up to units.
+    taken.sort_unstable();
+    let need = bytes.div_ceil(ALIGNMENT);
     let mut cursor = 0;
-    for &(start, end) in taken.iter() {
-        if start >= cursor + bytes {
+    for &range in taken.iter() {
+        let (start, end) = unpack_range(range);
+        if start >= cursor + need {
             break;
         }
-        cursor = cursor.max(align(end));
+        cursor = cursor.max(end);
     }
-    cursor
+    cursor * ALIGNMENT
 }
 
-/// The aligned offset where `bytes` fits in the smallest gap between the `taken` ranges, or
-/// above them all.
-fn best_fit(taken: &mut [(u64, u64)], bytes: u64) -> u64 {
-    taken.sort_unstable_by_key(|&(start, _)| start);
+/// The aligned offset where `bytes` fits in the smallest gap between the `taken` ranges
+/// ([`packed_range`]s), or above them all.
+fn best_fit(taken: &mut [u64], bytes: u64) -> u64 {
+    taken.sort_unstable();
+    let need = bytes.div_ceil(ALIGNMENT);
     let (mut cursor, mut best): (u64, Option<(u64, u64)>) = (0, None);
-    for &(start, end) in taken.iter() {
-        if start >= cursor + bytes && best.is_none_or(|(gap, _)| start - cursor < gap) {
+    for &range in taken.iter() {
+        let (start, end) = unpack_range(range);
+        if start >= cursor + need && best.is_none_or(|(gap, _)| start - cursor < gap) {
             best = Some((start - cursor, cursor));
         }
-        cursor = cursor.max(align(end));
+        cursor = cursor.max(end);
     }
-    best.map_or(cursor, |(_, at)| at)
+    best.map_or(cursor, |(_, at)| at) * ALIGNMENT
 }
 
 /// Places member k for each k of `sequence` in turn by `fit`, against the placed members
@@ -394,23 +433,29 @@ fn place_in_sequence(
     members: &[Interval],
     overlaps: &FlatLists<u32>,
     sequence: impl Iterator<Item = usize>,
-    taken: &mut Vec<(u64, u64)>,
-    fit: fn(&mut [(u64, u64)], u64) -> u64,
+    taken: &mut Vec<u64>,
+    fit: fn(&mut [u64], u64) -> u64,
 ) -> Vec<u64> {
-    // Not yet placed: no real offset is this large. Every member is placed by the end.
+    // Each member's packed range once placed, so that the overlap scan (most of the work)
+    // copies ranges without recomputing them. Not yet placed: no range is this large (starts
+    // are under u32::MAX). Every member is placed by the end.
     const UNPLACED: u64 = u64::MAX;
-    let mut offsets = vec![UNPLACED; members.len()];
+    let mut ranges = vec![UNPLACED; members.len()];
     for k in sequence {
         taken.clear();
-        for &p in overlaps.of(k) {
-            let p = p as usize;
-            if offsets[p] != UNPLACED {
-                taken.push((offsets[p], offsets[p] + members[p].bytes));
-            }
-        }
-        offsets[k] = fit(taken, members[k].bytes);
+        taken.extend(
+            overlaps
+                .of(k)
+                .iter()
+                .map(|&p| ranges[p as usize])
+                .filter(|&r| r != UNPLACED),
+        );
+        ranges[k] = packed_range(fit(taken, members[k].bytes), members[k].bytes);
     }
-    offsets
+    ranges
+        .into_iter()
+        .map(|r| unpack_range(r).0 * ALIGNMENT)
+        .collect()
 }
 
 /// First fit in first-use order (the members' own order), against the members still alive.
@@ -424,7 +469,7 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
         taken.extend(
             alive
                 .iter()
-                .map(|&p| (offsets[p], offsets[p] + members[p].bytes)),
+                .map(|&p| packed_range(offsets[p], members[p].bytes)),
         );
         offsets[k] = first_fit(&mut taken, m.bytes);
         alive.push(k);
@@ -573,11 +618,22 @@ mod tests {
     #[test]
     fn best_fit_takes_the_smallest_gap_that_holds_it_else_the_top() {
         // Gaps: [512, 1536) (1024 bytes), [2048, 2560) (512 bytes); top at 3072.
-        let taken = [(2560, 3072), (0, 512), (1536, 2048)];
+        let taken = [(2560, 3072), (0, 512), (1536, 2048)].map(|(s, e)| packed_range(s, e - s));
         assert_eq!(best_fit(&mut taken.clone(), 512), 2048);
         assert_eq!(first_fit(&mut taken.clone(), 512), 512);
         assert_eq!(best_fit(&mut taken.clone(), 1000), 512);
         assert_eq!(best_fit(&mut taken.clone(), 2000), 3072);
+    }
+
+    #[test]
+    fn a_heap_too_large_to_pack_is_stacked() {
+        // Three overlapping 512 GiB members: 1.5 TiB stacked, past the packed ranges.
+        let members = [Interval {
+            first: 0,
+            last: 1,
+            bytes: 1 << 39,
+        }; 3];
+        assert_eq!(best_placement(&members), [0, 1 << 39, 2 << 39]);
     }
 
     #[test]
