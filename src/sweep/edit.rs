@@ -291,9 +291,14 @@ mod tests {
         use fg_graph::desc::Usage::{Sampled, StorageRead};
         assert_eq!(
             reads("two"),
-            [("a".into(), StorageRead), ("a".into(), Sampled)]
+            [("a".into(), Sampled), ("a".into(), StorageRead)]
         );
         assert_eq!(reads("one"), [("a".into(), StorageRead)]);
+        // A list ending in a trailing comma takes the new item after it.
+        let trailing = FRAME.replace("usage: Sampled)]", "usage: Sampled),\n]");
+        let uniform = r#"(resource: "a", usage: Uniform)"#.to_string();
+        let text = add_reads(&trailing, "two", &[uniform]).unwrap();
+        assert!(fg_graph::parse::parse(&text).is_ok(), "{text}");
     }
 
     #[test]

@@ -5,7 +5,7 @@ use fg_graph::Options;
 use fg_passes::{ExecOptions, Executor, Gpu, Registry, RgbaImage, SceneClock};
 
 use super::edit::TERM_OUTPUT;
-use super::spec::Motion;
+use super::spec::{Cost, Motion};
 
 /// What to render for one point.
 pub struct Plan<'a> {
@@ -19,11 +19,13 @@ pub struct Plan<'a> {
     pub measure_frames: u32,
     /// Read the technique's term too (the frame has [`TERM_OUTPUT`]).
     pub term: bool,
+    pub cost: Cost,
 }
 
 pub struct Measured {
-    /// Mean GPU ms per frame of the technique's passes over the measured frames of every camera;
-    /// `None` when the adapter has no timestamps.
+    /// Mean GPU ms per frame of the technique's passes over the measured frames of every camera
+    /// (or their time in the executor's first frame, for `Cost::FirstFrame`); `None` when the
+    /// adapter has no timestamps.
     pub gpu_ms: Option<f64>,
     /// The whole frame's mean GPU ms over the same frames.
     pub frame_gpu_ms: Option<f64>,
@@ -76,6 +78,9 @@ pub fn measure(
     let output = display_output(&executor)?;
     let frames = plan.settle_frames + plan.measure_frames;
     let (mut technique_ms, mut frame_ms, mut timed_frames) = (0.0, 0.0, 0u32);
+    // The executor's first timed frame: once-only work (probe capture) runs there.
+    let mut first_frame_ms = None;
+    let of_technique = |per_pass: &[f64]| wanted.iter().map(|&p| per_pass[p]).sum::<f64>();
     let (mut images, mut terms) = (Vec::new(), Vec::new());
     let read = |executor: &Executor, output: &str| {
         executor
@@ -90,10 +95,15 @@ pub fn measure(
                 start: camera.saturating_sub(u64::from(frames - 1)),
             },
         });
-        render(&mut executor, plan.settle_frames, |_| {});
+        render(&mut executor, plan.settle_frames, |per_pass| {
+            if let Some(per_pass) = per_pass {
+                first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
+            }
+        });
         render(&mut executor, plan.measure_frames, |per_pass| {
             if let Some(per_pass) = per_pass {
-                technique_ms += wanted.iter().map(|&p| per_pass[p]).sum::<f64>();
+                first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
+                technique_ms += of_technique(per_pass);
                 frame_ms += per_pass.iter().sum::<f64>();
                 timed_frames += 1;
             }
@@ -106,7 +116,10 @@ pub fn measure(
     }
     let mean = |sum: f64| (timed_frames > 0).then(|| sum / f64::from(timed_frames));
     Ok(Measured {
-        gpu_ms: mean(technique_ms),
+        gpu_ms: match plan.cost {
+            Cost::Steady => mean(technique_ms),
+            Cost::FirstFrame => first_frame_ms,
+        },
         frame_gpu_ms: mean(frame_ms),
         images,
         terms,

@@ -21,7 +21,10 @@ pub fn plan<'a>(
             .unwrap_or(spec.settle_frames + spec.measure_frames);
         (frames.saturating_sub(spec.measure_frames), Motion::Held)
     } else {
-        (spec.settle_frames, technique.motion)
+        (
+            technique.settle_frames.unwrap_or(spec.settle_frames),
+            technique.motion,
+        )
     };
     Plan {
         label,
@@ -33,6 +36,7 @@ pub fn plan<'a>(
         settle_frames,
         measure_frames: spec.measure_frames,
         term: technique.term.is_some(),
+        cost: technique.cost,
     }
 }
 
@@ -86,11 +90,13 @@ pub fn case_sources(
     ))
 }
 
-/// The frame every point of `technique` starts from: `source` with the term view, if any.
+/// The frame every point of `technique` starts from: `source` with its `with` edits and the
+/// term view, if any.
 pub fn technique_frame(technique: &Technique, source: &str) -> Result<String, String> {
+    let source = edit::apply(source, &param_edits(&technique.with))?;
     match &technique.term {
-        Some(resource) => edit::add_term_view(source, resource),
-        None => Ok(source.to_string()),
+        Some(resource) => edit::add_term_view(&source, resource),
+        None => Ok(source),
     }
 }
 

@@ -75,6 +75,10 @@ pub struct Technique {
     /// an accumulating reference needs more.
     #[serde(default)]
     pub reference_frames: Option<u32>,
+    /// Frames each point settles before it is measured, instead of the sweep's (TAA's history
+    /// takes a few dozen).
+    #[serde(default)]
+    pub settle_frames: Option<u32>,
     /// How the camera reaches each camera position at the measured points.
     #[serde(default)]
     pub motion: Motion,
@@ -82,6 +86,24 @@ pub struct Technique {
     /// too and compared with the reference's, where the final image hides the error.
     #[serde(default)]
     pub term: Option<String>,
+    /// Edits every point of the technique starts from, the reference's too: for a knob that
+    /// only acts in a mode the frame does not ship (`ggx_samples` under `filter: "ggx"`).
+    #[serde(default)]
+    pub with: Vec<Edit>,
+    /// Which frames' time is the technique's cost.
+    #[serde(default)]
+    pub cost: Cost,
+}
+
+/// A pass that works once (probe capture, decal bake) costs nothing in steady frames: its cost
+/// is its first frame.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+pub enum Cost {
+    /// The mean of the measured frames.
+    #[default]
+    Steady,
+    /// The executor's first frame (at the first camera), when once-only work runs.
+    FirstFrame,
 }
 
 #[derive(Debug, Deserialize)]
