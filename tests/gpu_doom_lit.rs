@@ -431,7 +431,7 @@ fn ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor(gpu: &Gpu) {
     assert_clean(gpu);
 }
 
-fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_history(gpu: &Gpu) {
+fn ssr_reflects_where_the_exact_hit_does_and_never_on_rough_pixels_or_without_history(gpu: &Gpu) {
     let mut executor = run(gpu, &frame(&[], &["ssr", "specular"]), 1);
     let first = hdr(gpu, &executor, "ssr");
     assert!(
@@ -457,28 +457,49 @@ fn ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_hist
             }
         }
     }
-    // The bottom quarter of the picture is the tiled metal floor.
+    // The bottom quarter of the picture is the tiled metal floor. Its mirror rays mostly find
+    // nothing within max_distance, so the march reflects where the exact hit does (ssr's
+    // reference mode: the scene's boxes ray cast), not wherever the floor is shiny.
+    let reference = {
+        let writes = "writes: [(resource: \"ssr\", usage: ColorAttachment)],\n        ),\n        Pass(\n            name: \"composite\",";
+        let with_reference = writes.replace(
+            "ColorAttachment)],",
+            "ColorAttachment)],\n            params: (mode: \"reference\", scene: (file: \"scene/scenes/doom_room.ron\")),",
+        );
+        let mut exact = run(gpu, &frame(&[(writes, &with_reference)], &["ssr"]), 1);
+        common::advance(&mut exact, 2);
+        hdr(gpu, &exact, "ssr")
+    };
     let rows = traced.height * 3 / 4..traced.height;
-    let floor: Vec<&[f32; 4]> = rows
+    let floor: Vec<usize> = rows
         .flat_map(|y| (0..traced.width).map(move |x| (y * traced.width + x) as usize))
-        .map(|i| &traced.texels[i])
         .collect();
-    let confident = floor.iter().filter(|t| t[3] > 0.3).count();
+    let hits = |image: &HdrImage| floor.iter().filter(|&&i| image.texels[i][3] > 0.0).count();
+    let agree = floor
+        .iter()
+        .filter(|&&i| (traced.texels[i][3] > 0.0) == (reference.texels[i][3] > 0.0))
+        .count();
     eprintln!(
-        "{confident} of {} floor texels reflect with confidence > 0.3; {rough} rough texels",
-        floor.len()
+        "floor: {} of {} texels reflect, the exact hit {}; hit or miss agree at {agree}; {rough} rough texels",
+        hits(&traced),
+        floor.len(),
+        hits(&reference)
     );
     assert!(rough > 0, "no rough pixel to test");
     assert!(
-        confident * 5 > floor.len(),
-        "only {confident} of {} floor texels reflect",
+        hits(&reference) > 0,
+        "nothing on the floor reflects: no case to test"
+    );
+    assert!(
+        agree * 10 >= floor.len() * 9,
+        "the march and the exact hit agree on hit or miss at only {agree} of {} floor texels",
         floor.len()
     );
     assert!(
         floor
             .iter()
-            .filter(|t| t[3] > 0.3)
-            .any(|t| luminance(t) > 0.01),
+            .filter(|&&i| traced.texels[i][3] > 0.3)
+            .any(|&i| luminance(&traced.texels[i]) > 0.01),
         "reflections are black"
     );
     assert_clean(gpu);
@@ -665,7 +686,7 @@ gpu_tests!(
     the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerendering,
     pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does,
     ssao_darkens_the_floor_at_the_foot_of_boxes_against_open_floor,
-    ssr_is_confident_on_the_shiny_floor_and_never_on_rough_pixels_or_without_history,
+    ssr_reflects_where_the_exact_hit_does_and_never_on_rough_pixels_or_without_history,
     composite_cluster_probes_equal_every_probe_for_every_pixel,
     composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward_reflections,
     debug_view_draws_world_normals_the_floor_green,
