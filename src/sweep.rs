@@ -32,6 +32,10 @@ pub struct SweepArgs {
     /// Only these techniques (by name; all when not given).
     #[arg(long = "only")]
     pub only: Vec<String>,
+    /// Only set every point's frame up on wgpu's noop device (params, scenes, pipelines), then
+    /// stop: checks a sweep file in a second.
+    #[arg(long)]
+    pub check: bool,
     /// Which points' images to write under DIR/images.
     #[arg(long, value_enum, default_value_t = Images::All)]
     pub images: Images,
@@ -97,6 +101,55 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         .map(|t| points(t, &source))
         .collect::<Result<_, _>>()
         .map_err(|e| miette!("{}: {e}", args.spec.display()))?;
+    let cases: Vec<&Case> = spec
+        .cases
+        .iter()
+        .filter(|c| techniques.iter().any(|t| t.name == c.technique))
+        .collect();
+    let technique_of = |case: &Case| {
+        *techniques
+            .iter()
+            .find(|t| t.name == case.technique)
+            .expect("Spec::load checks every case's technique")
+    };
+    let case_frames: Vec<(String, String)> = cases
+        .iter()
+        .map(|case| {
+            case_sources(technique_of(case), case, &source)
+                .map_err(|e| miette!("{}: case '{}': {e}", args.spec.display(), case.name))
+        })
+        .collect::<miette::Result<_>>()?;
+    let label = |what: &str| format!("{} [{what}]", frame_path.display());
+    // Every frame set up on wgpu's noop device first (params, scenes, pipelines), as `fgc check`
+    // does: a bad edit fails in a second, not after the GPU work before it.
+    let noop = Gpu::dry_run().map_err(|e| miette!("cannot make wgpu's noop device: {e}"))?;
+    let registry = Registry::builtin();
+    let every_frame = techniques.iter().zip(&points).flat_map(|(t, points)| {
+        points
+            .iter()
+            .map(move |p| (format!("{} = {}", t.name, p.value), p.source.as_str()))
+    });
+    let every_case = cases
+        .iter()
+        .zip(&case_frames)
+        .flat_map(|(case, (production, reference))| {
+            [
+                (format!("case {}, default", case.name), production.as_str()),
+                (format!("case {}, reference", case.name), reference.as_str()),
+            ]
+        });
+    let mut frames = 0;
+    for (what, frame) in every_frame.chain(every_case) {
+        measure::set_up(&noop, &registry, &label(&what), frame, spec.resolution)?;
+        frames += 1;
+    }
+    if args.check {
+        println!(
+            "{}: {frames} frames set up on the noop device",
+            args.spec.display()
+        );
+        return Ok(());
+    }
     let images = args.out.join("images");
     std::fs::create_dir_all(&images)
         .into_diagnostic()
@@ -105,12 +158,6 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
     let gpu = Gpu::new(&DeviceOptions::default()).into_diagnostic()?;
     let adapter = format!("{}, {}", gpu.adapter.name, gpu.adapter.backend);
     eprintln!("adapter: {adapter}");
-    let registry = Registry::builtin();
-    let cases: Vec<&Case> = spec
-        .cases
-        .iter()
-        .filter(|c| techniques.iter().any(|t| t.name == c.technique))
-        .collect();
     let case_cameras = |case: &Case| case.cameras.clone().unwrap_or_else(|| spec.cameras.clone());
     let total: usize = points.iter().flatten().count() * spec.cameras.len()
         + cases
@@ -129,12 +176,7 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         let mut measured = Vec::new();
         for point in points {
             bar.set_message(format!("{} = {}", technique.name, point.value));
-            let label = format!(
-                "{} [{} = {}]",
-                frame_path.display(),
-                technique.name,
-                point.value
-            );
+            let label = label(&format!("{} = {}", technique.name, point.value));
             let plan = plan(
                 &spec,
                 technique,
@@ -159,20 +201,17 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         rows.extend(own);
     }
     let mut case_rows = Vec::new();
-    for case in &cases {
+    for (case, (production, reference)) in cases.iter().zip(&case_frames) {
         bar.set_message(format!("case {}", case.name));
-        let technique = techniques
-            .iter()
-            .find(|t| t.name == case.technique)
-            .expect("Spec::load checks every case's technique");
+        let technique = technique_of(case);
         let cameras = case_cameras(case);
-        let (production, reference) = case_sources(technique, case, &source)
-            .map_err(|e| miette!("{}: case '{}': {e}", args.spec.display(), case.name))?;
-        let label = |what: &str| format!("{} [case {}, {what}]", frame_path.display(), case.name);
-        let (production_label, reference_label) = (label("default"), label("reference"));
+        let (production_label, reference_label) = (
+            label(&format!("case {}, default", case.name)),
+            label(&format!("case {}, reference", case.name)),
+        );
         let measured = [
-            (&production_label, &production, false),
-            (&reference_label, &reference, true),
+            (&production_label, production, false),
+            (&reference_label, reference, true),
         ]
         .map(|(label, source, is_reference)| {
             let plan = plan(&spec, technique, label, source, &cameras, is_reference);

@@ -1,7 +1,7 @@
 //! One sweep point on the device: the edited frame built once, then per camera restarted from a
 //! cold history, settled, measured (GPU timestamps of the technique's passes) and read back.
 
-use fg_graph::Options;
+use fg_graph::{Compiled, Options};
 use fg_passes::{ExecOptions, Executor, Gpu, Registry, RgbaImage, SceneClock};
 
 use super::edit::TERM_OUTPUT;
@@ -43,18 +43,7 @@ pub fn measure(
     plan: &Plan<'_>,
     mut progress: impl FnMut(),
 ) -> miette::Result<Measured> {
-    let compiled = crate::run::compile_at(
-        plan.label,
-        plan.source,
-        &Options::default(),
-        Some(plan.resolution),
-    )
-    .map_err(|errors| {
-        for report in errors.reports() {
-            eprintln!("{report:?}");
-        }
-        miette::miette!("{}: {} error(s)", plan.label, errors.errors.len())
-    })?;
+    let compiled = compile(plan.label, plan.source, plan.resolution)?;
     let wanted: Vec<usize> = plan
         .passes
         .iter()
@@ -124,6 +113,36 @@ pub fn measure(
         images,
         terms,
     })
+}
+
+/// Compiles a point's frame at the sweep's resolution; errors are printed with their snippets.
+fn compile(label: &str, source: &str, resolution: (u32, u32)) -> miette::Result<Compiled> {
+    crate::run::compile_at(label, source, &Options::default(), Some(resolution)).map_err(|errors| {
+        for report in errors.reports() {
+            eprintln!("{report:?}");
+        }
+        miette::miette!("{label}: {} error(s)", errors.errors.len())
+    })
+}
+
+/// Sets a point's frame up on `gpu` (the noop device before the sweep starts) and drops it.
+pub fn set_up(
+    gpu: &Gpu,
+    registry: &Registry,
+    label: &str,
+    source: &str,
+    resolution: (u32, u32),
+) -> miette::Result<()> {
+    let compiled = compile(label, source, resolution)?;
+    Executor::new(
+        gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        registry,
+        &ExecOptions::default(),
+    )
+    .map(drop)
+    .map_err(|error| crate::run::located(label, source, error))
 }
 
 /// Renders `frames` frames; `per_frame` gets each frame's GPU ms per pass (graph pass index), or

@@ -138,7 +138,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let (layout, mut groups) =
-        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)]);
+        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)], None);
     // src + dst * src.a on colour; the L-buffer's alpha is kept.
     let blend = wgpu::BlendState {
         color: wgpu::BlendComponent {

@@ -50,7 +50,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let settings = Settings { show, pad: [0; 3] };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let (layout, mut groups) =
-        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)]);
+        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)], None);
     let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), format.into())?;
     Ok(Box::new(DebugView {
         pipeline,

@@ -21,12 +21,23 @@ pub(super) fn pipeline(
     )
 }
 
-/// Group 1's layout and one bind group per settings variant (a uniform and a linear sampler).
+/// Group 1's layout and one bind group per settings variant: a uniform and a linear sampler,
+/// then, for the passes with a ray-cast reference (`ssao`, `ssr`), the scene's boxes at binding 2.
 pub(super) fn settings_groups(
     ctx: &SetupContext<'_>,
     variants: &[&[u8]],
+    boxes: Option<&wgpu::Buffer>,
 ) -> (wgpu::BindGroupLayout, Vec<wgpu::BindGroup>) {
-    let layout = super::uniform_sampler_layout(ctx.device, ctx.name(), false, true);
+    let mut entries = super::uniform_sampler_entries(false, true);
+    if boxes.is_some() {
+        entries.push(super::raycast::storage_entry(2));
+    }
+    let layout = ctx
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(ctx.name()),
+            entries: &entries,
+        });
     let sampler = super::linear_sampler(ctx.device, ctx.name());
     let groups = variants
         .iter()
@@ -38,19 +49,26 @@ pub(super) fn settings_groups(
                     contents: bytes,
                     usage: wgpu::BufferUsages::UNIFORM,
                 });
+            let mut entries = vec![
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+            ];
+            if let Some(boxes) = boxes {
+                entries.push(wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: boxes.as_entire_binding(),
+                });
+            }
             ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some(ctx.name()),
                 layout: &layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: buffer.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::Sampler(&sampler),
-                    },
-                ],
+                entries: &entries,
             })
         })
         .collect();

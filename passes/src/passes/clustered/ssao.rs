@@ -11,7 +11,6 @@
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
-use wgpu::util::DeviceExt;
 
 use super::room::{self, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
@@ -112,45 +111,11 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         pad: 0,
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
-    let layout = settings_layout(ctx.device, ctx.name());
-    let uniform = ctx
-        .device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(ctx.name()),
-            contents: bytemuck::bytes_of(&settings),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-    let sampler = super::linear_sampler(ctx.device, ctx.name());
-    let settings = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(ctx.name()),
-        layout: &layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(&sampler),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: boxes.as_entire_binding(),
-            },
-        ],
-    });
+    let (layout, mut groups) =
+        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)], Some(&boxes));
+    let settings = groups.remove(0);
     let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), format.into())?;
     Ok(Box::new(Ssao { pipeline, settings }))
-}
-
-/// Group 1: the deferred passes' settings uniform and sampler, then the boxes (storage).
-fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
-    let mut entries = super::uniform_sampler_entries(false, true);
-    entries.push(super::raycast::storage_entry(2));
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some(label),
-        entries: &entries,
-    })
 }
 
 impl Pass for Ssao {

@@ -18,7 +18,6 @@
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
-use wgpu::util::DeviceExt;
 
 use super::room::{self, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
@@ -120,37 +119,16 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         reference_tolerance: params.reference_tolerance,
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
-    let layout = settings_layout(ctx.device, ctx.name());
-    let sampler = super::linear_sampler(ctx.device, ctx.name());
-    let group = |settings: Settings| {
-        let uniform = ctx
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(ctx.name()),
-                contents: bytemuck::bytes_of(&settings),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(ctx.name()),
-            layout: &layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: boxes.as_entire_binding(),
-                },
-            ],
-        })
-    };
-    let first_frame = group(settings(0));
-    let later_frames = group(settings(1));
+    let (layout, mut groups) = super::fullscreen::settings_groups(
+        ctx,
+        &[
+            bytemuck::bytes_of(&settings(0)),
+            bytemuck::bytes_of(&settings(1)),
+        ],
+        Some(&boxes),
+    );
+    let later_frames = groups.remove(1);
+    let first_frame = groups.remove(0);
     let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), format.into())?;
     Ok(Box::new(Ssr {
         pipeline,
@@ -158,16 +136,6 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         later_frames,
         first: None,
     }))
-}
-
-/// Group 1: the settings uniform and the history's sampler, then the boxes (storage).
-fn settings_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
-    let mut entries = super::uniform_sampler_entries(false, true);
-    entries.push(super::raycast::storage_entry(2));
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some(label),
-        entries: &entries,
-    })
 }
 
 impl Pass for Ssr {
