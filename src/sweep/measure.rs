@@ -79,7 +79,7 @@ pub fn measure(
     for &camera in plan.cameras {
         executor.restart(match plan.motion {
             Motion::Held => SceneClock::Held { at: camera },
-            // The last frame shows `camera` (or frame `frames - 1`, for cameras nearer the start).
+            // The last frame shows `camera` (Spec::load checks it is at least `frames - 1`).
             Motion::Moving => SceneClock::Running {
                 start: camera.saturating_sub(u64::from(frames - 1)),
             },

@@ -203,6 +203,17 @@ impl Spec {
                     t.name
                 ));
             }
+            let frames = t.settle_frames.unwrap_or(self.settle_frames) + self.measure_frames;
+            if let (Motion::Moving, Some(camera)) = (t.motion, self.cameras.iter().min()) {
+                if *camera + 1 < u64::from(frames) {
+                    return Err(format!(
+                        "technique '{}' moves the camera into place over {frames} frames, so it cannot \
+                         reach camera {camera}: make every camera at least {} or settle fewer frames",
+                        t.name,
+                        frames - 1
+                    ));
+                }
+            }
             if t.reference_frames == Some(0) {
                 return Err(format!(
                     "technique '{}': `reference_frames` must be at least 1",
@@ -281,6 +292,30 @@ mod tests {
         assert_eq!(
             ron_text(&value(" (resource: \"a\", usage: StorageRead) ")),
             "(resource: \"a\", usage: StorageRead)"
+        );
+    }
+
+    #[test]
+    fn a_moving_camera_must_have_room_to_move_into_place() {
+        let spec = |camera: u32| {
+            format!(
+                r#"Sweep(frame: "f.ron", resolution: (64, 36), cameras: [{camera}], settle_frames: 6,
+                   measure_frames: 4, techniques: [Technique(name: "taa", passes: ["taa"],
+                   knob: (pass: "taa", param: "blend"), values: [], default: 0.1,
+                   reference: [(pass: "taa", param: "mode", value: "accumulate")], motion: Moving)])"#
+            )
+        };
+        let check = |camera| {
+            fg_graph::parse::ron_options()
+                .from_str::<Spec>(&spec(camera))
+                .unwrap()
+                .check()
+        };
+        assert_eq!(check(9), Ok(()));
+        let error = check(8).unwrap_err();
+        assert!(
+            error.contains("cannot reach camera 8: make every camera at least 9"),
+            "{error}"
         );
     }
 
