@@ -204,15 +204,15 @@ impl Spec {
                 ));
             }
             let frames = t.settle_frames.unwrap_or(self.settle_frames) + self.measure_frames;
-            if let (Motion::Moving, Some(camera)) = (t.motion, self.cameras.iter().min()) {
-                if *camera + 1 < u64::from(frames) {
-                    return Err(format!(
-                        "technique '{}' moves the camera into place over {frames} frames, so it cannot \
-                         reach camera {camera}: make every camera at least {} or settle fewer frames",
-                        t.name,
-                        frames - 1
-                    ));
-                }
+            if let (Motion::Moving, Some(camera)) = (t.motion, self.cameras.iter().min())
+                && *camera + 1 < u64::from(frames)
+            {
+                return Err(format!(
+                    "technique '{}' moves the camera into place over {frames} frames, so it cannot \
+                     reach camera {camera}: make every camera at least {} or settle fewer frames",
+                    t.name,
+                    frames - 1
+                ));
             }
             if t.reference_frames == Some(0) {
                 return Err(format!(
