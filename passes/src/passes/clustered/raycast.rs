@@ -20,6 +20,27 @@ pub const RAY_ORIGIN_OFFSET: f32 = 0.01;
 
 /// The boxes as a storage buffer and their count. A storage binding cannot be empty: no boxes
 /// upload one that the count leaves unread.
+/// The boxes buffer of a screen-space pass with a ray-cast reference (`ssao`, `ssr`): the
+/// scene's boxes (moving objects at time 0) when it names a scene, an unread placeholder when it
+/// does not and runs in screen space; the reference without a scene is an error.
+pub(super) fn reference_boxes(
+    ctx: &crate::registry::SetupContext<'_>,
+    scene: Option<&super::room::SceneParams>,
+    reference: bool,
+) -> Result<(wgpu::Buffer, u32), crate::registry::SetupError> {
+    let boxes = match scene {
+        Some(scene) => super::room::load(ctx, scene)?.scene.boxes_at(0.0),
+        None if reference => {
+            return Err(ctx.error(
+                "mode \"reference\" casts rays against the scene's boxes: give it `scene: (file: ...)` \
+                 as the frame's room passes have it",
+            ));
+        }
+        None => Vec::new(),
+    };
+    Ok(box_buffer(ctx.device, ctx.name(), &boxes))
+}
+
 pub fn box_buffer(device: &wgpu::Device, label: &str, boxes: &[SceneBox]) -> (wgpu::Buffer, u32) {
     let mut data: Vec<RayBox> = boxes
         .iter()

@@ -12,7 +12,7 @@ use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 
-use super::room::{self, SceneParams};
+use super::room::SceneParams;
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -88,18 +88,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             params.reference_rays
         )));
     }
-    // The boxes: the scene's for the reference; screen space binds an unread placeholder.
-    let boxes = match (&params.scene, mode) {
-        (Some(scene), _) => room::load(ctx, scene)?.scene.boxes_at(0.0),
-        (None, 1) => {
-            return Err(ctx.error(
-                "mode \"reference\" casts rays against the scene's boxes: give it `scene: (file: ...)` \
-                 as the frame's room passes have it",
-            ));
-        }
-        (None, _) => Vec::new(),
-    };
-    let (boxes, box_count) = super::raycast::box_buffer(ctx.device, ctx.name(), &boxes);
+    let (boxes, box_count) =
+        super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
     let settings = Settings {
         radius: params.radius,
         strength: params.strength,
