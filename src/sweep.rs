@@ -13,7 +13,7 @@ mod spec;
 
 use std::path::{Path, PathBuf};
 
-use fg_passes::{DeviceOptions, Gpu, Registry, RgbaImage};
+use fg_passes::{DeviceOptions, Gpu, Registry};
 use miette::{IntoDiagnostic, WrapErr, miette};
 
 use measure::Measured;
@@ -271,19 +271,10 @@ fn technique_rows(
 ) -> miette::Result<Vec<Row>> {
     let mut rows: Vec<Row> = Vec::new();
     for (point, result) in points.iter().zip(measured) {
-        let compare =
-            |images: &[RgbaImage], references: &[RgbaImage]| -> miette::Result<ImageError> {
-                let mut error = ImageError::default();
-                for (image, reference) in images.iter().zip(references) {
-                    error.add(image, reference).map_err(|e| {
-                        miette!("technique '{}' = {}: {e}", technique.name, point.value)
-                    })?;
-                }
-                Ok(error)
-            };
-        let error = compare(&result.images, &measured[0].images)?;
+        let fail = |e: String| miette!("technique '{}' = {}: {e}", technique.name, point.value);
+        let error = ImageError::between(&result.images, &measured[0].images).map_err(fail)?;
         let term = match technique.term {
-            Some(_) => Some(compare(&result.terms, &measured[0].terms)?),
+            Some(_) => Some(ImageError::between(&result.terms, &measured[0].terms).map_err(fail)?),
             None => None,
         };
         rows.push(Row {
@@ -329,14 +320,8 @@ fn case_row(
     let dir = out.join("cases");
     std::fs::create_dir_all(&dir).into_diagnostic()?;
     let fail = |e: String| miette!("case '{}': {e}", case.name);
-    let mut error = ImageError::default();
-    for (image, reference) in production.images.iter().zip(&reference.images) {
-        error.add(image, reference).map_err(fail)?;
-    }
-    let mut term_error = ImageError::default();
-    for (image, reference) in production.terms.iter().zip(&reference.terms) {
-        term_error.add(image, reference).map_err(fail)?;
-    }
+    let error = ImageError::between(&production.images, &reference.images).map_err(fail)?;
+    let term_error = ImageError::between(&production.terms, &reference.terms).map_err(fail)?;
     let pairs = [
         ("", production.images.first(), reference.images.first()),
         (".term", production.terms.first(), reference.terms.first()),

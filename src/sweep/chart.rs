@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::Row;
@@ -124,14 +125,7 @@ fn draw_technique<B: DrawingBackend>(
                 + Text::new(text, (8, -16), label_style.clone())])
             .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(err)?;
-    area.present().map_err(err)
+    legend_and_present(&mut chart, &area)
 }
 
 /// `DIR/summary.svg` and `.png`: each technique's default cost beside its reference's.
@@ -222,6 +216,15 @@ fn draw_summary<B: DrawingBackend>(
             .label(legend)
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], colour.filled()));
     }
+    legend_and_present(&mut chart, &area)
+}
+
+/// Draws the chart's legend box and writes the file: the end of every chart here.
+fn legend_and_present<'a, B: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, B, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    area: &DrawingArea<B, Shift>,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<B::ErrorType>| e.to_string();
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))

@@ -12,6 +12,15 @@ pub struct ImageError {
 }
 
 impl ImageError {
+    /// The error of `images` against `references`, pair by pair, pooled.
+    pub fn between(images: &[RgbaImage], references: &[RgbaImage]) -> Result<ImageError, String> {
+        let mut error = ImageError::default();
+        for (image, reference) in images.iter().zip(references) {
+            error.add(image, reference)?;
+        }
+        Ok(error)
+    }
+
     /// Adds `test` against `reference`; sizes must match.
     pub fn add(&mut self, test: &RgbaImage, reference: &RgbaImage) -> Result<(), String> {
         let map = test.flip_map(reference).map_err(|e| format!("FLIP: {e}"))?;

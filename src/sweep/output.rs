@@ -63,11 +63,7 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
             opt(r.reference_gpu_ms, 4),
             format!("{:.5}", r.flip_mean),
             format!("{:.5}", r.flip_p99),
-            if r.psnr.is_finite() {
-                format!("{:.3}", r.psnr)
-            } else {
-                "inf".into()
-            },
+            psnr_text(r.psnr),
             opt(r.term_flip_mean, 5),
         ];
         out.push_str(&fields.join(","));
@@ -138,13 +134,6 @@ pub fn to_csv(rows: &[Row]) -> String {
     let mut out = String::from(CSV_HEADER);
     out.push('\n');
     let ms = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
-    let psnr = |v: f64| {
-        if v.is_finite() {
-            format!("{v:.3}")
-        } else {
-            "inf".into()
-        }
-    };
     for r in rows {
         let fields = [
             quoted(&r.technique),
@@ -154,19 +143,28 @@ pub fn to_csv(rows: &[Row]) -> String {
             ms(r.frame_gpu_ms),
             format!("{:.5}", r.flip_mean),
             format!("{:.5}", r.flip_p99),
-            psnr(r.psnr),
+            psnr_text(r.psnr),
             u8::from(r.is_reference).to_string(),
             u8::from(r.is_default).to_string(),
             u8::from(r.pareto).to_string(),
             u8::from(r.knee).to_string(),
             r.term_flip_mean
                 .map_or(String::new(), |v| format!("{v:.5}")),
-            r.term_psnr.map_or(String::new(), psnr),
+            r.term_psnr.map_or(String::new(), psnr_text),
         ];
         out.push_str(&fields.join(","));
         out.push('\n');
     }
     out
+}
+
+/// PSNR in dB for a CSV: `inf` for identical images.
+fn psnr_text(psnr: f64) -> String {
+    if psnr.is_finite() {
+        format!("{psnr:.3}")
+    } else {
+        "inf".into()
+    }
 }
 
 /// A CSV field, quoted when it holds a comma or a quote (values such as `(16, 8, 24)`).
