@@ -2,6 +2,7 @@
 //! cold history, settled, measured (GPU timestamps of the technique's passes) and read back.
 
 use fg_graph::{Compiled, Options};
+use fg_passes::report::Measurements;
 use fg_passes::{ExecOptions, Executor, Gpu, Registry, RgbaImage, SceneClock};
 
 use super::edit::TERM_OUTPUT;
@@ -84,19 +85,15 @@ pub fn measure(
                 start: camera.saturating_sub(u64::from(frames - 1)),
             },
         });
-        render(&mut executor, plan.settle_frames, |per_pass| {
-            if let Some(per_pass) = per_pass {
-                first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
-            }
-        });
-        render(&mut executor, plan.measure_frames, |per_pass| {
-            if let Some(per_pass) = per_pass {
-                first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
-                technique_ms += of_technique(per_pass);
-                frame_ms += per_pass.iter().sum::<f64>();
-                timed_frames += 1;
-            }
-        });
+        for per_pass in render(&mut executor, plan.settle_frames).iter().flatten() {
+            first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
+        }
+        for per_pass in render(&mut executor, plan.measure_frames).iter().flatten() {
+            first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
+            technique_ms += of_technique(per_pass);
+            frame_ms += per_pass.iter().sum::<f64>();
+            timed_frames += 1;
+        }
         images.push(read(&executor, &output)?);
         if plan.term {
             terms.push(read(&executor, TERM_OUTPUT)?);
@@ -145,30 +142,25 @@ pub fn set_up(
     .map_err(|error| crate::run::located(label, source, error))
 }
 
-/// Renders `frames` frames; `per_frame` gets each frame's GPU ms per pass (graph pass index), or
-/// `None` when a frame has no timestamps.
-fn render(executor: &mut Executor, frames: u32, mut per_frame: impl FnMut(Option<&[f64]>)) {
+/// Renders `frames` frames; per frame, its GPU ms per pass (graph pass index), `None` for a frame
+/// without timestamps.
+fn render(executor: &mut Executor, frames: u32) -> Vec<Option<Vec<f64>>> {
     let per_repetition = executor.schedule.frames.max(1);
-    let passes = executor.graph.passes.len();
+    let mut measurements = Measurements::default();
     let mut left = frames;
     while left > 0 {
         let repetition = executor.run_repetition(left.min(per_repetition));
         left -= repetition.frames;
-        for frame in 0..repetition.frames {
-            let mut per_pass = vec![0.0; passes];
-            let mut timed = true;
-            for (s, submission) in executor.schedule.submissions.iter().enumerate() {
-                if submission.frame != frame {
-                    continue;
-                }
-                match repetition.gpu_ms[s] {
-                    Some(ms) => per_pass[submission.pass.index()] += ms,
-                    None => timed = false,
-                }
-            }
-            per_frame(timed.then_some(per_pass.as_slice()));
-        }
+        measurements.add(repetition);
     }
+    measurements
+        .gpu_ms_per_frame(&executor.schedule, executor.graph.passes.len())
+        .into_iter()
+        .map(|per_pass| {
+            let timed = per_pass.iter().any(Option::is_some);
+            timed.then(|| per_pass.iter().map(|ms| ms.unwrap_or(0.0)).collect())
+        })
+        .collect()
 }
 
 /// The frame's display image: its first output but the sweep's own term view (the backbuffer).
