@@ -33,15 +33,7 @@ fn frame(edits: &[(&str, &str)], imported: &[&str]) -> String {
         assert!(text.contains(from), "doom_lit.ron has no `{from}`");
         text = text.replace(from, to);
     }
-    for name in imported {
-        let start = text
-            .find(&format!(r#"Texture(name: "{name}""#))
-            .unwrap_or_else(|| panic!("doom_lit.ron has no texture {name}"));
-        let line_end = start + text[start..].find('\n').unwrap();
-        let end = start + text[start..line_end].rfind(')').unwrap();
-        text.insert_str(end, ", lifetime: Imported");
-    }
-    text
+    common::imported(text, imported)
 }
 
 /// The frame without its `name` pass.

@@ -31,18 +31,7 @@ fn frame(imported: &[&str], edits: &[(&str, &str)]) -> String {
             &format!(r#"(file: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
         )
         .replace("seconds_per_frame: 0.033333)", "seconds_per_frame: 0.0)");
-    for name in imported {
-        let from = format!(r#"Texture(name: "{name}", format: "#);
-        let start = text
-            .find(&from)
-            .unwrap_or_else(|| panic!("no texture {name}"));
-        let end = start + text[start..].find("),\n").unwrap();
-        let declaration = &text[start..end];
-        if !declaration.contains("lifetime:") {
-            let imported = format!("{declaration}, lifetime: Imported");
-            text.replace_range(start..end, &imported);
-        }
-    }
+    text = common::imported(text, imported);
     for (from, to) in edits {
         assert!(text.contains(from), "the frame has no `{from}`");
         text = text.replacen(from, to, 1);

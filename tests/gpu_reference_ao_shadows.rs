@@ -56,15 +56,7 @@ fn frame(ssao: &str, opaque: &str, imported: &[&str]) -> String {
     let opaque_params = r#"mode: "clustered", deferred_reflections: true"#;
     assert!(text.contains(opaque_params));
     text = text.replace(opaque_params, &format!("{opaque_params}{opaque}"));
-    for name in imported {
-        let start = text
-            .find(&format!(r#"Texture(name: "{name}""#))
-            .unwrap_or_else(|| panic!("doom_lit.ron has no texture {name}"));
-        let line_end = start + text[start..].find('\n').unwrap();
-        let end = start + text[start..line_end].rfind(')').unwrap();
-        text.insert_str(end, ", lifetime: Imported");
-    }
-    text
+    common::imported(text, imported)
 }
 
 fn run(gpu: &Gpu, source: &str) -> Executor {

@@ -112,14 +112,7 @@ fn frame(resolution: (u32, u32), imported: &[&str], edits: &[(&str, &str)]) -> S
             &format!(r#"(file: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
         )
         .replace("seconds_per_frame: 0.033333)", "seconds_per_frame: 0.0)");
-    for name in imported {
-        let from = format!(r#"Texture(name: "{name}", format: "#);
-        let start = text.find(&from).unwrap_or_else(|| panic!("no {name}"));
-        let end = start + text[start..].find("),\n").unwrap();
-        if !text[start..end].contains("lifetime:") {
-            text.insert_str(end, ", lifetime: Imported");
-        }
-    }
+    text = common::imported(text, imported);
     for (from, to) in edits {
         assert!(text.contains(from), "the frame has no `{from}`");
         text = text.replacen(from, to, 1);

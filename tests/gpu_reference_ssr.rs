@@ -49,15 +49,7 @@ fn frame(ssr: &str) -> String {
         ssr_writes,
         &format!("{ssr_writes}\n            params: ({ssr}),"),
     );
-    for name in ["ssr", "hdr", "specular"] {
-        let start = text
-            .find(&format!(r#"Texture(name: "{name}""#))
-            .unwrap_or_else(|| panic!("doom_lit.ron has no texture {name}"));
-        let line_end = start + text[start..].find('\n').unwrap();
-        let end = start + text[start..line_end].rfind(')').unwrap();
-        text.insert_str(end, ", lifetime: Imported");
-    }
-    text
+    common::imported(text, &["ssr", "hdr", "specular"])
 }
 
 fn reference() -> String {

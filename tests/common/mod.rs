@@ -223,3 +223,21 @@ pub fn assert_matches_reference(image: &fg_passes::RgbaImage, reference: &str, t
         "mean FLIP {error} against {reference} (tolerance {tolerance})"
     );
 }
+
+/// `text` with each named texture declared `lifetime: Imported` (its one instance can be read
+/// back after the frame), unless its declaration already gives a lifetime. Each declaration is
+/// one line, `Texture(name: "x", ...)`.
+#[allow(dead_code)]
+pub fn imported(mut text: String, names: &[&str]) -> String {
+    for name in names {
+        let start = text
+            .find(&format!(r#"Texture(name: "{name}""#))
+            .unwrap_or_else(|| panic!("the frame has no texture {name}"));
+        let line_end = start + text[start..].find('\n').unwrap_or(text.len() - start);
+        let end = start + text[start..line_end].rfind(')').unwrap();
+        if !text[start..end].contains("lifetime:") {
+            text.insert_str(end, ", lifetime: Imported");
+        }
+    }
+    text
+}
