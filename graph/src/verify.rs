@@ -32,7 +32,7 @@ use std::collections::{HashMap, HashSet};
 use std::fmt;
 
 use crate::contract::Schedule;
-use crate::desc::Lifetime;
+use crate::desc::{Lifetime, Usage};
 use crate::graph::{Graph, PassId, usage_from_name, usage_writes};
 use crate::hb::Clocks;
 
@@ -544,7 +544,8 @@ fn check_culling(graph: &Graph, schedule: &Schedule, faults: &mut Faults) {
         for a in graph
             .accesses_of(PassId(p as u32))
             .iter()
-            .filter(|a| !a.is_write())
+            // A storage_read_write reads the version before it as well as writing the next.
+            .filter(|a| !a.is_write() || a.usage == Usage::StorageReadWrite)
         {
             let layers = graph.resource(a.resource).layers();
             for sub in a.subresources(layers) {

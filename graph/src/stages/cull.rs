@@ -6,9 +6,11 @@
 //! sub-resource is live (a later writer may only blend over an earlier one, so all earlier
 //! writers count), and so is every pass with `side_effect`. So a writer is culled when no
 //! needed version builds on it: one whose sub-resource nothing reads, or one declared after
-//! every read of a sub-resource that is no output. (A `storage_read_write` counts as a write
-//! only, as it always has: it keeps no earlier writer alive by itself.)
+//! every read of a sub-resource that is no output. A `storage_read_write` is a read as well as
+//! a write: a live pass that reads and writes a buffer in place keeps the writers before it
+//! alive even when nothing reads the version it leaves.
 
+use crate::desc::Usage;
 use crate::graph::{Graph, PassId, ResourceId, TouchKind};
 
 pub const NO_PATH_TO_OUTPUT: &str = "no path to an output";
@@ -63,7 +65,7 @@ pub fn cull(graph: &Graph) -> Vec<bool> {
         for a in graph
             .accesses_of(PassId(p as u32))
             .iter()
-            .filter(|a| !a.is_write())
+            .filter(|a| !a.is_write() || a.usage == Usage::StorageReadWrite)
         {
             let reader = (!a.previous).then_some(PassId(p as u32));
             for sub in a.subresources(graph.resource(a.resource).layers()) {
