@@ -240,9 +240,16 @@ fn local_variance(image: &HdrImage, rect: [i64; 4]) -> f64 {
     total / f64::from(n.max(1))
 }
 
-/// `scene` differs from hdr only inside the projected panes, and a rough pane's interior has less
-/// local variance (is blurrier) than the same pane clear.
+/// Glass drawn onto hdr in place changes it only inside the projected panes (against the same
+/// frame with no panes), and a rough pane's interior has less local variance (is blurrier) than
+/// the same pane clear.
 fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher(gpu: &Gpu) {
+    let without = scene_variant("no_panes", None, Some(""));
+    let hdr_image = hdr(
+        gpu,
+        &run(gpu, &frame(&["hdr"], &[]).replace(SCENE_FILE, &without), 1),
+        "hdr",
+    );
     // One large pane in the middle of the view, untinted, so blur is all that changes it.
     let pane = |roughness: f32| {
         format!(
@@ -252,9 +259,8 @@ fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher(gpu: &Gpu) {
     let mut variances = Vec::new();
     for (tag, roughness) in [("clear", 0.05f32), ("rough", 0.95)] {
         let file = scene_variant(tag, None, Some(&pane(roughness)));
-        let source = frame(&["hdr", "scene"], &[]).replace(SCENE_FILE, &file);
-        let executor = run(gpu, &source, 1);
-        let (hdr_image, scene_image) = (hdr(gpu, &executor, "hdr"), hdr(gpu, &executor, "scene"));
+        let source = frame(&["hdr"], &[]).replace(SCENE_FILE, &file);
+        let scene_image = hdr(gpu, &run(gpu, &source, 1), "hdr");
         let (view_proj, scene) = camera_and_scene(&file);
         let rect = footprint(view_proj, &scene.glass_panes[0].corners(), 1.0)
             .expect("the pane is in front of the camera");
@@ -333,7 +339,7 @@ fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_reg
             .collect();
         (changes, images, executor)
     };
-    let (taa_changes, taa_images, taa) = changes(&frame(&["ldr", "scene"], &[]));
+    let (taa_changes, taa_images, taa) = changes(&frame(&["ldr", "hdr"], &[]));
     let unfiltered = frame(
         &["ldr"],
         &[(r#"kind: "taa","#, r#"kind: "taa", params: (blend: 1.0),"#)],
@@ -355,7 +361,7 @@ fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_reg
     );
 
     // Flat regions: where the composed scene's 3x3 neighbourhood is nearly constant.
-    let scene = hdr(gpu, &taa, "scene");
+    let scene = hdr(gpu, &taa, "hdr");
     let (w, h) = (RESOLUTION.0 as usize, RESOLUTION.1 as usize);
     let (a, b) = (&taa_images[frames - 1], &raw_images[frames - 1]);
     let (mut flat, mut mismatched) = (0, 0);
@@ -391,8 +397,8 @@ fn taa_converges_on_a_static_camera_and_matches_the_unfiltered_image_in_flat_reg
 /// The bloom target is lit around the image's brightest pixels and reaches texels whose own
 /// block holds nothing above the threshold.
 fn bloom_spreads_light_from_bright_sources(gpu: &Gpu) {
-    let executor = run(gpu, &frame(&["scene", "bloom"], &[]), 1);
-    let (scene, bloom) = (hdr(gpu, &executor, "scene"), hdr(gpu, &executor, "bloom"));
+    let executor = run(gpu, &frame(&["hdr", "bloom"], &[]), 1);
+    let (scene, bloom) = (hdr(gpu, &executor, "hdr"), hdr(gpu, &executor, "bloom"));
     let (bw, bh) = (bloom.width as usize, bloom.height as usize);
     let scale = scene.width as usize / bw;
     let threshold = 1.0;

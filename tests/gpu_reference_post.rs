@@ -162,7 +162,7 @@ const TAA_REFERENCE: &str = r#"        Pass(
             kind: "taa",
             queue: AsyncCompute,
             reads: [
-                (resource: "scene", usage: Sampled),
+                (resource: "hdr", usage: Sampled),
                 (resource: "velocity", usage: Sampled),
                 (resource: "depth", usage: Sampled),
                 (resource: "reference_history", usage: Sampled, previous: true),
@@ -192,7 +192,7 @@ fn taa_frame(period: u32, taa_params: &str, reference: bool) -> String {
     };
     let text = frame(
         TAA_RESOLUTION,
-        &["scene"],
+        &["hdr"],
         &[
             ("jitter: true", &jitter),
             (
@@ -251,7 +251,7 @@ fn taa_accumulate_converges_and_without_jitter_is_the_plain_frame(gpu: &Gpu) {
     // Without jitter, in whole repetitions: the mean of eight equal frames is the frame.
     let mut plain = executor(gpu, &taa_frame(0, r#"mode: "accumulate""#, false));
     common::advance(&mut plain, 8);
-    let (still, scene) = (hdr(gpu, &plain, "taa_out"), hdr(gpu, &plain, "scene"));
+    let (still, scene) = (hdr(gpu, &plain, "taa_out"), hdr(gpu, &plain, "hdr"));
     let differing = still
         .texels
         .iter()
@@ -282,7 +282,7 @@ fn taa_accumulate_converges_and_without_jitter_is_the_plain_frame(gpu: &Gpu) {
     let mut cpu_mean = None;
     for frame in 1..=32u64 {
         jittered.run_repetition(1);
-        for (total, texel) in sum.iter_mut().zip(&hdr(gpu, &jittered, "scene").texels) {
+        for (total, texel) in sum.iter_mut().zip(&hdr(gpu, &jittered, "hdr").texels) {
             for c in 0..3 {
                 total[c] += f64::from(texel[c]);
             }
@@ -601,19 +601,27 @@ fn pane_scene(roughness: f32) -> String {
     path.display().to_string()
 }
 
-/// doom_post.ron at `resolution` with the pane scene, refraction off, and a second glass pass
-/// in reference mode writing `scene_reference`; `spots` replaces the lit room in hdr.
+/// doom_post.ron at `resolution` with the pane scene, refraction off, glass drawing onto hdr in
+/// place, a second glass pass in reference mode writing `scene_reference`, and the unblurred
+/// hdr before either copied into `lit_out`; `spots` replaces the lit room in hdr.
 fn glass_frame(resolution: (u32, u32), roughness: f32, spots: Option<&[(u32, u32)]>) -> String {
     let glass_pass = r#"        Pass(
             name: "glass",
             kind: "glass","#;
     let reference_pass = r#"        Pass(
+            name: "lit_copy",
+            kind: "present",
+            reads: [(resource: "hdr", usage: CopySrc)],
+            writes: [(resource: "lit_out", usage: CopyDst)],
+            side_effect: true,
+        ),
+        Pass(
             name: "glass_reference",
             kind: "glass",
             reads: [
                 (resource: "view", usage: Uniform),
-                (resource: "hdr", usage: Sampled),
                 (resource: "glass_chain", usage: Sampled),
+                (resource: "hdr", usage: Sampled),
                 (resource: "depth", usage: DepthRead),
             ],
             writes: [(resource: "scene_reference", usage: ColorAttachment)],
@@ -623,12 +631,13 @@ fn glass_frame(resolution: (u32, u32), roughness: f32, spots: Option<&[(u32, u32
 "#;
     let mut text = frame(
         resolution,
-        &["hdr", "scene"],
+        &["hdr"],
         &[
             (
-                r#"        Texture(name: "scene", "#,
+                r#"        Texture(name: "glass_chain", "#,
                 r#"        Texture(name: "scene_reference", format: "rgba16float", lifetime: Imported),
-        Texture(name: "scene", "#,
+        Texture(name: "lit_out", format: "rgba16float", lifetime: Imported),
+        Texture(name: "glass_chain", "#,
             ),
             (glass_pass, &format!("{reference_pass}{glass_pass}")),
         ],
@@ -661,14 +670,11 @@ fn glass_frame(resolution: (u32, u32), roughness: f32, spots: Option<&[(u32, u32
     text.replace(SCENE_FILE, &pane_scene(roughness))
 }
 
-/// The variance (per axis, hdr pixels^2) the chain gives at blur level `k`: 0 for hdr, else
-/// each downsample's 1.75 source texels^2 plus the bilinear fetch's tent of mip k - 1 (2^k wide).
-fn level_variance(k: u32) -> f64 {
-    if k == 0 {
-        return 0.0;
-    }
-    let downsamples: f64 = (0..k).map(|m| 1.75 * 4f64.powi(m as i32)).sum();
-    downsamples + 4f64.powi(k as i32) / 6.0
+/// The variance (per axis, hdr pixels^2) the chain's mip `k` gives: each downsample's 1.75
+/// source texels^2 plus the bilinear fetch's tent of mip k (2^(k+1) wide).
+fn mip_variance(k: u32) -> f64 {
+    let downsamples: f64 = (0..=k).map(|m| 1.75 * 4f64.powi(m as i32)).sum();
+    downsamples + 4f64.powi(k as i32 + 1) / 6.0
 }
 
 const GLASS_SPOTS: [(u32, u32); 3] = [(48, 60), (129, 63), (210, 66)];
@@ -679,10 +685,12 @@ const GLASS_SPOTS: [(u32, u32); 3] = [(48, 60), (129, 63), (210, 66)];
 fn glass_reference_blurs_with_the_width_the_roughness_picks(gpu: &Gpu) {
     let window = 30;
     let (w, _) = GLASS_RESOLUTION;
-    for roughness in [0.25f32, 0.5, 0.625, 0.75] {
-        let level = f64::from(roughness) * 4.0;
+    // Roughness 0 to 1 spans the chain's 4 mips: 0 the top, 1/3 the next, 0.5 and 0.625
+    // between the next two (within the window the spots leave each other).
+    for roughness in [0.0f32, 1.0 / 3.0, 0.5, 0.625] {
+        let level = f64::from(roughness) * 3.0;
         let (low, t) = (level.floor(), level.fract());
-        let variance = level_variance(low as u32) * (1.0 - t) + level_variance(low as u32 + 1) * t;
+        let variance = mip_variance(low as u32) * (1.0 - t) + mip_variance(low as u32 + 1) * t;
         let source = glass_frame(GLASS_RESOLUTION, roughness, Some(&GLASS_SPOTS));
         let mut executor = executor(gpu, &source);
         executor.run_repetition(1);
@@ -691,7 +699,7 @@ fn glass_reference_blurs_with_the_width_the_roughness_picks(gpu: &Gpu) {
             .iter()
             .map(luminance)
             .collect();
-        let chain: Vec<f32> = hdr(gpu, &executor, "scene")
+        let chain: Vec<f32> = hdr(gpu, &executor, "hdr")
             .texels
             .iter()
             .map(luminance)
@@ -750,12 +758,13 @@ fn glass_reference_blurs_with_the_width_the_roughness_picks(gpu: &Gpu) {
 /// of the reference differs from hdr at a rough setting).
 fn glass_chain_error_against_the_reference_is_bounded_on_the_room(gpu: &Gpu) {
     let resolution = (192, 96);
-    for roughness in [0.25f32, 0.75] {
+    // The top mip and the third (roughness 0 and 2/3 of the chain's 4 mips).
+    for roughness in [0.0f32, 2.0 / 3.0] {
         let mut executor = executor(gpu, &glass_frame(resolution, roughness, None));
         executor.run_repetition(1);
         let (lit, chain, reference) = (
+            hdr(gpu, &executor, "lit_out"),
             hdr(gpu, &executor, "hdr"),
-            hdr(gpu, &executor, "scene"),
             hdr(gpu, &executor, "scene_reference"),
         );
         let error = relative_l1(&chain, &reference);
@@ -814,6 +823,25 @@ fn unknown_reference_modes_are_refused(gpu: &Gpu) {
             .replace(r#"blur: "reference""#, r#"blur: "gaussian""#),
     );
     assert!(glass.contains("blur 'gaussian'"), "{glass}");
+    // The chain draws in place from the chain alone; the reference needs the unblurred source.
+    let in_place_with_source = refused(
+        &glass_frame(GLASS_RESOLUTION, 0.5, None).replace(r#"blur: "reference""#, r#"blur: "chain""#),
+    );
+    assert!(
+        in_place_with_source.contains("reads one sampled texture, the blur chain"),
+        "{in_place_with_source}"
+    );
+    let reference_without_source = refused(
+        &glass_frame(GLASS_RESOLUTION, 0.5, None).replacen(
+            "                (resource: \"hdr\", usage: Sampled),\n                (resource: \"depth\", usage: DepthRead),",
+            "                (resource: \"depth\", usage: DepthRead),",
+            1,
+        ),
+    );
+    assert!(
+        reference_without_source.contains("reads two sampled textures"),
+        "{reference_without_source}"
+    );
     // References whose kernels would stall the GPU are refused, naming the radius.
     let wide = refused(&bloom_frame().replace(
         r#"mode: "reference""#,

@@ -38,10 +38,11 @@ fn every_frame_schedule_matches_its_snapshot() {
 }
 
 /// Reads see the writer declared before them (fgc-schedule/2); until then they saw their
-/// sub-resource's final contents. Only the lesson on versions relies on the difference (one
-/// read, noted by `fgc check`), so no other frame changed meaning.
+/// sub-resource's final contents. Only the reads meant to (noted by `fgc check`) rely on the
+/// difference: the lesson on versions, and the DOOM frames' glass chain, which reads the lit
+/// buffer that glass then draws onto in place. No other frame changed meaning.
 #[test]
-fn only_the_versions_lesson_reads_a_version_other_than_the_final_one() {
+fn only_the_intended_reads_see_a_version_other_than_the_final_one() {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
     frame_files(&manifest.join("frames"), &mut files);
@@ -49,8 +50,21 @@ fn only_the_versions_lesson_reads_a_version_other_than_the_final_one() {
     files.sort();
     for path in files {
         let compiled = compile_file(&path, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
-        let notes = fg_graph::versions::changed_reads(&compiled.graph);
-        let expected = usize::from(path.ends_with("learn/06_versions.ron"));
-        assert_eq!(notes.len(), expected, "{}: {notes:#?}", path.display());
+        let notes: Vec<String> = fg_graph::versions::changed_reads(&compiled.graph)
+            .iter()
+            .map(|note| note.message.clone())
+            .collect();
+        let name = path.file_name().unwrap().to_string_lossy();
+        let expected: &[&str] = match name.as_ref() {
+            "06_versions.ron" => &["pass 'blur' reads the version 'opaque' writes of 'lit'"],
+            "doom.ron" | "doom_post.ron" | "particles_reference.ron" => {
+                &["pass 'glass_blur0' reads the version 'particles' writes of 'hdr'"]
+            }
+            _ => &[],
+        };
+        assert_eq!(notes.len(), expected.len(), "{}: {notes:#?}", path.display());
+        for (note, start) in notes.iter().zip(expected) {
+            assert!(note.starts_with(start), "{}: {note}", path.display());
+        }
     }
 }

@@ -139,6 +139,57 @@ pub fn add_reads(source: &str, pass: &str, reads: &[String]) -> Result<String, S
     Ok(text)
 }
 
+/// `source` with the accesses of pass `pass` to resource `from` naming `to` instead: for a
+/// reference that writes a target of its own where production works in place, and the passes
+/// that read that target after it.
+pub fn rename_accesses(source: &str, pass: &str, from: &str, to: &str) -> Result<String, String> {
+    let (desc, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
+    let index = desc
+        .passes
+        .iter()
+        .position(|p| p.name == pass)
+        .ok_or_else(|| format!("no pass '{pass}' in the frame to rename accesses in"))?;
+    let (declared, spans) = (&desc.passes[index], map.pass(index));
+    let accesses = declared.reads.iter().zip(&spans.reads);
+    let mut at: Vec<std::ops::Range<usize>> = accesses
+        .chain(declared.writes.iter().zip(&spans.writes))
+        .filter(|(access, _)| access.resource == from)
+        .filter_map(|(_, spans)| spans.fields.get("resource").cloned())
+        .collect();
+    if at.is_empty() {
+        return Err(format!("pass '{pass}' has no access to '{from}' to rename"));
+    }
+    at.sort_by_key(|span| std::cmp::Reverse(span.start));
+    let mut text = source.to_string();
+    for span in at {
+        text.replace_range(span, &format!("{to:?}"));
+    }
+    Ok(text)
+}
+
+/// `source` with `items` (RON resource items, e.g. `Texture(name: "x", format: "rgba8unorm")`)
+/// added to its resources.
+pub fn add_resources(source: &str, items: &[String]) -> Result<String, String> {
+    if items.is_empty() {
+        return Ok(source.to_string());
+    }
+    let (_, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
+    let at = list_start(&map, source, "resources")?;
+    let mut text = source.to_string();
+    text.insert_str(at, &format!("{}, ", items.join(", ")));
+    Ok(text)
+}
+
+/// Just after the `[` of the frame's list `field`.
+fn list_start(map: &SourceMap, source: &str, field: &str) -> Result<usize, String> {
+    let span = map.field(field);
+    source
+        .get(span.clone())
+        .and_then(|list| list.find('['))
+        .map(|open| span.start + open + 1)
+        .ok_or_else(|| format!("the frame has no `{field}: [..]` list to add to"))
+}
+
 /// The output a technique's own term is read from (see [`add_term_view`]).
 pub const TERM_OUTPUT: &str = "sweep_term";
 
@@ -172,16 +223,7 @@ pub fn add_term_view(source: &str, resource: &str) -> Result<String, String> {
     ];
     let mut at: Vec<(usize, String)> = inserts
         .into_iter()
-        .map(|(field, text)| {
-            let span = map.field(field);
-            let open = source
-                .get(span.clone())
-                .and_then(|list| list.find('['))
-                .ok_or_else(|| {
-                    format!("the frame has no `{field}: [..]` list to add the term view to")
-                })?;
-            Ok((span.start + open + 1, text))
-        })
+        .map(|(field, text)| Ok((list_start(&map, source, field)?, text)))
         .collect::<Result<_, String>>()?;
     // From the end, so earlier offsets stay valid.
     at.sort_by_key(|(offset, _)| std::cmp::Reverse(*offset));
@@ -312,6 +354,23 @@ mod tests {
         assert_eq!(texture.format, "rgba16float");
         assert_eq!(texture.size, fg_graph::desc::SizeDesc::Relative(0.5));
         assert!(set_resource_field(FRAME, "b", "size", "Relative(1.0)").is_err());
+    }
+
+    #[test]
+    fn accesses_are_renamed_and_resources_added() {
+        let text = add_resources(FRAME, &[r#"Texture(name: "b", format: "rgba8unorm")"#.into()])
+            .unwrap();
+        let text = rename_accesses(&text, "two", "a", "b").unwrap();
+        let (desc, _) = fg_graph::parse::parse(&text).unwrap();
+        assert_eq!(
+            desc.resources.iter().map(|r| r.name()).collect::<Vec<_>>(),
+            ["b", "a"]
+        );
+        assert_eq!(desc.passes[1].reads[0].resource, "b");
+        assert_eq!(desc.passes[0].writes[0].resource, "a");
+        let error = rename_accesses(FRAME, "two", "c", "b").unwrap_err();
+        assert!(error.contains("no access to 'c'"), "{error}");
+        assert!(rename_accesses(FRAME, "three", "a", "b").is_err());
     }
 
     #[test]

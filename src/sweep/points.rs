@@ -100,7 +100,8 @@ pub fn technique_frame(technique: &Technique, source: &str) -> Result<String, St
     }
 }
 
-/// The reference's frame: the reference's edits, then `more`, then its extra reads.
+/// The reference's frame: the reference's edits, then `more`, its new resources, renamed
+/// accesses, extra reads and resource fields.
 pub fn reference_frame(
     technique: &Technique,
     source: &str,
@@ -109,6 +110,11 @@ pub fn reference_frame(
     let mut edits = param_edits(&technique.reference);
     edits.extend(param_edits(more));
     let mut text = edit::apply(source, &edits)?;
+    let resources: Vec<String> = technique.reference_new_resources.iter().map(ron_text).collect();
+    text = edit::add_resources(&text, &resources)?;
+    for rename in &technique.reference_renames {
+        text = edit::rename_accesses(&text, &rename.pass, &rename.from, &rename.to)?;
+    }
     for extra in &technique.reference_reads {
         text = edit::add_reads(&text, &extra.pass, &[ron_text(&extra.read)])?;
     }

@@ -71,6 +71,14 @@ pub struct Technique {
     /// `(resource: "bloom", field: "size", value: Relative(1.0))`.
     #[serde(default)]
     pub reference_resources: Vec<ResourceEdit>,
+    /// Resources the reference's frame adds, as RON items (`Texture(name: .., format: ..)`):
+    /// a target of its own where production works in place.
+    #[serde(default)]
+    pub reference_new_resources: Vec<RonText>,
+    /// Accesses the reference's frame points at another resource, as `(pass: "glass", from:
+    /// "hdr", to: "glass_out")`; made before `reference_reads` are added.
+    #[serde(default)]
+    pub reference_renames: Vec<Rename>,
     /// Frames the reference renders before it is read (default `settle_frames + measure_frames`):
     /// an accumulating reference needs more.
     #[serde(default)]
@@ -127,6 +135,15 @@ pub struct ResourceEdit {
     pub resource: String,
     pub field: String,
     pub value: RonText,
+}
+
+/// A pass's accesses of resource `from` made to name `to`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rename {
+    pub pass: String,
+    pub from: String,
+    pub to: String,
 }
 
 /// One access added to a pass's reads, e.g. `(pass: "particles", read: (resource:

@@ -1,19 +1,24 @@
-//! `glass`: rough glass (shaders/glass.wgsl). Writes every pixel of `scene`: a full-screen copy of
-//! hdr, then the scene's glass panes, depth-tested against pre-Z, transmitting the blur chain at
-//! the level their roughness picks (0: hdr itself, 1: the chain's last mip), tinted, with a small
+//! `glass`: rough glass (shaders/glass.wgsl), drawn onto the lit L-buffer in place: its colour
+//! attachment is the buffer the room was lit into, loaded, and the scene's glass panes,
+//! depth-tested against pre-Z, are drawn over it. Each pane transmits the blur chain at the
+//! level its roughness picks (the talk: "Top mip is half res, 4 mips total ... Blend mips based
+//! on surface smoothness": roughness 0 the chain's top mip, 1 its last), tinted, with a small
 //! refraction offset. The talk's limit of two refraction transfers per frame is not needed: the
 //! chain is built once and every pane reads it.
 //!
-//! `blur: "reference"` replaces the chain by what it approximates: hdr blurred directly, with a
-//! Gaussian of the width the chain gives at the pane's roughness, every hdr texel within 4 sigma
-//! a tap. Each downsample adds 1.75 of its source's texels^2 of variance per axis (the 13-tap
-//! weights, 1.5, plus their bilinear 2 x 2 boxes, 0.25) and the bilinear fetch of mip k a tent
-//! (2^(k+1))^2 / 6; between two levels the variances mix as the chain's blend mixes the images.
-//! doom.ron's chain (half resolution, 4 mips) gives 1.55, 3.38, 6.89 and 13.8 hdr pixels at
-//! roughness 0.25, 0.5, 0.75 and 1.
+//! `blur: "reference"` replaces the chain by what it approximates: the L-buffer blurred
+//! directly, with a Gaussian of the width the chain gives at the pane's roughness, every texel
+//! within 4 sigma a tap. It reads the unblurred L-buffer as a second sampled texture (`source`,
+//! after the chain) and so writes a target of its own, into which it first copies `source`. Each
+//! downsample adds 1.75 of its source's texels^2 of variance per axis (the 13-tap weights, 1.5,
+//! plus their bilinear 2 x 2 boxes, 0.25) and the bilinear fetch of mip k a tent
+//! (2^(k+1))^2 / 6; between two mips the variances mix as the trilinear fetch mixes the images.
+//! doom.ron's chain (half resolution, 4 mips) gives 1.55, 3.38, 6.89 and 13.8 L-buffer pixels at
+//! roughness 0, 1/3, 2/3 and 1.
 //!
-//! Reads: view (uniform), hdr (sampled), the blur chain (sampled, all mips), depth (depth read);
-//! writes `scene` (colour attachment).
+//! Reads: view (uniform), the blur chain (sampled, all mips), with `blur: "reference"` the
+//! source (sampled), depth (depth read); writes the L-buffer (colour attachment, in place), or
+//! for the reference a target of its own.
 
 use std::sync::Arc;
 
@@ -32,7 +37,7 @@ struct Params {
     scene: SceneParams,
     /// Screen-space offset (uv units) per unit of the pane normal's view-space xy.
     refraction: f32,
-    /// "chain" (the blur chain's mips) or "reference" (hdr blurred directly, many taps).
+    /// "chain" (the blur chain's mips) or "reference" (the L-buffer blurred directly, many taps).
     blur: String,
 }
 
@@ -61,7 +66,8 @@ struct PaneVertex {
 }
 
 struct Glass {
-    copy: wgpu::RenderPipeline,
+    /// The reference's copy of its source into its own target; None in place.
+    copy: Option<wgpu::RenderPipeline>,
     panes: wgpu::RenderPipeline,
     own: OwnGroup,
     vertices: Option<wgpu::Buffer>,
@@ -71,21 +77,35 @@ struct Glass {
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
-    ctx.expect(Usage::Uniform, 1)?;
-    ctx.expect(Usage::Sampled, 2)?;
-    ctx.expect(Usage::DepthRead, 1)?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
-    let refraction = super::check_param(ctx, "refraction", params.refraction, 0.0..=0.5)?;
     let reference = match params.blur.as_str() {
-        "chain" => 0.0,
-        "reference" => 1.0,
+        "chain" => false,
+        "reference" => true,
         other => {
             return Err(ctx.error(format!(
                 "blur '{other}': expected \"chain\" or \"reference\""
             )));
         }
     };
-    if reference != 0.0 {
+    ctx.expect(Usage::Uniform, 1)?;
+    match (reference, ctx.expect(Usage::Sampled, 1 + usize::from(reference))) {
+        (_, Ok(())) => {}
+        (false, Err(_)) => {
+            return Err(ctx.error(
+                "glass reads one sampled texture, the blur chain, and draws onto the L-buffer \
+                 in place (a second sampled read, the unblurred source, is for blur \"reference\")",
+            ));
+        }
+        (true, Err(_)) => {
+            return Err(ctx.error(
+                "blur \"reference\" reads two sampled textures: the blur chain, then the \
+                 unblurred L-buffer it blurs directly (and writes a target of its own)",
+            ));
+        }
+    }
+    ctx.expect(Usage::DepthRead, 1)?;
+    ctx.expect(Usage::ColorAttachment, 1)?;
+    let refraction = super::check_param(ctx, "refraction", params.refraction, 0.0..=0.5)?;
+    if reference {
         check_reference_kernel(ctx)?;
     }
     let room = room::load(ctx, &params.scene)?;
@@ -102,7 +122,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         }
     }
     let settings = Settings {
-        refraction: [refraction, reference, 0.0, 0.0],
+        refraction: [refraction, 0.0, 0.0, 0.0],
     };
     let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
     let module = ctx.shader_module()?;
@@ -142,13 +162,16 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
                 cache: None,
             })
     };
-    let copy = pipeline(
-        &format!("{} copy", ctx.name()),
-        "vs_copy",
-        "fs_copy",
-        &[],
-        false,
-    );
+    // The reference's own target starts as a copy of what it blurs.
+    let copy = reference.then(|| {
+        pipeline(
+            &format!("{} copy", ctx.name()),
+            "vs_copy",
+            "fs_copy_reference",
+            &[],
+            false,
+        )
+    });
     let pane_layout = wgpu::VertexBufferLayout {
         array_stride: std::mem::size_of::<PaneVertex>() as u64,
         step_mode: wgpu::VertexStepMode::Vertex,
@@ -157,7 +180,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let panes = pipeline(
         &format!("{} panes", ctx.name()),
         "vs_pane",
-        "fs_pane",
+        if reference { "fs_pane_reference" } else { "fs_pane" },
         &[Some(pane_layout)],
         true,
     );
@@ -185,8 +208,8 @@ const MAX_REFERENCE_RADIUS: f64 = 128.0;
 /// Refuses a chain whose roughest level would need a reference kernel past
 /// [`MAX_REFERENCE_RADIUS`] (shaders/glass.wgsl's `level_variance` for the last level).
 fn check_reference_kernel(ctx: &SetupContext<'_>) -> Result<(), SetupError> {
-    let ((hdr_width, _), _) = super::texture_access(ctx, Usage::Sampled, 0)?;
-    let ((chain_width, _), chain) = super::texture_access(ctx, Usage::Sampled, 1)?;
+    let ((chain_width, _), chain) = super::texture_access(ctx, Usage::Sampled, 0)?;
+    let ((hdr_width, _), _) = super::texture_access(ctx, Usage::Sampled, 1)?;
     let (mut variance, mut source) = (0.0f64, 1.0f64);
     for mip in 0..chain.mips {
         variance += 1.75 * source * source;
@@ -215,8 +238,10 @@ impl Pass for Glass {
         let mut pass = super::begin_render(encoder, inputs.label, target, false, Some(depth));
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.own.group, &[offset]);
-        pass.set_pipeline(&self.copy);
-        pass.draw(0..3, 0..1);
+        if let Some(copy) = &self.copy {
+            pass.set_pipeline(copy);
+            pass.draw(0..3, 0..1);
+        }
         if let Some(vertices) = &self.vertices {
             pass.set_pipeline(&self.panes);
             pass.set_vertex_buffer(0, vertices.slice(..));
