@@ -39,6 +39,10 @@ pub struct SweepArgs {
     /// Which points' images to write under DIR/images.
     #[arg(long, value_enum, default_value_t = Images::All)]
     pub images: Images,
+    /// Only the failure cases (each against its bound): no technique's points, so only
+    /// cases.csv and the cases' images are written.
+    #[arg(long)]
+    pub cases: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -98,7 +102,10 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
     // Every point's frame text first: a misspelt pass or param fails before the GPU work.
     let points: Vec<Vec<Point>> = techniques
         .iter()
-        .map(|t| points(t, &source))
+        .map(|t| match args.cases {
+            true => Ok(Vec::new()),
+            false => points(t, &source),
+        })
         .collect::<Result<_, _>>()
         .map_err(|e| miette!("{}: {e}", args.spec.display()))?;
     let cases: Vec<&Case> = spec
@@ -231,15 +238,59 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         );
     }
 
+    if !case_rows.is_empty() {
+        let path = args.out.join("cases.csv");
+        std::fs::write(&path, cases_csv(&case_rows)).into_diagnostic()?;
+        println!("wrote {}", path.display());
+    }
+    let over: Vec<String> = case_rows
+        .iter()
+        .filter_map(|row| {
+            let bound = row.bound?;
+            // A NaN error is over any bound.
+            (row.flip_mean.is_nan() || row.flip_mean > bound).then(|| {
+                format!(
+                    "case '{}': FLIP mean {:.5} over its bound {bound}",
+                    row.case, row.flip_mean
+                )
+            })
+        })
+        .collect();
+    if args.cases {
+        for row in &case_rows {
+            println!("{}", output::case_line(row));
+        }
+    } else {
+        write_technique_outputs(args, &spec, &techniques, &rows, &case_rows, &adapter)?;
+    }
+    if !over.is_empty() {
+        miette::bail!(
+            "{} case(s) over their bound: {}",
+            over.len(),
+            over.join("; ")
+        );
+    }
+    Ok(())
+}
+
+/// results.csv, the charts and summary.md, from every technique's rows and the cases'.
+fn write_technique_outputs(
+    args: &SweepArgs,
+    spec: &Spec,
+    techniques: &[&Technique],
+    rows: &[Row],
+    case_rows: &[CaseRow],
+    adapter: &str,
+) -> miette::Result<()> {
     let csv = args.out.join("results.csv");
-    std::fs::write(&csv, to_csv(&rows)).into_diagnostic()?;
+    std::fs::write(&csv, to_csv(rows)).into_diagnostic()?;
     println!("wrote {}", csv.display());
-    for technique in &techniques {
+    for technique in techniques {
         let own: Vec<&Row> = rows
             .iter()
             .filter(|r| r.technique == technique.name)
             .collect();
-        match chart::technique(&args.out, &technique.name, &own, &adapter) {
+        match chart::technique(&args.out, &technique.name, &own, adapter) {
             Ok(()) => println!(
                 "wrote {}",
                 args.out.join(format!("{}.svg", technique.name)).display()
@@ -247,20 +298,15 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
             Err(e) => eprintln!("warning: chart of '{}' not drawn: {e}", technique.name),
         }
     }
-    match chart::summary(&args.out, &rows, &adapter) {
+    match chart::summary(&args.out, rows, adapter) {
         Ok(()) => println!("wrote {}", args.out.join("summary.svg").display()),
         Err(e) => eprintln!("warning: summary chart not drawn: {e}"),
     }
-    if !case_rows.is_empty() {
-        let path = args.out.join("cases.csv");
-        std::fs::write(&path, cases_csv(&case_rows)).into_diagnostic()?;
-        println!("wrote {}", path.display());
-    }
     let summary = args.out.join("summary.md");
-    let text = summary_markdown(&rows, &adapter, &spec) + &cases_markdown(&case_rows);
+    let text = summary_markdown(rows, adapter, spec) + &cases_markdown(case_rows);
     std::fs::write(&summary, text).into_diagnostic()?;
     println!("wrote {}", summary.display());
-    print_table(&rows);
+    print_table(rows);
     Ok(())
 }
 
@@ -348,6 +394,7 @@ fn case_row(
         flip_p99: error.flip_p99(),
         psnr: error.psnr(),
         term_flip_mean: (!production.terms.is_empty()).then(|| term_error.flip_mean()),
+        bound: case.bound,
     })
 }
 
@@ -362,4 +409,6 @@ pub struct CaseRow {
     pub flip_p99: f64,
     pub psnr: f64,
     pub term_flip_mean: Option<f64>,
+    /// The FLIP mean the case is held under, if it states one.
+    pub bound: Option<f64>,
 }

@@ -825,7 +825,8 @@ fn unknown_reference_modes_are_refused(gpu: &Gpu) {
     assert!(glass.contains("blur 'gaussian'"), "{glass}");
     // The chain draws in place from the chain alone; the reference needs the unblurred source.
     let in_place_with_source = refused(
-        &glass_frame(GLASS_RESOLUTION, 0.5, None).replace(r#"blur: "reference""#, r#"blur: "chain""#),
+        &glass_frame(GLASS_RESOLUTION, 0.5, None)
+            .replace(r#"blur: "reference""#, r#"blur: "chain""#),
     );
     assert!(
         in_place_with_source.contains("reads one sampled texture, the blur chain"),

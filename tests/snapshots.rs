@@ -62,7 +62,12 @@ fn only_the_intended_reads_see_a_version_other_than_the_final_one() {
             }
             _ => &[],
         };
-        assert_eq!(notes.len(), expected.len(), "{}: {notes:#?}", path.display());
+        assert_eq!(
+            notes.len(),
+            expected.len(),
+            "{}: {notes:#?}",
+            path.display()
+        );
         for (note, start) in notes.iter().zip(expected) {
             assert!(note.starts_with(start), "{}: {note}", path.display());
         }

@@ -358,8 +358,11 @@ mod tests {
 
     #[test]
     fn accesses_are_renamed_and_resources_added() {
-        let text = add_resources(FRAME, &[r#"Texture(name: "b", format: "rgba8unorm")"#.into()])
-            .unwrap();
+        let text = add_resources(
+            FRAME,
+            &[r#"Texture(name: "b", format: "rgba8unorm")"#.into()],
+        )
+        .unwrap();
         let text = rename_accesses(&text, "two", "a", "b").unwrap();
         let (desc, _) = fg_graph::parse::parse(&text).unwrap();
         assert_eq!(

@@ -52,7 +52,7 @@ pub fn summary_markdown(rows: &[Row], adapter: &str, spec: &Spec) -> String {
 
 pub fn cases_csv(rows: &[CaseRow]) -> String {
     let mut out = String::from(
-        "case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean\n",
+        "case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean,bound\n",
     );
     let opt = |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{v:.digits$}"));
     for r in rows {
@@ -65,6 +65,7 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
             format!("{:.5}", r.flip_p99),
             psnr_text(r.psnr),
             opt(r.term_flip_mean, 5),
+            opt(r.bound, 5),
         ];
         out.push_str(&fields.join(","));
         out.push('\n');
@@ -72,19 +73,33 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
     out
 }
 
+/// One case on one line, for the terminal: its error against its bound.
+pub fn case_line(r: &CaseRow) -> String {
+    let verdict = match r.bound {
+        Some(bound) if r.flip_mean <= bound => format!("within its bound {bound}"),
+        Some(bound) => format!("OVER its bound {bound}"),
+        None => "no bound".into(),
+    };
+    format!(
+        "case {} ({}): FLIP mean {:.5}, p99 {:.4}, PSNR {:.2} dB; {verdict}",
+        r.case, r.technique, r.flip_mean, r.flip_p99, r.psnr
+    )
+}
+
 pub fn cases_markdown(rows: &[CaseRow]) -> String {
     if rows.is_empty() {
         return String::new();
     }
     let mut out = String::from(
-        "\n| case | technique | FLIP mean | FLIP p99 | PSNR | term FLIP | what breaks |\n|---|---|---|---|---|---|---|\n",
+        "\n| case | technique | FLIP mean | bound | FLIP p99 | PSNR | term FLIP | what breaks |\n|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {:.4} | {:.4} | {:.2} | {} | {} |\n",
+            "| {} | {} | {:.4} | {} | {:.4} | {:.2} | {} | {} |\n",
             r.case,
             r.technique,
             r.flip_mean,
+            r.bound.map_or("none".into(), |v| format!("{v}")),
             r.flip_p99,
             r.psnr,
             r.term_flip_mean.map_or("n/a".into(), |v| format!("{v:.4}")),

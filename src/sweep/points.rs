@@ -110,7 +110,11 @@ pub fn reference_frame(
     let mut edits = param_edits(&technique.reference);
     edits.extend(param_edits(more));
     let mut text = edit::apply(source, &edits)?;
-    let resources: Vec<String> = technique.reference_new_resources.iter().map(ron_text).collect();
+    let resources: Vec<String> = technique
+        .reference_new_resources
+        .iter()
+        .map(ron_text)
+        .collect();
     text = edit::add_resources(&text, &resources)?;
     for rename in &technique.reference_renames {
         text = edit::rename_accesses(&text, &rename.pass, &rename.from, &rename.to)?;

@@ -45,6 +45,10 @@ pub struct Case {
     pub cameras: Option<Vec<u64>>,
     /// One sentence for the reader: what breaks and what the frame does about it.
     pub about: String,
+    /// The FLIP mean against the reference the case is held under (at this sweep's resolution
+    /// and cameras): `fgc sweep` fails when the case measures above it.
+    #[serde(default)]
+    pub bound: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

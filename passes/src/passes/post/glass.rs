@@ -87,7 +87,10 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         }
     };
     ctx.expect(Usage::Uniform, 1)?;
-    match (reference, ctx.expect(Usage::Sampled, 1 + usize::from(reference))) {
+    match (
+        reference,
+        ctx.expect(Usage::Sampled, 1 + usize::from(reference)),
+    ) {
         (_, Ok(())) => {}
         (false, Err(_)) => {
             return Err(ctx.error(
@@ -180,7 +183,11 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let panes = pipeline(
         &format!("{} panes", ctx.name()),
         "vs_pane",
-        if reference { "fs_pane_reference" } else { "fs_pane" },
+        if reference {
+            "fs_pane_reference"
+        } else {
+            "fs_pane"
+        },
         &[Some(pane_layout)],
         true,
     );
