@@ -30,9 +30,9 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
         )
     );
     let rows: Vec<Vec<&str>> = lines.map(fields).collect();
-    // The reference, the default (12, not among the values) and the two values.
+    // The reference, the default (8, not among the values) and the two values.
     let values: Vec<&str> = rows.iter().map(|r| r[2]).collect();
-    assert_eq!(values, ["reference", "12", "2", "24"]);
+    assert_eq!(values, ["reference", "8", "2", "24"]);
     let flag = |r: &Vec<&str>, i: usize| r[i] == "1";
     assert_eq!(rows.iter().filter(|r| flag(r, 8)).count(), 1, "{csv}");
     assert_eq!(
@@ -40,7 +40,7 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
             .filter(|r| flag(r, 9))
             .map(|r| r[2])
             .collect::<Vec<_>>(),
-        ["12"]
+        ["8"]
     );
     let reference = &rows[0];
     assert_eq!(

@@ -5,10 +5,11 @@
 //! filters the mip chain the opaque pass reads for rough reflections and diffuse light
 //! ([`super::probe_filter`]).
 //!
-//! Params: `scene`, `once`, `ambient`; `filter`: `"box"` (default, production: each mip a 2x2
-//! box of the one above) or `"ggx"` (the reference: mip m is mip 0 GGX-prefiltered at roughness
-//! min(m / 3, 1), Karis' split sum with N = V = R); `ggx_samples` (default 4096, 1..=16384):
-//! Hammersley samples per texel of `ggx`. Capture runs once, so the reference's cost is a one-off.
+//! Params: `scene`, `once`, `ambient`; `filter`: `"ggx"` (default: mip m is mip 0
+//! GGX-prefiltered at roughness min(m / 3, 1), Karis' split sum with N = V = R) or `"box"` (each
+//! mip a 2x2 box of the one above: cheaper, and far from GGX); `ggx_samples` (default 1024,
+//! 1..=16384): Hammersley samples per texel of `ggx`, its reference at 16384. Capture runs once,
+//! so the filter's cost is a one-off.
 
 use std::sync::Arc;
 
@@ -45,8 +46,10 @@ impl Default for Params {
             scene: SceneParams::default(),
             once: true,
             ambient: (0.03, 0.03, 0.035),
-            filter: "box".into(),
-            ggx_samples: 4096,
+            // docs/RESULTS.md: the box mips were the frame's largest error (FLIP 0.148 against
+            // GGX); GGX at 1024 samples is the knee of its own chart, for the same one-off cost.
+            filter: "ggx".into(),
+            ggx_samples: 1024,
         }
     }
 }

@@ -34,7 +34,8 @@ impl Default for Params {
         Params {
             radius: 1.0,
             strength: 1.5,
-            samples: 12,
+            // The knee of the samples chart (docs/RESULTS.md): 12 cost 27% more for the same term.
+            samples: 8,
             bias: 0.02,
             mode: "screen".into(),
             scene: None,

@@ -40,7 +40,9 @@ struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            blend: 0.1,
+            // docs/RESULTS.md: 0.1 was worse than no TAA under the walk's motion; 0.2 is as good
+            // as 0.1 on a held camera and better moving.
+            blend: 0.2,
             gamma: 1.25,
             mode: "filter".into(),
         }
