@@ -157,12 +157,9 @@ fn hostile_params_are_refused_never_a_panic() {
         include_str!("../frames/minimal.ron"),
     ];
     // The editing reaches the pass: a pass without params, and a value replaced in place.
-    let bloom = with_param(frames[0], "bloom", "sigma", "9.0").unwrap();
+    let bloom = with_param(frames[0], "bloom", "levels", "9").unwrap();
     let refused = set_up(&gpu, &bloom).unwrap_err();
-    assert!(
-        refused.contains("sigma must be a number in [0.1, 2]"),
-        "{refused}"
-    );
+    assert!(refused.contains("levels 9: expected 1 to 8"), "{refused}");
     let grid = with_param(frames[0], "cluster_upload", "grid", "(0, 8, 24)").unwrap();
     assert!(grid.contains("grid: (0, 8, 24), jitter: true)"), "{grid}");
     assert!(set_up(&gpu, &grid).is_err());

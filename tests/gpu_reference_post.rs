@@ -11,13 +11,13 @@ mod common;
 use common::assert_clean;
 use fg_graph::desc::Usage;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
-use fg_passes::passes::post::bloom::chain_sigma;
+use fg_passes::passes::post::bloom::level_sigmas;
 use fg_passes::{Executor, Gpu, Kind, Pass, Registry, SetupContext, SetupError};
 
 const FRAME: &str = include_str!("frames/doom_post.ron");
 const SCENE_FILE: &str = "scene/scenes/doom_room.ron";
 
-/// `spots`: black, with up to four texels of value `value` (in every channel).
+/// `spots`: `fill` (black by default), with up to four texels of value `value` (in every channel).
 const SPOTS: &str = r#"
 @group(0) @binding(0) var dst: texture_storage_2d<rgba16float, write>;
 
@@ -33,7 +33,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if (id.x >= size.x || id.y >= size.y) {
         return;
     }
-    var c = 0.0;
+    var c = spots.value.y;
     for (var k = 0; k < 4; k++) {
         let s = spots.at[k];
         if (s.z > 0.5 && u32(s.x) == id.x && u32(s.y) == id.y) {
@@ -49,6 +49,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
 struct SpotParams {
     at: Vec<(u32, u32)>,
     value: f32,
+    /// Every other texel's value.
+    #[serde(default)]
+    fill: f32,
 }
 
 fn create_spots(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -59,6 +62,7 @@ fn create_spots(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         settings[4 * k..4 * k + 3].copy_from_slice(&[*x as f32, *y as f32, 1.0]);
     }
     settings[16] = params.value;
+    settings[17] = params.fill;
     let bytes: Vec<u8> = settings.iter().flat_map(|v| v.to_le_bytes()).collect();
     fg_passes::passes::storage_target_compute(ctx, &bytes)
 }
@@ -374,28 +378,57 @@ fn taa_filter_error_against_the_accumulated_reference_falls_as_history_builds(gp
 
 // -------------------------------------------------------------------------------------- bloom
 
-/// Four lone texels, one at each phase of the chain's 4 x 4 blocks, far enough apart that
-/// their windows (+-31 pixels) do not overlap.
-const BLOOM_SPOTS: [(u32, u32); 4] = [(32, 32), (97, 33), (34, 98), (99, 99)];
-const BLOOM_SIZE: u32 = 136;
-const WINDOW: i64 = 31;
+/// Four lone texels at different phases of the pyramid's 16-pixel blocks (four levels), far
+/// enough apart that their windows (+-`WINDOW` pixels, past the pyramid's reach) do not overlap.
+const BLOOM_SPOTS: [(u32, u32); 4] = [(105, 106), (314, 109), (110, 330), (331, 333)];
+const BLOOM_SIZE: u32 = 448;
+const WINDOW: i64 = 100;
+/// The pyramid depth the impulse tests measure (its widest level, 19.5 pixels, fits the window).
+const BLOOM_LEVELS: u32 = 4;
 
+/// The spots, the pyramid at 1 ..= `BLOOM_LEVELS` levels (`bloom_<levels>`) and the reference of
+/// `BLOOM_LEVELS` levels at full size (`bloom_full`) and at the pyramid's half size
+/// (`bloom_half`).
 fn bloom_frame() -> String {
     let at: Vec<String> = BLOOM_SPOTS
         .iter()
         .map(|(x, y)| format!("({x}, {y})"))
         .collect();
+    let pass = |name: &str, target: &str, params: &str| {
+        format!(
+            r#"        Pass(
+            name: "{name}",
+            kind: "bloom",
+            reads: [(resource: "spots", usage: Sampled)],
+            writes: [(resource: "{target}", usage: StorageWrite)],
+            params: ({params}),
+        ),
+"#
+        )
+    };
+    let mut resources = String::new();
+    let mut passes = String::new();
+    let mut outputs = vec!["\"bloom_full\"".to_string(), "\"bloom_half\"".to_string()];
+    for levels in 1..=BLOOM_LEVELS {
+        resources += &format!(
+            "        Texture(name: \"bloom_{levels}\", format: \"rgba16float\", size: Relative(0.5), lifetime: Imported),\n"
+        );
+        passes += &pass(&format!("bloom_{levels}"), &format!("bloom_{levels}"), &format!("levels: {levels}"));
+        outputs.push(format!("\"bloom_{levels}\""));
+    }
+    let reference = format!(r#"mode: "reference", levels: {BLOOM_LEVELS}"#);
+    passes += &pass("bloom_reference", "bloom_full", &reference);
+    passes += &pass("bloom_reference_half", "bloom_half", &reference);
     format!(
         r#"Frame(
     name: "bloom_reference",
     resolution: ({BLOOM_SIZE}, {BLOOM_SIZE}),
-    outputs: ["bloom", "bloom_full", "bloom_quarter"],
+    outputs: [{}],
     resources: [
         Texture(name: "spots", format: "rgba16float"),
-        Texture(name: "bloom", format: "rgba16float", size: Relative(0.25), lifetime: Imported),
         Texture(name: "bloom_full", format: "rgba16float", lifetime: Imported),
-        Texture(name: "bloom_quarter", format: "rgba16float", size: Relative(0.25), lifetime: Imported),
-    ],
+        Texture(name: "bloom_half", format: "rgba16float", size: Relative(0.5), lifetime: Imported),
+{resources}    ],
     passes: [
         Pass(
             name: "spots",
@@ -403,28 +436,9 @@ fn bloom_frame() -> String {
             writes: [(resource: "spots", usage: StorageWrite)],
             params: (at: [{}], value: 1000.0),
         ),
-        Pass(
-            name: "bloom",
-            kind: "bloom",
-            reads: [(resource: "spots", usage: Sampled)],
-            writes: [(resource: "bloom", usage: StorageWrite)],
-        ),
-        Pass(
-            name: "bloom_reference",
-            kind: "bloom",
-            reads: [(resource: "spots", usage: Sampled)],
-            writes: [(resource: "bloom_full", usage: StorageWrite)],
-            params: (mode: "reference"),
-        ),
-        Pass(
-            name: "bloom_reference_quarter",
-            kind: "bloom",
-            reads: [(resource: "spots", usage: Sampled)],
-            writes: [(resource: "bloom_quarter", usage: StorageWrite)],
-            params: (mode: "reference"),
-        ),
-    ],
+{passes}    ],
 )"#,
+        outputs.join(", "),
         at.join(", ")
     )
 }
@@ -475,107 +489,234 @@ fn moments(values: &[f32], width: u32, spot: (u32, u32), window: i64) -> (f64, f
     (xx / total, yy / total, mx / total, my / total)
 }
 
-/// The reference is the analytic Gaussian of a lone texel (of the chain's width: 7.67 source
-/// pixels for doom.ron's sigma 2 at quarter resolution), and the chain, upsampled as
-/// tonemap_upsample upsamples it, spreads a lone texel as wide, averaged over its block phases.
-fn bloom_reference_is_the_analytic_gaussian_and_the_chain_spreads_as_wide(gpu: &Gpu) {
+/// The variance per axis of `values` around the spots, averaged over the spots' phases.
+fn spot_variance(values: &[f32]) -> f64 {
+    let m: Vec<_> = BLOOM_SPOTS
+        .iter()
+        .map(|&spot| moments(values, BLOOM_SIZE, spot, WINDOW))
+        .collect();
+    m.iter().map(|(x, y, _, _)| x + y).sum::<f64>() / (2.0 * m.len() as f64)
+}
+
+/// The reference's analytic value `d` = (dx, dy) source pixels from a lone texel of bright
+/// pass 999: the mean over the levels of each level's Gaussian, normalised over its 4-sigma
+/// window (`offset`: where the evaluation centre sits within its pixel, 0.5 at a pixel centre).
+fn analytic(sigmas: &[f32], d: (f64, f64), offset: f64) -> f64 {
+    let mut sum = 0.0;
+    for &sigma in sigmas {
+        let sigma = f64::from(sigma);
+        let radius = (4.0 * sigma).ceil();
+        if d.0.abs() > radius || d.1.abs() > radius {
+            continue;
+        }
+        let gauss = |x: f64| (-x * x / (2.0 * sigma * sigma)).exp();
+        let norm: f64 = (-(radius as i64)..=radius as i64)
+            .map(|x| gauss(x as f64 + 0.5 - offset))
+            .sum();
+        sum += gauss(d.0) * gauss(d.1) / (norm * norm);
+    }
+    999.0 * sum / sigmas.len() as f64
+}
+
+/// The pyramid's levels stand for Gaussians of the widths `level_sigmas` integrates (1.58,
+/// 4.53, 9.62 and 19.5 pixels for the first four), and the reference is the mean of those
+/// Gaussians: against the analytic mixture texel by texel, at full and at half size; the
+/// pyramid, upsampled as tonemap_upsample upsamples it, spreads a lone texel as wide as its
+/// reference, level by level (level k's variance from the pyramids of k and k + 1 levels:
+/// (k + 1) var(k + 1 levels) - k var(k levels)), averaged over the spots' phases.
+fn bloom_pyramid_levels_spread_as_the_widths_they_stand_for_and_the_reference_is_their_gaussians(
+    gpu: &Gpu,
+) {
+    let sigmas = level_sigmas(BLOOM_LEVELS);
+    let expected = [1.581, 4.528, 9.618, 19.506];
+    for (s, e) in sigmas.iter().zip(expected) {
+        assert!((f64::from(*s) - e).abs() < 1e-3, "{sigmas:?}");
+    }
     let mut executor = executor(gpu, &bloom_frame());
     executor.run_repetition(1);
     let full = hdr(gpu, &executor, "bloom_full");
-    let chain = hdr(gpu, &executor, "bloom");
-    let sigma = f64::from(chain_sigma(2.0, 4.0));
-    assert!((sigma - 7.67).abs() < 0.01, "{sigma}");
     let reference: Vec<f32> = full.texels.iter().map(luminance).collect();
-    let upsampled = upsample(&chain, BLOOM_SIZE, BLOOM_SIZE);
-
-    // Analytic: (value - threshold) * G(d) / sum of G over the kernel's window.
-    let radius = (4.0 * sigma).ceil() as i64;
-    let gauss = |d2: f64| (-d2 / (2.0 * sigma * sigma)).exp();
-    let norm: f64 = (-radius..=radius)
-        .flat_map(|y| (-radius..=radius).map(move |x| gauss((x * x + y * y) as f64)))
-        .sum();
-    let peak = 999.0 / norm;
+    let peak = analytic(&sigmas, (0.0, 0.0), 0.5);
     let mut worst = 0.0f64;
     for &(sx, sy) in &BLOOM_SPOTS {
         for dy in -WINDOW..=WINDOW {
             for dx in -WINDOW..=WINDOW {
-                let expected = peak * gauss((dx * dx + dy * dy) as f64);
+                let expected = analytic(&sigmas, (dx as f64, dy as f64), 0.5);
                 let i = ((sy as i64 + dy) * BLOOM_SIZE as i64 + sx as i64 + dx) as usize;
                 worst = worst.max((f64::from(reference[i]) - expected).abs() / peak);
             }
         }
     }
-    let mut reference_moments = Vec::new();
-    let mut chain_moments = Vec::new();
-    for &spot in &BLOOM_SPOTS {
-        reference_moments.push(moments(&reference, BLOOM_SIZE, spot, WINDOW));
-        chain_moments.push(moments(&upsampled, BLOOM_SIZE, spot, WINDOW));
+    // At half size the texel centres are source pixel corners.
+    let half = hdr(gpu, &executor, "bloom_half");
+    let mut worst_half = 0.0f64;
+    for (i, texel) in half.texels.iter().enumerate() {
+        let centre = (
+            f64::from(i as u32 % half.width * 2 + 1),
+            f64::from(i as u32 / half.width * 2 + 1),
+        );
+        let expected: f64 = BLOOM_SPOTS
+            .iter()
+            .map(|&(sx, sy)| {
+                let d = (f64::from(sx) + 0.5 - centre.0, f64::from(sy) + 0.5 - centre.1);
+                analytic(&sigmas, d, 0.0)
+            })
+            .sum();
+        worst_half = worst_half.max((f64::from(luminance(texel)) - expected).abs() / peak);
     }
-    let mean_variance = |m: &[(f64, f64, f64, f64)]| {
-        m.iter().map(|(x, y, _, _)| x + y).sum::<f64>() / (2.0 * m.len() as f64)
-    };
-    let (reference_variance, chain_variance) = (
-        mean_variance(&reference_moments),
-        mean_variance(&chain_moments),
+    let mixture: f64 = sigmas.iter().map(|s| f64::from(*s).powi(2)).sum::<f64>() / sigmas.len() as f64;
+    let reference_variance = spot_variance(&reference);
+    let mut pyramid_variances = Vec::new();
+    for levels in 1..=BLOOM_LEVELS {
+        let image = hdr(gpu, &executor, &format!("bloom_{levels}"));
+        pyramid_variances.push(spot_variance(&upsample(&image, BLOOM_SIZE, BLOOM_SIZE)));
+    }
+    let level_widths: Vec<f64> = (0..BLOOM_LEVELS as usize)
+        .map(|k| {
+            let below = if k == 0 { 0.0 } else { k as f64 * pyramid_variances[k - 1] };
+            ((k + 1) as f64 * pyramid_variances[k] - below).sqrt()
+        })
+        .collect();
+    let pyramid_sigma = pyramid_variances[BLOOM_LEVELS as usize - 1].sqrt();
+    // The pyramid against the reference on the same image (luminance).
+    let upsampled = upsample(
+        &hdr(gpu, &executor, &format!("bloom_{BLOOM_LEVELS}")),
+        BLOOM_SIZE,
+        BLOOM_SIZE,
     );
-    // The chain against the reference on the same image (luminance, the windows only).
     let (mut difference, mut mass) = (0.0, 0.0);
     for (a, b) in upsampled.iter().zip(&reference) {
         difference += f64::from((a - b).abs());
         mass += f64::from(*b);
     }
     eprintln!(
-        "bloom: reference vs analytic, largest difference {worst:.2e} of the peak; sigma expected \
-         {sigma:.3}, reference {:.3}, chain {:.3} (per phase (var x, var y, mean x, mean y): \
-         {chain_moments:.2?}); chain vs reference relative L1 {:.3}",
+        "bloom: reference vs analytic, largest difference {worst:.2e} of the peak (half size \
+         {worst_half:.2e}); mixture sigma expected {:.3}, reference {:.3}, pyramid {pyramid_sigma:.3}; \
+         level sigmas expected {sigmas:.3?}, measured {level_widths:.3?}; pyramid vs reference \
+         relative L1 {:.3}",
+        mixture.sqrt(),
         reference_variance.sqrt(),
-        chain_variance.sqrt(),
         difference / mass
     );
-    assert!(worst < 2e-3, "the reference is not the Gaussian: {worst}");
-    // In the chain's quarter-size target: the same Gaussian, at the block centres (pixel corners).
-    let quarter = hdr(gpu, &executor, "bloom_quarter");
-    let corner_norm: f64 = (-radius..=radius)
-        .map(|x| gauss((x as f64 + 0.5).powi(2)))
-        .sum::<f64>()
-        .powi(2);
-    let mut worst_quarter = 0.0f64;
-    for (i, texel) in quarter.texels.iter().enumerate() {
-        let (qx, qy) = (i as u32 % quarter.width, i as u32 / quarter.width);
-        let centre = (f64::from(qx * 4 + 2), f64::from(qy * 4 + 2));
-        let expected: f64 = BLOOM_SPOTS
-            .iter()
-            .map(|&(sx, sy)| {
-                let (dx, dy) = (
-                    f64::from(sx) + 0.5 - centre.0,
-                    f64::from(sy) + 0.5 - centre.1,
-                );
-                if dx.abs() > radius as f64 || dy.abs() > radius as f64 {
-                    0.0
-                } else {
-                    999.0 * gauss(dx * dx + dy * dy) / corner_norm
-                }
-            })
-            .sum();
-        worst_quarter = worst_quarter.max((f64::from(luminance(texel)) - expected).abs() / peak);
+    assert!(worst < 2e-3, "the reference is not the Gaussians: {worst}");
+    assert!(worst_half < 2e-3, "the half-size reference is not the Gaussians: {worst_half}");
+    assert!(
+        (reference_variance.sqrt() / mixture.sqrt() - 1.0).abs() < 0.01,
+        "reference sigma {} vs {}",
+        reference_variance.sqrt(),
+        mixture.sqrt()
+    );
+    assert!(
+        (pyramid_sigma / mixture.sqrt() - 1.0).abs() < 0.03,
+        "pyramid sigma {pyramid_sigma} vs {}",
+        mixture.sqrt()
+    );
+    for (k, (&measured, &sigma)) in level_widths.iter().zip(&sigmas).enumerate() {
+        assert!(
+            (measured / f64::from(sigma) - 1.0).abs() < 0.05,
+            "level {k}: sigma {measured} vs {sigma}"
+        );
     }
+    assert_clean(gpu);
+}
+
+/// The room at 320x180 (doom_post.ron, first frame) through the pyramid and through its
+/// reference (the target at full size, `mode: "reference"`): mean FLIP of the display images
+/// under 0.02 and under a third of what bloom itself changes (the pyramid against no bloom).
+fn bloom_pyramid_is_within_flip_of_its_reference_on_the_room(gpu: &Gpu) {
+    let resolution = (320, 180);
+    let display = |edits: &[(&str, &str)]| {
+        let mut executor = executor(gpu, &frame(resolution, &[], edits));
+        executor.run_repetition(1);
+        executor.read_output("backbuffer").unwrap()
+    };
+    let bloom_target = r#"Texture(name: "bloom", format: "rgba16float", size: Relative(0.5))"#;
+    let bloom_kind = r#"kind: "bloom","#;
+    let pyramid = display(&[]);
+    let reference = display(&[
+        (
+            bloom_target,
+            r#"Texture(name: "bloom", format: "rgba16float")"#,
+        ),
+        (bloom_kind, r#"kind: "bloom", params: (mode: "reference"),"#),
+    ]);
+    let none = display(&[("bloom_strength: 0.5", "bloom_strength: 0.0")]);
+    let error = pyramid.flip_mean(&reference).unwrap();
+    let effect = none.flip_mean(&reference).unwrap();
     eprintln!(
-        "bloom: the reference at quarter size vs analytic, largest difference {worst_quarter:.2e} of the peak"
+        "bloom on the room at 320x180: pyramid vs reference mean FLIP {error:.4}; no bloom vs \
+         reference {effect:.4}"
     );
     assert!(
-        worst_quarter < 2e-3,
-        "the quarter-size reference is not the Gaussian: {worst_quarter}"
+        error < 0.02 && error < effect / 3.0,
+        "the pyramid is {error} from its reference (bounds 0.02 and a third of bloom's own {effect})"
     );
-    assert!(
-        (reference_variance.sqrt() / sigma - 1.0).abs() < 0.01,
-        "reference sigma {} vs {sigma}",
-        reference_variance.sqrt()
-    );
-    assert!(
-        (chain_variance.sqrt() / sigma - 1.0).abs() < 0.02,
-        "chain sigma {} vs {sigma}",
-        chain_variance.sqrt()
-    );
+    assert_clean(gpu);
+}
+
+/// A black source blooms nothing, exactly; a source at 60000 (near half float's largest) gives
+/// finite bloom no brighter than it, in both modes, at the default six levels and at eight.
+fn bloom_is_finite_on_black_and_very_bright_frames(gpu: &Gpu) {
+    for fill in [0.0f32, 60000.0] {
+        for levels in [6, 8] {
+            let source = format!(
+                r#"Frame(
+    name: "bloom_extremes",
+    resolution: (320, 180),
+    outputs: ["pyramid", "reference"],
+    resources: [
+        Texture(name: "flat", format: "rgba16float"),
+        Texture(name: "pyramid", format: "rgba16float", size: Relative(0.5), lifetime: Imported),
+        Texture(name: "reference", format: "rgba16float", lifetime: Imported),
+    ],
+    passes: [
+        Pass(
+            name: "flat",
+            kind: "spots",
+            writes: [(resource: "flat", usage: StorageWrite)],
+            params: (at: [], value: 0.0, fill: {fill:?}),
+        ),
+        Pass(
+            name: "pyramid",
+            kind: "bloom",
+            reads: [(resource: "flat", usage: Sampled)],
+            writes: [(resource: "pyramid", usage: StorageWrite)],
+            params: (levels: {levels}),
+        ),
+        Pass(
+            name: "reference",
+            kind: "bloom",
+            reads: [(resource: "flat", usage: Sampled)],
+            writes: [(resource: "reference", usage: StorageWrite)],
+            params: (levels: {levels}, mode: "reference"),
+        ),
+    ],
+)"#
+            );
+            let mut executor = executor(gpu, &source);
+            executor.run_repetition(1);
+            for name in ["pyramid", "reference"] {
+                let image = hdr(gpu, &executor, name);
+                let bright = fill - 1.0;
+                let (lowest, highest) = image.texels.iter().flat_map(|t| &t[..3]).fold(
+                    (f32::INFINITY, f32::NEG_INFINITY),
+                    |(lo, hi), &v| (lo.min(v), hi.max(v)),
+                );
+                let finite = image.texels.iter().all(|t| t.iter().all(|v| v.is_finite()));
+                eprintln!("bloom {name}, {levels} levels, source {fill}: values in [{lowest}, {highest}]");
+                assert!(finite, "{name} at {levels} levels on {fill}: not finite");
+                if fill == 0.0 {
+                    assert_eq!((lowest, highest), (0.0, 0.0), "{name}: bloom from black");
+                } else {
+                    // Black outside the frame darkens the edges; nothing exceeds the bright pass.
+                    assert!(
+                        lowest > 0.0 && highest <= bright * 1.001,
+                        "{name} at {levels} levels: values in [{lowest}, {highest}] for a bright pass of {bright}"
+                    );
+                }
+            }
+        }
+    }
     assert_clean(gpu);
 }
 
@@ -807,19 +948,23 @@ fn unknown_reference_modes_are_refused(gpu: &Gpu) {
     );
     let bloom = refused(&bloom_frame().replace(r#"mode: "reference""#, r#"mode: "exact""#));
     assert!(bloom.contains("mode 'exact'"), "{bloom}");
-    let bloom = refused(&bloom_frame().replace(r#"mode: "reference""#, r#"chain_resolution: 0.0"#));
-    assert!(bloom.contains("chain_resolution"), "{bloom}");
+    for levels in [0, 9] {
+        let bloom = refused(&bloom_frame().replace("levels: 1)", &format!("levels: {levels})")));
+        assert!(bloom.contains(&format!("levels {levels}")), "{bloom}");
+    }
+    // The pyramid's first level is half its source; a quarter-size target is refused.
+    let quarter = bloom_frame().replace(
+        r#"Texture(name: "bloom_1", format: "rgba16float", size: Relative(0.5)"#,
+        r#"Texture(name: "bloom_1", format: "rgba16float", size: Relative(0.25)"#,
+    );
+    let quarter = refused(&quarter);
+    assert!(quarter.contains("half its source"), "{quarter}");
     let glass = refused(
         &glass_frame(GLASS_RESOLUTION, 0.5, None)
             .replace(r#"blur: "reference""#, r#"blur: "gaussian""#),
     );
     assert!(glass.contains("blur 'gaussian'"), "{glass}");
     // References whose kernels would stall the GPU are refused, naming the radius.
-    let wide = refused(&bloom_frame().replace(
-        r#"mode: "reference""#,
-        r#"mode: "reference", chain_resolution: 0.05"#,
-    ));
-    assert!(wide.contains("needs a kernel of radius"), "{wide}");
     let blur = |level: u32| {
         format!(
             r#"        Pass(
@@ -855,7 +1000,9 @@ fn unknown_reference_modes_are_refused(gpu: &Gpu) {
 gpu_tests!(
     taa_accumulate_converges_and_without_jitter_is_the_plain_frame,
     taa_filter_error_against_the_accumulated_reference_falls_as_history_builds,
-    bloom_reference_is_the_analytic_gaussian_and_the_chain_spreads_as_wide,
+    bloom_pyramid_levels_spread_as_the_widths_they_stand_for_and_the_reference_is_their_gaussians,
+    bloom_pyramid_is_within_flip_of_its_reference_on_the_room,
+    bloom_is_finite_on_black_and_very_bright_frames,
     glass_reference_blurs_with_the_width_the_roughness_picks,
     glass_chain_error_against_the_reference_is_bounded_on_the_room,
     unknown_reference_modes_are_refused,
