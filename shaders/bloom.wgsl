@@ -53,13 +53,6 @@ fn bright_texel(p: vec2<i32>) -> vec3<f32> {
     return bright_pass(textureLoad(source, p, 0).rgb);
 }
 
-// The bright pass of the four source texels around texel corner `p` (what a bilinear tap there
-// would average, thresholded texel by texel as the reference is).
-fn bright_corner(p: vec2<i32>) -> vec3<f32> {
-    return 0.25 * (bright_texel(p - vec2<i32>(1, 1)) + bright_texel(p - vec2<i32>(0, 1))
-        + bright_texel(p - vec2<i32>(1, 0)) + bright_texel(p));
-}
-
 // The share of a bilinear tap at `p` (texel-edge coordinates of a `dims` level) that falls
 // inside the level: with clamp-to-edge sampling, this makes the outside black.
 fn inside(p: vec2<f32>, dims: vec2<f32>) -> f32 {
@@ -80,7 +73,10 @@ fn thirteen(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>, e: vec3<f32>
     return e * 0.125 + (a + c + g + i) * 0.03125 + (b + d + f + h) * 0.0625 + (j + k + l + m) * 0.125;
 }
 
-// Level 0 from the source: texel i's centre is source corner 2 i + 1.
+// Level 0 from the source: texel i's centre is source corner 2 i + 1. The 13 taps at corners
+// average the 4 texels around each, so the filter is a 6x6 footprint of texels read once each:
+// the centre box's weight (1/32 on the middle 4x4) plus the four corner boxes' (1/128 on each
+// 4x4 corner), `box` and `corners` per axis.
 @compute @workgroup_size(8, 8)
 fn down_first(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(level_out);
@@ -88,13 +84,17 @@ fn down_first(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let c = vec2<i32>(id.xy) * 2 + vec2<i32>(1);
-    let sum = thirteen(
-        bright_corner(c + vec2<i32>(-2, -2)), bright_corner(c + vec2<i32>(0, -2)),
-        bright_corner(c + vec2<i32>(2, -2)), bright_corner(c + vec2<i32>(-2, 0)), bright_corner(c),
-        bright_corner(c + vec2<i32>(2, 0)), bright_corner(c + vec2<i32>(-2, 2)),
-        bright_corner(c + vec2<i32>(0, 2)), bright_corner(c + vec2<i32>(2, 2)),
-        bright_corner(c + vec2<i32>(-1, -1)), bright_corner(c + vec2<i32>(1, -1)),
-        bright_corner(c + vec2<i32>(-1, 1)), bright_corner(c + vec2<i32>(1, 1)));
+    var sum = vec3<f32>(0.0);
+    for (var dy = -3; dy <= 2; dy++) {
+        for (var dx = -3; dx <= 2; dx++) {
+            let d = vec2<i32>(dx, dy);
+            let box = vec2<f32>(select(vec2<f32>(0.0), vec2<f32>(1.0), d >= vec2<i32>(-2) & d <= vec2<i32>(1)));
+            let corners = vec2<f32>(select(vec2<f32>(0.0), vec2<f32>(1.0), d <= vec2<i32>(0)))
+                + vec2<f32>(select(vec2<f32>(0.0), vec2<f32>(1.0), d >= vec2<i32>(-1)));
+            let w = box.x * box.y / 32.0 + corners.x * corners.y / 128.0;
+            sum += bright_texel(c + d) * w;
+        }
+    }
     textureStore(level_out, id.xy, vec4<f32>(sum, 1.0));
 }
 

@@ -427,7 +427,8 @@ fn bloom_spreads_light_from_bright_sources(gpu: &Gpu) {
 }
 
 /// Where bloom is zero, tonemap_upsample writes what the `tonemap` kind writes for the same
-/// image with the same operator and exposure.
+/// image with the same operator and exposure. Bloom is one level here: the default pyramid's
+/// widest glows reach every pixel of the small frame.
 fn tonemap_upsample_equals_tonemap_where_bloom_is_zero(gpu: &Gpu) {
     let reference_pass = r#"        Pass(
             name: "reference_tonemap",
@@ -443,6 +444,10 @@ fn tonemap_upsample_equals_tonemap_where_bloom_is_zero(gpu: &Gpu) {
     let source = frame(
         &["ldr", "bloom"],
         &[
+            (
+                r#"kind: "bloom","#,
+                r#"kind: "bloom", params: (levels: 1),"#,
+            ),
             (
                 r#"        Texture(name: "backbuffer""#,
                 r#"        Texture(name: "ldr_reference", format: "rgba8unorm", lifetime: Imported),

@@ -413,7 +413,11 @@ fn bloom_frame() -> String {
         resources += &format!(
             "        Texture(name: \"bloom_{levels}\", format: \"rgba16float\", size: Relative(0.5), lifetime: Imported),\n"
         );
-        passes += &pass(&format!("bloom_{levels}"), &format!("bloom_{levels}"), &format!("levels: {levels}"));
+        passes += &pass(
+            &format!("bloom_{levels}"),
+            &format!("bloom_{levels}"),
+            &format!("levels: {levels}"),
+        );
         outputs.push(format!("\"bloom_{levels}\""));
     }
     let reference = format!(r#"mode: "reference", levels: {BLOOM_LEVELS}"#);
@@ -558,13 +562,17 @@ fn bloom_pyramid_levels_spread_as_the_widths_they_stand_for_and_the_reference_is
         let expected: f64 = BLOOM_SPOTS
             .iter()
             .map(|&(sx, sy)| {
-                let d = (f64::from(sx) + 0.5 - centre.0, f64::from(sy) + 0.5 - centre.1);
+                let d = (
+                    f64::from(sx) + 0.5 - centre.0,
+                    f64::from(sy) + 0.5 - centre.1,
+                );
                 analytic(&sigmas, d, 0.0)
             })
             .sum();
         worst_half = worst_half.max((f64::from(luminance(texel)) - expected).abs() / peak);
     }
-    let mixture: f64 = sigmas.iter().map(|s| f64::from(*s).powi(2)).sum::<f64>() / sigmas.len() as f64;
+    let mixture: f64 =
+        sigmas.iter().map(|s| f64::from(*s).powi(2)).sum::<f64>() / sigmas.len() as f64;
     let reference_variance = spot_variance(&reference);
     let mut pyramid_variances = Vec::new();
     for levels in 1..=BLOOM_LEVELS {
@@ -573,7 +581,11 @@ fn bloom_pyramid_levels_spread_as_the_widths_they_stand_for_and_the_reference_is
     }
     let level_widths: Vec<f64> = (0..BLOOM_LEVELS as usize)
         .map(|k| {
-            let below = if k == 0 { 0.0 } else { k as f64 * pyramid_variances[k - 1] };
+            let below = if k == 0 {
+                0.0
+            } else {
+                k as f64 * pyramid_variances[k - 1]
+            };
             ((k + 1) as f64 * pyramid_variances[k] - below).sqrt()
         })
         .collect();
@@ -599,7 +611,10 @@ fn bloom_pyramid_levels_spread_as_the_widths_they_stand_for_and_the_reference_is
         difference / mass
     );
     assert!(worst < 2e-3, "the reference is not the Gaussians: {worst}");
-    assert!(worst_half < 2e-3, "the half-size reference is not the Gaussians: {worst_half}");
+    assert!(
+        worst_half < 2e-3,
+        "the half-size reference is not the Gaussians: {worst_half}"
+    );
     assert!(
         (reference_variance.sqrt() / mixture.sqrt() - 1.0).abs() < 0.01,
         "reference sigma {} vs {}",
@@ -698,12 +713,17 @@ fn bloom_is_finite_on_black_and_very_bright_frames(gpu: &Gpu) {
             for name in ["pyramid", "reference"] {
                 let image = hdr(gpu, &executor, name);
                 let bright = fill - 1.0;
-                let (lowest, highest) = image.texels.iter().flat_map(|t| &t[..3]).fold(
-                    (f32::INFINITY, f32::NEG_INFINITY),
-                    |(lo, hi), &v| (lo.min(v), hi.max(v)),
-                );
+                let (lowest, highest) = image
+                    .texels
+                    .iter()
+                    .flat_map(|t| &t[..3])
+                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                        (lo.min(v), hi.max(v))
+                    });
                 let finite = image.texels.iter().all(|t| t.iter().all(|v| v.is_finite()));
-                eprintln!("bloom {name}, {levels} levels, source {fill}: values in [{lowest}, {highest}]");
+                eprintln!(
+                    "bloom {name}, {levels} levels, source {fill}: values in [{lowest}, {highest}]"
+                );
                 assert!(finite, "{name} at {levels} levels on {fill}: not finite");
                 if fill == 0.0 {
                     assert_eq!((lowest, highest), (0.0, 0.0), "{name}: bloom from black");

@@ -11,9 +11,9 @@
 //! The levels are the kind's own textures, not mip ranges of a frame resource: a frame author
 //! writes one pass with one knob (`levels`), and the sweep can vary it by editing one param,
 //! which a chain of passes in the frame (one per level, as glass's) would not allow. Their
-//! memory (a third of the target's, plus the target's own again for level 0's downsample)
-//! is outside the graph's aliasing. rgba16float has no read-write storage in WebGPU, so a level
-//! read and written in place would need two textures per level in the frame anyway.
+//! memory (level 0's downsample the target's size, the smaller levels and their up means about
+//! two thirds of it more) is outside the graph's aliasing. rgba16float has no read-write
+//! storage in WebGPU, so a frame-level chain would need a second texture for the up levels.
 //!
 //! `mode: "reference"` is what the pyramid approximates: the mean over its levels of the
 //! Gaussian of each level's width ([`level_sigmas`]) over every source pixel's own bright pass,
@@ -94,9 +94,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let threshold = super::check_param(ctx, "threshold", params.threshold, 0.0..=1e4)?;
     let levels = params.levels;
     if !(1..=MAX_LEVELS).contains(&levels) {
-        return Err(ctx.error(format!(
-            "levels {levels}: expected 1 to {MAX_LEVELS}"
-        )));
+        return Err(ctx.error(format!("levels {levels}: expected 1 to {MAX_LEVELS}")));
     }
     let reference = match params.mode.as_str() {
         "pyramid" => false,
@@ -170,7 +168,10 @@ fn sampled(filterable: bool, dimension: wgpu::TextureViewDimension) -> wgpu::Bin
     }
 }
 
-fn storage(format: wgpu::TextureFormat, dimension: wgpu::TextureViewDimension) -> wgpu::BindingType {
+fn storage(
+    format: wgpu::TextureFormat,
+    dimension: wgpu::TextureViewDimension,
+) -> wgpu::BindingType {
     wgpu::BindingType::StorageTexture {
         access: wgpu::StorageTextureAccess::WriteOnly,
         format,
@@ -185,8 +186,12 @@ fn pipeline(
     entry: &str,
 ) -> Result<wgpu::ComputePipeline, SetupError> {
     let label = format!("{} {entry}", ctx.name());
-    let layout =
-        super::super::pipeline_layout(ctx.device, &label, ctx.resource_layout, &[&own.layout, group]);
+    let layout = super::super::pipeline_layout(
+        ctx.device,
+        &label,
+        ctx.resource_layout,
+        &[&own.layout, group],
+    );
     Ok(ctx
         .device
         .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

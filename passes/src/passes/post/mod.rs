@@ -7,8 +7,9 @@
 //! - `particles` ([`particles`]): billboards blended into hdr, lit from the atlas.
 //! - `downsample` ([`downsample`]): one level of the glass blur chain.
 //! - `glass` ([`glass`]): hdr plus the scene's glass panes into `scene`.
-//! - `taa` ([`taa`]), `bloom` ([`bloom`]), `tonemap_upsample` ([`tonemap_upsample`]),
-//!   `ui_compose` ([`ui_compose`]): compute, each one dispatch.
+//! - `taa` ([`taa`]), `tonemap_upsample` ([`tonemap_upsample`]), `ui_compose` ([`ui_compose`]):
+//!   compute, each one dispatch.
+//! - `bloom` ([`bloom`]): compute, a bright-pass pyramid of dispatches over its own levels.
 //!
 //! Every kind here has the same `@group(1)` (shaders/post_common.wgsl): its settings, the frame
 //! clock, a linear clamp sampler and, for some, a read-only storage buffer ([`OwnGroup`]).
@@ -318,7 +319,7 @@ fn compute_pipeline(
 }
 
 /// A compute pass with one 8x8 workgroup per tile of the texture it writes (its one storage
-/// write): TAA, bloom, tonemap_upsample and ui_compose differ only in shader and settings.
+/// write): TAA, tonemap_upsample and ui_compose differ only in shader and settings.
 struct TargetCompute {
     pipeline: wgpu::ComputePipeline,
     own: OwnGroup,
