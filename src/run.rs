@@ -57,6 +57,7 @@ pub fn run(args: &RunArgs) -> miette::Result<()> {
     let gpu = Gpu::new(&DeviceOptions {
         validation: args.validation,
         no_subgroups: args.no_subgroups,
+        ..Default::default()
     })
     .into_diagnostic()?;
     let subgroups = if gpu.subgroups {

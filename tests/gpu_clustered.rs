@@ -148,6 +148,7 @@ fn a_device_without_subgroups_renders_the_same_room_bit_for_bit(gpu: &Gpu) {
     let plain_gpu = Gpu::new(&fg_passes::DeviceOptions {
         validation: true,
         no_subgroups: true,
+        ..Default::default()
     })
     .unwrap();
     assert!(gpu.subgroups && !plain_gpu.subgroups);

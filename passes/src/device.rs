@@ -36,6 +36,8 @@ pub struct DeviceOptions {
     /// Leave subgroup operations off even where the adapter has them, as on an adapter without
     /// them (GL): the passes' plain iteration, the shaders' single-lane stand-ins.
     pub no_subgroups: bool,
+    /// The backends to pick an adapter from; `None`: `WGPU_BACKEND`, else all of them.
+    pub backends: Option<wgpu::Backends>,
 }
 
 /// What a report says about the adapter.
@@ -46,6 +48,13 @@ pub struct AdapterSummary {
     pub device_type: String,
     pub driver: String,
     pub timestamps: bool,
+}
+
+impl AdapterSummary {
+    /// wgpu's GL backend (its `backend` is `Backend::Gl`'s Debug name).
+    pub fn is_gl(&self) -> bool {
+        self.backend == format!("{:?}", wgpu::Backend::Gl)
+    }
 }
 
 /// A device and its queue, plus the record of every validation error it raised.
@@ -64,7 +73,10 @@ pub struct Gpu {
 
 impl Gpu {
     pub fn new(options: &DeviceOptions) -> Result<Gpu, DeviceError> {
-        let backends = wgpu::Backends::from_env().unwrap_or_default();
+        let backends = options
+            .backends
+            .or_else(wgpu::Backends::from_env)
+            .unwrap_or_default();
         let flags = if options.validation {
             wgpu::InstanceFlags::VALIDATION | wgpu::InstanceFlags::DEBUG
         } else {

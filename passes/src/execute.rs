@@ -200,7 +200,14 @@ impl Executor {
         }
         let device = &gpu.device;
         let scene = Scene::new(device, graph.resolution);
-        let resources = Resources::new(device, graph, schedule, options.no_alias, options.clobber);
+        let resources = Resources::new(
+            device,
+            graph,
+            schedule,
+            options.no_alias,
+            options.clobber,
+            gpu.adapter.is_gl(),
+        );
 
         let mut modules: HashMap<&str, (wgpu::ShaderModule, std::sync::Arc<CheckedShader>)> =
             HashMap::new();

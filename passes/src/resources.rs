@@ -82,13 +82,25 @@ pub struct Resources {
     sibling: Vec<Option<InstanceId>>,
 }
 
+/// Whether wgpu's GL backend makes a texture of this shape a cube map (array): it picks the GL
+/// target from the shape alone, and a square 2D texture of 6n layers becomes
+/// `GL_TEXTURE_CUBE_MAP(_ARRAY)`, which a `texture_2d_array` binding then samples as black
+/// (issue 16: the DOOM frame's 32 x 32 x 48 probe cubes lit nothing on GL). No kind binds a cube
+/// view, so such a texture gets one spare layer on GL, which keeps it a 2D array; every view
+/// covers the declared layers only.
+pub(crate) fn gl_makes_it_a_cube(width: u32, height: u32, layers: u32) -> bool {
+    width == height && layers.is_multiple_of(6)
+}
+
 impl Resources {
+    /// `gl`: the device is wgpu's GL backend (see [`gl_makes_it_a_cube`]).
     pub fn new(
         device: &wgpu::Device,
         graph: &Graph,
         schedule: &Schedule,
         no_alias: bool,
         clobber: bool,
+        gl: bool,
     ) -> Resources {
         let plan = plan_textures(graph, schedule, no_alias);
         let arena_plan = plan_arena(graph, schedule);
@@ -119,12 +131,14 @@ impl Resources {
                     .iter()
                     .map(|i| schedule.instance_name(graph, *i))
                     .collect();
+                let key = &planned.key;
+                let spare = gl && gl_makes_it_a_cube(key.width, key.height, key.layers);
                 device.create_texture(&wgpu::TextureDescriptor {
                     label: Some(&format!("pool {index}: {}", names.join(" "))),
                     size: wgpu::Extent3d {
-                        width: planned.key.width,
-                        height: planned.key.height,
-                        depth_or_array_layers: planned.key.layers,
+                        width: key.width,
+                        height: key.height,
+                        depth_or_array_layers: key.layers + u32::from(spare),
                     },
                     mip_level_count: planned.key.mips,
                     sample_count: 1,

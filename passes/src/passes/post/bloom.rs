@@ -405,7 +405,9 @@ impl Reference {
             pipeline(ctx, &own, &read, "columns_reference")?,
         ];
         let rows_size = (target.0, source.1);
-        let rows = texture(ctx, "rows", rows_size, levels, format).create_view(
+        // A spare layer where GL would make the texture a cube map array (resources.rs).
+        let spare = crate::resources::gl_makes_it_a_cube(rows_size.0, rows_size.1, levels);
+        let rows = texture(ctx, "rows", rows_size, levels + u32::from(spare), format).create_view(
             &wgpu::TextureViewDescriptor {
                 dimension: Some(D2Array),
                 ..Default::default()
