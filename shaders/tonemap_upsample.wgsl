@@ -1,5 +1,5 @@
 // tonemap (kind `tonemap_upsample`, async compute): the anti-aliased image plus bloom (bilinear
-// from quarter resolution), through the same display transform as `tonemap`
+// from half resolution, bloom's pyramid level 0), through the same display transform as `tonemap`
 // (tonemap_operator.wgsl), into the 8-bit ldr target. The dynamic-resolution upsample is not
 // here yet: the passes before TAA render the whole target, so the source is read 1:1.
 
