@@ -93,8 +93,9 @@ struct OpaqueTargets {
 
 @vertex
 fn vs_main(vertex: RoomVertex) -> OpaqueVaryings {
-    let clip = view.view_proj * vec4<f32>(vertex.position, 1.0);
-    return OpaqueVaryings(clip, vertex.position, vertex.normal, vertex.material);
+    let world = vertex.position + vertex.offset;
+    let clip = view.view_proj * vec4<f32>(world, 1.0);
+    return OpaqueVaryings(clip, world, vertex.normal, vertex.material);
 }
 
 fn octahedral(n: vec3<f32>) -> vec2<f32> {

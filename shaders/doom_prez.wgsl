@@ -1,5 +1,6 @@
 // prez (kind `depth_velocity`): depth of the room and screen-space velocity (uv units, current minus
-// previous frame) from the view's current and previous view-projection.
+// previous frame) from the view's current and previous view-projection, each at the vertex's
+// position in its frame (camera and object motion together).
 
 struct PrezVaryings {
     @builtin(position) clip: vec4<f32>,
@@ -9,9 +10,9 @@ struct PrezVaryings {
 
 @vertex
 fn vs_main(vertex: RoomVertex) -> PrezVaryings {
-    let p = vec4<f32>(vertex.position, 1.0);
-    let clip = view.view_proj * p;
-    return PrezVaryings(clip, clip, view.prev_view_proj * p);
+    let clip = view.view_proj * vec4<f32>(vertex.position + vertex.offset, 1.0);
+    let previous = view.prev_view_proj * vec4<f32>(vertex.position + vertex.previous, 1.0);
+    return PrezVaryings(clip, clip, previous);
 }
 
 @fragment

@@ -33,8 +33,12 @@ fn cell_of(frag: vec2<f32>, position: vec3<f32>) -> u32 {
     return x + dims.x * (y + dims.y * slice);
 }
 
+// A room vertex and its instance (room.rs's RoomVertex and RoomInstance): moving objects are
+// translated by `offset` now and stood at position + `previous` the scene frame before.
 struct RoomVertex {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) material: u32,
+    @location(3) offset: vec3<f32>,
+    @location(4) previous: vec3<f32>,
 };

@@ -30,8 +30,9 @@ struct CaptureVaryings {
 
 @vertex
 fn vs_main(vertex: RoomVertex) -> CaptureVaryings {
-    let clip = capture.view_proj * vec4<f32>(vertex.position, 1.0);
-    return CaptureVaryings(clip, vertex.position, vertex.normal, vertex.material);
+    let world = vertex.position + vertex.offset;
+    let clip = capture.view_proj * vec4<f32>(world, 1.0);
+    return CaptureVaryings(clip, world, vertex.normal, vertex.material);
 }
 
 @fragment

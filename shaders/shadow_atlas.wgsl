@@ -12,11 +12,13 @@ struct ShadowVertex {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) material: u32,
+    // The instance's offset (room.rs's RoomInstance): moving objects where the frame has them.
+    @location(3) offset: vec3<f32>,
 };
 
 @vertex
 fn vs_main(vertex: ShadowVertex) -> @builtin(position) vec4<f32> {
-    return tile.view_proj * vec4<f32>(vertex.position, 1.0);
+    return tile.view_proj * vec4<f32>(vertex.position + vertex.offset, 1.0);
 }
 
 // A triangle covering the viewport at depth 1 (drawn with depth compare Always).

@@ -16,14 +16,12 @@
 //! (texels between taps, default 1, 0..=8) shape the PCF kernel. `deferred_reflections`
 //! leaves the probes' reflections to `deferred_composite`, which blends them with SSR.
 
-use std::sync::Arc;
-
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
-use super::room::{self, Room, SceneParams};
+use super::room::{self, RoomMesh, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -102,8 +100,9 @@ struct Settings {
 struct Opaque {
     pipeline: wgpu::RenderPipeline,
     settings: wgpu::BindGroup,
-    vertices: wgpu::Buffer,
-    room: Arc<Room>,
+    mesh: RoomMesh,
+    /// The ray-traced reference's boxes, moving with the frame.
+    boxes: super::raycast::FrameBoxes,
     /// Why the subgroup path asked for does not run, on an adapter without subgroups.
     fallback: Option<String>,
 }
@@ -185,8 +184,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         )));
     }
     let room = room::load(ctx, &params.scene)?;
-    let (boxes, box_count) =
-        super::raycast::box_buffer(ctx.device, ctx.name(), &room.scene.boxes_at(0.0));
+    let boxes = super::raycast::FrameBoxes::new(ctx, Some(room.clone()));
+    let box_count = boxes.count;
     let depth = super::attachment_format(ctx, Usage::DepthRead, 0)?;
     let targets: Vec<Option<wgpu::ColorTargetState>> = (0..3)
         .map(|n| super::attachment_format(ctx, Usage::ColorAttachment, n).map(|f| Some(f.into())))
@@ -232,7 +231,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             },
             wgpu::BindGroupEntry {
                 binding: 3,
-                resource: boxes.as_entire_binding(),
+                resource: boxes.buffer.as_entire_binding(),
             },
         ],
     });
@@ -241,8 +240,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     Ok(Box::new(Opaque {
         pipeline,
         settings,
-        vertices: room.vertex_buffer(ctx.device, ctx.name()),
-        room,
+        mesh: room.gpu_mesh(ctx, ctx.name()),
+        boxes,
         fallback,
     }))
 }
@@ -319,6 +318,8 @@ impl Pass for Opaque {
                 })
             })
             .collect();
+        self.boxes.update(encoder, inputs);
+        let instances = self.mesh.prepare(inputs);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some(inputs.name),
             color_attachments: &attachments,
@@ -334,7 +335,6 @@ impl Pass for Opaque {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.settings, &[]);
-        pass.set_vertex_buffer(0, self.vertices.slice(..));
-        pass.draw(0..self.room.vertex_count(), 0..1);
+        self.mesh.draw(&mut pass, instances);
     }
 }

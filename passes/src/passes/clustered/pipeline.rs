@@ -1,4 +1,4 @@
-//! The render pipeline every room pass builds: the room's vertices, back faces culled,
+//! The render pipeline every room pass builds: the room's vertices and instances (room.rs), back faces culled,
 //! `vs_main`/`fs_main` of the kind's shader, group 0 the graph's resources.
 
 use crate::registry::{SetupContext, SetupError};
@@ -24,7 +24,10 @@ pub(super) fn room_pipeline(
                 module,
                 entry_point: Some("vs_main"),
                 compilation_options: Default::default(),
-                buffers: &[Some(super::room::RoomVertex::LAYOUT)],
+                buffers: &[
+                    Some(super::room::RoomVertex::LAYOUT),
+                    Some(super::room::RoomInstance::LAYOUT),
+                ],
             },
             primitive: wgpu::PrimitiveState {
                 cull_mode: Some(wgpu::Face::Back),

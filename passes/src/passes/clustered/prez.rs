@@ -1,13 +1,12 @@
 //! `depth_velocity`: the room's pre-Z with velocity. Reads the frame's view (uniform, written by
 //! `cluster_upload`), writes depth and rg16float screen-space motion (current minus previous
-//! frame, in uv units).
-
-use std::sync::Arc;
+//! frame, in uv units) of camera and object motion together: each moving object at this scene
+//! frame's place and, for the previous position, at the previous scene frame's.
 
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 
-use super::room::{self, Room, SceneParams};
+use super::room::{self, RoomMesh, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Default, Deserialize)]
@@ -18,8 +17,7 @@ struct Params {
 
 struct Prez {
     pipeline: wgpu::RenderPipeline,
-    vertices: wgpu::Buffer,
-    room: Arc<Room>,
+    mesh: RoomMesh,
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -40,8 +38,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     )?;
     Ok(Box::new(Prez {
         pipeline,
-        vertices: room.vertex_buffer(ctx.device, ctx.name()),
-        room,
+        mesh: room.gpu_mesh(ctx, ctx.name()),
     }))
 }
 
@@ -53,6 +50,7 @@ impl Pass for Prez {
         let Some(velocity) = inputs.nth(Usage::ColorAttachment, 0).and_then(|b| b.view()) else {
             return;
         };
+        let instances = self.mesh.prepare(inputs);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some(inputs.name),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -78,7 +76,6 @@ impl Pass for Prez {
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
-        pass.set_vertex_buffer(0, self.vertices.slice(..));
-        pass.draw(0..self.room.vertex_count(), 0..1);
+        self.mesh.draw(&mut pass, instances);
     }
 }

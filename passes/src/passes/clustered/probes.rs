@@ -1,6 +1,7 @@
 //! `probe_capture`: on the pass's first frame, renders the room from every environment probe into
 //! its six faces of the Persistent cube-map array (layer `6 * probe + face`, faces looking along
-//! +X -X +Y -Y +Z -Z as `cube_face_sample_coords` in shaders/cube_faces.wgsl reads them),
+//! +X -X +Y -Y +Z -Z as `cube_face_sample_coords` in shaders/cube_faces.wgsl reads them): the
+//! static boxes only, as a game bakes its probes (the moving objects are not in them),
 //! shaded by the same `shade_surface` as the opaque pass (every light and decal, no probes), then
 //! filters the mip chain the opaque pass reads for rough reflections and diffuse light
 //! ([`super::probe_filter`]).
@@ -77,7 +78,7 @@ struct Capture {
     filter: ProbeFilter,
     faces: wgpu::BindGroup,
     depth: wgpu::TextureView,
-    vertices: wgpu::Buffer,
+    mesh: super::room::RoomMesh,
     room: Arc<Room>,
     device: wgpu::Device,
     mips: u32,
@@ -207,7 +208,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         filter,
         faces,
         depth,
-        vertices: room.vertex_buffer(ctx.device, ctx.name()),
+        mesh: room.gpu_mesh(ctx, ctx.name()),
         room,
         device: ctx.device.clone(),
         mips,
@@ -240,6 +241,7 @@ impl Pass for Capture {
             return;
         };
         let layers = 6 * self.room.scene.probes.len() as u32;
+        let instances = self.mesh.prepare(inputs);
         for layer in 0..layers {
             let target = super::layer_view(texture, 0, layer);
             for shading in [false, true] {
@@ -270,8 +272,8 @@ impl Pass for Capture {
                 });
                 pass.set_bind_group(0, inputs.bind_group, &[]);
                 pass.set_bind_group(1, &self.faces, &[256 * layer]);
-                pass.set_vertex_buffer(0, self.vertices.slice(..));
-                pass.draw(0..self.room.vertex_count(), 0..1);
+                // The talk's probes are baked: the static level, no moving object.
+                self.mesh.draw_static(&mut pass, instances);
             }
         }
         self.filter

@@ -1,11 +1,17 @@
 //! The ray cast of shaders/box_raycast.wgsl on the CPU, step for step (the tests check the GPU
 //! references against it), and the boxes' upload: a storage buffer of `RayBox`es that a pass
-//! binds in its own group 1 (group 0 stays the graph's accesses).
+//! binds in its own group 1 (group 0 stays the graph's accesses), rewritten each frame with the
+//! moving objects where the frame's scene time has them ([`FrameBoxes`]).
+
+use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 use fg_scene::SceneBox;
 use glam::Vec3;
 use wgpu::util::DeviceExt;
+
+use super::room::Room;
+use crate::registry::PassInputs;
 
 /// shaders/box_raycast.wgsl's `RayBox`.
 #[repr(C)]
@@ -18,30 +24,41 @@ pub struct RayBox {
 /// The lift of a reference ray's origin off its surface (box_raycast.wgsl's RAY_ORIGIN_OFFSET).
 pub const RAY_ORIGIN_OFFSET: f32 = 0.01;
 
-/// The boxes as a storage buffer and their count. A storage binding cannot be empty: no boxes
-/// upload one that the count leaves unread.
 /// The boxes buffer of a screen-space pass with a ray-cast reference (`ssao`, `ssr`): the
-/// scene's boxes (moving objects at time 0) when it names a scene, an unread placeholder when it
-/// does not and runs in screen space; the reference without a scene is an error.
+/// scene's boxes when it names a scene, an unread placeholder when it does not and runs in
+/// screen space; the reference without a scene is an error.
 pub(super) fn reference_boxes(
     ctx: &crate::registry::SetupContext<'_>,
     scene: Option<&super::room::SceneParams>,
     reference: bool,
-) -> Result<(wgpu::Buffer, u32), crate::registry::SetupError> {
-    let boxes = match scene {
-        Some(scene) => super::room::load(ctx, scene)?.scene.boxes_at(0.0),
+) -> Result<FrameBoxes, crate::registry::SetupError> {
+    let room = match scene {
+        Some(scene) => Some(super::room::load(ctx, scene)?),
         None if reference => {
             return Err(ctx.error(
                 "mode \"reference\" casts rays against the scene's boxes: give it `scene: (file: ...)` \
                  as the frame's room passes have it",
             ));
         }
-        None => Vec::new(),
+        None => None,
     };
-    Ok(box_buffer(ctx.device, ctx.name(), &boxes))
+    Ok(FrameBoxes::new(ctx, room))
 }
 
-pub fn box_buffer(device: &wgpu::Device, label: &str, boxes: &[SceneBox]) -> (wgpu::Buffer, u32) {
+/// A pass's storage buffer of the room's boxes (static, then the moving objects), rewritten each
+/// frame for the frame's scene time: a ring of staging slots (several frames are recorded into
+/// one submission) copied in the encoder before the pass draws.
+pub struct FrameBoxes {
+    pub buffer: wgpu::Buffer,
+    /// How many boxes the buffer holds (a storage binding cannot be empty: with none it holds
+    /// one that the count leaves unread).
+    pub count: u32,
+    room: Option<Arc<Room>>,
+    ring: Vec<wgpu::Buffer>,
+    queue: wgpu::Queue,
+}
+
+fn ray_boxes(boxes: &[SceneBox]) -> Vec<RayBox> {
     let mut data: Vec<RayBox> = boxes
         .iter()
         .map(|b| RayBox {
@@ -49,16 +66,59 @@ pub fn box_buffer(device: &wgpu::Device, label: &str, boxes: &[SceneBox]) -> (wg
             max: b.max.extend(0.0).to_array(),
         })
         .collect();
-    let count = data.len() as u32;
     if data.is_empty() {
         data.push(RayBox::zeroed());
     }
-    let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents: bytemuck::cast_slice(&data),
-        usage: wgpu::BufferUsages::STORAGE,
-    });
-    (buffer, count)
+    data
+}
+
+impl FrameBoxes {
+    pub(super) fn new(ctx: &crate::registry::SetupContext<'_>, room: Option<Arc<Room>>) -> Self {
+        let boxes = room.as_ref().map_or_else(Vec::new, |room| room.boxes(0));
+        let data = ray_boxes(&boxes);
+        let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        let buffer = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{} boxes", ctx.name())),
+                contents: bytemuck::cast_slice(&data),
+                usage,
+            });
+        let moving = room
+            .as_ref()
+            .is_some_and(|room| !room.scene.moving_objects.is_empty());
+        let slots = if moving { ctx.schedule.frames.max(1) + 1 } else { 0 };
+        let ring = (0..slots)
+            .map(|slot| {
+                ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(&format!("{} boxes staging {slot}", ctx.name())),
+                    size: std::mem::size_of_val(data.as_slice()) as u64,
+                    usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                })
+            })
+            .collect();
+        FrameBoxes {
+            buffer,
+            count: boxes.len() as u32,
+            room,
+            ring,
+            queue: ctx.queue.clone(),
+        }
+    }
+
+    /// Records the upload of the boxes where the frame's scene time has them (nothing when no
+    /// box moves). Call before the pass that reads them opens.
+    pub fn update(&self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        let (Some(room), false) = (&self.room, self.ring.is_empty()) else {
+            return;
+        };
+        let data = ray_boxes(&room.boxes(inputs.scene_frame));
+        let staging = &self.ring[(inputs.frame % self.ring.len() as u64) as usize];
+        self.queue
+            .write_buffer(staging, 0, bytemuck::cast_slice(&data));
+        encoder.copy_buffer_to_buffer(staging, 0, &self.buffer, 0, staging.size());
+    }
 }
 
 /// A read-only storage buffer entry for a fragment shader's group 1.

@@ -1,7 +1,14 @@
 //! The DOOM room every clustered pass draws: an fg-scene scene (RON + procedural level) built once
 //! per (file text, overrides) and shared by the passes of a run, its boxes as one triangle mesh,
 //! and the camera of each frame.
+//!
+//! The world moves with the scene clock (`PassInputs::scene_frame`, as the camera does): the
+//! mesh holds the static boxes, then each moving object's box where it stands at time 0, and a
+//! [`RoomMesh`] draws each object as one instance whose offset (this scene frame's centre minus
+//! time 0's) and previous offset (the previous scene frame's) come from a per-instance vertex
+//! buffer. Motion is translation only, so prez's velocity is exact per vertex.
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -39,8 +46,28 @@ impl Default for SceneParams {
 /// The loaded scene and its mesh (CPU side; each pass makes its own GPU buffers).
 pub struct Room {
     pub scene: Scene,
+    /// The static boxes, then each moving object's box at time 0.
     pub vertices: Vec<RoomVertex>,
+    /// Vertex ranges of `vertices`: the static boxes, then one per moving object.
+    pub ranges: Vec<Range<u32>>,
     pub seconds_per_frame: f32,
+}
+
+/// One instance of the room mesh (vertex buffer slot 1, per instance): world = position + offset,
+/// and the same vertex stood at position + previous a scene frame earlier.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct RoomInstance {
+    pub offset: [f32; 3],
+    pub previous: [f32; 3],
+}
+
+impl RoomInstance {
+    pub const LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<RoomInstance>() as u64,
+        step_mode: wgpu::VertexStepMode::Instance,
+        attributes: &wgpu::vertex_attr_array![3 => Float32x3, 4 => Float32x3],
+    };
 }
 
 #[repr(C)]
@@ -168,17 +195,21 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
     if !(params.seconds_per_frame.is_finite() && params.seconds_per_frame >= 0.0) {
         return Err(ctx.error("seconds_per_frame must be a finite number >= 0"));
     }
+    let (vertices, ranges) = mesh(&scene);
     Ok(Arc::new(Room {
-        vertices: mesh(&scene),
+        vertices,
+        ranges,
         scene: (*scene).clone(),
         seconds_per_frame: params.seconds_per_frame,
     }))
 }
 
-/// The static boxes and the moving objects where they stand at time 0, as triangles.
-fn mesh(scene: &Scene) -> Vec<RoomVertex> {
+/// The static boxes and the moving objects where they stand at time 0, as triangles, and the
+/// vertex range of the static boxes and of each object.
+fn mesh(scene: &Scene) -> (Vec<RoomVertex>, Vec<Range<u32>>) {
     let mut vertices = Vec::new();
-    for scene_box in scene.boxes_at(0.0) {
+    let mut push = |scene_box: &fg_scene::SceneBox| {
+        let start = vertices.len() as u32;
         for [a, b, c] in scene_box.triangles() {
             let normal = (b - a).cross(c - a).normalize_or_zero();
             for p in [a, b, c] {
@@ -189,8 +220,14 @@ fn mesh(scene: &Scene) -> Vec<RoomVertex> {
                 });
             }
         }
+        start..vertices.len() as u32
+    };
+    let statics = scene.boxes.iter().map(&mut push).reduce(|a, b| a.start..b.end);
+    let mut ranges = vec![statics.unwrap_or(0..0)];
+    for object in &scene.moving_objects {
+        ranges.push(push(&object.box_at(0.0)));
     }
-    vertices
+    (vertices, ranges)
 }
 
 impl Room {
@@ -207,15 +244,106 @@ impl Room {
             .expect("every keyframe of a built scene makes a camera (fg_scene::limits)")
     }
 
-    pub fn vertex_buffer(&self, device: &wgpu::Device, label: &str) -> wgpu::Buffer {
-        device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: bytemuck::cast_slice(&self.vertices),
-            usage: wgpu::BufferUsages::VERTEX,
-        })
+    /// The world time of scene frame `scene_frame` (seconds): the camera's and the objects'.
+    pub fn time(&self, scene_frame: u64) -> f32 {
+        scene_frame as f32 * self.seconds_per_frame
     }
 
-    pub fn vertex_count(&self) -> u32 {
-        self.vertices.len() as u32
+    /// Every box (static, then the moving objects) where it stands at scene frame `scene_frame`.
+    pub fn boxes(&self, scene_frame: u64) -> Vec<fg_scene::SceneBox> {
+        self.scene.boxes_at(self.time(scene_frame))
+    }
+
+    /// The instances of one frame: the static boxes (no offset), then each moving object moved
+    /// from time 0 to `scene_frame`, and from time 0 to `previous_scene_frame`.
+    pub fn instances(&self, scene_frame: u64, previous_scene_frame: u64) -> Vec<RoomInstance> {
+        let (now, before) = (self.time(scene_frame), self.time(previous_scene_frame));
+        std::iter::once(RoomInstance::default())
+            .chain(self.scene.moving_objects.iter().map(|object| {
+                let origin = object.center_at(0.0);
+                RoomInstance {
+                    offset: (object.center_at(now) - origin).to_array(),
+                    previous: (object.center_at(before) - origin).to_array(),
+                }
+            }))
+            .collect()
+    }
+
+    /// The GPU side of the mesh for one pass (labelled `label`), with instance slots for `slots`
+    /// frames recorded into one submission (the schedule's unrolled frames, plus one).
+    pub fn gpu_mesh(self: &Arc<Self>, ctx: &SetupContext<'_>, label: &str) -> RoomMesh {
+        let slots = ctx.schedule.frames.max(1) as u64 + 1;
+        let per_slot = self.ranges.len() as u64;
+        RoomMesh {
+            vertices: ctx
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytemuck::cast_slice(&self.vertices),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+            instances: ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(&format!("{label} instances")),
+                size: slots * per_slot * std::mem::size_of::<RoomInstance>() as u64,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            queue: ctx.queue.clone(),
+            room: self.clone(),
+            slots,
+        }
+    }
+}
+
+/// A pass's room mesh: the vertices and a ring of per-frame instance slots. Each frame of a
+/// submission writes its own slot (the executor records several frames into one encoder, so one
+/// slot rewritten per frame would let the last frame's offsets win).
+pub struct RoomMesh {
+    vertices: wgpu::Buffer,
+    instances: wgpu::Buffer,
+    queue: wgpu::Queue,
+    room: Arc<Room>,
+    slots: u64,
+}
+
+/// Where one frame's instances sit in a [`RoomMesh`]'s ring (from [`RoomMesh::prepare`]).
+#[derive(Clone, Copy, Debug)]
+pub struct FrameInstances(u32);
+
+impl RoomMesh {
+    /// Writes the frame's instances (the objects at the frame's scene time and the one before)
+    /// into its slot; call once per frame before drawing.
+    pub fn prepare(&self, inputs: &crate::registry::PassInputs<'_>) -> FrameInstances {
+        let per_slot = self.room.ranges.len() as u64;
+        let slot = inputs.frame % self.slots;
+        let instances = self
+            .room
+            .instances(inputs.scene_frame, inputs.previous_scene_frame);
+        let at = slot * per_slot * std::mem::size_of::<RoomInstance>() as u64;
+        self.queue
+            .write_buffer(&self.instances, at, bytemuck::cast_slice(&instances));
+        FrameInstances((slot * per_slot) as u32)
+    }
+
+    /// Draws the whole room: the static boxes and every moving object where `frame` has them.
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, frame: FrameInstances) {
+        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        pass.set_vertex_buffer(1, self.instances.slice(..));
+        for (index, range) in self.room.ranges.iter().enumerate() {
+            if !range.is_empty() {
+                let instance = frame.0 + index as u32;
+                pass.draw(range.clone(), instance..instance + 1);
+            }
+        }
+    }
+
+    /// Draws the static boxes alone (what a bake sees: the probes).
+    pub fn draw_static(&self, pass: &mut wgpu::RenderPass<'_>, frame: FrameInstances) {
+        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        pass.set_vertex_buffer(1, self.instances.slice(..));
+        let range = self.room.ranges[0].clone();
+        if !range.is_empty() {
+            pass.draw(range, frame.0..frame.0 + 1);
+        }
     }
 }

@@ -4,13 +4,15 @@
 //! `point_lights` point lights six tiles each (a cube, faces laid out like the probes'), up to
 //! `projectors` projectors one tile each. The atlas is `tile`-texel tiles in rows; each row holds
 //! one point light's six faces, then projector tiles. A light's tiles are re-rendered only when
-//! it is new to the atlas or its shape changed (`cached: false` re-renders every tile every
-//! frame: the reference). Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer,
-//! `ShadowCaster` of shaders/shadows.wgsl, one per scene light, indexed by the scene index the
-//! light data carries in `axis_z.w`).
+//! it is new to the atlas, its shape changed, or a moving object is within its reach (the sphere
+//! around the light holding its tiles' frusta) where it stands this frame or stood when the
+//! tiles were last rendered (`cached: false` re-renders every tile every frame: the reference).
+//! Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer, `ShadowCaster` of
+//! shaders/shadows.wgsl, one per scene light, indexed by the scene index the light data carries
+//! in `axis_z.w`).
 //!
-//! The room mesh is drawn as every room pass draws it (moving objects at time 0), so no geometry
-//! moves inside a tile; only a light entering the atlas or changing shape dirties its tiles.
+//! The room mesh is drawn as every room pass draws it: the moving objects where the frame's scene
+//! time has them.
 
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -22,7 +24,7 @@ use fg_scene::LightShape;
 use glam::{Mat3, Mat4, Vec3};
 use serde::Deserialize;
 
-use super::room::{self, Room, SceneParams};
+use super::room::{self, Room, RoomMesh, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -70,6 +72,9 @@ pub struct ShadowFrameStats {
     pub casters: Vec<usize>,
     /// Tiles rendered this frame (a point light has six; the rest came from the cache).
     pub rendered_tiles: usize,
+    /// Of those, the tiles of lights that kept their tiles and shape, re-rendered because a
+    /// moving object is within their reach now or was at their last render.
+    pub moved_tiles: usize,
 }
 
 thread_local! {
@@ -105,11 +110,14 @@ struct TileContent {
     shape: LightShape,
 }
 
+/// A held tile: what it shows and the scene time it was last rendered at.
+type Held = (TileContent, f32);
+
 struct Shadows {
     room: Arc<Room>,
     pipeline: wgpu::RenderPipeline,
     clear: wgpu::RenderPipeline,
-    vertices: wgpu::Buffer,
+    mesh: RoomMesh,
     queue: wgpu::Queue,
     /// One staging buffer per frame slot: tile matrices, then the records copied to the graph buffer.
     ring: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
@@ -120,8 +128,8 @@ struct Shadows {
     atlas_size: (u32, u32),
     columns: u32,
     /// What each row's cube holds, and each projector tile (None: free).
-    cubes: Vec<Option<TileContent>>,
-    spots: Vec<Option<TileContent>>,
+    cubes: Vec<Option<Held>>,
+    spots: Vec<Option<Held>>,
     /// False until the whole atlas has been cleared once.
     initialised: bool,
     resolution: (u32, u32),
@@ -212,7 +220,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         })
         .collect();
     Ok(Box::new(Shadows {
-        vertices: room.vertex_buffer(ctx.device, ctx.name()),
+        mesh: room.gpu_mesh(ctx, ctx.name()),
         room,
         pipeline,
         clear,
@@ -299,6 +307,33 @@ fn projector_far(shape: &LightShape) -> f32 {
     }
 }
 
+/// The radius around [`light_origin`] holding every tile frustum of the light: the far plane's
+/// corners (a cube face spans 45 degrees each way).
+pub fn shadow_reach(shape: &LightShape) -> f32 {
+    let far = projector_far(shape);
+    match shape {
+        LightShape::Projector(p) => {
+            let (x, y) = (p.tan_half_width.max(1e-4), p.tan_half_height.max(1e-4));
+            far * (1.0 + x * x + y * y).sqrt()
+        }
+        LightShape::Point(_) => far * 3f32.sqrt(),
+    }
+}
+
+/// Whether the box `min..max` reaches into the sphere at `center` of `radius`.
+fn box_touches_sphere(min: Vec3, max: Vec3, center: Vec3, radius: f32) -> bool {
+    center.clamp(min, max).distance_squared(center) <= radius * radius
+}
+
+/// Whether a moving object of `scene`, where it stands at `time`, is within the light's reach.
+pub fn moving_object_within_reach(scene: &fg_scene::Scene, shape: &LightShape, time: f32) -> bool {
+    let (origin, reach) = (light_origin(shape), shadow_reach(shape));
+    scene.moving_objects.iter().any(|object| {
+        let bounds = object.box_at(time);
+        box_touches_sphere(bounds.min, bounds.max, origin, reach)
+    })
+}
+
 /// Where the light stands, for its importance.
 fn light_origin(shape: &LightShape) -> Vec3 {
     match shape {
@@ -323,33 +358,44 @@ fn in_view(camera: &fg_scene::Camera, center: Vec3, radius: f32) -> bool {
 }
 
 /// Keeps the tiles of lights still `wanted`, frees the others, gives free tiles to new lights;
-/// returns the tiles (indices into `tiles`) to render.
+/// returns the tiles (indices into `tiles`) to render at scene time `now`, and how many of them
+/// only because `moved(content, rendered_at)` says geometry moved in the light's reach since.
 fn allocate(
-    tiles: &mut [Option<TileContent>],
+    tiles: &mut [Option<Held>],
     wanted: &[TileContent],
     keep_cache: bool,
-) -> Vec<usize> {
+    now: f32,
+    moved: &dyn Fn(&TileContent, f32) -> bool,
+) -> (Vec<usize>, usize) {
     for tile in tiles.iter_mut() {
-        if let Some(content) = tile
+        if let Some((content, _)) = tile
             && !wanted.iter().any(|w| w.light == content.light)
         {
             *tile = None;
         }
     }
-    let mut dirty = Vec::new();
+    let (mut dirty, mut by_motion) = (Vec::new(), 0);
     for content in wanted {
         let held = tiles
             .iter()
-            .position(|t| t.is_some_and(|c| c.light == content.light));
+            .position(|t| t.is_some_and(|(c, _)| c.light == content.light));
         let Some(slot) = held.or_else(|| tiles.iter().position(Option::is_none)) else {
             continue;
         };
-        if !keep_cache || tiles[slot] != Some(*content) {
-            dirty.push(slot);
+        let unchanged = tiles[slot].filter(|(c, _)| c == content);
+        match unchanged {
+            Some((_, rendered_at)) if keep_cache => {
+                if !moved(content, rendered_at) {
+                    continue;
+                }
+                by_motion += 1;
+            }
+            _ => {}
         }
-        tiles[slot] = Some(*content);
+        dirty.push(slot);
+        tiles[slot] = Some((*content, now));
     }
-    dirty
+    (dirty, by_motion)
 }
 
 impl Shadows {
@@ -413,8 +459,17 @@ impl Pass for Shadows {
         let keep_cache = self.cached && self.initialised;
         let wanted_cubes = self.select(&camera, true, self.cubes.len());
         let wanted_spots = self.select(&camera, false, self.spots.len());
-        let dirty_cubes = allocate(&mut self.cubes, &wanted_cubes, keep_cache);
-        let dirty_spots = allocate(&mut self.spots, &wanted_spots, keep_cache);
+        let now = self.room.time(inputs.scene_frame);
+        let scene = &self.room.scene;
+        // The tile shows the world at `rendered_at`: stale if an object is in reach then or now.
+        let moved = |content: &TileContent, rendered_at: f32| {
+            moving_object_within_reach(scene, &content.shape, now)
+                || moving_object_within_reach(scene, &content.shape, rendered_at)
+        };
+        let (dirty_cubes, moved_cubes) =
+            allocate(&mut self.cubes, &wanted_cubes, keep_cache, now, &moved);
+        let (dirty_spots, moved_spots) =
+            allocate(&mut self.spots, &wanted_spots, keep_cache, now, &moved);
         let clear_all = !self.initialised;
         self.initialised = true;
 
@@ -439,7 +494,7 @@ impl Pass for Shadows {
                     .map(|(slot, t)| (false, slot, t)),
             );
         for (cube, slot, tile) in held {
-            let Some(content) = tile else { continue };
+            let Some((content, _)) = tile else { continue };
             for face in 0..if cube { 6 } else { 1 } {
                 let (column, row) = self.tile_cell(cube, slot, face);
                 let at = ((row * self.columns + column) as u64 * TILE_STRIDE) as usize;
@@ -484,6 +539,7 @@ impl Pass for Shadows {
             );
         }
 
+        let instances = self.mesh.prepare(inputs);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some(inputs.label),
             color_attachments: &[],
@@ -503,7 +559,6 @@ impl Pass for Shadows {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_vertex_buffer(0, self.vertices.slice(..));
         let dirty_tiles: Vec<(u32, u32)> = dirty_cubes
             .iter()
             .flat_map(|&slot| (0..6).map(move |face| (true, slot, face)))
@@ -522,7 +577,7 @@ impl Pass for Shadows {
                 pass.draw(0..3, 0..1);
             }
             pass.set_pipeline(&self.pipeline);
-            pass.draw(0..self.room.vertex_count(), 0..1);
+            self.mesh.draw(&mut pass, instances);
         }
         drop(pass);
         let casters = self
@@ -530,13 +585,14 @@ impl Pass for Shadows {
             .iter()
             .chain(&self.spots)
             .flatten()
-            .map(|t| t.light)
+            .map(|(t, _)| t.light)
             .collect();
         STATS.with(|stats| {
             stats.borrow_mut().push(ShadowFrameStats {
                 frame: inputs.frame,
                 casters,
                 rendered_tiles: dirty_tiles.len(),
+                moved_tiles: moved_cubes * 6 + moved_spots,
             })
         });
     }
@@ -576,26 +632,27 @@ mod tests {
 
     #[test]
     fn allocation_keeps_held_tiles_reuses_freed_ones_and_dirties_only_changes() {
+        let still: &dyn Fn(&TileContent, f32) -> bool = &|_, _| false;
         let mut tiles = vec![None; 2];
         // First frame without a cache: every wanted light is dirty.
         assert_eq!(
-            allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], false),
+            allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], false, 0.0, still).0,
             vec![0, 1]
         );
         // Same lights, cached: nothing to render.
         assert_eq!(
-            allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], true),
+            allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], true, 0.0, still).0,
             Vec::<usize>::new()
         );
         // Light 3 leaves, light 7 takes its tile; light 5 keeps tile 1.
         assert_eq!(
-            allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], true),
+            allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], true, 0.0, still).0,
             vec![0]
         );
-        assert_eq!(tiles[1].map(|t| t.light), Some(5));
+        assert_eq!(tiles[1].map(|(t, _)| t.light), Some(5));
         // Light 5 moves: its tile is re-rendered.
         assert_eq!(
-            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], true),
+            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], true, 0.0, still).0,
             vec![1]
         );
         // More lights than tiles: the extra one gets none.
@@ -603,9 +660,47 @@ mod tests {
             allocate(
                 &mut tiles,
                 &[light(5, 2.0), light(7, 0.0), light(9, 0.0)],
-                true
-            ),
+                true,
+                0.0,
+                still
+            )
+            .0,
             Vec::<usize>::new()
         );
+        // An object moves within light 7's reach: its unchanged tile is re-rendered, by motion.
+        let near_seven = |content: &TileContent, _: f32| content.light == 7;
+        assert_eq!(
+            allocate(
+                &mut tiles,
+                &[light(5, 2.0), light(7, 0.0)],
+                true,
+                1.0,
+                &near_seven
+            ),
+            (vec![0], 1)
+        );
+        assert_eq!(tiles[0].map(|(t, at)| (t.light, at)), Some((7, 1.0)));
+        // Without the cache every tile renders, none counted as motion.
+        assert_eq!(
+            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], false, 2.0, &near_seven),
+            (vec![1, 0], 0)
+        );
+    }
+
+    #[test]
+    fn reach_holds_the_far_corners_of_every_tile_frustum() {
+        let obb = Obb::from_min_max(Vec3::splat(-1.0), Vec3::splat(1.0));
+        let shape = LightShape::Point(obb);
+        let far = projector_far(&shape);
+        for face in 0..6 {
+            let inverse = tile_view_proj(&shape, face).inverse();
+            for corner in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+                let p = inverse.project_point3(Vec3::new(corner.0, corner.1, 1.0));
+                assert!(p.length() <= shadow_reach(&shape) * 1.001, "{p} far {far}");
+                assert!(p.length() >= shadow_reach(&shape) * 0.999, "{p}");
+            }
+        }
+        assert!(box_touches_sphere(Vec3::new(1.0, -1.0, -1.0), Vec3::splat(2.0), Vec3::ZERO, 1.0));
+        assert!(!box_touches_sphere(Vec3::new(1.1, -1.0, -1.0), Vec3::splat(2.0), Vec3::ZERO, 1.0));
     }
 }

@@ -59,6 +59,8 @@ struct Settings {
 struct Ssao {
     pipeline: wgpu::RenderPipeline,
     settings: wgpu::BindGroup,
+    /// The reference's boxes, moving with the frame.
+    boxes: super::raycast::FrameBoxes,
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -88,8 +90,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             params.reference_rays
         )));
     }
-    let (boxes, box_count) =
-        super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let box_count = boxes.count;
     let settings = Settings {
         radius: params.radius,
         strength: params.strength,
@@ -102,14 +104,19 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let (layout, mut groups) =
-        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)], Some(&boxes));
+        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)], Some(&boxes.buffer));
     let settings = groups.remove(0);
     let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), format.into())?;
-    Ok(Box::new(Ssao { pipeline, settings }))
+    Ok(Box::new(Ssao {
+        pipeline,
+        settings,
+        boxes,
+    }))
 }
 
 impl Pass for Ssao {
     fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
+        self.boxes.update(encoder, inputs);
         super::fullscreen::draw(
             encoder,
             inputs,

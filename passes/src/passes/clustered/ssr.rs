@@ -69,6 +69,8 @@ struct Ssr {
     first_frame: wgpu::BindGroup,
     later_frames: wgpu::BindGroup,
     first: Option<u64>,
+    /// The reference's boxes, moving with the frame.
+    boxes: super::raycast::FrameBoxes,
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -96,8 +98,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     if !(params.reference_tolerance.is_finite() && params.reference_tolerance > 0.0) {
         return Err(ctx.error("reference_tolerance must be a finite number of metres > 0"));
     }
-    let (boxes, box_count) =
-        super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let box_count = boxes.count;
     let settings = |history_valid: u32| Settings {
         max_distance: params.max_distance,
         thickness: params.thickness,
@@ -115,7 +117,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             bytemuck::bytes_of(&settings(0)),
             bytemuck::bytes_of(&settings(1)),
         ],
-        Some(&boxes),
+        Some(&boxes.buffer),
     );
     let later_frames = groups.remove(1);
     let first_frame = groups.remove(0);
@@ -125,6 +127,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         first_frame,
         later_frames,
         first: None,
+        boxes,
     }))
 }
 
@@ -136,6 +139,7 @@ impl Pass for Ssr {
         } else {
             &self.later_frames
         };
+        self.boxes.update(encoder, inputs);
         super::fullscreen::draw(
             encoder,
             inputs,
