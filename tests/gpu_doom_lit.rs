@@ -1,6 +1,6 @@
 //! GPU tests of the lit middle of the DOOM frame on tests/frames/doom_lit.ron (small images):
-//! the cached atlas renders only the tiles of lights new to it yet equals re-rendering every
-//! tile; in tests/scenes/shadow_room.ron the pixels a pillar hides from a shadowed light (found
+//! the cached atlas renders only the tiles of lights new to it and those a moving object is in,
+//! yet equals re-rendering every tile; in tests/scenes/shadow_room.ron the pixels a pillar hides from a shadowed light (found
 //! by a CPU ray cast) lose its light and the others keep it; SSAO darkens the floor at the foot
 //! of boxes against open floor; SSR is confident on the shiny floor, never on rough pixels nor before a history exists;
 //! the composite without reflections or fog leaves the L-buffer bit for bit, and its probe
@@ -145,10 +145,16 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
                 .filter(|light| !pair[0].casters.contains(light)),
         );
         eprintln!(
-            "frame {}: {} tiles rendered, {new} tiles of lights new to the atlas",
-            pair[1].frame, pair[1].rendered_tiles
+            "frame {}: {} tiles rendered, {new} tiles of lights new to the atlas, {} of held \
+             lights a moving object is in",
+            pair[1].frame, pair[1].rendered_tiles, pair[1].moved_tiles
         );
-        assert_eq!(pair[1].rendered_tiles, new, "frame {}", pair[1].frame);
+        assert_eq!(
+            pair[1].rendered_tiles,
+            new + pair[1].moved_tiles,
+            "frame {}",
+            pair[1].frame
+        );
         assert!(pair[1].rendered_tiles < all_tiles);
         later += pair[1].rendered_tiles;
     }
@@ -167,7 +173,8 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
         "the cached atlas shades differently from a re-rendered one"
     );
 
-    // A static camera: after the first frame nothing is re-rendered.
+    // A static camera (and world: the objects move on the same clock): after the first frame
+    // nothing is re-rendered.
     let (scene, still) = scene_edit(None, 0.0);
     run(gpu, &frame(&[(scene.as_str(), still.as_str())], &[]), 3);
     let still_stats = take_stats();

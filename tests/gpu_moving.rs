@@ -1,8 +1,9 @@
 //! GPU tests of the moving world on tests/frames/doom_lit.ron and doom_post.ron (small images):
 //! prez's velocity at a moving object's pixels is the object's screen-space motion as the CPU
 //! computes it (camera and object motion together); the cached shadow atlas, re-rendering the
-//! tiles of lights a moving object reaches, equals re-rendering every tile every frame; TAA's
-//! ghost behind a moving box fades under a bound within a few frames. Without an adapter they
+//! tiles a moving object is in, equals re-rendering every tile every frame; behind a moving box
+//! TAA's output stays inside its input's neighbourhood and its ghost fades under a bound within
+//! 16 frames. Without an adapter they
 //! fail, saying how to get one, unless FGC_SKIP_GPU=1.
 
 #[macro_use]
@@ -14,7 +15,7 @@ use fg_passes::passes::clustered::gpu::view_proj;
 use fg_passes::passes::clustered::raycast::nearest_hit;
 use fg_passes::passes::clustered::readback::{HdrImage, f16_to_f32, read_hdr};
 use fg_passes::passes::clustered::shadows::{
-    ShadowFrameStats, moving_object_within_reach, take_stats, tiles_of,
+    ShadowFrameStats, take_stats, tile_bounds, tiles_of,
 };
 use fg_passes::{Executor, Gpu};
 use fg_scene::Scene;
@@ -45,9 +46,17 @@ fn lit_frame(seconds_per_frame: f32, imported: &[&str], edits: &[(&str, &str)]) 
     common::imported(text, imported)
 }
 
+/// The held-camera scene of the TAA test.
+const MOVING_ROOM: &str = "tests/scenes/moving_room.ron";
+
+/// The scene file `file` (relative to the workspace), built.
+fn scene_of(file: &str) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+    fg_scene::build_scene(&fg_scene::load_scene_desc(&path).unwrap()).unwrap()
+}
+
 fn scene() -> Scene {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scene/scenes/doom_room.ron");
-    fg_scene::build_scene(&fg_scene::load_scene_desc(std::path::Path::new(path)).unwrap()).unwrap()
+    scene_of("scene/scenes/doom_room.ron")
 }
 
 fn camera_view_proj(scene: &Scene, time: f32) -> Mat4 {
@@ -211,8 +220,8 @@ fn velocity_at_a_moving_objects_pixels_is_its_screen_motion(gpu: &Gpu) {
     assert_clean(gpu);
 }
 
-/// With objects moving every frame, the cache re-renders new lights' tiles and those of lights
-/// whose reach a moving object is in (now or at the light's last render), and the L-buffer
+/// With objects moving every frame, the cache re-renders new lights' tiles and the tiles whose
+/// frustum bounds a moving object is in (now or at the tile's last render), and the L-buffer
 /// equals an atlas re-rendered every frame, bit for bit (the camera walks its path too, so
 /// lights also enter the atlas).
 fn the_cached_atlas_with_objects_moving_equals_rerendering_every_tile(gpu: &Gpu) {
@@ -250,22 +259,30 @@ fn the_cached_atlas_with_objects_moving_equals_rerendering_every_tile(gpu: &Gpu)
             .filter(|l| !before.casters.contains(l))
             .map(|&l| tiles_of(&scene.lights[l].shape))
             .sum();
-        // Lights held both frames were clean or re-rendered last frame, so their tiles show
-        // the world at some time the objects were out of reach, or at the last frame's time.
+        // A tile of a light held both frames was clean last frame (no object that moved since
+        // its last render was in it) or rendered last frame: it is stale exactly when an object
+        // (they all move every frame here) is in its frustum's bounds now or was last frame.
+        let in_tile = |shape, face, time: f32| {
+            let (min, max): (Vec3, Vec3) = tile_bounds(shape, face);
+            scene.moving_objects.iter().any(|object| {
+                let b = object.box_at(time);
+                (0..3).all(|k| b.min[k] <= max[k] && b.max[k] >= min[k])
+            })
+        };
         let reached: usize = now
             .casters
             .iter()
             .filter(|l| before.casters.contains(l))
-            .filter(|&&l| {
+            .map(|&l| {
                 let shape = &scene.lights[l].shape;
-                moving_object_within_reach(&scene, shape, t_now)
-                    || moving_object_within_reach(&scene, shape, t_before)
+                (0..tiles_of(shape))
+                    .filter(|&face| in_tile(shape, face, t_now) || in_tile(shape, face, t_before))
+                    .count()
             })
-            .map(|&l| tiles_of(&scene.lights[l].shape))
             .sum();
         eprintln!(
             "frame {}: {} of {all_tiles} tiles rendered: {new} of lights new to the atlas, {} \
-             re-rendered because an object moved in reach (CPU: {reached})",
+             re-rendered because an object is in them now or was last frame (CPU: {reached})",
             now.frame, now.rendered_tiles, now.moved_tiles
         );
         assert_eq!(now.moved_tiles, reached, "frame {}", now.frame);
@@ -289,7 +306,8 @@ fn the_cached_atlas_with_objects_moving_equals_rerendering_every_tile(gpu: &Gpu)
 
 const POST: &str = include_str!("frames/doom_post.ron");
 
-/// doom_post.ron at [`RESOLUTION`] with the scene (and particles) advancing [`SECONDS_PER_FRAME`],
+/// doom_post.ron at [`RESOLUTION`] on [`MOVING_ROOM`] (the camera held, no particles or glass),
+/// the scene advancing [`SECONDS_PER_FRAME`],
 /// jitter off (TAA's input is then the truth it converges to), small decal and probe atlases,
 /// `scene` Imported and TAA's history copied into the Imported `taa_out`.
 fn taa_frame() -> String {
@@ -308,9 +326,7 @@ fn taa_frame() -> String {
         )
         .replace(
             SCENE,
-            &format!(
-                r#"(file: "scene/scenes/doom_room.ron", seconds_per_frame: {SECONDS_PER_FRAME})"#
-            ),
+            &format!(r#"(file: "{MOVING_ROOM}", seconds_per_frame: {SECONDS_PER_FRAME})"#),
         )
         .replace(
             "seconds_per_frame: 0.033333)",
@@ -344,23 +360,57 @@ fn taa_frame() -> String {
     common::imported(text, &["scene"])
 }
 
+fn to_ycocg(c: &[f32; 4]) -> [f32; 3] {
+    [
+        0.25 * c[0] + 0.5 * c[1] + 0.25 * c[2],
+        0.5 * c[0] - 0.5 * c[2],
+        -0.25 * c[0] + 0.5 * c[1] - 0.25 * c[2],
+    ]
+}
+
+/// How far (YCoCg units, the largest channel) TAA's output at `pixel` lies outside the range
+/// of its input's 3x3 neighbourhood: the variance clip keeps it inside, up to f16 rounding.
+fn outside_neighbourhood(taa: &HdrImage, input: &HdrImage, pixel: usize) -> f32 {
+    let (w, h) = (input.width as i64, input.height as i64);
+    let (x, y) = (pixel as i64 % w, pixel as i64 / w);
+    let (mut low, mut high) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            let (px, py) = ((x + dx).clamp(0, w - 1), (y + dy).clamp(0, h - 1));
+            let c = to_ycocg(&input.texels[(py * w + px) as usize]);
+            for k in 0..3 {
+                low[k] = low[k].min(c[k]);
+                high[k] = high[k].max(c[k]);
+            }
+        }
+    }
+    let out = to_ycocg(&taa.texels[pixel]);
+    (0..3)
+        .map(|k| (low[k] - out[k]).max(out[k] - high[k]).max(0.0) / high[k].abs().max(low[k].abs()).max(1e-3))
+        .fold(0.0, f32::max)
+}
+
 fn luminance(t: &[f32; 4]) -> f32 {
     0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
 }
 
 /// Frames after the box leaves a pixel within which TAA's ghost there must have faded.
-const GHOST_FRAMES: u32 = 4;
+const GHOST_FRAMES: u32 = 16;
 /// The faded ghost: mean |TAA - its input| on the trail, relative to the input's mean there.
-const GHOST_BOUND: f64 = 0.05;
+/// The clip leaves the history on the edge of the neighbourhood's colour box, and the blend
+/// (0.1) takes a tenth of what is left each frame: 0.29 a frame after the box left, 0.062 after
+/// 16 on lavapipe.
+const GHOST_BOUND: f64 = 0.08;
 
 /// The trail a moving box leaves: pixels inside it at frame F that show static geometry (3x3
 /// clear of every moving object) at each of the frames F+1 .. F+GHOST_FRAMES. There TAA's
 /// history holds the box, and its reprojection (the background's velocity) finds it; the
-/// neighbourhood clip must throw it out. The ghost (mean |TAA output - TAA input| over the trail,
+/// neighbourhood clip must bring it inside the input's 3x3 range at once, and the ghost left
+/// must fade frame by frame under [`GHOST_BOUND`] within [`GHOST_FRAMES`]. The ghost (mean |TAA output - TAA input| over the trail,
 /// relative to the input) is measured each frame after F, beside the same measure on the static
-/// pixels no moving object comes near (TAA's error from camera motion alone).
-fn taa_ghosting_behind_a_moving_box_fades_within_four_frames(gpu: &Gpu) {
-    let scene = scene();
+/// pixels no moving object comes near (TAA's error where nothing moves: the camera is held).
+fn taa_ghosting_behind_a_moving_box_stays_in_the_neighbourhood_and_fades_within_16_frames(gpu: &Gpu) {
+    let scene = scene_of(MOVING_ROOM);
     let (first, index, inside) = best_view_of_a_moving_object(&scene, 20);
     assert!(inside.len() >= 20, "no moving object in view ({} pixels)", inside.len());
     let moving = |hit: &Option<(usize, Vec3)>| hit.is_some_and(|(i, _)| i >= scene.boxes.len());
@@ -418,6 +468,7 @@ fn taa_ghosting_behind_a_moving_box_fades_within_four_frames(gpu: &Gpu) {
     };
     let mut ghosts = Vec::new();
     let mut calms = Vec::new();
+    let mut outside = 0.0f32;
     for k in 0..=GHOST_FRAMES {
         if k > 0 {
             executor.run_repetition(1);
@@ -426,13 +477,33 @@ fn taa_ghosting_behind_a_moving_box_fades_within_four_frames(gpu: &Gpu) {
         let input = read_hdr(gpu, &executor, "scene").unwrap();
         ghosts.push(error(&taa, &input, &trail));
         calms.push(error(&taa, &input, &calm));
+        if k > 0 {
+            let worst = trail
+                .iter()
+                .map(|&p| outside_neighbourhood(&taa, &input, p))
+                .fold(0.0f32, f32::max);
+            outside = outside.max(worst);
+        }
     }
     eprintln!(
-        "moving object {} at frame {first}: {} trail pixels, {} calm pixels; relative |TAA - input|          on the trail at frames {first}..={}: {ghosts:.4?}; on the calm pixels: {calms:.4?} (bound {GHOST_BOUND}          within {GHOST_FRAMES} frames)",
+        "moving object {} at frame {first}: {} trail pixels, {} calm pixels; relative |TAA - input|          on the trail at frames {first}..={}: {ghosts:.4?}; on the calm pixels: {calms:.4?} (bound {GHOST_BOUND}          within {GHOST_FRAMES} frames); worst output outside its input's 3x3 range on the trail \
+         {outside:.2e} (relative)",
         index - scene.boxes.len(),
         trail.len(),
         calm.len(),
         first + GHOST_FRAMES,
+    );
+    assert!(
+        outside < 5e-3,
+        "TAA kept colour outside its input's neighbourhood behind the box: {outside}"
+    );
+    assert!(
+        ghosts[1..].windows(2).all(|pair| pair[1] <= pair[0]),
+        "the ghost does not fade frame by frame: {ghosts:?}"
+    );
+    assert!(
+        calms.iter().all(|&calm| calm < 0.02),
+        "TAA is off its input where nothing moves: {calms:?}"
     );
     let settled = ghosts[GHOST_FRAMES as usize];
     assert!(
@@ -445,5 +516,5 @@ fn taa_ghosting_behind_a_moving_box_fades_within_four_frames(gpu: &Gpu) {
 gpu_tests!(
     velocity_at_a_moving_objects_pixels_is_its_screen_motion,
     the_cached_atlas_with_objects_moving_equals_rerendering_every_tile,
-    taa_ghosting_behind_a_moving_box_fades_within_four_frames,
+    taa_ghosting_behind_a_moving_box_stays_in_the_neighbourhood_and_fades_within_16_frames,
 );

@@ -28,7 +28,7 @@ pub struct SceneParams {
     /// Overrides of the procedural counts (tests and benches sweep them).
     pub lights: Option<u32>,
     pub decals: Option<u32>,
-    /// Frame `f` shows the camera path at `f * seconds_per_frame`.
+    /// Scene frame `f` shows the camera path and the moving objects at `f * seconds_per_frame`.
     pub seconds_per_frame: f32,
 }
 

@@ -4,9 +4,10 @@
 //! `point_lights` point lights six tiles each (a cube, faces laid out like the probes'), up to
 //! `projectors` projectors one tile each. The atlas is `tile`-texel tiles in rows; each row holds
 //! one point light's six faces, then projector tiles. A light's tiles are re-rendered only when
-//! it is new to the atlas, its shape changed, or a moving object is within its reach (the sphere
-//! around the light holding its tiles' frusta) where it stands this frame or stood when the
-//! tiles were last rendered (`cached: false` re-renders every tile every frame: the reference).
+//! it is new to the atlas or its shape changed, and a single tile when a moving object that
+//! stands elsewhere than at the tile's last render is in the tile's frustum bounds (the box
+//! around the frustum) now or then (`cached: false` re-renders every tile every frame: the
+//! reference).
 //! Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer, `ShadowCaster` of
 //! shaders/shadows.wgsl, one per scene light, indexed by the scene index the light data carries
 //! in `axis_z.w`).
@@ -73,7 +74,8 @@ pub struct ShadowFrameStats {
     /// Tiles rendered this frame (a point light has six; the rest came from the cache).
     pub rendered_tiles: usize,
     /// Of those, the tiles of lights that kept their tiles and shape, re-rendered because a
-    /// moving object is within their reach now or was at their last render.
+    /// moving object moved since the tile's last render and is in its frustum bounds now or was
+    /// then.
     pub moved_tiles: usize,
 }
 
@@ -110,8 +112,9 @@ struct TileContent {
     shape: LightShape,
 }
 
-/// A held tile: what it shows and the scene time it was last rendered at.
-type Held = (TileContent, f32);
+/// A held light's tiles: what they show and the scene time each tile (a cube's six faces, or
+/// a projector's one in the first entry) was last rendered at.
+type Held = (TileContent, [f32; 6]);
 
 struct Shadows {
     room: Arc<Room>,
@@ -307,30 +310,37 @@ fn projector_far(shape: &LightShape) -> f32 {
     }
 }
 
-/// The radius around [`light_origin`] holding every tile frustum of the light: the far plane's
-/// corners (a cube face spans 45 degrees each way).
-pub fn shadow_reach(shape: &LightShape) -> f32 {
-    let far = projector_far(shape);
-    match shape {
-        LightShape::Projector(p) => {
-            let (x, y) = (p.tan_half_width.max(1e-4), p.tan_half_height.max(1e-4));
-            far * (1.0 + x * x + y * y).sqrt()
-        }
-        LightShape::Point(_) => far * 3f32.sqrt(),
+/// The box around tile `face`'s frustum (its eight corners, from the inverse view-projection):
+/// nothing outside it is drawn into the tile.
+pub fn tile_bounds(shape: &LightShape, face: usize) -> (Vec3, Vec3) {
+    let inverse = tile_view_proj(shape, face).inverse();
+    let mut bounds = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for corner in 0..8 {
+        let ndc = Vec3::new(
+            if corner & 1 == 0 { -1.0 } else { 1.0 },
+            if corner & 2 == 0 { -1.0 } else { 1.0 },
+            if corner & 4 == 0 { 0.0 } else { 1.0 },
+        );
+        let p = inverse.project_point3(ndc);
+        bounds = (bounds.0.min(p), bounds.1.max(p));
     }
+    bounds
 }
 
-/// Whether the box `min..max` reaches into the sphere at `center` of `radius`.
-fn box_touches_sphere(min: Vec3, max: Vec3, center: Vec3, radius: f32) -> bool {
-    center.clamp(min, max).distance_squared(center) <= radius * radius
-}
-
-/// Whether a moving object of `scene`, where it stands at `time`, is within the light's reach.
-pub fn moving_object_within_reach(scene: &fg_scene::Scene, shape: &LightShape, time: f32) -> bool {
-    let (origin, reach) = (light_origin(shape), shadow_reach(shape));
+/// Whether tile `face` of the light, rendered at scene time `then`, is stale at `now`: a moving
+/// object of `scene` stands elsewhere now and is in the tile's bounds at either time.
+pub fn tile_is_stale(
+    scene: &fg_scene::Scene,
+    shape: &LightShape,
+    face: usize,
+    then: f32,
+    now: f32,
+) -> bool {
+    let (min, max) = tile_bounds(shape, face);
+    let inside = |b: fg_scene::SceneBox| b.min.cmple(max).all() && b.max.cmpge(min).all();
     scene.moving_objects.iter().any(|object| {
-        let bounds = object.box_at(time);
-        box_touches_sphere(bounds.min, bounds.max, origin, reach)
+        let (before, after) = (object.box_at(then), object.box_at(now));
+        before != after && (inside(before) || inside(after))
     })
 }
 
@@ -358,15 +368,17 @@ fn in_view(camera: &fg_scene::Camera, center: Vec3, radius: f32) -> bool {
 }
 
 /// Keeps the tiles of lights still `wanted`, frees the others, gives free tiles to new lights;
-/// returns the tiles (indices into `tiles`) to render at scene time `now`, and how many of them
-/// only because `moved(content, rendered_at)` says geometry moved in the light's reach since.
+/// returns the tiles to render at scene time `now` as (index into `tiles`, face below `faces`),
+/// and how many of them only because `moved(content, face, rendered_at)` says geometry moved in
+/// that tile since its last render.
 fn allocate(
     tiles: &mut [Option<Held>],
     wanted: &[TileContent],
+    faces: usize,
     keep_cache: bool,
     now: f32,
-    moved: &dyn Fn(&TileContent, f32) -> bool,
-) -> (Vec<usize>, usize) {
+    moved: &dyn Fn(&TileContent, usize, f32) -> bool,
+) -> (Vec<(usize, usize)>, usize) {
     for tile in tiles.iter_mut() {
         if let Some((content, _)) = tile
             && !wanted.iter().any(|w| w.light == content.light)
@@ -382,18 +394,21 @@ fn allocate(
         let Some(slot) = held.or_else(|| tiles.iter().position(Option::is_none)) else {
             continue;
         };
-        let unchanged = tiles[slot].filter(|(c, _)| c == content);
-        match unchanged {
+        match tiles[slot].as_mut().filter(|(c, _)| c == content) {
             Some((_, rendered_at)) if keep_cache => {
-                if !moved(content, rendered_at) {
-                    continue;
+                for (face, at) in rendered_at.iter_mut().enumerate().take(faces) {
+                    if moved(content, face, *at) {
+                        dirty.push((slot, face));
+                        by_motion += 1;
+                        *at = now;
+                    }
                 }
-                by_motion += 1;
             }
-            _ => {}
+            _ => {
+                dirty.extend((0..faces).map(|face| (slot, face)));
+                tiles[slot] = Some((*content, [now; 6]));
+            }
         }
-        dirty.push(slot);
-        tiles[slot] = Some((*content, now));
     }
     (dirty, by_motion)
 }
@@ -461,15 +476,14 @@ impl Pass for Shadows {
         let wanted_spots = self.select(&camera, false, self.spots.len());
         let now = self.room.time(inputs.scene_frame);
         let scene = &self.room.scene;
-        // The tile shows the world at `rendered_at`: stale if an object is in reach then or now.
-        let moved = |content: &TileContent, rendered_at: f32| {
-            moving_object_within_reach(scene, &content.shape, now)
-                || moving_object_within_reach(scene, &content.shape, rendered_at)
+        // A tile shows the world at `rendered_at`.
+        let moved = |content: &TileContent, face: usize, rendered_at: f32| {
+            tile_is_stale(scene, &content.shape, face, rendered_at, now)
         };
         let (dirty_cubes, moved_cubes) =
-            allocate(&mut self.cubes, &wanted_cubes, keep_cache, now, &moved);
+            allocate(&mut self.cubes, &wanted_cubes, 6, keep_cache, now, &moved);
         let (dirty_spots, moved_spots) =
-            allocate(&mut self.spots, &wanted_spots, keep_cache, now, &moved);
+            allocate(&mut self.spots, &wanted_spots, 1, keep_cache, now, &moved);
         let clear_all = !self.initialised;
         self.initialised = true;
 
@@ -561,8 +575,8 @@ impl Pass for Shadows {
         });
         let dirty_tiles: Vec<(u32, u32)> = dirty_cubes
             .iter()
-            .flat_map(|&slot| (0..6).map(move |face| (true, slot, face)))
-            .chain(dirty_spots.iter().map(|&slot| (false, slot, 0)))
+            .map(|&(slot, face)| (true, slot, face))
+            .chain(dirty_spots.iter().map(|&(slot, face)| (false, slot, face)))
             .map(|(cube, slot, face)| self.tile_cell(cube, slot, face))
             .collect();
         for &(column, row) in &dirty_tiles {
@@ -592,7 +606,7 @@ impl Pass for Shadows {
                 frame: inputs.frame,
                 casters,
                 rendered_tiles: dirty_tiles.len(),
-                moved_tiles: moved_cubes * 6 + moved_spots,
+                moved_tiles: moved_cubes + moved_spots,
             })
         });
     }
@@ -632,75 +646,54 @@ mod tests {
 
     #[test]
     fn allocation_keeps_held_tiles_reuses_freed_ones_and_dirties_only_changes() {
-        let still: &dyn Fn(&TileContent, f32) -> bool = &|_, _| false;
+        let still: &dyn Fn(&TileContent, usize, f32) -> bool = &|_, _, _| false;
+        let tiles_of = |dirty: Vec<(usize, usize)>| dirty.into_iter().map(|(s, _)| s).collect::<Vec<_>>();
         let mut tiles = vec![None; 2];
-        // First frame without a cache: every wanted light is dirty.
-        assert_eq!(
-            allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], false, 0.0, still).0,
-            vec![0, 1]
-        );
+        // First frame without a cache: every wanted light is dirty (one face each here).
+        let (dirty, _) = allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], 1, false, 0.0, still);
+        assert_eq!(tiles_of(dirty), vec![0, 1]);
         // Same lights, cached: nothing to render.
-        assert_eq!(
-            allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], true, 0.0, still).0,
-            Vec::<usize>::new()
-        );
+        let (dirty, _) = allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], 1, true, 0.0, still);
+        assert_eq!(dirty, vec![]);
         // Light 3 leaves, light 7 takes its tile; light 5 keeps tile 1.
-        assert_eq!(
-            allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], true, 0.0, still).0,
-            vec![0]
-        );
+        let (dirty, _) = allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], 1, true, 0.0, still);
+        assert_eq!(tiles_of(dirty), vec![0]);
         assert_eq!(tiles[1].map(|(t, _)| t.light), Some(5));
         // Light 5 moves: its tile is re-rendered.
-        assert_eq!(
-            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], true, 0.0, still).0,
-            vec![1]
-        );
+        let (dirty, _) = allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], 1, true, 0.0, still);
+        assert_eq!(tiles_of(dirty), vec![1]);
         // More lights than tiles: the extra one gets none.
+        let wanted = [light(5, 2.0), light(7, 0.0), light(9, 0.0)];
+        assert_eq!(allocate(&mut tiles, &wanted, 1, true, 0.0, still).0, vec![]);
+        // An object moves into face 4 of light 7's cube: that one tile is re-rendered, by motion.
+        let mut cubes = vec![None; 2];
+        allocate(&mut cubes, &[light(5, 2.0), light(7, 0.0)], 6, false, 0.0, still);
+        let near_seven = |content: &TileContent, face: usize, _: f32| content.light == 7 && face == 4;
+        let wanted = [light(5, 2.0), light(7, 0.0)];
         assert_eq!(
-            allocate(
-                &mut tiles,
-                &[light(5, 2.0), light(7, 0.0), light(9, 0.0)],
-                true,
-                0.0,
-                still
-            )
-            .0,
-            Vec::<usize>::new()
+            allocate(&mut cubes, &wanted, 6, true, 1.0, &near_seven),
+            (vec![(1, 4)], 1)
         );
-        // An object moves within light 7's reach: its unchanged tile is re-rendered, by motion.
-        let near_seven = |content: &TileContent, _: f32| content.light == 7;
-        assert_eq!(
-            allocate(
-                &mut tiles,
-                &[light(5, 2.0), light(7, 0.0)],
-                true,
-                1.0,
-                &near_seven
-            ),
-            (vec![0], 1)
-        );
-        assert_eq!(tiles[0].map(|(t, at)| (t.light, at)), Some((7, 1.0)));
+        assert_eq!(cubes[1].map(|(t, at)| (t.light, at[4], at[3])), Some((7, 1.0, 0.0)));
         // Without the cache every tile renders, none counted as motion.
-        assert_eq!(
-            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], false, 2.0, &near_seven),
-            (vec![1, 0], 0)
-        );
+        let (dirty, moved) = allocate(&mut cubes, &wanted, 6, false, 2.0, &near_seven);
+        assert_eq!((dirty.len(), moved), (12, 0));
     }
 
     #[test]
-    fn reach_holds_the_far_corners_of_every_tile_frustum() {
+    fn tile_bounds_hold_the_frustum_and_nothing_far_outside() {
         let obb = Obb::from_min_max(Vec3::splat(-1.0), Vec3::splat(1.0));
         let shape = LightShape::Point(obb);
         let far = projector_far(&shape);
+        // The six faces' bounds together are the cube of half-size `far` around the light.
+        let (mut min, mut max) = (Vec3::ZERO, Vec3::ZERO);
         for face in 0..6 {
-            let inverse = tile_view_proj(&shape, face).inverse();
-            for corner in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
-                let p = inverse.project_point3(Vec3::new(corner.0, corner.1, 1.0));
-                assert!(p.length() <= shadow_reach(&shape) * 1.001, "{p} far {far}");
-                assert!(p.length() >= shadow_reach(&shape) * 0.999, "{p}");
-            }
+            let (a, b) = tile_bounds(&shape, face);
+            (min, max) = (min.min(a), max.max(b));
         }
-        assert!(box_touches_sphere(Vec3::new(1.0, -1.0, -1.0), Vec3::splat(2.0), Vec3::ZERO, 1.0));
-        assert!(!box_touches_sphere(Vec3::new(1.1, -1.0, -1.0), Vec3::splat(2.0), Vec3::ZERO, 1.0));
+        assert!(min.abs_diff_eq(Vec3::splat(-far), 1e-3) && max.abs_diff_eq(Vec3::splat(far), 1e-3), "{min} {max}");
+        // Face +X (face 0) holds points in front of the light along +x only.
+        let (a, b) = tile_bounds(&shape, 0);
+        assert!(a.x > -0.01 && (b.x - far).abs() < 1e-3, "{a} {b}");
     }
 }
