@@ -155,6 +155,7 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
             "frame {}",
             pair[1].frame
         );
+        assert_eq!(pair[1].static_tiles, new, "frame {}", pair[1].frame);
         assert!(pair[1].rendered_tiles < all_tiles);
         later += pair[1].rendered_tiles;
     }

@@ -1,7 +1,8 @@
 //! GPU tests of the moving world on tests/frames/doom_lit.ron and doom_post.ron (small images):
 //! prez's velocity at a moving object's pixels is the object's screen-space motion as the CPU
-//! computes it (camera and object motion together); the cached shadow atlas, re-rendering the
-//! tiles a moving object is in, equals re-rendering every tile every frame; behind a moving box
+//! computes it (camera and object motion together); the cached shadow atlas, compositing the
+//! moving objects onto cached static tiles where they are, equals re-rendering every tile every
+//! frame; behind a moving box
 //! TAA's output stays inside its input's neighbourhood and its ghost fades under a bound within
 //! 16 frames. Without an adapter they
 //! fail, saying how to get one, unless FGC_SKIP_GPU=1.
@@ -220,9 +221,10 @@ fn velocity_at_a_moving_objects_pixels_is_its_screen_motion(gpu: &Gpu) {
     assert_clean(gpu);
 }
 
-/// With objects moving every frame, the cache re-renders new lights' tiles and the tiles whose
-/// frustum bounds a moving object is in (now or at the tile's last render), and the L-buffer
-/// equals an atlas re-rendered every frame, bit for bit (the camera walks its path too, so
+/// With objects moving every frame, the cache renders the static tiles of new lights, composites
+/// (static tile copied in, moving objects drawn on top) those and the tiles whose frustum bounds
+/// a moving object is in (now or at the tile's last render), and the L-buffer equals an atlas
+/// re-rendered every frame, bit for bit (the camera walks its path too, so
 /// lights also enter the atlas).
 fn the_cached_atlas_with_objects_moving_equals_rerendering_every_tile(gpu: &Gpu) {
     let scene = scene();
@@ -245,7 +247,12 @@ fn the_cached_atlas_with_objects_moving_equals_rerendering_every_tile(gpu: &Gpu)
     let rerendered = lbuffer(false);
     let rerendered_stats = take_stats();
     let all_tiles = rerendered_stats[0].rendered_tiles;
-    assert!(rerendered_stats.iter().all(|s| s.rendered_tiles == all_tiles));
+    assert!(
+        rerendered_stats
+            .iter()
+            .all(|s| s.rendered_tiles == all_tiles && s.static_tiles == 0)
+    );
+    assert_eq!(cached_stats[0].static_tiles, all_tiles);
     let mut moved_total = 0;
     for pair in cached_stats.windows(2) {
         let (before, now) = (&pair[0], &pair[1]);
@@ -281,11 +288,13 @@ fn the_cached_atlas_with_objects_moving_equals_rerendering_every_tile(gpu: &Gpu)
             })
             .sum();
         eprintln!(
-            "frame {}: {} of {all_tiles} tiles rendered: {new} of lights new to the atlas, {} \
-             re-rendered because an object is in them now or was last frame (CPU: {reached})",
-            now.frame, now.rendered_tiles, now.moved_tiles
+            "frame {}: {} of {all_tiles} atlas tiles updated: {new} of lights new to the atlas \
+             ({} static tiles rendered), {} composited because an object is in them now or was \
+             last frame (CPU: {reached})",
+            now.frame, now.rendered_tiles, now.static_tiles, now.moved_tiles
         );
         assert_eq!(now.moved_tiles, reached, "frame {}", now.frame);
+        assert_eq!(now.static_tiles, new, "frame {}", now.frame);
         assert_eq!(now.rendered_tiles, new + reached, "frame {}", now.frame);
         moved_total += now.moved_tiles;
     }

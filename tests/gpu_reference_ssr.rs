@@ -107,8 +107,10 @@ fn cpu() -> Cpu {
     let camera = scene
         .camera_at(0.0, RESOLUTION.0 as f32 / RESOLUTION.1 as f32)
         .unwrap();
+    // `render` shows the second frame: the moving boxes where scene frame 1 has them (the
+    // scene's default 1/30 s a frame; the camera is held).
     Cpu {
-        boxes: scene.boxes_at(0.0),
+        boxes: scene.boxes_at(1.0 / 30.0),
         eye: camera.position(),
         view_proj: camera.projection_matrix() * camera.view_matrix(),
     }
@@ -499,14 +501,14 @@ fn where_the_exact_hit_is_off_screen_or_hidden_the_reference_reports_none(gpu: &
         off[0] >= 100 && hidden[0] >= 100 && visible[0] >= 1000,
         "too few pixels of each case: {counts:?}"
     );
-    // Measured: 0 of 1330, 1 of 580, 0 of 6311 (a G-buffer normal a hair off the face's).
+    // Measured: 0 of 1336, 1 of 572, 0 of 6306 (a G-buffer normal a hair off the face's).
     let wrong = off[1] + hidden[1] + nothing[1];
     let misses = off[0] + hidden[0] + nothing[0];
     assert!(
         wrong as f32 <= 0.002 * misses as f32,
         "the reference hits at {wrong} of {misses} pixels whose exact hit the frame does not see"
     );
-    // Measured: 5196 of 5198.
+    // Measured: 5205 of 5207.
     assert!(
         visible[1] as f32 >= 0.99 * visible[0] as f32,
         "the reference hits at only {} of {} pixels whose hit is seen",

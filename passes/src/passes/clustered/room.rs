@@ -337,7 +337,19 @@ impl RoomMesh {
         }
     }
 
-    /// Draws the static boxes alone (what a bake sees: the probes).
+    /// Draws the moving objects alone, where `frame` has them.
+    pub fn draw_moving(&self, pass: &mut wgpu::RenderPass<'_>, frame: FrameInstances) {
+        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        pass.set_vertex_buffer(1, self.instances.slice(..));
+        for (index, range) in self.room.ranges.iter().enumerate().skip(1) {
+            if !range.is_empty() {
+                let instance = frame.0 + index as u32;
+                pass.draw(range.clone(), instance..instance + 1);
+            }
+        }
+    }
+
+    /// Draws the static boxes alone (what a bake sees: the probes; the shadow cache).
     pub fn draw_static(&self, pass: &mut wgpu::RenderPass<'_>, frame: FrameInstances) {
         pass.set_vertex_buffer(0, self.vertices.slice(..));
         pass.set_vertex_buffer(1, self.instances.slice(..));

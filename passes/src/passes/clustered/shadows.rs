@@ -3,11 +3,14 @@
 //! squared distance to the camera) hold tiles of the Persistent depth atlas: up to
 //! `point_lights` point lights six tiles each (a cube, faces laid out like the probes'), up to
 //! `projectors` projectors one tile each. The atlas is `tile`-texel tiles in rows; each row holds
-//! one point light's six faces, then projector tiles. A light's tiles are re-rendered only when
-//! it is new to the atlas or its shape changed, and a single tile when a moving object that
-//! stands elsewhere than at the tile's last render is in the tile's frustum bounds (the box
-//! around the frustum) now or then (`cached: false` re-renders every tile every frame: the
-//! reference).
+//! one point light's six faces, then projector tiles. The talk's split: a second texture of the
+//! atlas's size keeps each tile's static level ("cache static geometry shadow map"), rendered
+//! only when its light is new to the atlas or its shape changed. An atlas tile is updated when
+//! its static tile was, or when a moving object that stands elsewhere than at the tile's last
+//! update is in the tile's frustum bounds (the box around the frustum) now or then ("update?
+//! composite dynamic geometry with cached result"): the static tile is copied in and the moving
+//! objects drawn on top. `cached: false` renders every tile, static and moving, every frame:
+//! the reference.
 //! Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer, `ShadowCaster` of
 //! shaders/shadows.wgsl, one per scene light, indexed by the scene index the light data carries
 //! in `axis_z.w`).
@@ -71,8 +74,10 @@ pub struct ShadowFrameStats {
     pub frame: u64,
     /// Scene indices of the lights holding tiles this frame.
     pub casters: Vec<usize>,
-    /// Tiles rendered this frame (a point light has six; the rest came from the cache).
+    /// Atlas tiles updated this frame (a point light has six; the rest came from the cache).
     pub rendered_tiles: usize,
+    /// Static tiles rendered this frame (lights new to the atlas; none without the cache).
+    pub static_tiles: usize,
     /// Of those, the tiles of lights that kept their tiles and shape, re-rendered because a
     /// moving object moved since the tile's last render and is in its frustum bounds now or was
     /// then.
@@ -120,6 +125,11 @@ struct Shadows {
     room: Arc<Room>,
     pipeline: wgpu::RenderPipeline,
     clear: wgpu::RenderPipeline,
+    /// Copies a static tile into the atlas (`fs_restore`).
+    restore: wgpu::RenderPipeline,
+    /// The static level's depth, laid out as the atlas (used with the cache only).
+    statics: wgpu::TextureView,
+    statics_group: wgpu::BindGroup,
     mesh: RoomMesh,
     queue: wgpu::Queue,
     /// One staging buffer per frame slot: tile matrices, then the records copied to the graph buffer.
@@ -196,6 +206,49 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let layout = super::uniform_sampler_layout(ctx.device, ctx.name(), true, false);
     let pipeline = super::pipeline::room_pipeline(ctx, ctx.name(), &[&layout], format, true, None)?;
     let clear = clear_pipeline(ctx, &layout, format)?;
+    // The static cache costs a second atlas; the reference does without.
+    let statics_size = if params.cached { atlas_size } else { (1, 1) };
+    let statics = ctx
+        .device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some(&format!("{} static tiles", ctx.name())),
+            size: wgpu::Extent3d {
+                width: statics_size.0,
+                height: statics_size.1,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+        .create_view(&Default::default());
+    let statics_layout = ctx
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(ctx.name()),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+    let statics_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(ctx.name()),
+        layout: &statics_layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: wgpu::BindingResource::TextureView(&statics),
+        }],
+    });
+    let restore = restore_pipeline(ctx, &[&layout, &statics_layout], format)?;
     let records_offset = (rows * columns).max(1) as u64 * TILE_STRIDE;
     let ring = (0..ctx.schedule.frames.max(1) + 1)
         .map(|slot| {
@@ -227,6 +280,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         room,
         pipeline,
         clear,
+        restore,
+        statics,
+        statics_group,
         queue: ctx.queue.clone(),
         ring,
         records_offset,
@@ -265,6 +321,64 @@ fn clear_pipeline(
             depth_stencil: Some(depth),
             multisample: Default::default(),
             fragment: None,
+            multiview_mask: None,
+            cache: None,
+        }))
+}
+
+/// A render pass into the depth texture `view` alone.
+fn depth_pass<'a>(
+    label: &'a str,
+    view: &'a wgpu::TextureView,
+    load: wgpu::LoadOp<f32>,
+) -> wgpu::RenderPassDescriptor<'a> {
+    wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view,
+            depth_ops: Some(wgpu::Operations {
+                load,
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    }
+}
+
+/// Copies the static tile under the viewport into the atlas: `vs_clear`'s triangle, the depth
+/// from `fs_restore`, compared Always.
+fn restore_pipeline(
+    ctx: &SetupContext<'_>,
+    layouts: &[&wgpu::BindGroupLayout],
+    format: wgpu::TextureFormat,
+) -> Result<wgpu::RenderPipeline, SetupError> {
+    let module = ctx.shader_module()?;
+    let mut depth = super::super::depth_state(format, true);
+    depth.depth_compare = Some(wgpu::CompareFunction::Always);
+    Ok(ctx
+        .device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(&format!("{} restore tile", ctx.name())),
+            layout: Some(&super::layout(ctx, layouts)),
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some("vs_clear"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: Some(depth),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some("fs_restore"),
+                compilation_options: Default::default(),
+                targets: &[],
+            }),
             multiview_mask: None,
             cache: None,
         }))
@@ -368,9 +482,9 @@ fn in_view(camera: &fg_scene::Camera, center: Vec3, radius: f32) -> bool {
 }
 
 /// Keeps the tiles of lights still `wanted`, frees the others, gives free tiles to new lights;
-/// returns the tiles to render at scene time `now` as (index into `tiles`, face below `faces`),
-/// and how many of them only because `moved(content, face, rendered_at)` says geometry moved in
-/// that tile since its last render.
+/// returns the tiles to render at scene time `now` as (index into `tiles`, face below `faces`,
+/// whether only because `moved(content, face, rendered_at)` says geometry moved in that tile
+/// since its last render), and how many are so.
 fn allocate(
     tiles: &mut [Option<Held>],
     wanted: &[TileContent],
@@ -378,7 +492,7 @@ fn allocate(
     keep_cache: bool,
     now: f32,
     moved: &dyn Fn(&TileContent, usize, f32) -> bool,
-) -> (Vec<(usize, usize)>, usize) {
+) -> (Vec<(usize, usize, bool)>, usize) {
     for tile in tiles.iter_mut() {
         if let Some((content, _)) = tile
             && !wanted.iter().any(|w| w.light == content.light)
@@ -398,14 +512,14 @@ fn allocate(
             Some((_, rendered_at)) if keep_cache => {
                 for (face, at) in rendered_at.iter_mut().enumerate().take(faces) {
                     if moved(content, face, *at) {
-                        dirty.push((slot, face));
+                        dirty.push((slot, face, true));
                         by_motion += 1;
                         *at = now;
                     }
                 }
             }
             _ => {
-                dirty.extend((0..faces).map(|face| (slot, face)));
+                dirty.extend((0..faces).map(|face| (slot, face, false)));
                 tiles[slot] = Some((*content, [now; 6]));
             }
         }
@@ -554,44 +668,78 @@ impl Pass for Shadows {
         }
 
         let instances = self.mesh.prepare(inputs);
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(inputs.label),
-            color_attachments: &[],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: atlas,
-                depth_ops: Some(wgpu::Operations {
-                    load: if clear_all {
-                        wgpu::LoadOp::Clear(1.0)
-                    } else {
-                        wgpu::LoadOp::Load
-                    },
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        let dirty_tiles: Vec<(u32, u32)> = dirty_cubes
+        // (column, row, whether the static tile stands: only moving geometry changed).
+        let dirty_tiles: Vec<(u32, u32, bool)> = dirty_cubes
             .iter()
-            .map(|&(slot, face)| (true, slot, face))
-            .chain(dirty_spots.iter().map(|&(slot, face)| (false, slot, face)))
-            .map(|(cube, slot, face)| self.tile_cell(cube, slot, face))
+            .map(|&(slot, face, moved)| (true, slot, face, moved))
+            .chain(
+                dirty_spots
+                    .iter()
+                    .map(|&(slot, face, moved)| (false, slot, face, moved)),
+            )
+            .map(|(cube, slot, face, moved)| {
+                let (column, row) = self.tile_cell(cube, slot, face);
+                (column, row, moved)
+            })
             .collect();
-        for &(column, row) in &dirty_tiles {
+        let static_tiles: Vec<(u32, u32)> = if self.cached {
+            dirty_tiles
+                .iter()
+                .filter(|t| !t.2)
+                .map(|&(column, row, _)| (column, row))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let load = if clear_all {
+            wgpu::LoadOp::Clear(1.0)
+        } else {
+            wgpu::LoadOp::Load
+        };
+        let open = |encoder: &mut wgpu::CommandEncoder, view| {
+            encoder
+                .begin_render_pass(&depth_pass(inputs.label, view, load))
+                .forget_lifetime()
+        };
+        // Selects the tile's viewport, scissor and matrix.
+        let select = |pass: &mut wgpu::RenderPass<'_>, column: u32, row: u32| {
             let (x, y) = (column * self.tile, row * self.tile);
             let size = self.tile as f32;
             pass.set_viewport(x as f32, y as f32, size, size, 0.0, 1.0);
             pass.set_scissor_rect(x, y, self.tile, self.tile);
             let offset = ((row * self.columns + column) as u64 * TILE_STRIDE) as u32;
             pass.set_bind_group(1, group, &[offset]);
-            if !clear_all {
-                pass.set_pipeline(&self.clear);
-                pass.draw(0..3, 0..1);
+        };
+        if !static_tiles.is_empty() || (self.cached && clear_all) {
+            let mut pass = open(encoder, &self.statics);
+            for &(column, row) in &static_tiles {
+                select(&mut pass, column, row);
+                if !clear_all {
+                    pass.set_pipeline(&self.clear);
+                    pass.draw(0..3, 0..1);
+                }
+                pass.set_pipeline(&self.pipeline);
+                self.mesh.draw_static(&mut pass, instances);
             }
-            pass.set_pipeline(&self.pipeline);
-            self.mesh.draw(&mut pass, instances);
+        }
+        let mut pass = open(encoder, atlas);
+        for &(column, row, _) in &dirty_tiles {
+            select(&mut pass, column, row);
+            if self.cached {
+                // The static tile, then the moving objects nearer than it.
+                pass.set_pipeline(&self.restore);
+                pass.set_bind_group(2, &self.statics_group, &[]);
+                pass.draw(0..3, 0..1);
+                pass.set_pipeline(&self.pipeline);
+                self.mesh.draw_moving(&mut pass, instances);
+            } else {
+                if !clear_all {
+                    pass.set_pipeline(&self.clear);
+                    pass.draw(0..3, 0..1);
+                }
+                pass.set_pipeline(&self.pipeline);
+                self.mesh.draw(&mut pass, instances);
+            }
         }
         drop(pass);
         let casters = self
@@ -606,6 +754,7 @@ impl Pass for Shadows {
                 frame: inputs.frame,
                 casters,
                 rendered_tiles: dirty_tiles.len(),
+                static_tiles: static_tiles.len(),
                 moved_tiles: moved_cubes + moved_spots,
             })
         });
@@ -647,7 +796,7 @@ mod tests {
     #[test]
     fn allocation_keeps_held_tiles_reuses_freed_ones_and_dirties_only_changes() {
         let still: &dyn Fn(&TileContent, usize, f32) -> bool = &|_, _, _| false;
-        let tiles_of = |dirty: Vec<(usize, usize)>| dirty.into_iter().map(|(s, _)| s).collect::<Vec<_>>();
+        let tiles_of = |dirty: Vec<(usize, usize, bool)>| dirty.into_iter().map(|(s, _, _)| s).collect::<Vec<_>>();
         let mut tiles = vec![None; 2];
         // First frame without a cache: every wanted light is dirty (one face each here).
         let (dirty, _) = allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], 1, false, 0.0, still);
@@ -672,7 +821,7 @@ mod tests {
         let wanted = [light(5, 2.0), light(7, 0.0)];
         assert_eq!(
             allocate(&mut cubes, &wanted, 6, true, 1.0, &near_seven),
-            (vec![(1, 4)], 1)
+            (vec![(1, 4, true)], 1)
         );
         assert_eq!(cubes[1].map(|(t, at)| (t.light, at[4], at[3])), Some((7, 1.0, 0.0)));
         // Without the cache every tile renders, none counted as motion.
