@@ -15,9 +15,7 @@ use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::gpu::view_proj;
 use fg_passes::passes::clustered::raycast::nearest_hit;
 use fg_passes::passes::clustered::readback::{HdrImage, f16_to_f32, read_hdr};
-use fg_passes::passes::clustered::shadows::{
-    ShadowFrameStats, take_stats, tile_bounds, tiles_of,
-};
+use fg_passes::passes::clustered::shadows::{ShadowFrameStats, take_stats, tile_bounds, tiles_of};
 use fg_passes::{Executor, Gpu};
 use fg_scene::Scene;
 use glam::{Mat4, Vec2, Vec3};
@@ -102,7 +100,8 @@ fn interior(hits: &[Option<(usize, Vec3)>], index: usize) -> Vec<(u32, u32, Vec3
     let mut pixels = Vec::new();
     for y in 1..h - 1 {
         for x in 1..w - 1 {
-            let all = (-1..=1).all(|dy| (-1..=1).all(|dx| at(x + dx, y + dy).map(|h| h.0) == Some(index)));
+            let all = (-1..=1)
+                .all(|dy| (-1..=1).all(|dx| at(x + dx, y + dy).map(|h| h.0) == Some(index)));
             if all && let Some((_, point)) = at(x, y) {
                 pixels.push((x as u32, y as u32, point));
             }
@@ -142,10 +141,7 @@ const SECONDS_PER_FRAME: f32 = 0.1;
 /// The frame (scene frame = executor frame, the clock running from 0) at which a moving object
 /// covers the most interior pixels, within the first `frames`: (frame, object's box index,
 /// its interior pixels).
-fn best_view_of_a_moving_object(
-    scene: &Scene,
-    frames: u32,
-) -> (u32, usize, Vec<(u32, u32, Vec3)>) {
+fn best_view_of_a_moving_object(scene: &Scene, frames: u32) -> (u32, usize, Vec<(u32, u32, Vec3)>) {
     let mut best = (0, 0, Vec::new());
     for frame in 1..frames {
         let time = frame as f32 * SECONDS_PER_FRAME;
@@ -179,7 +175,10 @@ fn velocity_at_a_moving_objects_pixels_is_its_screen_motion(gpu: &Gpu) {
         (frame - 1) as f32 * SECONDS_PER_FRAME,
     );
     let motion = object.center_at(now) - object.center_at(before);
-    let (current, previous) = (camera_view_proj(&scene, now), camera_view_proj(&scene, before));
+    let (current, previous) = (
+        camera_view_proj(&scene, now),
+        camera_view_proj(&scene, before),
+    );
     let uv = |m: Mat4, p: Vec3| {
         let c = m.project_point3(p);
         Vec2::new(c.x * 0.5, -c.y * 0.5)
@@ -188,7 +187,8 @@ fn velocity_at_a_moving_objects_pixels_is_its_screen_motion(gpu: &Gpu) {
     let source = lit_frame(SECONDS_PER_FRAME, &["velocity"], &[]);
     let executor = common::run(gpu, "doom_lit.ron", &source, frame + 1);
     let velocity = read_velocity(gpu, &executor, "velocity");
-    let (mut worst, mut worst_relative, mut mean_motion, mut object_share) = (0.0f32, 0.0f32, 0.0, 0.0);
+    let (mut worst, mut worst_relative, mut mean_motion, mut object_share) =
+        (0.0f32, 0.0f32, 0.0, 0.0);
     for &(x, y, p) in &pixels {
         let expected = uv(current, p) - uv(previous, p - motion);
         let camera_only = uv(current, p) - uv(previous, p);
@@ -303,7 +303,9 @@ fn the_cached_atlas_with_objects_moving_equals_rerendering_every_tile(gpu: &Gpu)
         "no moving object came within a shadowed light's reach: the test shows nothing"
     );
     assert!(
-        cached_stats[1..].iter().all(|s: &ShadowFrameStats| s.rendered_tiles < all_tiles),
+        cached_stats[1..]
+            .iter()
+            .all(|s: &ShadowFrameStats| s.rendered_tiles < all_tiles),
         "the cache re-rendered everything"
     );
     assert!(
@@ -395,7 +397,10 @@ fn outside_neighbourhood(taa: &HdrImage, input: &HdrImage, pixel: usize) -> f32 
     }
     let out = to_ycocg(&taa.texels[pixel]);
     (0..3)
-        .map(|k| (low[k] - out[k]).max(out[k] - high[k]).max(0.0) / high[k].abs().max(low[k].abs()).max(1e-3))
+        .map(|k| {
+            (low[k] - out[k]).max(out[k] - high[k]).max(0.0)
+                / high[k].abs().max(low[k].abs()).max(1e-3)
+        })
         .fold(0.0, f32::max)
 }
 
@@ -418,10 +423,16 @@ const GHOST_BOUND: f64 = 0.08;
 /// must fade frame by frame under [`GHOST_BOUND`] within [`GHOST_FRAMES`]. The ghost (mean |TAA output - TAA input| over the trail,
 /// relative to the input) is measured each frame after F, beside the same measure on the static
 /// pixels no moving object comes near (TAA's error where nothing moves: the camera is held).
-fn taa_ghosting_behind_a_moving_box_stays_in_the_neighbourhood_and_fades_within_16_frames(gpu: &Gpu) {
+fn taa_ghosting_behind_a_moving_box_stays_in_the_neighbourhood_and_fades_within_16_frames(
+    gpu: &Gpu,
+) {
     let scene = scene_of(MOVING_ROOM);
     let (first, index, inside) = best_view_of_a_moving_object(&scene, 20);
-    assert!(inside.len() >= 20, "no moving object in view ({} pixels)", inside.len());
+    assert!(
+        inside.len() >= 20,
+        "no moving object in view ({} pixels)",
+        inside.len()
+    );
     let moving = |hit: &Option<(usize, Vec3)>| hit.is_some_and(|(i, _)| i >= scene.boxes.len());
     let later: Vec<Vec<Option<(usize, Vec3)>>> = (1..=GHOST_FRAMES)
         .map(|k| hits(&scene, (first + k) as f32 * SECONDS_PER_FRAME))
@@ -470,7 +481,8 @@ fn taa_ghosting_behind_a_moving_box_stays_in_the_neighbourhood_and_fades_within_
     let error = |taa: &HdrImage, input: &HdrImage, pixels: &[usize]| {
         let (mut difference, mut total) = (0.0f64, 0.0f64);
         for &p in pixels {
-            difference += f64::from((luminance(&taa.texels[p]) - luminance(&input.texels[p])).abs());
+            difference +=
+                f64::from((luminance(&taa.texels[p]) - luminance(&input.texels[p])).abs());
             total += f64::from(luminance(&input.texels[p]));
         }
         difference / total.max(1e-9)

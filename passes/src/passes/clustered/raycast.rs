@@ -87,7 +87,11 @@ impl FrameBoxes {
         let moving = room
             .as_ref()
             .is_some_and(|room| !room.scene.moving_objects.is_empty());
-        let slots = if moving { ctx.schedule.frames.max(1) + 1 } else { 0 };
+        let slots = if moving {
+            ctx.schedule.frames.max(1) + 1
+        } else {
+            0
+        };
         let ring = (0..slots)
             .map(|slot| {
                 ctx.device.create_buffer(&wgpu::BufferDescriptor {

@@ -222,7 +222,11 @@ fn mesh(scene: &Scene) -> (Vec<RoomVertex>, Vec<Range<u32>>) {
         }
         start..vertices.len() as u32
     };
-    let statics = scene.boxes.iter().map(&mut push).reduce(|a, b| a.start..b.end);
+    let statics = scene
+        .boxes
+        .iter()
+        .map(&mut push)
+        .reduce(|a, b| a.start..b.end);
     let mut ranges = vec![statics.unwrap_or(0..0)];
     for object in &scene.moving_objects {
         ranges.push(push(&object.box_at(0.0)));

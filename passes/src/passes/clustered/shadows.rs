@@ -796,34 +796,75 @@ mod tests {
     #[test]
     fn allocation_keeps_held_tiles_reuses_freed_ones_and_dirties_only_changes() {
         let still: &dyn Fn(&TileContent, usize, f32) -> bool = &|_, _, _| false;
-        let tiles_of = |dirty: Vec<(usize, usize, bool)>| dirty.into_iter().map(|(s, _, _)| s).collect::<Vec<_>>();
+        let tiles_of = |dirty: Vec<(usize, usize, bool)>| {
+            dirty.into_iter().map(|(s, _, _)| s).collect::<Vec<_>>()
+        };
         let mut tiles = vec![None; 2];
         // First frame without a cache: every wanted light is dirty (one face each here).
-        let (dirty, _) = allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], 1, false, 0.0, still);
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(3, 0.0), light(5, 0.0)],
+            1,
+            false,
+            0.0,
+            still,
+        );
         assert_eq!(tiles_of(dirty), vec![0, 1]);
         // Same lights, cached: nothing to render.
-        let (dirty, _) = allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], 1, true, 0.0, still);
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(5, 0.0), light(3, 0.0)],
+            1,
+            true,
+            0.0,
+            still,
+        );
         assert_eq!(dirty, vec![]);
         // Light 3 leaves, light 7 takes its tile; light 5 keeps tile 1.
-        let (dirty, _) = allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], 1, true, 0.0, still);
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(5, 0.0), light(7, 0.0)],
+            1,
+            true,
+            0.0,
+            still,
+        );
         assert_eq!(tiles_of(dirty), vec![0]);
         assert_eq!(tiles[1].map(|(t, _)| t.light), Some(5));
         // Light 5 moves: its tile is re-rendered.
-        let (dirty, _) = allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], 1, true, 0.0, still);
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(5, 2.0), light(7, 0.0)],
+            1,
+            true,
+            0.0,
+            still,
+        );
         assert_eq!(tiles_of(dirty), vec![1]);
         // More lights than tiles: the extra one gets none.
         let wanted = [light(5, 2.0), light(7, 0.0), light(9, 0.0)];
         assert_eq!(allocate(&mut tiles, &wanted, 1, true, 0.0, still).0, vec![]);
         // An object moves into face 4 of light 7's cube: that one tile is re-rendered, by motion.
         let mut cubes = vec![None; 2];
-        allocate(&mut cubes, &[light(5, 2.0), light(7, 0.0)], 6, false, 0.0, still);
-        let near_seven = |content: &TileContent, face: usize, _: f32| content.light == 7 && face == 4;
+        allocate(
+            &mut cubes,
+            &[light(5, 2.0), light(7, 0.0)],
+            6,
+            false,
+            0.0,
+            still,
+        );
+        let near_seven =
+            |content: &TileContent, face: usize, _: f32| content.light == 7 && face == 4;
         let wanted = [light(5, 2.0), light(7, 0.0)];
         assert_eq!(
             allocate(&mut cubes, &wanted, 6, true, 1.0, &near_seven),
             (vec![(1, 4, true)], 1)
         );
-        assert_eq!(cubes[1].map(|(t, at)| (t.light, at[4], at[3])), Some((7, 1.0, 0.0)));
+        assert_eq!(
+            cubes[1].map(|(t, at)| (t.light, at[4], at[3])),
+            Some((7, 1.0, 0.0))
+        );
         // Without the cache every tile renders, none counted as motion.
         let (dirty, moved) = allocate(&mut cubes, &wanted, 6, false, 2.0, &near_seven);
         assert_eq!((dirty.len(), moved), (12, 0));
@@ -840,7 +881,10 @@ mod tests {
             let (a, b) = tile_bounds(&shape, face);
             (min, max) = (min.min(a), max.max(b));
         }
-        assert!(min.abs_diff_eq(Vec3::splat(-far), 1e-3) && max.abs_diff_eq(Vec3::splat(far), 1e-3), "{min} {max}");
+        assert!(
+            min.abs_diff_eq(Vec3::splat(-far), 1e-3) && max.abs_diff_eq(Vec3::splat(far), 1e-3),
+            "{min} {max}"
+        );
         // Face +X (face 0) holds points in front of the light along +x only.
         let (a, b) = tile_bounds(&shape, 0);
         assert!(a.x > -0.01 && (b.x - far).abs() < 1e-3, "{a} {b}");

@@ -103,8 +103,11 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         pad: 0,
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
-    let (layout, mut groups) =
-        super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)], Some(&boxes.buffer));
+    let (layout, mut groups) = super::fullscreen::settings_groups(
+        ctx,
+        &[bytemuck::bytes_of(&settings)],
+        Some(&boxes.buffer),
+    );
     let settings = groups.remove(0);
     let pipeline = super::fullscreen::pipeline(ctx, Some(&layout), format.into())?;
     Ok(Box::new(Ssao {
