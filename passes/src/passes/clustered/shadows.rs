@@ -871,6 +871,52 @@ mod tests {
     }
 
     #[test]
+    fn a_tile_is_stale_only_when_an_object_moved_and_is_in_it() {
+        // A box orbiting the origin at 1.2 m, a quarter turn a second; a point light at the origin
+        // reaching 1.5 m along each axis (half extents 0.866).
+        let object = fg_scene::MovingObject {
+            half_extents: Vec3::splat(0.25),
+            material: 0,
+            orbit_center: Vec3::ZERO,
+            orbit_radius: 1.2,
+            angular_speed: std::f32::consts::FRAC_PI_2,
+            phase: 0.0,
+        };
+        let scene = fg_scene::Scene {
+            name: "orbit".into(),
+            boxes: Vec::new(),
+            lights: Vec::new(),
+            decals: Vec::new(),
+            probes: Vec::new(),
+            moving_objects: vec![object],
+            camera_path: fg_scene::CameraPath {
+                keyframes: Vec::new(),
+            },
+            lens: fg_scene::Lens {
+                fov_y_degrees: 60.0,
+                near: 0.1,
+                far: 100.0,
+            },
+            emitters: Vec::new(),
+            glass_panes: Vec::new(),
+        };
+        let shape = LightShape::Point(Obb::from_min_max(Vec3::splat(-0.866), Vec3::splat(0.866)));
+        // At t = 0 the box is on +X (face 0), at t = 1 on +Z (face 4).
+        assert!(!tile_is_stale(&scene, &shape, 0, 0.0, 0.0), "nothing moved");
+        assert!(tile_is_stale(&scene, &shape, 0, 0.0, 1.0), "it left face 0");
+        assert!(
+            tile_is_stale(&scene, &shape, 4, 0.0, 1.0),
+            "it entered face 4"
+        );
+        // A little later it is still on the +X side: face 1 (-X) keeps its tile, face 0 not.
+        assert!(tile_is_stale(&scene, &shape, 0, 0.0, 0.1));
+        assert!(
+            !tile_is_stale(&scene, &shape, 1, 0.0, 0.1),
+            "it never was behind -X"
+        );
+    }
+
+    #[test]
     fn tile_bounds_hold_the_frustum_and_nothing_far_outside() {
         let obb = Obb::from_min_max(Vec3::splat(-1.0), Vec3::splat(1.0));
         let shape = LightShape::Point(obb);
