@@ -3,14 +3,20 @@
 //! squared distance to the camera) hold tiles of the Persistent depth atlas: up to
 //! `point_lights` point lights six tiles each (a cube, faces laid out like the probes'), up to
 //! `projectors` projectors one tile each. The atlas is `tile`-texel tiles in rows; each row holds
-//! one point light's six faces, then projector tiles. A light's tiles are re-rendered only when
-//! it is new to the atlas or its shape changed (`cached: false` re-renders every tile every
-//! frame: the reference). Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer,
-//! `ShadowCaster` of shaders/shadows.wgsl, one per scene light, indexed by the scene index the
-//! light data carries in `axis_z.w`).
+//! one point light's six faces, then projector tiles. The talk's split: a second texture of the
+//! atlas's size keeps each tile's static level ("cache static geometry shadow map"), rendered
+//! only when its light is new to the atlas or its shape changed. An atlas tile is updated when
+//! its static tile was, or when a moving object that stands elsewhere than at the tile's last
+//! update is in the tile's frustum bounds (the box around the frustum) now or then ("update?
+//! composite dynamic geometry with cached result"): the static tile is copied in and the moving
+//! objects drawn on top. `cached: false` renders every tile, static and moving, every frame:
+//! the reference.
+//! Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer, `ShadowCaster` of
+//! shaders/shadows.wgsl, one per scene light, indexed by the scene index the light data carries
+//! in `axis_z.w`).
 //!
-//! The room mesh is drawn as every room pass draws it (moving objects at time 0), so no geometry
-//! moves inside a tile; only a light entering the atlas or changing shape dirties its tiles.
+//! The room mesh is drawn as every room pass draws it: the moving objects where the frame's scene
+//! time has them.
 
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -22,7 +28,7 @@ use fg_scene::LightShape;
 use glam::{Mat3, Mat4, Vec3};
 use serde::Deserialize;
 
-use super::room::{self, Room, SceneParams};
+use super::room::{self, Room, RoomMesh, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -68,8 +74,14 @@ pub struct ShadowFrameStats {
     pub frame: u64,
     /// Scene indices of the lights holding tiles this frame.
     pub casters: Vec<usize>,
-    /// Tiles rendered this frame (a point light has six; the rest came from the cache).
+    /// Atlas tiles updated this frame (a point light has six; the rest came from the cache).
     pub rendered_tiles: usize,
+    /// Static tiles rendered this frame (lights new to the atlas; none without the cache).
+    pub static_tiles: usize,
+    /// Of those, the tiles of lights that kept their tiles and shape, re-rendered because a
+    /// moving object moved since the tile's last render and is in its frustum bounds now or was
+    /// then.
+    pub moved_tiles: usize,
 }
 
 thread_local! {
@@ -105,11 +117,20 @@ struct TileContent {
     shape: LightShape,
 }
 
+/// A held light's tiles: what they show and the scene time each tile (a cube's six faces, or
+/// a projector's one in the first entry) was last rendered at.
+type Held = (TileContent, [f32; 6]);
+
 struct Shadows {
     room: Arc<Room>,
     pipeline: wgpu::RenderPipeline,
     clear: wgpu::RenderPipeline,
-    vertices: wgpu::Buffer,
+    /// Copies a static tile into the atlas (`fs_restore`).
+    restore: wgpu::RenderPipeline,
+    /// The static level's depth, laid out as the atlas (used with the cache only).
+    statics: wgpu::TextureView,
+    statics_group: wgpu::BindGroup,
+    mesh: RoomMesh,
     queue: wgpu::Queue,
     /// One staging buffer per frame slot: tile matrices, then the records copied to the graph buffer.
     ring: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
@@ -120,8 +141,8 @@ struct Shadows {
     atlas_size: (u32, u32),
     columns: u32,
     /// What each row's cube holds, and each projector tile (None: free).
-    cubes: Vec<Option<TileContent>>,
-    spots: Vec<Option<TileContent>>,
+    cubes: Vec<Option<Held>>,
+    spots: Vec<Option<Held>>,
     /// False until the whole atlas has been cleared once.
     initialised: bool,
     resolution: (u32, u32),
@@ -185,6 +206,49 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let layout = super::uniform_sampler_layout(ctx.device, ctx.name(), true, false);
     let pipeline = super::pipeline::room_pipeline(ctx, ctx.name(), &[&layout], format, true, None)?;
     let clear = clear_pipeline(ctx, &layout, format)?;
+    // The static cache costs a second atlas; the reference does without.
+    let statics_size = if params.cached { atlas_size } else { (1, 1) };
+    let statics = ctx
+        .device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some(&format!("{} static tiles", ctx.name())),
+            size: wgpu::Extent3d {
+                width: statics_size.0,
+                height: statics_size.1,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+        .create_view(&Default::default());
+    let statics_layout = ctx
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(ctx.name()),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+    let statics_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(ctx.name()),
+        layout: &statics_layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: wgpu::BindingResource::TextureView(&statics),
+        }],
+    });
+    let restore = restore_pipeline(ctx, &[&layout, &statics_layout], format)?;
     let records_offset = (rows * columns).max(1) as u64 * TILE_STRIDE;
     let ring = (0..ctx.schedule.frames.max(1) + 1)
         .map(|slot| {
@@ -212,10 +276,13 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         })
         .collect();
     Ok(Box::new(Shadows {
-        vertices: room.vertex_buffer(ctx.device, ctx.name()),
+        mesh: room.gpu_mesh(ctx, ctx.name()),
         room,
         pipeline,
         clear,
+        restore,
+        statics,
+        statics_group,
         queue: ctx.queue.clone(),
         ring,
         records_offset,
@@ -254,6 +321,64 @@ fn clear_pipeline(
             depth_stencil: Some(depth),
             multisample: Default::default(),
             fragment: None,
+            multiview_mask: None,
+            cache: None,
+        }))
+}
+
+/// A render pass into the depth texture `view` alone.
+fn depth_pass<'a>(
+    label: &'a str,
+    view: &'a wgpu::TextureView,
+    load: wgpu::LoadOp<f32>,
+) -> wgpu::RenderPassDescriptor<'a> {
+    wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view,
+            depth_ops: Some(wgpu::Operations {
+                load,
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    }
+}
+
+/// Copies the static tile under the viewport into the atlas: `vs_clear`'s triangle, the depth
+/// from `fs_restore`, compared Always.
+fn restore_pipeline(
+    ctx: &SetupContext<'_>,
+    layouts: &[&wgpu::BindGroupLayout],
+    format: wgpu::TextureFormat,
+) -> Result<wgpu::RenderPipeline, SetupError> {
+    let module = ctx.shader_module()?;
+    let mut depth = super::super::depth_state(format, true);
+    depth.depth_compare = Some(wgpu::CompareFunction::Always);
+    Ok(ctx
+        .device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(&format!("{} restore tile", ctx.name())),
+            layout: Some(&super::layout(ctx, layouts)),
+            vertex: wgpu::VertexState {
+                module,
+                entry_point: Some("vs_clear"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: Some(depth),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some("fs_restore"),
+                compilation_options: Default::default(),
+                targets: &[],
+            }),
             multiview_mask: None,
             cache: None,
         }))
@@ -299,6 +424,40 @@ fn projector_far(shape: &LightShape) -> f32 {
     }
 }
 
+/// The box around tile `face`'s frustum (its eight corners, from the inverse view-projection):
+/// nothing outside it is drawn into the tile.
+pub fn tile_bounds(shape: &LightShape, face: usize) -> (Vec3, Vec3) {
+    let inverse = tile_view_proj(shape, face).inverse();
+    let mut bounds = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for corner in 0..8 {
+        let ndc = Vec3::new(
+            if corner & 1 == 0 { -1.0 } else { 1.0 },
+            if corner & 2 == 0 { -1.0 } else { 1.0 },
+            if corner & 4 == 0 { 0.0 } else { 1.0 },
+        );
+        let p = inverse.project_point3(ndc);
+        bounds = (bounds.0.min(p), bounds.1.max(p));
+    }
+    bounds
+}
+
+/// Whether tile `face` of the light, rendered at scene time `then`, is stale at `now`: a moving
+/// object of `scene` stands elsewhere now and is in the tile's bounds at either time.
+pub fn tile_is_stale(
+    scene: &fg_scene::Scene,
+    shape: &LightShape,
+    face: usize,
+    then: f32,
+    now: f32,
+) -> bool {
+    let (min, max) = tile_bounds(shape, face);
+    let inside = |b: fg_scene::SceneBox| b.min.cmple(max).all() && b.max.cmpge(min).all();
+    scene.moving_objects.iter().any(|object| {
+        let (before, after) = (object.box_at(then), object.box_at(now));
+        before != after && (inside(before) || inside(after))
+    })
+}
+
 /// Where the light stands, for its importance.
 fn light_origin(shape: &LightShape) -> Vec3 {
     match shape {
@@ -323,33 +482,49 @@ fn in_view(camera: &fg_scene::Camera, center: Vec3, radius: f32) -> bool {
 }
 
 /// Keeps the tiles of lights still `wanted`, frees the others, gives free tiles to new lights;
-/// returns the tiles (indices into `tiles`) to render.
+/// returns the tiles to render at scene time `now` as (index into `tiles`, face below `faces`,
+/// whether only because `moved(content, face, rendered_at)` says geometry moved in that tile
+/// since its last render), and how many are so.
 fn allocate(
-    tiles: &mut [Option<TileContent>],
+    tiles: &mut [Option<Held>],
     wanted: &[TileContent],
+    faces: usize,
     keep_cache: bool,
-) -> Vec<usize> {
+    now: f32,
+    moved: &dyn Fn(&TileContent, usize, f32) -> bool,
+) -> (Vec<(usize, usize, bool)>, usize) {
     for tile in tiles.iter_mut() {
-        if let Some(content) = tile
+        if let Some((content, _)) = tile
             && !wanted.iter().any(|w| w.light == content.light)
         {
             *tile = None;
         }
     }
-    let mut dirty = Vec::new();
+    let (mut dirty, mut by_motion) = (Vec::new(), 0);
     for content in wanted {
         let held = tiles
             .iter()
-            .position(|t| t.is_some_and(|c| c.light == content.light));
+            .position(|t| t.is_some_and(|(c, _)| c.light == content.light));
         let Some(slot) = held.or_else(|| tiles.iter().position(Option::is_none)) else {
             continue;
         };
-        if !keep_cache || tiles[slot] != Some(*content) {
-            dirty.push(slot);
+        match tiles[slot].as_mut().filter(|(c, _)| c == content) {
+            Some((_, rendered_at)) if keep_cache => {
+                for (face, at) in rendered_at.iter_mut().enumerate().take(faces) {
+                    if moved(content, face, *at) {
+                        dirty.push((slot, face, true));
+                        by_motion += 1;
+                        *at = now;
+                    }
+                }
+            }
+            _ => {
+                dirty.extend((0..faces).map(|face| (slot, face, false)));
+                tiles[slot] = Some((*content, [now; 6]));
+            }
         }
-        tiles[slot] = Some(*content);
     }
-    dirty
+    (dirty, by_motion)
 }
 
 impl Shadows {
@@ -413,8 +588,16 @@ impl Pass for Shadows {
         let keep_cache = self.cached && self.initialised;
         let wanted_cubes = self.select(&camera, true, self.cubes.len());
         let wanted_spots = self.select(&camera, false, self.spots.len());
-        let dirty_cubes = allocate(&mut self.cubes, &wanted_cubes, keep_cache);
-        let dirty_spots = allocate(&mut self.spots, &wanted_spots, keep_cache);
+        let now = self.room.time(inputs.scene_frame);
+        let scene = &self.room.scene;
+        // A tile shows the world at `rendered_at`.
+        let moved = |content: &TileContent, face: usize, rendered_at: f32| {
+            tile_is_stale(scene, &content.shape, face, rendered_at, now)
+        };
+        let (dirty_cubes, moved_cubes) =
+            allocate(&mut self.cubes, &wanted_cubes, 6, keep_cache, now, &moved);
+        let (dirty_spots, moved_spots) =
+            allocate(&mut self.spots, &wanted_spots, 1, keep_cache, now, &moved);
         let clear_all = !self.initialised;
         self.initialised = true;
 
@@ -439,7 +622,7 @@ impl Pass for Shadows {
                     .map(|(slot, t)| (false, slot, t)),
             );
         for (cube, slot, tile) in held {
-            let Some(content) = tile else { continue };
+            let Some((content, _)) = tile else { continue };
             for face in 0..if cube { 6 } else { 1 } {
                 let (column, row) = self.tile_cell(cube, slot, face);
                 let at = ((row * self.columns + column) as u64 * TILE_STRIDE) as usize;
@@ -484,45 +667,79 @@ impl Pass for Shadows {
             );
         }
 
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(inputs.label),
-            color_attachments: &[],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: atlas,
-                depth_ops: Some(wgpu::Operations {
-                    load: if clear_all {
-                        wgpu::LoadOp::Clear(1.0)
-                    } else {
-                        wgpu::LoadOp::Load
-                    },
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_vertex_buffer(0, self.vertices.slice(..));
-        let dirty_tiles: Vec<(u32, u32)> = dirty_cubes
+        let instances = self.mesh.prepare(inputs);
+        // (column, row, whether the static tile stands: only moving geometry changed).
+        let dirty_tiles: Vec<(u32, u32, bool)> = dirty_cubes
             .iter()
-            .flat_map(|&slot| (0..6).map(move |face| (true, slot, face)))
-            .chain(dirty_spots.iter().map(|&slot| (false, slot, 0)))
-            .map(|(cube, slot, face)| self.tile_cell(cube, slot, face))
+            .map(|&(slot, face, moved)| (true, slot, face, moved))
+            .chain(
+                dirty_spots
+                    .iter()
+                    .map(|&(slot, face, moved)| (false, slot, face, moved)),
+            )
+            .map(|(cube, slot, face, moved)| {
+                let (column, row) = self.tile_cell(cube, slot, face);
+                (column, row, moved)
+            })
             .collect();
-        for &(column, row) in &dirty_tiles {
+        let static_tiles: Vec<(u32, u32)> = if self.cached {
+            dirty_tiles
+                .iter()
+                .filter(|t| !t.2)
+                .map(|&(column, row, _)| (column, row))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let load = if clear_all {
+            wgpu::LoadOp::Clear(1.0)
+        } else {
+            wgpu::LoadOp::Load
+        };
+        let open = |encoder: &mut wgpu::CommandEncoder, view| {
+            encoder
+                .begin_render_pass(&depth_pass(inputs.label, view, load))
+                .forget_lifetime()
+        };
+        // Selects the tile's viewport, scissor and matrix.
+        let select = |pass: &mut wgpu::RenderPass<'_>, column: u32, row: u32| {
             let (x, y) = (column * self.tile, row * self.tile);
             let size = self.tile as f32;
             pass.set_viewport(x as f32, y as f32, size, size, 0.0, 1.0);
             pass.set_scissor_rect(x, y, self.tile, self.tile);
             let offset = ((row * self.columns + column) as u64 * TILE_STRIDE) as u32;
             pass.set_bind_group(1, group, &[offset]);
-            if !clear_all {
-                pass.set_pipeline(&self.clear);
-                pass.draw(0..3, 0..1);
+        };
+        if !static_tiles.is_empty() || (self.cached && clear_all) {
+            let mut pass = open(encoder, &self.statics);
+            for &(column, row) in &static_tiles {
+                select(&mut pass, column, row);
+                if !clear_all {
+                    pass.set_pipeline(&self.clear);
+                    pass.draw(0..3, 0..1);
+                }
+                pass.set_pipeline(&self.pipeline);
+                self.mesh.draw_static(&mut pass, instances);
             }
-            pass.set_pipeline(&self.pipeline);
-            pass.draw(0..self.room.vertex_count(), 0..1);
+        }
+        let mut pass = open(encoder, atlas);
+        for &(column, row, _) in &dirty_tiles {
+            select(&mut pass, column, row);
+            if self.cached {
+                // The static tile, then the moving objects nearer than it.
+                pass.set_pipeline(&self.restore);
+                pass.set_bind_group(2, &self.statics_group, &[]);
+                pass.draw(0..3, 0..1);
+                pass.set_pipeline(&self.pipeline);
+                self.mesh.draw_moving(&mut pass, instances);
+            } else {
+                if !clear_all {
+                    pass.set_pipeline(&self.clear);
+                    pass.draw(0..3, 0..1);
+                }
+                pass.set_pipeline(&self.pipeline);
+                self.mesh.draw(&mut pass, instances);
+            }
         }
         drop(pass);
         let casters = self
@@ -530,13 +747,15 @@ impl Pass for Shadows {
             .iter()
             .chain(&self.spots)
             .flatten()
-            .map(|t| t.light)
+            .map(|(t, _)| t.light)
             .collect();
         STATS.with(|stats| {
             stats.borrow_mut().push(ShadowFrameStats {
                 frame: inputs.frame,
                 casters,
                 rendered_tiles: dirty_tiles.len(),
+                static_tiles: static_tiles.len(),
+                moved_tiles: moved_cubes + moved_spots,
             })
         });
     }
@@ -576,36 +795,144 @@ mod tests {
 
     #[test]
     fn allocation_keeps_held_tiles_reuses_freed_ones_and_dirties_only_changes() {
+        let still: &dyn Fn(&TileContent, usize, f32) -> bool = &|_, _, _| false;
+        let tiles_of = |dirty: Vec<(usize, usize, bool)>| {
+            dirty.into_iter().map(|(s, _, _)| s).collect::<Vec<_>>()
+        };
         let mut tiles = vec![None; 2];
-        // First frame without a cache: every wanted light is dirty.
-        assert_eq!(
-            allocate(&mut tiles, &[light(3, 0.0), light(5, 0.0)], false),
-            vec![0, 1]
+        // First frame without a cache: every wanted light is dirty (one face each here).
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(3, 0.0), light(5, 0.0)],
+            1,
+            false,
+            0.0,
+            still,
         );
+        assert_eq!(tiles_of(dirty), vec![0, 1]);
         // Same lights, cached: nothing to render.
-        assert_eq!(
-            allocate(&mut tiles, &[light(5, 0.0), light(3, 0.0)], true),
-            Vec::<usize>::new()
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(5, 0.0), light(3, 0.0)],
+            1,
+            true,
+            0.0,
+            still,
         );
+        assert_eq!(dirty, vec![]);
         // Light 3 leaves, light 7 takes its tile; light 5 keeps tile 1.
-        assert_eq!(
-            allocate(&mut tiles, &[light(5, 0.0), light(7, 0.0)], true),
-            vec![0]
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(5, 0.0), light(7, 0.0)],
+            1,
+            true,
+            0.0,
+            still,
         );
-        assert_eq!(tiles[1].map(|t| t.light), Some(5));
+        assert_eq!(tiles_of(dirty), vec![0]);
+        assert_eq!(tiles[1].map(|(t, _)| t.light), Some(5));
         // Light 5 moves: its tile is re-rendered.
-        assert_eq!(
-            allocate(&mut tiles, &[light(5, 2.0), light(7, 0.0)], true),
-            vec![1]
+        let (dirty, _) = allocate(
+            &mut tiles,
+            &[light(5, 2.0), light(7, 0.0)],
+            1,
+            true,
+            0.0,
+            still,
         );
+        assert_eq!(tiles_of(dirty), vec![1]);
         // More lights than tiles: the extra one gets none.
-        assert_eq!(
-            allocate(
-                &mut tiles,
-                &[light(5, 2.0), light(7, 0.0), light(9, 0.0)],
-                true
-            ),
-            Vec::<usize>::new()
+        let wanted = [light(5, 2.0), light(7, 0.0), light(9, 0.0)];
+        assert_eq!(allocate(&mut tiles, &wanted, 1, true, 0.0, still).0, vec![]);
+        // An object moves into face 4 of light 7's cube: that one tile is re-rendered, by motion.
+        let mut cubes = vec![None; 2];
+        allocate(
+            &mut cubes,
+            &[light(5, 2.0), light(7, 0.0)],
+            6,
+            false,
+            0.0,
+            still,
         );
+        let near_seven =
+            |content: &TileContent, face: usize, _: f32| content.light == 7 && face == 4;
+        let wanted = [light(5, 2.0), light(7, 0.0)];
+        assert_eq!(
+            allocate(&mut cubes, &wanted, 6, true, 1.0, &near_seven),
+            (vec![(1, 4, true)], 1)
+        );
+        assert_eq!(
+            cubes[1].map(|(t, at)| (t.light, at[4], at[3])),
+            Some((7, 1.0, 0.0))
+        );
+        // Without the cache every tile renders, none counted as motion.
+        let (dirty, moved) = allocate(&mut cubes, &wanted, 6, false, 2.0, &near_seven);
+        assert_eq!((dirty.len(), moved), (12, 0));
+    }
+
+    #[test]
+    fn a_tile_is_stale_only_when_an_object_moved_and_is_in_it() {
+        // A box orbiting the origin at 1.2 m, a quarter turn a second; a point light at the origin
+        // reaching 1.5 m along each axis (half extents 0.866).
+        let object = fg_scene::MovingObject {
+            half_extents: Vec3::splat(0.25),
+            material: 0,
+            orbit_center: Vec3::ZERO,
+            orbit_radius: 1.2,
+            angular_speed: std::f32::consts::FRAC_PI_2,
+            phase: 0.0,
+        };
+        let scene = fg_scene::Scene {
+            name: "orbit".into(),
+            boxes: Vec::new(),
+            lights: Vec::new(),
+            decals: Vec::new(),
+            probes: Vec::new(),
+            moving_objects: vec![object],
+            camera_path: fg_scene::CameraPath {
+                keyframes: Vec::new(),
+            },
+            lens: fg_scene::Lens {
+                fov_y_degrees: 60.0,
+                near: 0.1,
+                far: 100.0,
+            },
+            emitters: Vec::new(),
+            glass_panes: Vec::new(),
+        };
+        let shape = LightShape::Point(Obb::from_min_max(Vec3::splat(-0.866), Vec3::splat(0.866)));
+        // At t = 0 the box is on +X (face 0), at t = 1 on +Z (face 4).
+        assert!(!tile_is_stale(&scene, &shape, 0, 0.0, 0.0), "nothing moved");
+        assert!(tile_is_stale(&scene, &shape, 0, 0.0, 1.0), "it left face 0");
+        assert!(
+            tile_is_stale(&scene, &shape, 4, 0.0, 1.0),
+            "it entered face 4"
+        );
+        // A little later it is still on the +X side: face 1 (-X) keeps its tile, face 0 not.
+        assert!(tile_is_stale(&scene, &shape, 0, 0.0, 0.1));
+        assert!(
+            !tile_is_stale(&scene, &shape, 1, 0.0, 0.1),
+            "it never was behind -X"
+        );
+    }
+
+    #[test]
+    fn tile_bounds_hold_the_frustum_and_nothing_far_outside() {
+        let obb = Obb::from_min_max(Vec3::splat(-1.0), Vec3::splat(1.0));
+        let shape = LightShape::Point(obb);
+        let far = projector_far(&shape);
+        // The six faces' bounds together are the cube of half-size `far` around the light.
+        let (mut min, mut max) = (Vec3::ZERO, Vec3::ZERO);
+        for face in 0..6 {
+            let (a, b) = tile_bounds(&shape, face);
+            (min, max) = (min.min(a), max.max(b));
+        }
+        assert!(
+            min.abs_diff_eq(Vec3::splat(-far), 1e-3) && max.abs_diff_eq(Vec3::splat(far), 1e-3),
+            "{min} {max}"
+        );
+        // Face +X (face 0) holds points in front of the light along +x only.
+        let (a, b) = tile_bounds(&shape, 0);
+        assert!(a.x > -0.01 && (b.x - far).abs() < 1e-3, "{a} {b}");
     }
 }
