@@ -1,5 +1,7 @@
 //! `fgc exercise`: a compiled schedule (or one given as the JSON contract) on raw Vulkan under
-//! synchronization validation, every read's data checked (crate fg-exercise).
+//! synchronization validation, every read's data checked (crate fg-exercise). The frame is
+//! compiled with the memory model queried from the driver (or one given, or the formula), so
+//! heaps and offsets are planned with the sizes and alignments the driver needs.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -31,6 +33,18 @@ pub struct ExerciseArgs {
     /// Run passes in declaration order (no reordering).
     #[arg(long)]
     pub declaration_order: bool,
+    /// Plan with this memory model (JSON) instead of the one queried from the driver.
+    #[arg(long, value_name = "FILE", conflicts_with = "formula_bytes")]
+    pub memory_model: Option<PathBuf>,
+    /// Plan with the contract's formula (width x height x bytes per texel per mip, 256-byte
+    /// offsets), as `fgc compile` does without a model: where the driver needs more, the run
+    /// reports it per resource and fails.
+    #[arg(long)]
+    pub formula_bytes: bool,
+    /// Write the memory model queried from the driver for this frame (JSON) here; `fgc
+    /// compile --memory-model` reads it.
+    #[arg(long, value_name = "FILE")]
+    pub write_memory_model: Option<PathBuf>,
 }
 
 pub fn exercise(args: &ExerciseArgs) -> ExitCode {
@@ -64,6 +78,13 @@ fn run(args: &ExerciseArgs) -> Result<ExitCode, String> {
         desc.resolution = resolution;
     }
     let graph = fg_graph::validate::validate(&desc, &map).map_err(|e| errors(frame_errors(e)))?;
+    let session = fg_exercise::Session::new()?;
+    // The driver's sizes and alignments, asked before compiling (nothing is created).
+    let queried = session.memory_model(&graph)?;
+    if let Some(file) = &args.write_memory_model {
+        std::fs::write(file, queried.to_json())
+            .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+    }
     let schedule = match &args.schedule {
         Some(file) => read_schedule(file)?,
         None => {
@@ -71,12 +92,21 @@ fn run(args: &ExerciseArgs) -> Result<ExitCode, String> {
                 no_alias: args.no_alias,
                 declaration_order: args.declaration_order,
             };
-            let compiled =
-                fg_graph::compile(&graph, &options).map_err(|e| errors(frame_errors(vec![e])))?;
+            let given = args
+                .memory_model
+                .as_deref()
+                .map(crate::read_memory_model)
+                .transpose()?;
+            let model = match (&given, args.formula_bytes) {
+                (_, true) => None,
+                (Some(model), false) => Some(model),
+                (None, false) => Some(&queried),
+            };
+            let compiled = fg_graph::compile_with_model(&graph, &options, model)
+                .map_err(|e| errors(frame_errors(vec![e])))?;
             contract::from_schedule(&graph, &compiled)
         }
     };
-    let session = fg_exercise::Session::new()?;
     let runs = args
         .frames
         .map_or(1, |n| n.div_ceil(schedule.frames.max(1)).max(1));

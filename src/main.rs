@@ -31,6 +31,11 @@ enum Command {
         /// Write to this file instead of standard output.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Plan heaps and offsets with this target's memory model (JSON, as `fgc exercise
+        /// --write-memory-model` writes it): bytes and alignments per resource descriptor.
+        /// The schedule is then fgc-schedule/3 (docs/SCHEDULE.md).
+        #[arg(long, value_name = "FILE")]
+        memory_model: Option<PathBuf>,
         #[command(flatten)]
         switches: Switches,
     },
@@ -46,6 +51,10 @@ enum Command {
         schedule: PathBuf,
         #[arg(long)]
         frame: PathBuf,
+        /// The memory model the schedule was planned with: every resource's bytes and
+        /// alignment must be the model's.
+        #[arg(long, value_name = "FILE")]
+        memory_model: Option<PathBuf>,
     },
     /// Memory and barrier figures for frame descriptions: aliased / unaliased / lower bound.
     Stats {
@@ -152,10 +161,27 @@ fn main() -> ExitCode {
             file,
             emit,
             output,
+            memory_model,
             switches,
-        } => compile(&file, emit, output.as_deref(), switches.options()),
+        } => match memory_model.as_deref().map(read_memory_model).transpose() {
+            Ok(model) => compile(
+                &file,
+                emit,
+                output.as_deref(),
+                switches.options(),
+                model.as_ref(),
+            ),
+            Err(message) => fail(&message),
+        },
         Command::Check { files, switches } => check(&files, switches.options()),
-        Command::Verify { schedule, frame } => verify_json(&schedule, &frame),
+        Command::Verify {
+            schedule,
+            frame,
+            memory_model,
+        } => match memory_model.as_deref().map(read_memory_model).transpose() {
+            Ok(model) => verify_json(&schedule, &frame, model.as_ref()),
+            Err(message) => fail(&message),
+        },
         Command::Stats { files } => stats(&files),
         Command::View {
             file,
@@ -208,6 +234,15 @@ fn fail(message: &str) -> ExitCode {
     ExitCode::FAILURE
 }
 
+/// A memory model file (`--memory-model`), its errors prefixed with the path.
+pub(crate) fn read_memory_model(path: &Path) -> Result<fg_graph::memory_model::MemoryModel, String> {
+    let shown = path.display();
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
+    fg_graph::memory_model::MemoryModel::from_json(&text)
+        .map_err(|e| format!("{shown}: not a memory model: {e}"))
+}
+
 fn load(file: &Path, options: Options) -> Result<Compiled, ExitCode> {
     fg_graph::compile_file(file, &options).map_err(|errors| report(&errors))
 }
@@ -220,10 +255,16 @@ fn report(errors: &FrameErrors) -> ExitCode {
     ExitCode::FAILURE
 }
 
-fn compile(file: &Path, emit: Emit, output: Option<&Path>, options: Options) -> ExitCode {
-    let compiled = match load(file, options) {
+fn compile(
+    file: &Path,
+    emit: Emit,
+    output: Option<&Path>,
+    options: Options,
+    model: Option<&fg_graph::memory_model::MemoryModel>,
+) -> ExitCode {
+    let compiled = match fg_graph::compile_file_with_model(file, &options, model) {
         Ok(c) => c,
-        Err(code) => return code,
+        Err(errors) => return report(&errors),
     };
     let text = match emit {
         Emit::Json => contract::to_json(&contract::from_schedule(
@@ -435,7 +476,11 @@ fn mib(bytes: u64) -> f64 {
     bytes as f64 / (1024.0 * 1024.0)
 }
 
-fn verify_json(schedule_path: &Path, frame: &Path) -> ExitCode {
+fn verify_json(
+    schedule_path: &Path,
+    frame: &Path,
+    model: Option<&fg_graph::memory_model::MemoryModel>,
+) -> ExitCode {
     let compiled = match load(frame, Options::default()) {
         Ok(c) => c,
         Err(code) => return code,
@@ -455,15 +500,16 @@ fn verify_json(schedule_path: &Path, frame: &Path) -> ExitCode {
             ));
         }
     };
-    if schedule.format != contract::FORMAT {
+    if !contract::is_known_format(&schedule.format) {
         return fail(&format!(
-            "{} is format '{}', this fgc reads '{}'",
+            "{} is format '{}', this fgc reads '{}' and '{}'",
             schedule_path.display(),
             schedule.format,
-            contract::FORMAT
+            contract::FORMAT,
+            contract::MODEL_FORMAT
         ));
     }
-    let faults = verify::verify(&compiled.graph, &schedule);
+    let faults = verify::verify_with_model(&compiled.graph, &schedule, model);
     if faults.is_empty() {
         println!("{}: verifies", schedule_path.display());
         return ExitCode::SUCCESS;

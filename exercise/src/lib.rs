@@ -36,6 +36,9 @@ use memory::{HostBuffer, Requirement, Resources};
 pub struct Report {
     pub frame: String,
     pub schedule_format: String,
+    /// The target whose memory model planned the schedule (fgc-schedule/3), or None where its
+    /// bytes follow the contract's formula.
+    pub memory_model: Option<String>,
     pub device: String,
     /// The layer ran with synchronization validation and reported the positive control.
     pub sync_validation: bool,
@@ -88,10 +91,14 @@ impl Report {
     /// What a person reads: the verdict, and every fault.
     pub fn summary(&self) -> String {
         let mut out = format!(
-            "{}: {} on {}: {} submissions, {} barriers, {} cross-queue waits on {} queue(s); reads matched {}/{} ({} unchecked); synchronization validation {}; {} validation error(s)\n",
+            "{}: {} on {}, memory planned {}: {} submissions, {} barriers, {} cross-queue waits on {} queue(s); reads matched {}/{} ({} unchecked); synchronization validation {}; {} validation error(s)\n",
             self.frame,
             if self.passed() { "PASS" } else { "FAIL" },
             self.device,
+            match &self.memory_model {
+                Some(target) => format!("with the memory model of {target}"),
+                None => "by the contract's formula".to_string(),
+            },
             self.submissions,
             self.barriers,
             self.cross_queue_waits,
@@ -148,6 +155,15 @@ impl Session {
         })
     }
 
+    /// The driver's memory model for `graph` ([`memory::query_model`]): what a compile needs
+    /// so that every instance fits as planned.
+    pub fn memory_model(
+        &self,
+        graph: &Graph,
+    ) -> Result<fg_graph::memory_model::MemoryModel, String> {
+        memory::query_model(&self.gpu, graph)
+    }
+
     /// Runs `schedule` (of `graph`) once, all its unrolled frames.
     pub fn run(&self, graph: &Graph, schedule: &contract::Schedule) -> Result<Report, String> {
         let gpu = &self.gpu;
@@ -157,6 +173,7 @@ impl Session {
         let mut report = Report {
             frame: plan.name.clone(),
             schedule_format: plan.format.clone(),
+            memory_model: schedule.memory_model.as_ref().map(|m| m.target.clone()),
             device: gpu.device_name.clone(),
             sync_validation: self.control.is_ok(),
             positive_control: match &self.control {

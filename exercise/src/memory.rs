@@ -4,9 +4,15 @@
 //! (`vkGet*MemoryRequirements`) are set beside the compiler's bytes and offsets, and an
 //! instance the plan does not fit is a memory error: the run refuses to bind it rather than
 //! pad.
+//!
+//! [`query_model`] asks the driver the same questions before anything is created
+//! (`vkGetDeviceImageMemoryRequirements` / `vkGetDeviceBufferMemoryRequirements`, core in
+//! Vulkan 1.3, with the create infos the run will use), so the compiler can plan with the
+//! driver's sizes and alignments: the frame's [`fg_graph::memory_model::MemoryModel`].
 
 use ash::vk;
 use fg_graph::desc::Lifetime;
+use fg_graph::memory_model::{Descriptor, MemoryModel, Need};
 use serde::Serialize;
 
 use crate::gpu::Gpu;
@@ -81,27 +87,12 @@ impl Resources {
                         mips,
                         layers,
                     } => {
-                        let flags = inst
-                            .usages
-                            .iter()
-                            .fold(vk::ImageUsageFlags::empty(), |f, &u| {
-                                f | usage::image_usage(u)
-                            });
-                        let info = vk::ImageCreateInfo::default()
-                            .image_type(vk::ImageType::TYPE_2D)
-                            .format(format.vk)
-                            .extent(vk::Extent3D {
-                                width: *width,
-                                height: *height,
-                                depth: 1,
-                            })
-                            .mip_levels(*mips)
-                            .array_layers(*layers)
-                            .samples(vk::SampleCountFlags::TYPE_1)
-                            .tiling(vk::ImageTiling::OPTIMAL)
-                            .usage(flags)
-                            .sharing_mode(vk::SharingMode::EXCLUSIVE)
-                            .initial_layout(vk::ImageLayout::UNDEFINED);
+                        let info = image_info(
+                            format.vk,
+                            (*width, *height),
+                            (*mips, *layers),
+                            inst.usages.iter().copied(),
+                        );
                         let image = d
                             .create_image(&info, None)
                             .map_err(|e| format!("cannot create image {}: {e}", inst.id))?;
@@ -110,16 +101,7 @@ impl Resources {
                         d.get_image_memory_requirements(image)
                     }
                     Shape::Buffer { bytes } => {
-                        let flags = inst
-                            .usages
-                            .iter()
-                            .fold(vk::BufferUsageFlags::empty(), |f, &u| {
-                                f | usage::buffer_usage(u)
-                            });
-                        let info = vk::BufferCreateInfo::default()
-                            .size(*bytes)
-                            .usage(flags)
-                            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+                        let info = buffer_info(*bytes, inst.usages.iter().copied());
                         let buffer = d
                             .create_buffer(&info, None)
                             .map_err(|e| format!("cannot create buffer {}: {e}", inst.id))?;
@@ -243,6 +225,100 @@ impl Resources {
             }
         }
     }
+}
+
+/// How the run creates an image: one create info for the query and the image itself, so
+/// the model's answer is the one the image gets.
+fn image_info(
+    format: vk::Format,
+    (width, height): (u32, u32),
+    (mips, layers): (u32, u32),
+    usages: impl Iterator<Item = fg_graph::desc::Usage>,
+) -> vk::ImageCreateInfo<'static> {
+    let flags = usages.fold(vk::ImageUsageFlags::empty(), |f, u| {
+        f | usage::image_usage(u)
+    });
+    vk::ImageCreateInfo::default()
+        .image_type(vk::ImageType::TYPE_2D)
+        .format(format)
+        .extent(vk::Extent3D {
+            width,
+            height,
+            depth: 1,
+        })
+        .mip_levels(mips)
+        .array_layers(layers)
+        .samples(vk::SampleCountFlags::TYPE_1)
+        .tiling(vk::ImageTiling::OPTIMAL)
+        .usage(flags)
+        .sharing_mode(vk::SharingMode::EXCLUSIVE)
+        .initial_layout(vk::ImageLayout::UNDEFINED)
+}
+
+fn buffer_info(
+    bytes: u64,
+    usages: impl Iterator<Item = fg_graph::desc::Usage>,
+) -> vk::BufferCreateInfo<'static> {
+    let flags = usages.fold(vk::BufferUsageFlags::empty(), |f, u| {
+        f | usage::buffer_usage(u)
+    });
+    vk::BufferCreateInfo::default()
+        .size(bytes)
+        .usage(flags)
+        .sharing_mode(vk::SharingMode::EXCLUSIVE)
+}
+
+/// The driver's memory model for `graph`: per descriptor of its scheduled resources, the
+/// size and alignment the driver needs, asked without creating anything.
+pub fn query_model(gpu: &Gpu, graph: &fg_graph::Graph) -> Result<MemoryModel, String> {
+    let mut model = MemoryModel::new(gpu.device_name.clone());
+    for descriptor in fg_graph::memory_model::frame_descriptors(graph) {
+        let mut out = vk::MemoryRequirements2::default();
+        match &descriptor {
+            Descriptor::Texture {
+                format,
+                width,
+                height,
+                mips,
+                layers,
+                usages,
+            } => {
+                let format = crate::plan::format(format).ok_or_else(|| {
+                    format!("{descriptor}: the format is not modelled by the exercise")
+                })?;
+                let info = image_info(
+                    format.vk,
+                    (*width, *height),
+                    (*mips, *layers),
+                    usages.iter(),
+                );
+                let query = vk::DeviceImageMemoryRequirements::default().create_info(&info);
+                // SAFETY: a valid create info; nothing is created.
+                unsafe {
+                    gpu.device
+                        .get_device_image_memory_requirements(&query, &mut out)
+                };
+            }
+            Descriptor::Buffer { size, usages } => {
+                let info = buffer_info(*size, usages.iter());
+                let query = vk::DeviceBufferMemoryRequirements::default().create_info(&info);
+                // SAFETY: as above.
+                unsafe {
+                    gpu.device
+                        .get_device_buffer_memory_requirements(&query, &mut out)
+                };
+            }
+        }
+        let r = out.memory_requirements;
+        model.insert(
+            descriptor,
+            Need {
+                bytes: r.size,
+                alignment: r.alignment,
+            },
+        )?;
+    }
+    Ok(model)
 }
 
 /// A mapped host-visible buffer: the checksum slots, readbacks and staging.

@@ -186,7 +186,7 @@ fn stage_times(desc: &fg_graph::desc::FrameDesc, reps: usize, fastest: bool) -> 
             mut instances,
             accesses,
             table,
-        } = lifetimes::lifetimes(&graph, &unrolled);
+        } = lifetimes::lifetimes(&graph, &unrolled, None);
         add(4, s);
         let s = cpu_seconds();
         let (_heaps, placements) = alias::alias(&graph, &instances, false);

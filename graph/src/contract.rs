@@ -3,7 +3,10 @@
 //! order.
 //!
 //! Bump [`FORMAT`] on any breaking change. fgc-schedule/2 added each read's `sees`: the
-//! submission whose write it reads.
+//! submission whose write it reads. A schedule planned with a target's memory model is
+//! [`MODEL_FORMAT`] (fgc-schedule/3): its bytes and offsets follow the model, not the
+//! formula, so a /2 reader must not take it for one of its own; one planned without a model
+//! is written as /2, byte for byte as before, since every /2 rule holds for it.
 
 use serde::{Deserialize, Serialize};
 
@@ -11,11 +14,22 @@ use crate::graph::{Graph, lifetime_name, queue_name, subresource_rectangle, usag
 use crate::schedule::{self as ir, InstanceCopy};
 
 pub const FORMAT: &str = "fgc-schedule/2";
+/// The format of a schedule planned with a memory model: /2, plus `memory_model` and each
+/// resource's `alignment`; `bytes` and offsets follow the model.
+pub const MODEL_FORMAT: &str = "fgc-schedule/3";
+
+/// The formats this fgc writes and reads.
+pub fn is_known_format(format: &str) -> bool {
+    format == FORMAT || format == MODEL_FORMAT
+}
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Schedule {
     pub format: String,
     pub name: String,
+    /// fgc-schedule/3: the target whose memory model gave the bytes and alignments.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub memory_model: Option<MemoryModelRef>,
     pub frames: u32,
     pub queues: Vec<String>,
     pub resources: Vec<Resource>,
@@ -40,6 +54,14 @@ pub struct Resource {
     pub mips: Option<u32>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub layers: Option<u32>,
+    /// fgc-schedule/3: what the offset is a multiple of (the model's alignment, at least 256).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alignment: Option<u64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MemoryModelRef {
+    pub target: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -172,6 +194,10 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
                 offset: instance.placement.map(|p| p.offset),
                 mips: r.is_texture().then(|| r.mips()),
                 layers: r.is_texture().then(|| r.layers()),
+                alignment: schedule
+                    .memory_model
+                    .is_some()
+                    .then_some(instance.alignment),
             }
         })
         .collect();
@@ -238,8 +264,15 @@ pub fn from_schedule(graph: &Graph, schedule: &ir::Schedule) -> Schedule {
         })
         .collect();
     Schedule {
-        format: FORMAT.to_string(),
+        format: match schedule.memory_model {
+            Some(_) => MODEL_FORMAT,
+            None => FORMAT,
+        }
+        .to_string(),
         name: graph.name.clone(),
+        memory_model: schedule.memory_model.as_ref().map(|target| MemoryModelRef {
+            target: target.clone(),
+        }),
         frames: schedule.frames,
         queues: vec!["graphics".to_string(), "compute".to_string()],
         resources,

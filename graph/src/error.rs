@@ -39,6 +39,8 @@ pub enum ErrorKind {
     DeclarationOrder,
     OutputNeverWritten,
     BadFrame,
+    /// A memory model (`--memory-model`) without an entry for a resource the frame uses.
+    MemoryModel,
 }
 
 /// One mistake in a frame description.

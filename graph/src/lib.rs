@@ -11,6 +11,7 @@ pub mod error;
 pub mod flat_lists;
 pub mod graph;
 pub mod hb;
+pub mod memory_model;
 pub mod name;
 pub mod parse;
 pub mod schedule;
@@ -54,6 +55,16 @@ pub fn compile_source(
     source: &str,
     options: &Options,
 ) -> Result<Compiled, FrameErrors> {
+    compile_source_with_model(path, source, options, None)
+}
+
+/// [`compile_source`] with a target's memory model ([`compile_with_model`]).
+pub fn compile_source_with_model(
+    path: &str,
+    source: &str,
+    options: &Options,
+    model: Option<&memory_model::MemoryModel>,
+) -> Result<Compiled, FrameErrors> {
     let errors = |errors| FrameErrors {
         path: path.to_string(),
         source: Arc::new(source.to_string()),
@@ -61,12 +72,21 @@ pub fn compile_source(
     };
     let (desc, map) = parse::parse(source).map_err(|e| errors(vec![e]))?;
     let graph = validate::validate(&desc, &map).map_err(errors)?;
-    let schedule = compile(&graph, options).map_err(|e| errors(vec![e]))?;
+    let schedule = compile_with_model(&graph, options, model).map_err(|e| errors(vec![e]))?;
     Ok(Compiled { graph, schedule })
 }
 
 /// Reads and compiles a frame description file.
 pub fn compile_file(path: &std::path::Path, options: &Options) -> Result<Compiled, FrameErrors> {
+    compile_file_with_model(path, options, None)
+}
+
+/// [`compile_file`] with a target's memory model ([`compile_with_model`]).
+pub fn compile_file_with_model(
+    path: &std::path::Path,
+    options: &Options,
+    model: Option<&memory_model::MemoryModel>,
+) -> Result<Compiled, FrameErrors> {
     let shown = path.display().to_string();
     let source = std::fs::read_to_string(path).map_err(|e| FrameErrors {
         path: shown.clone(),
@@ -76,13 +96,25 @@ pub fn compile_file(path: &std::path::Path, options: &Options) -> Result<Compile
                 .help("check the path; frame descriptions live in frames/"),
         ],
     })?;
-    compile_source(&shown, &source, options)
+    compile_source_with_model(&shown, &source, options, model)
 }
 
 /// Runs the compile stages on a validated graph.
 pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError> {
+    compile_with_model(graph, options, None)
+}
+
+/// Runs the compile stages with a target's memory model: instances take the model's bytes
+/// and heap offsets its alignments (at least 256). Without one, the contract's formula.
+/// A resource the model has no entry for is an error.
+pub fn compile_with_model(
+    graph: &Graph,
+    options: &Options,
+    model: Option<&memory_model::MemoryModel>,
+) -> Result<Schedule, GraphError> {
     let started = Instant::now();
     let live = cull::cull(graph);
+    let needs = model.map(|m| m.needs_of(graph, &live)).transpose()?;
     let order = if options.declaration_order {
         order::declaration_order(graph, &live)?
     } else {
@@ -93,7 +125,7 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
         mut instances,
         accesses,
         table,
-    } = lifetimes::lifetimes(graph, &unrolled);
+    } = lifetimes::lifetimes(graph, &unrolled, needs.as_deref());
     let (heaps, placements) = alias::alias(graph, &instances, options.no_alias);
     for (instance, placement) in instances.iter_mut().zip(placements) {
         instance.placement = placement;
@@ -151,6 +183,7 @@ pub fn compile(graph: &Graph, options: &Options) -> Result<Schedule, GraphError>
         accesses,
         culled,
         stats,
+        memory_model: model.map(|m| m.target.clone()),
     };
     schedule.stats.compile_us = started.elapsed().as_secs_f64() * 1e6;
     Ok(schedule)

@@ -34,6 +34,9 @@ pub struct Schedule {
     pub accesses: FlatLists<InstanceAccess>,
     pub culled: Vec<Culled>,
     pub stats: Stats,
+    /// The target whose memory model gave the instances' bytes and alignments; `None` when
+    /// they follow the contract's formula and 256-byte offsets.
+    pub memory_model: Option<String>,
 }
 
 /// Which copy of a resource an instance is.
@@ -51,7 +54,10 @@ pub enum InstanceCopy {
 pub struct Instance {
     pub resource: ResourceId,
     pub copy: InstanceCopy,
+    /// The formula's bytes, or the memory model's for the target.
     pub bytes: u64,
+    /// What its heap offset is a multiple of: 256, or the model's alignment where larger.
+    pub alignment: u64,
     /// First and last submission index that accesses it.
     pub first: usize,
     pub last: usize,

@@ -24,8 +24,11 @@
 //!    ([`versions`]).
 //!
 //! A barrier from a state to the same state with no hazard since the last barrier is reported
-//! as redundant.
+//! as redundant. Bytes and alignments ([`memory`]): a schedule's bytes are the formula's, or
+//! (fgc-schedule/3) what the memory model it names gives; offsets are multiples of 256, or of
+//! each resource's alignment.
 
+mod memory;
 mod versions;
 
 use std::collections::{HashMap, HashSet};
@@ -136,7 +139,19 @@ fn sub_ids(
 }
 
 /// All faults of `schedule` against the graph it was compiled from; empty means it verifies.
+/// A schedule planned with a memory model has its bytes checked against the model only by
+/// [`verify_with_model`].
 pub fn verify(graph: &Graph, schedule: &Schedule) -> Vec<Fault> {
+    verify_with_model(graph, schedule, None)
+}
+
+/// [`verify`], and where `model` is given, every resource's bytes and alignment are the
+/// model's for its descriptor (the schedule must name that model's target).
+pub fn verify_with_model(
+    graph: &Graph,
+    schedule: &Schedule,
+    model: Option<&crate::memory_model::MemoryModel>,
+) -> Vec<Fault> {
     let mut faults = Faults(Vec::new());
     let mut by_id: HashMap<&str, usize> = HashMap::new();
     let mut infos = Vec::new();
@@ -221,6 +236,7 @@ pub fn verify(graph: &Graph, schedule: &Schedule) -> Vec<Fault> {
     let clocks = Clocks::build(&queues, &waits);
 
     check_states_and_hazards(schedule, &by_id, &infos, &clocks, &mut faults);
+    memory::check_memory(graph, schedule, model, &mut faults);
     check_aliasing(schedule, &by_id, &infos, &clocks, &mut faults);
     check_culling(graph, schedule, &mut faults);
     check_accesses(graph, schedule, &mut faults);
@@ -444,11 +460,16 @@ fn check_aliasing(
     for (i, r) in schedule.resources.iter().enumerate() {
         match (r.heap, r.offset, infos[i].transient) {
             (Some(heap), Some(offset), true) => {
-                if offset % 256 != 0 {
+                // An alignment that is no power of two is `check_memory`'s fault.
+                let alignment = r.alignment.filter(|a| a.is_power_of_two()).unwrap_or(256);
+                if offset % alignment != 0 {
                     faults.push(
                         Rule::Malformed,
                         None,
-                        format!("'{}' is at offset {offset}, not a multiple of 256", r.id),
+                        format!(
+                            "'{}' is at offset {offset}, not a multiple of {alignment}",
+                            r.id
+                        ),
                     );
                 }
                 match schedule.heaps.iter().find(|h| h.id == heap) {

@@ -8,7 +8,9 @@
 //!
 //! Textures and buffers go to separate heaps (as real APIs want, and so the executor can
 //! sub-allocate the buffer heap as one arena). History, Persistent and Imported instances are
-//! never placed. Placement is first fit at the lowest 256-byte-aligned offset among the
+//! never placed. An instance's offset is a multiple of its alignment: 256 bytes, or a memory
+//! model's larger one ([`crate::memory_model`]); gaps and heights are counted in 256-byte
+//! units either way. Placement is first fit at the lowest aligned offset among the
 //! instances alive at the same time, largest first (the classic greedy by size; ties in first
 //! use order), which meets each heap's bound on most frames. A heap that misses its bound tries
 //! more orders, keeping the smallest heap: up to [`GREEDY_BY_SIZE_LIMIT`] instances, largest
@@ -63,6 +65,7 @@ pub fn alias(
             .map(|&i| Interval {
                 first: instances[i].first as u32,
                 last: instances[i].last as u32,
+                align: (instances[i].alignment / ALIGNMENT).max(1),
                 bytes: instances[i].bytes,
             })
             .collect();
@@ -106,21 +109,19 @@ pub fn heap_lower_bounds(instances: &[Instance], heaps: &[Heap]) -> Vec<u64> {
 struct Interval {
     first: u32,
     last: u32,
+    /// Its offset's alignment in [`ALIGNMENT`] units (a power of two; 1 without a model).
+    align: u64,
     bytes: u64,
 }
 
-fn align(v: u64) -> u64 {
-    v.div_ceil(ALIGNMENT) * ALIGNMENT
-}
-
-/// Each member above the one before: no sharing.
+/// Each member above the one before, at its alignment: no sharing.
 fn stacked(members: &[Interval]) -> Vec<u64> {
-    let mut cursor = 0;
+    let mut cursor = 0u64;
     members
         .iter()
         .map(|m| {
-            let at = cursor;
-            cursor = align(cursor + m.bytes);
+            let at = cursor.next_multiple_of(m.align * ALIGNMENT);
+            cursor = (at + m.bytes).next_multiple_of(ALIGNMENT);
             at
         })
         .collect()
@@ -198,8 +199,12 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
 /// for heaps up to [`GREEDY_BY_SIZE_LIMIT`], largest size x duration, longest, first use and,
 /// for the smallest heaps, seeded random orders; then, more than 1% over, best fit by breadth.
 fn best_placement(members: &[Interval]) -> Vec<u64> {
-    // A heap whose members stacked reach 2^32 - 1 units (1 TiB) has ranges too large to pack.
-    let units: u64 = members.iter().map(|m| m.bytes.div_ceil(ALIGNMENT)).sum();
+    // A heap whose members stacked reach 2^32 - 1 units (1 TiB) has ranges too large to pack
+    // (each member at most `align - 1` units above the one before).
+    let units: u64 = members
+        .iter()
+        .map(|m| m.bytes.div_ceil(ALIGNMENT) + m.align - 1)
+        .sum();
     if units >= u32::MAX as u64 {
         return stacked(members);
     }
@@ -392,38 +397,39 @@ fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packe
     }
 }
 
-/// The lowest aligned offset where `bytes` fits between the `taken` ranges
-/// ([`packed_range`]s).
-fn first_fit(taken: &mut [u64], bytes: u64) -> u64 {
+/// The lowest offset, a multiple of `align` units, where `bytes` fits between the `taken`
+/// ranges ([`packed_range`]s).
+fn first_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
     // Sorted by start, then end: ranges with one start pass the gap test alike, whatever
     // their order. Starts and the cursor are in units, so `bytes` is rounded up to units.
     taken.sort_unstable();
     let need = bytes.div_ceil(ALIGNMENT);
-    let mut cursor = 0;
+    let mut cursor = 0u64;
     for &range in taken.iter() {
         let (start, end) = unpack_range(range);
-        if start >= cursor + need {
+        if start >= cursor.next_multiple_of(align) + need {
             break;
         }
         cursor = cursor.max(end);
     }
-    cursor * ALIGNMENT
+    cursor.next_multiple_of(align) * ALIGNMENT
 }
 
-/// The aligned offset where `bytes` fits in the smallest gap between the `taken` ranges
-/// ([`packed_range`]s), or above them all.
-fn best_fit(taken: &mut [u64], bytes: u64) -> u64 {
+/// The offset, a multiple of `align` units, where `bytes` fits in the smallest gap between
+/// the `taken` ranges ([`packed_range`]s), or above them all.
+fn best_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
     taken.sort_unstable();
     let need = bytes.div_ceil(ALIGNMENT);
     let (mut cursor, mut best): (u64, Option<(u64, u64)>) = (0, None);
     for &range in taken.iter() {
         let (start, end) = unpack_range(range);
-        if start >= cursor + need && best.is_none_or(|(gap, _)| start - cursor < gap) {
-            best = Some((start - cursor, cursor));
+        let at = cursor.next_multiple_of(align);
+        if start >= at + need && best.is_none_or(|(gap, _)| start - cursor < gap) {
+            best = Some((start - cursor, at));
         }
         cursor = cursor.max(end);
     }
-    best.map_or(cursor, |(_, at)| at) * ALIGNMENT
+    best.map_or(cursor.next_multiple_of(align), |(_, at)| at) * ALIGNMENT
 }
 
 /// Places member k for each k of `sequence` in turn by `fit`, against the placed members
@@ -434,7 +440,7 @@ fn place_in_sequence(
     overlaps: &FlatLists<u32>,
     sequence: impl Iterator<Item = usize>,
     taken: &mut Vec<u64>,
-    fit: fn(&mut [u64], u64) -> u64,
+    fit: fn(&mut [u64], u64, u64) -> u64,
 ) -> Vec<u64> {
     // Each member's packed range once placed, so that the overlap scan (most of the work)
     // copies ranges without recomputing them. Not yet placed: no range is this large (starts
@@ -450,7 +456,8 @@ fn place_in_sequence(
                 .map(|&p| ranges[p as usize])
                 .filter(|&r| r != UNPLACED),
         );
-        ranges[k] = packed_range(fit(taken, members[k].bytes), members[k].bytes);
+        let m = &members[k];
+        ranges[k] = packed_range(fit(taken, m.bytes, m.align), m.bytes);
     }
     ranges
         .into_iter()
@@ -471,7 +478,7 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
                 .iter()
                 .map(|&p| packed_range(offsets[p], members[p].bytes)),
         );
-        offsets[k] = first_fit(&mut taken, m.bytes);
+        offsets[k] = first_fit(&mut taken, m.bytes, m.align);
         alive.push(k);
     }
     offsets
@@ -570,6 +577,7 @@ mod tests {
             .map(|(k, &(first, last))| Interval {
                 first,
                 last,
+                align: 1,
                 bytes: 1 << k,
             })
             .collect();
@@ -600,6 +608,7 @@ mod tests {
                 .map(|&bytes| Interval {
                     first: 0,
                     last: 0,
+                    align: 1,
                     bytes,
                 })
                 .collect();
@@ -619,10 +628,60 @@ mod tests {
     fn best_fit_takes_the_smallest_gap_that_holds_it_else_the_top() {
         // Gaps: [512, 1536) (1024 bytes), [2048, 2560) (512 bytes); top at 3072.
         let taken = [(2560, 3072), (0, 512), (1536, 2048)].map(|(s, e)| packed_range(s, e - s));
-        assert_eq!(best_fit(&mut taken.clone(), 512), 2048);
-        assert_eq!(first_fit(&mut taken.clone(), 512), 512);
-        assert_eq!(best_fit(&mut taken.clone(), 1000), 512);
-        assert_eq!(best_fit(&mut taken.clone(), 2000), 3072);
+        assert_eq!(best_fit(&mut taken.clone(), 512, 1), 2048);
+        assert_eq!(first_fit(&mut taken.clone(), 512, 1), 512);
+        assert_eq!(best_fit(&mut taken.clone(), 1000, 1), 512);
+        assert_eq!(best_fit(&mut taken.clone(), 2000, 1), 3072);
+    }
+
+    #[test]
+    fn fits_start_at_the_alignment_and_skip_a_gap_it_leaves_too_small() {
+        // Gaps: [512, 1536) and [2048, 2560); top at 3072. At 1024-byte alignment (4 units)
+        // the first gap holds 512 bytes from 1024, the second holds nothing (its aligned
+        // start, 2048, leaves 512 bytes: 512 fit, 513 do not).
+        let taken = [(2560, 3072), (0, 512), (1536, 2048)].map(|(s, e)| packed_range(s, e - s));
+        assert_eq!(first_fit(&mut taken.clone(), 512, 4), 1024);
+        assert_eq!(first_fit(&mut taken.clone(), 513, 4), 3072);
+        assert_eq!(best_fit(&mut taken.clone(), 512, 4), 2048);
+        assert_eq!(best_fit(&mut taken.clone(), 600, 4), 3072);
+        // At 2048 bytes, only 2048 and the top's aligned start, 4096, are candidates.
+        assert_eq!(first_fit(&mut taken.clone(), 256, 8), 2048);
+        assert_eq!(best_fit(&mut taken.clone(), 1024, 8), 4096);
+    }
+
+    #[test]
+    fn aligned_members_land_on_their_alignment_and_never_overlap_while_alive() {
+        // Odd sizes with mixed alignments (256 B to 64 KiB), alive in overlapping windows:
+        // every order the placement tries keeps offsets aligned and live members apart.
+        let mut rng = crate::synth::Rng::new(7);
+        let members: Vec<Interval> = (0..300u32)
+            .map(|k| {
+                let first = k / 3;
+                Interval {
+                    first,
+                    last: first + rng.below(12) as u32,
+                    align: 1 << rng.below(9),
+                    bytes: 1 + rng.below(1 << 20) as u64,
+                }
+            })
+            .collect();
+        let no_sharing = stacked(&members);
+        for offsets in [
+            best_placement(&members),
+            no_sharing.clone(),
+            place_by_first_use(&members),
+        ] {
+            for (a, m) in members.iter().enumerate() {
+                assert_eq!(offsets[a] % (m.align * ALIGNMENT), 0, "member {a}");
+                for (b, o) in members.iter().enumerate().skip(a + 1) {
+                    let alive = o.first <= m.last && m.first <= o.last;
+                    let apart =
+                        offsets[a] + m.bytes <= offsets[b] || offsets[b] + o.bytes <= offsets[a];
+                    assert!(!alive || apart, "members {a} and {b} overlap");
+                }
+            }
+        }
+        assert!(top(&members, &best_placement(&members)) < top(&members, &no_sharing));
     }
 
     #[test]
@@ -631,6 +690,7 @@ mod tests {
         let members = [Interval {
             first: 0,
             last: 1,
+            align: 1,
             bytes: 1 << 39,
         }; 3];
         assert_eq!(best_placement(&members), [0, 1 << 39, 2 << 39]);
@@ -642,7 +702,12 @@ mod tests {
         let spans = [(0, 1, 1), (1, 2, 1), (2, 3, 10), (4, 4, 5)];
         let members: Vec<Interval> = spans
             .iter()
-            .map(|&(first, last, bytes)| Interval { first, last, bytes })
+            .map(|&(first, last, bytes)| Interval {
+                first,
+                last,
+                align: 1,
+                bytes,
+            })
             .collect();
         // Breadths: 2, 11, 11, 5; ties by size descending.
         assert_eq!(by_breadth(&members), [2, 1, 3, 0]);
@@ -654,6 +719,7 @@ mod tests {
             resource: crate::graph::ResourceId(0),
             copy: crate::schedule::InstanceCopy::Single,
             bytes,
+            alignment: ALIGNMENT,
             first,
             last,
             placement: Some(Placement { heap, offset: 0 }),

@@ -8,6 +8,7 @@
 use crate::desc::Lifetime;
 use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
+use crate::memory_model::{BASE_ALIGNMENT, Need};
 use crate::schedule::{Instance, InstanceAccess, InstanceCopy, InstanceId};
 use crate::stages::unroll::Unrolled;
 
@@ -53,7 +54,9 @@ impl SubresourceTable {
     }
 }
 
-pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
+/// `needs`: per resource, a memory model's bytes and alignment in place of the formula's
+/// bytes and 256 ([`crate::memory_model`]).
+pub fn lifetimes(graph: &Graph, unrolled: &Unrolled, needs: Option<&[Option<Need>]>) -> Lifetimes {
     // Instance ids by (resource, copy slot): slot f for a transient's frame f, 0 for the one
     // copy of a Persistent or Imported resource, k for History copy k.
     let slots = unrolled.frames.max(2) as usize;
@@ -86,10 +89,12 @@ pub fn lifetimes(graph: &Graph, unrolled: &Unrolled) -> Lifetimes {
             let key = access.resource.index() * slots + slot;
             if ids[key] == u32::MAX {
                 ids[key] = instances.len() as u32;
+                let need = needs.and_then(|n| n[access.resource.index()]);
                 instances.push(Instance {
                     resource: access.resource,
                     copy,
-                    bytes: resource.bytes(),
+                    bytes: need.map_or_else(|| resource.bytes(), |n| n.bytes),
+                    alignment: need.map_or(BASE_ALIGNMENT, Need::placement_alignment),
                     first: index,
                     last: index,
                     placement: None,
