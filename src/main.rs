@@ -235,10 +235,11 @@ fn fail(message: &str) -> ExitCode {
 }
 
 /// A memory model file (`--memory-model`), its errors prefixed with the path.
-pub(crate) fn read_memory_model(path: &Path) -> Result<fg_graph::memory_model::MemoryModel, String> {
+pub(crate) fn read_memory_model(
+    path: &Path,
+) -> Result<fg_graph::memory_model::MemoryModel, String> {
     let shown = path.display();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
     fg_graph::memory_model::MemoryModel::from_json(&text)
         .map_err(|e| format!("{shown}: not a memory model: {e}"))
 }

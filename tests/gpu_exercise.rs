@@ -1,7 +1,8 @@
 //! `fg-exercise` on a real Vulkan driver (lavapipe in CI), under synchronization validation:
 //! the shipped frames, the fan/chain frame and random frames run clean with every read
 //! matched, aliasing or not; and the judge can fail: schedules broken on purpose (a barrier
-//! removed, a cross-queue wait removed, a transient moved onto a live neighbour) must fail.
+//! removed, a cross-queue wait removed, a transient moved onto a live neighbour) must fail;
+//! and DOOM at 1920 x 1080, planned with the memory model queried from the driver, runs clean.
 //!
 //! `FGC_SKIP_GPU=1` skips these (reported ignored) where there is no Vulkan driver or
 //! validation layer.
@@ -21,8 +22,9 @@ fn session(test: &str) -> Session {
     })
 }
 
-/// A frame's graph at 128 x 64 (where lavapipe needs no more bytes than the compiler plans;
-/// see ARCHITECTURE.md); Absolute textures shrunk to at most 64 x 64.
+/// A frame's graph at 128 x 64 (where lavapipe needs no more bytes than the formula plans, so
+/// these schedules run as compiled without a memory model); Absolute textures shrunk to at
+/// most 64 x 64.
 fn small(mut desc: FrameDesc) -> Graph {
     desc.resolution = (128, 64);
     for r in &mut desc.resources {
@@ -379,9 +381,109 @@ fn fgc_exercise_exits_zero_only_when_clean() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// DOOM at its own 1920 x 1080, where lavapipe pads the glass and bloom chains' mips past
+/// the contract's formula: planned by the formula the run refuses to bind them and names
+/// them; planned with the model `fgc exercise` queries from the driver it runs clean, every
+/// read matched. The model it writes gives `fgc compile --memory-model` the same plan, which
+/// `fgc verify --memory-model` accepts. About 12 s on lavapipe (debug build, idle machine).
+fn doom_at_1080p_runs_clean_planned_with_the_drivers_memory_model() {
+    let session = session("doom_at_1080p");
+    let lavapipe = session.gpu.device_name.contains("llvmpipe");
+    drop(session);
+    let dir = std::env::temp_dir().join(format!("fgc-exercise-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fgc = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_fgc"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap()
+    };
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let (report, model, planned) = (path("report.json"), path("model.json"), path("s.json"));
+
+    let formula = fgc(&["exercise", "frames/doom.ron", "--formula-bytes"]);
+    let out = String::from_utf8_lossy(&formula.stdout);
+    if lavapipe {
+        assert!(!formula.status.success(), "{out}");
+        assert!(out.contains("by the contract's formula"), "{out}");
+        assert!(
+            out.contains("glass_chain@0 (heap Some(0)): the driver needs"),
+            "{out}"
+        );
+    }
+
+    let started = std::time::Instant::now();
+    let run = fgc(&[
+        "exercise",
+        "frames/doom.ron",
+        "--report",
+        &report,
+        "--write-memory-model",
+        &model,
+    ]);
+    let seconds = started.elapsed().as_secs_f64();
+    let out = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    eprintln!("doom at 1920x1080 planned with the driver's model: {seconds:.1} s");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(json["sync_validation"], true);
+    assert_eq!(json["validation_errors"].as_array().unwrap().len(), 0);
+    assert_eq!(json["memory_errors"].as_array().unwrap().len(), 0);
+    assert!(json["reads_checked"].as_u64().unwrap() > 100);
+    assert_eq!(json["reads_checked"], json["reads_matched"]);
+    assert_eq!(json["schedule_format"], contract::MODEL_FORMAT);
+    assert_eq!(json["memory_model"], json["device"]);
+    let resources = json["resources"].as_array().unwrap();
+    assert!(resources.iter().all(|r| r["fits"] == true));
+
+    // The written model plans the same schedule through `fgc compile`, and verifies.
+    let compiled = fgc(&[
+        "compile",
+        "frames/doom.ron",
+        "--memory-model",
+        &model,
+        "-o",
+        &planned,
+    ]);
+    assert!(
+        compiled.status.success(),
+        "{}",
+        String::from_utf8_lossy(&compiled.stderr)
+    );
+    let schedule: contract::Schedule =
+        serde_json::from_str(&std::fs::read_to_string(&planned).unwrap()).unwrap();
+    assert_eq!(schedule.format, contract::MODEL_FORMAT);
+    for (r, measured) in schedule.resources.iter().zip(resources) {
+        assert_eq!(measured["id"], r.id.as_str());
+        assert_eq!(measured["compiler_bytes"], r.bytes, "{}", r.id);
+        assert_eq!(measured["offset"], serde_json::json!(r.offset), "{}", r.id);
+    }
+    let verified = fgc(&[
+        "verify",
+        &planned,
+        "--frame",
+        "frames/doom.ron",
+        "--memory-model",
+        &model,
+    ]);
+    assert!(
+        verified.status.success(),
+        "{}",
+        String::from_utf8_lossy(&verified.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 device_tests!(
     every_shipped_frame_runs_clean_with_every_read_matched_aliased_or_not,
     random_frames_run_clean,
     the_judge_fails_broken_schedules,
     fgc_exercise_exits_zero_only_when_clean,
+    doom_at_1080p_runs_clean_planned_with_the_drivers_memory_model,
 );

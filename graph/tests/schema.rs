@@ -91,6 +91,57 @@ fn synthetic_frames_aliased_or_not_emit_schedules_the_schema_accepts() {
     }
 }
 
+/// A schedule planned with a memory model is fgc-schedule/3, and the schema holds it too:
+/// `memory_model` and every resource's `alignment` there, and only there.
+#[test]
+fn schedules_planned_with_a_memory_model_are_fgc_schedule_3_and_the_schema_holds_them() {
+    use fg_graph::memory_model::{Descriptor, Need, model_from_rule};
+    let validator = validator();
+    let mut frames = vec![synth::fan_chain(10)];
+    for seed in 0..4 {
+        frames.push(synth::long_lived(&synth::RandomSpec::new(60, seed)));
+    }
+    for desc in &frames {
+        let graph = validate(desc, &Default::default()).unwrap();
+        // Larger than the formula, aligned to 4 KiB.
+        let model = model_from_rule("test target", &graph, |d| Need {
+            bytes: match d {
+                Descriptor::Texture { width, height, .. } => {
+                    8 * *width as u64 * *height as u64 + 100
+                }
+                Descriptor::Buffer { size, .. } => *size,
+            },
+            alignment: 4096,
+        })
+        .unwrap();
+        let schedule =
+            fg_graph::compile_with_model(&graph, &Options::default(), Some(&model)).unwrap();
+        let json = contract::to_json(&contract::from_schedule(&graph, &schedule));
+        let value: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(value["format"], contract::MODEL_FORMAT);
+        assert_eq!(value["memory_model"]["target"], "test target");
+        let faults = violations(&validator, &json);
+        assert!(faults.is_empty(), "{}:\n{}", graph.name, faults.join("\n"));
+        let broken = |edit: &dyn Fn(&mut serde_json::Value)| {
+            let mut v = value.clone();
+            edit(&mut v);
+            validator.is_valid(&v)
+        };
+        let remove = |field: &'static str| {
+            move |v: &mut serde_json::Value| {
+                v["resources"][0].as_object_mut().unwrap().remove(field);
+            }
+        };
+        assert!(!broken(&remove("alignment")));
+        assert!(!broken(&|v| {
+            v.as_object_mut().unwrap().remove("memory_model");
+        }));
+        // A /2 schedule carries neither.
+        assert!(!broken(&|v| v["format"] = contract::FORMAT.into()));
+        assert!(!broken(&|v| v["resources"][0]["alignment"] = 100.into()));
+    }
+}
+
 /// The schema is strict where the contract is: it refuses what no fgc writes.
 #[test]
 fn the_schema_refuses_an_unknown_field_a_bad_usage_and_a_write_that_sees() {
