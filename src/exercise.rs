@@ -34,12 +34,12 @@ pub struct ExerciseArgs {
     #[arg(long)]
     pub declaration_order: bool,
     /// Plan with this memory model (JSON) instead of the one queried from the driver.
-    #[arg(long, value_name = "FILE", conflicts_with = "formula_bytes")]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["formula_bytes", "schedule"])]
     pub memory_model: Option<PathBuf>,
     /// Plan with the contract's formula (width x height x bytes per texel per mip, 256-byte
     /// offsets), as `fgc compile` does without a model: where the driver needs more, the run
     /// reports it per resource and fails.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "schedule")]
     pub formula_bytes: bool,
     /// Write the memory model queried from the driver for this frame (JSON) here; `fgc
     /// compile --memory-model` reads it.

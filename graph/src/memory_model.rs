@@ -37,6 +37,11 @@ pub const FORMAT: &str = "fgc-memory-model/1";
 /// The alignment every placement keeps at least (the contract's 256-byte offsets).
 pub const BASE_ALIGNMENT: u64 = 256;
 
+/// The largest alignment (4 GiB) and bytes (1 PiB) a model may give: far above any driver's,
+/// and low enough that heap arithmetic never overflows.
+pub const MAX_ALIGNMENT: u64 = 1 << 32;
+pub const MAX_BYTES: u64 = 1 << 50;
+
 /// A set of usages, one bit per [`ALL_USAGES`] entry.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Usages(u16);
@@ -225,12 +230,15 @@ impl MemoryModel {
 
     /// Adds one descriptor's need, checked as [`MemoryModel::from_json`] checks entries.
     pub fn insert(&mut self, descriptor: Descriptor, need: Need) -> Result<(), String> {
-        if need.bytes == 0 {
-            return Err(format!("{descriptor}: bytes must be above 0"));
-        }
-        if !need.alignment.is_power_of_two() {
+        if need.bytes == 0 || need.bytes > MAX_BYTES {
             return Err(format!(
-                "{descriptor}: alignment {} is not a power of two",
+                "{descriptor}: bytes {} must be from 1 to 2^50",
+                need.bytes
+            ));
+        }
+        if !need.alignment.is_power_of_two() || need.alignment > MAX_ALIGNMENT {
+            return Err(format!(
+                "{descriptor}: alignment {} is not a power of two up to 2^32",
                 need.alignment
             ));
         }
@@ -426,6 +434,7 @@ mod tests {
         assert!(bad("\"sampled\"", "\"sampeld\"").contains("unknown usage \"sampeld\""));
         assert!(bad("\"alignment\": 4096", "\"alignment\": 3000").contains("power of two"));
         assert!(bad("\"bytes\": 256", "\"bytes\": 0").contains("buffers[0]"));
+        assert!(bad("\"alignment\": 64", "\"alignment\": 8589934592").contains("up to 2^32"));
         assert!(bad("\"mips\": 2", "\"mips\": 0").contains("at least 1"));
         assert!(bad("\"layers\": 1,", "\"layers\": 1, \"tiling\": 1,").contains("unknown field"));
         let twice = MODEL.replace(

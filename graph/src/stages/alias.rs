@@ -65,14 +65,24 @@ pub fn alias(
             .map(|&i| Interval {
                 first: instances[i].first as u32,
                 last: instances[i].last as u32,
-                align: (instances[i].alignment / ALIGNMENT).max(1),
                 bytes: instances[i].bytes,
             })
             .collect();
-        let offsets = if no_alias {
-            stacked(&intervals)
+        // Alignments in units apart from the intervals (which the fits read most), and only
+        // where one is above 256: none without a memory model.
+        let aligns: Vec<u64> = if members.iter().any(|&i| instances[i].alignment > ALIGNMENT) {
+            members
+                .iter()
+                .map(|&i| (instances[i].alignment / ALIGNMENT).max(1))
+                .collect()
         } else {
-            best_placement(&intervals)
+            Vec::new()
+        };
+        let aligns = Aligns(&aligns);
+        let offsets = if no_alias {
+            stacked(&intervals, aligns)
+        } else {
+            best_placement(&intervals, aligns)
         };
         let heap = heaps.len() as u32;
         for (&i, &offset) in members.iter().zip(&offsets) {
@@ -109,18 +119,31 @@ pub fn heap_lower_bounds(instances: &[Instance], heaps: &[Heap]) -> Vec<u64> {
 struct Interval {
     first: u32,
     last: u32,
-    /// Its offset's alignment in [`ALIGNMENT`] units (a power of two; 1 without a model).
-    align: u64,
     bytes: u64,
 }
 
+/// Per member, its offset's alignment in [`ALIGNMENT`] units (a power of two); an empty list
+/// is 1 for every member (no memory model).
+#[derive(Clone, Copy)]
+struct Aligns<'a>(&'a [u64]);
+
+impl Aligns<'_> {
+    #[cfg(test)]
+    const NONE: Aligns<'static> = Aligns(&[]);
+
+    fn of(self, k: usize) -> u64 {
+        self.0.get(k).copied().unwrap_or(1)
+    }
+}
+
 /// Each member above the one before, at its alignment: no sharing.
-fn stacked(members: &[Interval]) -> Vec<u64> {
+fn stacked(members: &[Interval], aligns: Aligns) -> Vec<u64> {
     let mut cursor = 0u64;
     members
         .iter()
-        .map(|m| {
-            let at = cursor.next_multiple_of(m.align * ALIGNMENT);
+        .enumerate()
+        .map(|(k, m)| {
+            let at = up(cursor / ALIGNMENT, aligns.of(k)) * ALIGNMENT;
             cursor = (at + m.bytes).next_multiple_of(ALIGNMENT);
             at
         })
@@ -198,18 +221,19 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
 /// Tries orders until one meets the heap's lower bound (see the module docs): largest first;
 /// for heaps up to [`GREEDY_BY_SIZE_LIMIT`], largest size x duration, longest, first use and,
 /// for the smallest heaps, seeded random orders; then, more than 1% over, best fit by breadth.
-fn best_placement(members: &[Interval]) -> Vec<u64> {
+fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
     // A heap whose members stacked reach 2^32 - 1 units (1 TiB) has ranges too large to pack
     // (each member at most `align - 1` units above the one before).
     let units: u64 = members
         .iter()
-        .map(|m| m.bytes.div_ceil(ALIGNMENT) + m.align - 1)
+        .enumerate()
+        .map(|(k, m)| m.bytes.div_ceil(ALIGNMENT) + aligns.of(k) - 1)
         .sum();
     if units >= u32::MAX as u64 {
-        return stacked(members);
+        return stacked(members, aligns);
     }
     if members.len() >= 1 << INDEX_BITS {
-        return place_by_first_use(members);
+        return place_by_first_use(members, aligns);
     }
     let (overlaps, bound) = overlaps(members);
     let duration = |m: &Interval| (m.last - m.first + 1) as u64;
@@ -236,6 +260,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
         by_key_descending(members, key, &mut packed);
         let offsets = place_in_sequence(
             members,
+            aligns,
             &overlaps,
             packed.iter().map(member),
             &mut taken,
@@ -247,7 +272,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
         }
     }
     if members.len() <= GREEDY_BY_SIZE_LIMIT {
-        keep(place_by_first_use(members), &mut best);
+        keep(place_by_first_use(members, aligns), &mut best);
     }
     let (mut best, mut best_height) = best.expect("at least one order was tried");
     // Small heaps that still miss the bound (alternating chains, where every greedy order
@@ -266,6 +291,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
             }
             let offsets = place_in_sequence(
                 members,
+                aligns,
                 &overlaps,
                 sequence.iter().copied(),
                 &mut taken,
@@ -282,6 +308,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
     if best_height > bound + bound / 100 {
         let offsets = place_in_sequence(
             members,
+            aligns,
             &overlaps,
             by_breadth(members).into_iter(),
             &mut taken,
@@ -397,6 +424,12 @@ fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packe
     }
 }
 
+/// `units` rounded up to a multiple of `align`, a power of two: a mask, not a division, since
+/// the fits round at every placed neighbour.
+fn up(units: u64, align: u64) -> u64 {
+    (units + align - 1) & !(align - 1)
+}
+
 /// The lowest offset, a multiple of `align` units, where `bytes` fits between the `taken`
 /// ranges ([`packed_range`]s).
 fn first_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
@@ -407,12 +440,12 @@ fn first_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
     let mut cursor = 0u64;
     for &range in taken.iter() {
         let (start, end) = unpack_range(range);
-        if start >= cursor.next_multiple_of(align) + need {
+        if start >= up(cursor, align) + need {
             break;
         }
         cursor = cursor.max(end);
     }
-    cursor.next_multiple_of(align) * ALIGNMENT
+    up(cursor, align) * ALIGNMENT
 }
 
 /// The offset, a multiple of `align` units, where `bytes` fits in the smallest gap between
@@ -423,13 +456,13 @@ fn best_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
     let (mut cursor, mut best): (u64, Option<(u64, u64)>) = (0, None);
     for &range in taken.iter() {
         let (start, end) = unpack_range(range);
-        let at = cursor.next_multiple_of(align);
+        let at = up(cursor, align);
         if start >= at + need && best.is_none_or(|(gap, _)| start - cursor < gap) {
             best = Some((start - cursor, at));
         }
         cursor = cursor.max(end);
     }
-    best.map_or(cursor.next_multiple_of(align), |(_, at)| at) * ALIGNMENT
+    best.map_or(up(cursor, align), |(_, at)| at) * ALIGNMENT
 }
 
 /// Places member k for each k of `sequence` in turn by `fit`, against the placed members
@@ -437,6 +470,7 @@ fn best_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
 /// `taken` is scratch space, kept by the caller across orders.
 fn place_in_sequence(
     members: &[Interval],
+    aligns: Aligns,
     overlaps: &FlatLists<u32>,
     sequence: impl Iterator<Item = usize>,
     taken: &mut Vec<u64>,
@@ -457,7 +491,7 @@ fn place_in_sequence(
                 .filter(|&r| r != UNPLACED),
         );
         let m = &members[k];
-        ranges[k] = packed_range(fit(taken, m.bytes, m.align), m.bytes);
+        ranges[k] = packed_range(fit(taken, m.bytes, aligns.of(k)), m.bytes);
     }
     ranges
         .into_iter()
@@ -466,7 +500,7 @@ fn place_in_sequence(
 }
 
 /// First fit in first-use order (the members' own order), against the members still alive.
-fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
+fn place_by_first_use(members: &[Interval], aligns: Aligns) -> Vec<u64> {
     let mut offsets = vec![0; members.len()];
     let mut alive: Vec<usize> = Vec::new();
     let mut taken = Vec::new();
@@ -478,7 +512,7 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
                 .iter()
                 .map(|&p| packed_range(offsets[p], members[p].bytes)),
         );
-        offsets[k] = first_fit(&mut taken, m.bytes, m.align);
+        offsets[k] = first_fit(&mut taken, m.bytes, aligns.of(k));
         alive.push(k);
     }
     offsets
@@ -577,7 +611,6 @@ mod tests {
             .map(|(k, &(first, last))| Interval {
                 first,
                 last,
-                align: 1,
                 bytes: 1 << k,
             })
             .collect();
@@ -608,7 +641,6 @@ mod tests {
                 .map(|&bytes| Interval {
                     first: 0,
                     last: 0,
-                    align: 1,
                     bytes,
                 })
                 .collect();
@@ -660,19 +692,20 @@ mod tests {
                 Interval {
                     first,
                     last: first + rng.below(12) as u32,
-                    align: 1 << rng.below(9),
                     bytes: 1 + rng.below(1 << 20) as u64,
                 }
             })
             .collect();
-        let no_sharing = stacked(&members);
+        let units: Vec<u64> = members.iter().map(|_| 1 << rng.below(9)).collect();
+        let aligns = Aligns(&units);
+        let no_sharing = stacked(&members, aligns);
         for offsets in [
-            best_placement(&members),
+            best_placement(&members, aligns),
             no_sharing.clone(),
-            place_by_first_use(&members),
+            place_by_first_use(&members, aligns),
         ] {
             for (a, m) in members.iter().enumerate() {
-                assert_eq!(offsets[a] % (m.align * ALIGNMENT), 0, "member {a}");
+                assert_eq!(offsets[a] % (units[a] * ALIGNMENT), 0, "member {a}");
                 for (b, o) in members.iter().enumerate().skip(a + 1) {
                     let alive = o.first <= m.last && m.first <= o.last;
                     let apart =
@@ -681,7 +714,7 @@ mod tests {
                 }
             }
         }
-        assert!(top(&members, &best_placement(&members)) < top(&members, &no_sharing));
+        assert!(top(&members, &best_placement(&members, aligns)) < top(&members, &no_sharing));
     }
 
     #[test]
@@ -690,10 +723,12 @@ mod tests {
         let members = [Interval {
             first: 0,
             last: 1,
-            align: 1,
             bytes: 1 << 39,
         }; 3];
-        assert_eq!(best_placement(&members), [0, 1 << 39, 2 << 39]);
+        assert_eq!(
+            best_placement(&members, Aligns::NONE),
+            [0, 1 << 39, 2 << 39]
+        );
     }
 
     #[test]
@@ -702,12 +737,7 @@ mod tests {
         let spans = [(0, 1, 1), (1, 2, 1), (2, 3, 10), (4, 4, 5)];
         let members: Vec<Interval> = spans
             .iter()
-            .map(|&(first, last, bytes)| Interval {
-                first,
-                last,
-                align: 1,
-                bytes,
-            })
+            .map(|&(first, last, bytes)| Interval { first, last, bytes })
             .collect();
         // Breadths: 2, 11, 11, 5; ties by size descending.
         assert_eq!(by_breadth(&members), [2, 1, 3, 0]);
