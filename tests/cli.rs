@@ -190,3 +190,111 @@ fn a_closed_output_pipe_is_not_a_panic() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(output.status.success());
 }
+
+/// `fgc compile --memory-model` plans with a target's sizes (fgc-schedule/3) and `fgc verify
+/// --memory-model` holds the schedule to them; a model lacking a resource's descriptor, or not
+/// a model at all, is refused with the resource or the file named.
+#[test]
+fn compile_and_verify_take_a_memory_model() {
+    use fg_graph::memory_model::{Descriptor, Need, model_from_rule};
+    let dir = std::env::temp_dir().join(format!("fgc-cli-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let source = include_str!("../frames/minimal.ron");
+    let graph = fg_graph::compile_source("minimal.ron", source, &Default::default())
+        .unwrap()
+        .graph;
+    // Every texture 4 KiB larger than the formula, aligned to 64 KiB.
+    let model = model_from_rule("cli test target", &graph, |d| match d {
+        Descriptor::Texture {
+            width,
+            height,
+            format,
+            ..
+        } => Need {
+            bytes: *width as u64
+                * *height as u64
+                * fg_graph::texel::lookup(format).unwrap().bytes_per_texel as u64
+                + 4096,
+            alignment: 65536,
+        },
+        Descriptor::Buffer { size, .. } => Need {
+            bytes: *size,
+            alignment: 16,
+        },
+    })
+    .unwrap();
+    std::fs::write(path("model.json"), model.to_json()).unwrap();
+    let output = fgc(&[
+        "compile",
+        "frames/minimal.ron",
+        "--memory-model",
+        &path("model.json"),
+        "-o",
+        &path("s.json"),
+    ]);
+    let (stdout, stderr) = text(&output);
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    let schedule = std::fs::read_to_string(path("s.json")).unwrap();
+    assert!(schedule.contains("\"format\": \"fgc-schedule/3\""));
+    assert!(schedule.contains("\"target\": \"cli test target\""));
+    assert!(schedule.contains("\"alignment\": 65536"));
+    let output = fgc(&[
+        "verify",
+        &path("s.json"),
+        "--frame",
+        "frames/minimal.ron",
+        "--memory-model",
+        &path("model.json"),
+    ]);
+    let (stdout, stderr) = text(&output);
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("verifies"), "{stdout}");
+
+    // The hdr texture's entry removed: compile names it.
+    let mut lacking = model.clone();
+    lacking
+        .needs
+        .retain(|d, _| !d.to_string().contains("rgba16float"));
+    std::fs::write(path("lacking.json"), lacking.to_json()).unwrap();
+    let output = fgc(&[
+        "compile",
+        "frames/minimal.ron",
+        "--memory-model",
+        &path("lacking.json"),
+    ]);
+    let (_, stderr) = text(&output);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("has no entry for 1 resource(s): 'hdr'"),
+        "{stderr}"
+    );
+    // Verified against a model it was not planned with, the bytes disagree.
+    let mut other = model.clone();
+    for need in other.needs.values_mut() {
+        need.bytes += 256;
+    }
+    std::fs::write(path("other.json"), other.to_json()).unwrap();
+    let output = fgc(&[
+        "verify",
+        &path("s.json"),
+        "--frame",
+        "frames/minimal.ron",
+        "--memory-model",
+        &path("other.json"),
+    ]);
+    let (_, stderr) = text(&output);
+    assert!(!output.status.success());
+    assert!(stderr.contains("but the memory model gives"), "{stderr}");
+    std::fs::write(path("bad.json"), "{ \"format\": \"fgc-memory-model/1\" }").unwrap();
+    let output = fgc(&[
+        "compile",
+        "frames/minimal.ron",
+        "--memory-model",
+        &path("bad.json"),
+    ]);
+    let (_, stderr) = text(&output);
+    assert!(!output.status.success());
+    assert!(stderr.contains("bad.json: not a memory model"), "{stderr}");
+    std::fs::remove_dir_all(&dir).ok();
+}

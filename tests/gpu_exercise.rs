@@ -385,7 +385,8 @@ fn fgc_exercise_exits_zero_only_when_clean() {
 /// the contract's formula: planned by the formula the run refuses to bind them and names
 /// them; planned with the model `fgc exercise` queries from the driver it runs clean, every
 /// read matched. The model it writes gives `fgc compile --memory-model` the same plan, which
-/// `fgc verify --memory-model` accepts. About 12 s on lavapipe (debug build, idle machine).
+/// `fgc verify --memory-model` accepts. The run takes about 12 s on lavapipe alone (debug
+/// build), about 25 s beside this file's other tests.
 fn doom_at_1080p_runs_clean_planned_with_the_drivers_memory_model() {
     let session = session("doom_at_1080p");
     let lavapipe = session.gpu.device_name.contains("llvmpipe");
