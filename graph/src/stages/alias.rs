@@ -8,7 +8,9 @@
 //!
 //! Textures and buffers go to separate heaps (as real APIs want, and so the executor can
 //! sub-allocate the buffer heap as one arena). History, Persistent and Imported instances are
-//! never placed. Placement is first fit at the lowest 256-byte-aligned offset among the
+//! never placed. An instance's offset is a multiple of its alignment: 256 bytes, or a memory
+//! model's larger one ([`crate::memory_model`]); gaps and heights are counted in 256-byte
+//! units either way. Placement is first fit at the lowest aligned offset among the
 //! instances alive at the same time, largest first (the classic greedy by size; ties in first
 //! use order), which meets each heap's bound on most frames. A heap that misses its bound tries
 //! more orders, keeping the smallest heap: up to [`GREEDY_BY_SIZE_LIMIT`] instances, largest
@@ -66,10 +68,21 @@ pub fn alias(
                 bytes: instances[i].bytes,
             })
             .collect();
-        let offsets = if no_alias {
-            stacked(&intervals)
+        // Alignments in units apart from the intervals (which the fits read most), and only
+        // where one is above 256: none without a memory model.
+        let aligns: Vec<u64> = if members.iter().any(|&i| instances[i].alignment > ALIGNMENT) {
+            members
+                .iter()
+                .map(|&i| (instances[i].alignment / ALIGNMENT).max(1))
+                .collect()
         } else {
-            best_placement(&intervals)
+            Vec::new()
+        };
+        let aligns = Aligns(&aligns);
+        let offsets = if no_alias {
+            stacked(&intervals, aligns)
+        } else {
+            best_placement(&intervals, aligns)
         };
         let heap = heaps.len() as u32;
         for (&i, &offset) in members.iter().zip(&offsets) {
@@ -109,18 +122,29 @@ struct Interval {
     bytes: u64,
 }
 
-fn align(v: u64) -> u64 {
-    v.div_ceil(ALIGNMENT) * ALIGNMENT
+/// Per member, its offset's alignment in [`ALIGNMENT`] units (a power of two); an empty list
+/// is 1 for every member (no memory model).
+#[derive(Clone, Copy)]
+struct Aligns<'a>(&'a [u64]);
+
+impl Aligns<'_> {
+    #[cfg(test)]
+    const NONE: Aligns<'static> = Aligns(&[]);
+
+    fn of(self, k: usize) -> u64 {
+        self.0.get(k).copied().unwrap_or(1)
+    }
 }
 
-/// Each member above the one before: no sharing.
-fn stacked(members: &[Interval]) -> Vec<u64> {
-    let mut cursor = 0;
+/// Each member above the one before, at its alignment: no sharing.
+fn stacked(members: &[Interval], aligns: Aligns) -> Vec<u64> {
+    let mut cursor = 0u64;
     members
         .iter()
-        .map(|m| {
-            let at = cursor;
-            cursor = align(cursor + m.bytes);
+        .enumerate()
+        .map(|(k, m)| {
+            let at = up(cursor / ALIGNMENT, aligns.of(k)) * ALIGNMENT;
+            cursor = (at + m.bytes).next_multiple_of(ALIGNMENT);
             at
         })
         .collect()
@@ -197,14 +221,19 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
 /// Tries orders until one meets the heap's lower bound (see the module docs): largest first;
 /// for heaps up to [`GREEDY_BY_SIZE_LIMIT`], largest size x duration, longest, first use and,
 /// for the smallest heaps, seeded random orders; then, more than 1% over, best fit by breadth.
-fn best_placement(members: &[Interval]) -> Vec<u64> {
-    // A heap whose members stacked reach 2^32 - 1 units (1 TiB) has ranges too large to pack.
-    let units: u64 = members.iter().map(|m| m.bytes.div_ceil(ALIGNMENT)).sum();
+fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
+    // A heap whose members stacked reach 2^32 - 1 units (1 TiB) has ranges too large to pack
+    // (each member at most `align - 1` units above the one before).
+    let units: u64 = members
+        .iter()
+        .enumerate()
+        .map(|(k, m)| m.bytes.div_ceil(ALIGNMENT) + aligns.of(k) - 1)
+        .sum();
     if units >= u32::MAX as u64 {
-        return stacked(members);
+        return stacked(members, aligns);
     }
     if members.len() >= 1 << INDEX_BITS {
-        return place_by_first_use(members);
+        return place_by_first_use(members, aligns);
     }
     let (overlaps, bound) = overlaps(members);
     let duration = |m: &Interval| (m.last - m.first + 1) as u64;
@@ -231,6 +260,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
         by_key_descending(members, key, &mut packed);
         let offsets = place_in_sequence(
             members,
+            aligns,
             &overlaps,
             packed.iter().map(member),
             &mut taken,
@@ -242,7 +272,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
         }
     }
     if members.len() <= GREEDY_BY_SIZE_LIMIT {
-        keep(place_by_first_use(members), &mut best);
+        keep(place_by_first_use(members, aligns), &mut best);
     }
     let (mut best, mut best_height) = best.expect("at least one order was tried");
     // Small heaps that still miss the bound (alternating chains, where every greedy order
@@ -261,6 +291,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
             }
             let offsets = place_in_sequence(
                 members,
+                aligns,
                 &overlaps,
                 sequence.iter().copied(),
                 &mut taken,
@@ -277,6 +308,7 @@ fn best_placement(members: &[Interval]) -> Vec<u64> {
     if best_height > bound + bound / 100 {
         let offsets = place_in_sequence(
             members,
+            aligns,
             &overlaps,
             by_breadth(members).into_iter(),
             &mut taken,
@@ -392,38 +424,45 @@ fn by_key_descending(members: &[Interval], key: &dyn Fn(&Interval) -> u64, packe
     }
 }
 
-/// The lowest aligned offset where `bytes` fits between the `taken` ranges
-/// ([`packed_range`]s).
-fn first_fit(taken: &mut [u64], bytes: u64) -> u64 {
+/// `units` rounded up to a multiple of `align`, a power of two: a mask, not a division, since
+/// the fits round at every placed neighbour.
+fn up(units: u64, align: u64) -> u64 {
+    (units + align - 1) & !(align - 1)
+}
+
+/// The lowest offset, a multiple of `align` units, where `bytes` fits between the `taken`
+/// ranges ([`packed_range`]s).
+fn first_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
     // Sorted by start, then end: ranges with one start pass the gap test alike, whatever
     // their order. Starts and the cursor are in units, so `bytes` is rounded up to units.
     taken.sort_unstable();
     let need = bytes.div_ceil(ALIGNMENT);
-    let mut cursor = 0;
+    let mut cursor = 0u64;
     for &range in taken.iter() {
         let (start, end) = unpack_range(range);
-        if start >= cursor + need {
+        if start >= up(cursor, align) + need {
             break;
         }
         cursor = cursor.max(end);
     }
-    cursor * ALIGNMENT
+    up(cursor, align) * ALIGNMENT
 }
 
-/// The aligned offset where `bytes` fits in the smallest gap between the `taken` ranges
-/// ([`packed_range`]s), or above them all.
-fn best_fit(taken: &mut [u64], bytes: u64) -> u64 {
+/// The offset, a multiple of `align` units, where `bytes` fits in the smallest gap between
+/// the `taken` ranges ([`packed_range`]s), or above them all.
+fn best_fit(taken: &mut [u64], bytes: u64, align: u64) -> u64 {
     taken.sort_unstable();
     let need = bytes.div_ceil(ALIGNMENT);
     let (mut cursor, mut best): (u64, Option<(u64, u64)>) = (0, None);
     for &range in taken.iter() {
         let (start, end) = unpack_range(range);
-        if start >= cursor + need && best.is_none_or(|(gap, _)| start - cursor < gap) {
-            best = Some((start - cursor, cursor));
+        let at = up(cursor, align);
+        if start >= at + need && best.is_none_or(|(gap, _)| start - cursor < gap) {
+            best = Some((start - cursor, at));
         }
         cursor = cursor.max(end);
     }
-    best.map_or(cursor, |(_, at)| at) * ALIGNMENT
+    best.map_or(up(cursor, align), |(_, at)| at) * ALIGNMENT
 }
 
 /// Places member k for each k of `sequence` in turn by `fit`, against the placed members
@@ -431,10 +470,11 @@ fn best_fit(taken: &mut [u64], bytes: u64) -> u64 {
 /// `taken` is scratch space, kept by the caller across orders.
 fn place_in_sequence(
     members: &[Interval],
+    aligns: Aligns,
     overlaps: &FlatLists<u32>,
     sequence: impl Iterator<Item = usize>,
     taken: &mut Vec<u64>,
-    fit: fn(&mut [u64], u64) -> u64,
+    fit: fn(&mut [u64], u64, u64) -> u64,
 ) -> Vec<u64> {
     // Each member's packed range once placed, so that the overlap scan (most of the work)
     // copies ranges without recomputing them. Not yet placed: no range is this large (starts
@@ -450,7 +490,8 @@ fn place_in_sequence(
                 .map(|&p| ranges[p as usize])
                 .filter(|&r| r != UNPLACED),
         );
-        ranges[k] = packed_range(fit(taken, members[k].bytes), members[k].bytes);
+        let m = &members[k];
+        ranges[k] = packed_range(fit(taken, m.bytes, aligns.of(k)), m.bytes);
     }
     ranges
         .into_iter()
@@ -459,7 +500,7 @@ fn place_in_sequence(
 }
 
 /// First fit in first-use order (the members' own order), against the members still alive.
-fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
+fn place_by_first_use(members: &[Interval], aligns: Aligns) -> Vec<u64> {
     let mut offsets = vec![0; members.len()];
     let mut alive: Vec<usize> = Vec::new();
     let mut taken = Vec::new();
@@ -471,7 +512,7 @@ fn place_by_first_use(members: &[Interval]) -> Vec<u64> {
                 .iter()
                 .map(|&p| packed_range(offsets[p], members[p].bytes)),
         );
-        offsets[k] = first_fit(&mut taken, m.bytes);
+        offsets[k] = first_fit(&mut taken, m.bytes, aligns.of(k));
         alive.push(k);
     }
     offsets
@@ -619,10 +660,61 @@ mod tests {
     fn best_fit_takes_the_smallest_gap_that_holds_it_else_the_top() {
         // Gaps: [512, 1536) (1024 bytes), [2048, 2560) (512 bytes); top at 3072.
         let taken = [(2560, 3072), (0, 512), (1536, 2048)].map(|(s, e)| packed_range(s, e - s));
-        assert_eq!(best_fit(&mut taken.clone(), 512), 2048);
-        assert_eq!(first_fit(&mut taken.clone(), 512), 512);
-        assert_eq!(best_fit(&mut taken.clone(), 1000), 512);
-        assert_eq!(best_fit(&mut taken.clone(), 2000), 3072);
+        assert_eq!(best_fit(&mut taken.clone(), 512, 1), 2048);
+        assert_eq!(first_fit(&mut taken.clone(), 512, 1), 512);
+        assert_eq!(best_fit(&mut taken.clone(), 1000, 1), 512);
+        assert_eq!(best_fit(&mut taken.clone(), 2000, 1), 3072);
+    }
+
+    #[test]
+    fn fits_start_at_the_alignment_and_skip_a_gap_it_leaves_too_small() {
+        // Gaps: [512, 1536) and [2048, 2560); top at 3072. At 1024-byte alignment (4 units)
+        // the first gap holds 512 bytes from 1024, the second holds nothing (its aligned
+        // start, 2048, leaves 512 bytes: 512 fit, 513 do not).
+        let taken = [(2560, 3072), (0, 512), (1536, 2048)].map(|(s, e)| packed_range(s, e - s));
+        assert_eq!(first_fit(&mut taken.clone(), 512, 4), 1024);
+        assert_eq!(first_fit(&mut taken.clone(), 513, 4), 3072);
+        assert_eq!(best_fit(&mut taken.clone(), 512, 4), 2048);
+        assert_eq!(best_fit(&mut taken.clone(), 600, 4), 3072);
+        // At 2048 bytes, only 2048 and the top's aligned start, 4096, are candidates.
+        assert_eq!(first_fit(&mut taken.clone(), 256, 8), 2048);
+        assert_eq!(best_fit(&mut taken.clone(), 1024, 8), 4096);
+    }
+
+    #[test]
+    fn aligned_members_land_on_their_alignment_and_never_overlap_while_alive() {
+        // Odd sizes with mixed alignments (256 B to 64 KiB), alive in overlapping windows:
+        // every order the placement tries keeps offsets aligned and live members apart.
+        let mut rng = crate::synth::Rng::new(7);
+        let members: Vec<Interval> = (0..300u32)
+            .map(|k| {
+                let first = k / 3;
+                Interval {
+                    first,
+                    last: first + rng.below(12) as u32,
+                    bytes: 1 + rng.below(1 << 20) as u64,
+                }
+            })
+            .collect();
+        let units: Vec<u64> = members.iter().map(|_| 1 << rng.below(9)).collect();
+        let aligns = Aligns(&units);
+        let no_sharing = stacked(&members, aligns);
+        for offsets in [
+            best_placement(&members, aligns),
+            no_sharing.clone(),
+            place_by_first_use(&members, aligns),
+        ] {
+            for (a, m) in members.iter().enumerate() {
+                assert_eq!(offsets[a] % (units[a] * ALIGNMENT), 0, "member {a}");
+                for (b, o) in members.iter().enumerate().skip(a + 1) {
+                    let alive = o.first <= m.last && m.first <= o.last;
+                    let apart =
+                        offsets[a] + m.bytes <= offsets[b] || offsets[b] + o.bytes <= offsets[a];
+                    assert!(!alive || apart, "members {a} and {b} overlap");
+                }
+            }
+        }
+        assert!(top(&members, &best_placement(&members, aligns)) < top(&members, &no_sharing));
     }
 
     #[test]
@@ -633,7 +725,10 @@ mod tests {
             last: 1,
             bytes: 1 << 39,
         }; 3];
-        assert_eq!(best_placement(&members), [0, 1 << 39, 2 << 39]);
+        assert_eq!(
+            best_placement(&members, Aligns::NONE),
+            [0, 1 << 39, 2 << 39]
+        );
     }
 
     #[test]
@@ -654,6 +749,7 @@ mod tests {
             resource: crate::graph::ResourceId(0),
             copy: crate::schedule::InstanceCopy::Single,
             bytes,
+            alignment: ALIGNMENT,
             first,
             last,
             placement: Some(Placement { heap, offset: 0 }),
