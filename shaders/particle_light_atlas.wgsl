@@ -1,6 +1,8 @@
 // particle_lighting (kind `particle_light_atlas`): the talk's decoupled particle lighting. Every
-// emitter owns a tile of the atlas (rgba16float); each tile texel is lit at its world point by
-// particle_light (particle_lighting.wgsl: the same light walk and shadow lookup as every surface).
+// smoke particle of the frame owns a tile of the atlas (rgba16float), 8 to 32 texels a side from
+// its screen size (particle_tiles.rs); each texel is lit at its point of the particle's own
+// billboard by particle_light (particle_lighting.wgsl: the same light walk and shadow lookup as
+// every surface, and as the per-pixel reference).
 
 const CLUSTER_BINDING: u32 = 1u;
 @group(0) @binding(4) var shadow_atlas: texture_depth_2d;
@@ -10,7 +12,7 @@ const CLUSTER_BINDING: u32 = 1u;
 struct AtlasSettings {
     // rgb: light from everything but the clustered lights (no probes here); w unused.
     ambient: vec4<f32>,
-    // x: emitters; y: 1 when shadows are sampled.
+    // x: particles a frame; y: 1 when shadows are sampled; z: frames in the particle ring.
     counts: vec4<u32>,
 };
 
@@ -20,17 +22,18 @@ fn particle_shadows() -> bool {
     return settings.counts.y != 0u;
 }
 
+// One workgroup per 8x8 texels of the largest tile; z: the particle.
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if (id.z >= settings.counts.x) {
         return;
     }
-    let e = emitters[id.z];
-    let tile = e.tile.z;
+    let p = particle_of(id.z, settings.counts.z, settings.counts.x);
+    let tile = p.tile.z;
     if (id.x >= tile || id.y >= tile) {
         return;
     }
     let uv = (vec2<f32>(id.xy) + vec2<f32>(0.5)) / f32(tile);
-    let radiance = particle_light(tile_to_world(e, uv), settings.ambient.rgb);
-    textureStore(particle_atlas, e.tile.xy + id.xy, vec4<f32>(radiance, 1.0));
+    let radiance = particle_light(tile_to_world(p, uv), settings.ambient.rgb);
+    textureStore(particle_atlas, p.tile.xy + id.xy, vec4<f32>(radiance, 1.0));
 }

@@ -1,8 +1,9 @@
 // particles (kind `particles`): camera-facing billboards of every emitter, blended into the HDR
 // L-buffer (premultiplied: smoke covers what is behind it, embers only add), depth-tested against
 // pre-Z without writing. Each particle is a pure function of its emitter, its index and the
-// clock's seconds: no simulation state. Smoke reads its light from its emitter's tile of the
-// particle atlas through a bicubic kernel, as the talk does (fs_main). The reference,
+// scene time (fg_scene::Emitter::particle, evaluated per frame by particle_tiles.rs): no
+// simulation state. Smoke reads its light from its own tile of the particle atlas through a
+// bicubic kernel, as the talk does (fs_main). The reference,
 // fs_per_pixel_reference, lights every smoke fragment at its own world point by particle_light
 // (particle_lighting.wgsl), the function the atlas texels are lit by; it binds the cluster
 // lists, lights and shadow atlas after the atlas, which only a frame selecting it declares
@@ -16,9 +17,10 @@ const CLUSTER_BINDING: u32 = 2u;
 struct ParticleSettings {
     // xy: atlas size in texels.
     atlas: vec4<f32>,
-    // The per-pixel reference's: rgb ambient (as particle_light_atlas's); counts.x 1 when
-    // shadows are sampled.
+    // The per-pixel reference's: rgb ambient (as particle_light_atlas's).
     ambient: vec4<f32>,
+    // x: 1 when the reference samples shadows; y: particles a frame; z: frames in the particle
+    // ring; w: 1 for the per-pixel reference (it draws smoke the full atlas dropped).
     counts: vec4<u32>,
 };
 
@@ -35,63 +37,41 @@ struct ParticleVaryings {
     @location(1) atlas_uv: vec2<f32>,
     // Opacity of smoke, brightness of embers.
     @location(2) strength: f32,
-    @location(3) @interpolate(flat) emitter: u32,
+    @location(3) @interpolate(flat) particle: u32,
     // The billboard's world point (the per-pixel reference lights it).
     @location(4) world: vec3<f32>,
 };
-
-fn hash(x: u32) -> u32 {
-    var h = x * 747796405u + 2891336453u;
-    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
-    return (h >> 22u) ^ h;
-}
-
-fn random(emitter: u32, particle: u32, salt: u32) -> f32 {
-    return f32(hash(emitter * 7919u + particle * 131u + salt) & 0xffffffu) / 16777216.0;
-}
 
 const CORNERS = array<vec2<f32>, 6>(
     vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
     vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
 );
 
+// Instance i draws particle i of the frame (particle_tiles.rs: emitter by emitter).
 @vertex
 fn vs_main(@builtin(vertex_index) vertex: u32, @builtin(instance_index) instance: u32) -> ParticleVaryings {
-    let index = instance / MAX_PARTICLES;
-    let particle = instance % MAX_PARTICLES;
-    let e = emitters[index];
-    let lifetime = e.motion.y;
-    // Staggered births: each particle is at its own phase of the same cycle.
-    let age = fract(clock.seconds / lifetime + random(index, particle, 0u));
-    let angle = random(index, particle, 1u) * 6.2831853;
-    let radius = sqrt(random(index, particle, 2u)) * e.origin.w;
-    let sway = sin(clock.seconds * 0.9 + random(index, particle, 3u) * 6.2831853) * 0.15 * age;
-    let birth = e.origin.xyz + vec3<f32>(cos(angle) * radius + sway, 0.0, sin(angle) * radius);
-    let centre = birth + vec3<f32>(0.0, e.motion.x * age, 0.0);
-    let smoke = u32(e.motion.z) == EMITTER_SMOKE;
-    // Smoke grows to twice its size (fg_scene::Emitter::bounds counts on it); embers shrink.
-    let size = e.colour.w * select(1.0 - 0.5 * age, 1.0 + age, smoke);
-    let fade = sin(3.14159265 * age);
-    let strength = select(1.0 - age, 0.55 * fade, smoke);
+    let p = particle_of(instance, settings.counts.z, settings.counts.y);
     let corner = CORNERS[vertex];
-    let world = centre + (camera_right() * corner.x + camera_up() * corner.y) * size;
-    // Stay 2 texels inside the tile so the bicubic taps never read a neighbour's tile.
-    let tile = f32(e.tile.z);
-    let uv = clamp(world_to_tile(e, world), vec2<f32>(2.0 / tile), vec2<f32>(1.0 - 2.0 / tile));
-    let atlas_uv = (vec2<f32>(e.tile.xy) + uv * tile) / settings.atlas.xy;
+    let world = p.centre.xyz + (camera_right() * corner.x + camera_up() * corner.y) * p.centre.w;
     var out: ParticleVaryings;
     out.clip = view.view_proj * vec4<f32>(world, 1.0);
+    // Smoke without a tile (behind the camera, or dropped from a full atlas) is not drawn: all
+    // six vertices at one point outside the clip volume.
+    let dropped = p.tile.w == EMITTER_SMOKE && p.tile.z == 0u && settings.counts.w == 0u;
+    if (dropped) {
+        out.clip = vec4<f32>(2.0, 2.0, 2.0, 1.0);
+    }
     out.corner = corner;
-    out.atlas_uv = atlas_uv;
-    out.strength = strength;
-    out.emitter = index;
+    out.atlas_uv = (vec2<f32>(p.tile.xy) + corner_to_tile(p, corner) * f32(p.tile.z)) / settings.atlas.xy;
+    out.strength = p.colour.w;
+    out.particle = instance;
     out.world = world;
     return out;
 }
 
 // The atlas read with a cubic B-spline in 4 bilinear taps (the talk: "loads lighting result with
 // a bicubic kernel"), so the low-resolution tile shows no bilinear diamonds when magnified.
-// The taps reach 1.5 texels out: the uv is kept 2 texels inside the tile.
+// The taps reach 1.5 texels out: the billboard stays TILE_BORDER texels inside its tile.
 fn sample_bicubic(uv: vec2<f32>) -> vec3<f32> {
     let size = settings.atlas.xy;
     let position = uv * size - 0.5;
@@ -117,18 +97,18 @@ fn sample_bicubic(uv: vec2<f32>) -> vec3<f32> {
 
 // Smoke lit by `light` covers what is behind it; embers only add.
 fn particle_colour(in: ParticleVaryings, light: vec3<f32>) -> vec4<f32> {
-    let e = emitters[in.emitter];
+    let p = particle_of(in.particle, settings.counts.z, settings.counts.y);
     let falloff = clamp(1.0 - dot(in.corner, in.corner), 0.0, 1.0);
     let shape = falloff * falloff;
-    if (u32(e.motion.z) == EMITTER_SMOKE) {
+    if (p.tile.w == EMITTER_SMOKE) {
         let alpha = in.strength * shape;
-        return vec4<f32>(light * e.colour.rgb * alpha, alpha);
+        return vec4<f32>(light * p.colour.rgb * alpha, alpha);
     }
-    return vec4<f32>(e.colour.rgb * in.strength * shape, 0.0);
+    return vec4<f32>(p.colour.rgb * in.strength * shape, 0.0);
 }
 
 fn is_smoke(in: ParticleVaryings) -> bool {
-    return u32(emitters[in.emitter].motion.z) == EMITTER_SMOKE;
+    return particle_of(in.particle, settings.counts.z, settings.counts.y).tile.w == EMITTER_SMOKE;
 }
 
 @fragment

@@ -5,7 +5,9 @@
 //!   production box mips' error against it is reported per mip.
 //! - the per-pixel particle lighting (`particles` `lighting: "per_pixel"`, frame
 //!   tests/frames/particles_reference.ron): agrees with the atlas in the particles' footprints
-//!   and nowhere else differs; finer atlas tiles are closer to it.
+//!   and nowhere else differs, within a FLIP bound; finer atlas tiles are closer to it. The
+//!   atlas's per-particle tiles follow the particles' screen size, and a full atlas lowers
+//!   tiles, then drops particles, and says so.
 //!
 //! Costs (GPU ms from timestamps where the adapter has them, else wall ms) are printed.
 
@@ -15,6 +17,7 @@ mod common;
 use common::assert_clean;
 use fg_passes::passes::clustered::probe_filter::{Filter, ProbeFilter, mip_roughness};
 use fg_passes::passes::clustered::readback::{HdrImage, f16_to_f32, read_hdr};
+use fg_passes::passes::post::particle_tiles::{ParticleAtlasStats, take_stats, tile_for};
 use fg_passes::{Gpu, wgpu};
 
 const CUBE: u32 = 32;
@@ -455,8 +458,8 @@ const RESOLUTION: (u32, u32) = (160, 90);
 
 /// particles_reference.ron at 160x90, camera and particles frozen, hdr Imported, without the
 /// probe capture (the probe cubes Imported instead: both modes see the same black cubes), with
-/// `lighting` and the atlas pass's `tile_size`.
-fn particle_frame(source: &str, lighting: &str, tile_size: u32) -> String {
+/// `lighting` and the atlas pass's `max_tile`.
+fn particle_frame(source: &str, lighting: &str, max_tile: u32) -> String {
     let mut text = source
         .replace(
             "resolution: (320, 180)",
@@ -482,7 +485,7 @@ fn particle_frame(source: &str, lighting: &str, tile_size: u32) -> String {
     let atlas = r#"writes: [(resource: "particle_atlas", usage: StorageWrite)],
             params: (scene: (file: "scene/scenes/doom_room.ron", seconds_per_frame: 0.0)"#;
     assert!(text.contains(atlas), "the atlas pass changed");
-    text = text.replace(atlas, &format!("{atlas}, tile_size: {tile_size}"));
+    text = text.replace(atlas, &format!("{atlas}, max_tile: {max_tile}"));
     remove_pass(&text, "probe_capture")
 }
 
@@ -619,11 +622,42 @@ fn particle_error(a: &HdrImage, b: &HdrImage, behind: &HdrImage) -> (f64, usize)
     (difference / added.max(1e-9), n)
 }
 
+/// `image` Reinhard-tonemapped and gamma-encoded (as `save_png`, unscaled): what FLIP compares.
+fn ldr(image: &HdrImage) -> fg_passes::RgbaImage {
+    let mut pixels = Vec::with_capacity(image.texels.len() * 4);
+    for t in &image.texels {
+        for c in &t[..3] {
+            pixels.push(((c / (1.0 + c)).powf(1.0 / 2.2) * 255.0).round() as u8);
+        }
+        pixels.push(255);
+    }
+    fg_passes::RgbaImage {
+        width: image.width,
+        height: image.height,
+        pixels,
+    }
+}
+
+/// FLIP of `a` against `b` (their `ldr` images): the mean over the image, and the mean over the
+/// pixels where either differs from `behind` (the frame without particles).
+fn particle_flip(a: &HdrImage, b: &HdrImage, behind: &HdrImage) -> (f64, f64) {
+    let map = ldr(a).flip_map(&ldr(b)).unwrap();
+    let whole = map.iter().map(|&e| f64::from(e)).sum::<f64>() / map.len() as f64;
+    let drawn: Vec<f64> = map
+        .iter()
+        .zip(a.texels.iter().zip(&b.texels).zip(&behind.texels))
+        .filter(|(_, ((x, y), z))| x != z || y != z)
+        .map(|(&e, _)| f64::from(e))
+        .collect();
+    (whole, drawn.iter().sum::<f64>() / drawn.len().max(1) as f64)
+}
+
 /// particles_reference.ron with `lighting: "atlas"` renders hdr as doom_post.ron does (the extra
 /// declared reads change nothing); `"per_pixel"` differs from it only inside the emitters'
 /// footprints, and there by at most 25% of the light the particles add (mean absolute luminance
-/// difference over the particle pixels); the per-pixel GPU cost of the particles pass is printed
-/// beside the atlas pass and the atlas-lit particles.
+/// difference over the particle pixels), and FLIP of the atlas image against the per-pixel one
+/// is under 0.001 over the image and 0.01 over the particle pixels; the per-pixel GPU cost of the
+/// particles pass is printed beside the atlas pass and the atlas-lit particles.
 fn per_pixel_particle_lighting_agrees_with_the_atlas_in_particle_footprints_and_nowhere_else(
     gpu: &Gpu,
 ) {
@@ -675,8 +709,9 @@ fn per_pixel_particle_lighting_agrees_with_the_atlas_in_particle_footprints_and_
         }
     }
     let (error, pixels) = particle_error(&atlas, &per_pixel, &behind);
+    let (flip, flip_drawn) = particle_flip(&atlas, &per_pixel, &behind);
     eprintln!(
-        "atlas (32) vs per-pixel: {inside} pixels differ inside {} footprints, {outside} outside; over {pixels} particle pixels the mean |luminance difference| is {error:.4} of the particles' light",
+        "atlas (32) vs per-pixel: {inside} pixels differ inside {} footprints, {outside} outside; over {pixels} particle pixels the mean |luminance difference| is {error:.4} of the particles' light; FLIP {flip:.5} over the image, {flip_drawn:.5} over the particle pixels",
         footprints.len()
     );
     if let Ok(dir) = std::env::var("FGC_REFERENCE_IMAGES") {
@@ -714,11 +749,16 @@ fn per_pixel_particle_lighting_agrees_with_the_atlas_in_particle_footprints_and_
         error < 0.25,
         "the atlas is {error:.3} away from the per-pixel reference"
     );
+    assert!(
+        flip < 0.001 && flip_drawn < 0.01,
+        "FLIP of the atlas against the per-pixel reference: {flip:.5} over the image, {flip_drawn:.5} over the particles"
+    );
     assert_clean(gpu);
 }
 
-/// The atlas's error against the per-pixel reference at tile sizes 8, 16, 32 and 128:
-/// printed, and each finer tile no worse than 1.05x the coarser one, 128 better than 8.
+/// The atlas's error against the per-pixel reference at `max_tile` 8, 16, 32 and 64 (each
+/// particle's tile follows its screen size up to it): printed, and each finer cap no worse than
+/// 1.05x the coarser one, 64 better than 8.
 fn finer_atlas_tiles_are_closer_to_the_per_pixel_reference(gpu: &Gpu) {
     let (reference, _) = particle_run(
         gpu,
@@ -731,7 +771,7 @@ fn finer_atlas_tiles_are_closer_to_the_per_pixel_reference(gpu: &Gpu) {
         "particles",
     );
     let (behind, _) = particle_run(gpu, &none, &[], 0);
-    let errors: Vec<(u32, f64)> = [8, 16, 32, 128]
+    let errors: Vec<(u32, f64)> = [8, 16, 32, 64]
         .into_iter()
         .map(|tile| {
             let (atlas, _) = particle_run(
@@ -756,8 +796,82 @@ fn finer_atlas_tiles_are_closer_to_the_per_pixel_reference(gpu: &Gpu) {
     }
     assert!(
         errors[3].1 < errors[0].1,
-        "tile 128 is no better than tile 8: {errors:?}"
+        "max_tile 64 is no better than max_tile 8: {errors:?}"
     );
+    assert_clean(gpu);
+}
+
+/// sweeps/scenes/particles_close.ron: a plume a metre and a half in front of the first camera
+/// (emitter 1) and one ninety metres away (emitter 4).
+const CLOSE_SCENE: &str = "sweeps/scenes/particles_close.ron";
+
+/// The particle atlas stats of the last frame of `source` (run for two repetitions).
+fn atlas_stats(gpu: &Gpu, source: &str) -> ParticleAtlasStats {
+    take_stats();
+    let (_, _) = particle_run(gpu, source, &[], 1);
+    let stats = take_stats();
+    assert!(stats.len() >= 2, "one stats record a frame: {}", stats.len());
+    stats.into_iter().last().unwrap()
+}
+
+/// Each smoke particle's tile follows its billboard's width on screen: the near plume's
+/// particles (over 32 pixels wide at 160x90) get 32, the far plume's (a pixel or two) get 8,
+/// every tile is `tile_for` its width, embers get none, and the atlas holds them all.
+fn atlas_tile_sizes_follow_particle_screen_size_near_and_far(gpu: &Gpu) {
+    let source = particle_frame(PARTICLES_REFERENCE, "atlas", 32).replace(SCENE_FILE, CLOSE_SCENE);
+    let stats = atlas_stats(gpu, &source);
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene =
+        fg_scene::build_scene(&fg_scene::load_scene_desc(&root.join(CLOSE_SCENE)).unwrap()).unwrap();
+    let mut first = 0;
+    let mut by_emitter = Vec::new();
+    for emitter in &scene.emitters {
+        let count = emitter.count as usize;
+        by_emitter.push((emitter.kind, &stats.tiles[first..first + count]));
+        first += count;
+    }
+    assert_eq!(first, stats.tiles.len(), "a stats entry per particle");
+    for (kind, tiles) in &by_emitter {
+        for &(tile, width) in *tiles {
+            let expected = if *kind == fg_scene::EmitterKind::Smoke { tile_for(width, 32) } else { 0 };
+            assert_eq!(tile, expected, "{kind:?} particle {width:.1} px wide");
+        }
+    }
+    let (near, far) = (by_emitter[1].1, by_emitter[4].1);
+    let widths = |tiles: &[(u32, f32)]| {
+        let w: Vec<f32> = tiles.iter().map(|t| t.1).collect();
+        (w.iter().copied().fold(f32::MAX, f32::min), w.iter().copied().fold(0.0, f32::max))
+    };
+    eprintln!(
+        "near plume: widths {:.1?} px, far plume: {:.1?} px; tiles by size: {:?}",
+        widths(near),
+        widths(far),
+        [32, 16, 8, 0].map(|s| stats.tiles.iter().filter(|t| t.0 == s).count())
+    );
+    assert!(near.iter().all(|t| t.0 == 32), "near tiles: {near:?}");
+    assert!(far.iter().all(|t| t.0 == 8), "far tiles: {far:?}");
+    assert_eq!((stats.lowered, stats.dropped), (0, 0));
+    assert_clean(gpu);
+}
+
+/// An atlas too small for every tile (64x64: four 32x32 tiles' room for 216 smoke particles)
+/// lowers tiles, then drops particles, says so in the stats, keeps every tile inside the atlas
+/// without overlap, and renders without a validation error.
+fn a_full_particle_atlas_lowers_tiles_then_drops_and_reports_it(gpu: &Gpu) {
+    let full = r#"Texture(name: "particle_atlas", format: "rgba16float", size: Absolute(1024, 1024))"#;
+    let source = particle_frame(PARTICLES_REFERENCE, "atlas", 32).replace(SCENE_FILE, CLOSE_SCENE);
+    assert!(source.contains(full), "the atlas declaration changed");
+    let source = source.replace(full, &full.replace("1024, 1024", "64, 64"));
+    let stats = atlas_stats(gpu, &source);
+    let smoke = stats.tiles.iter().filter(|t| t.0 > 0).count();
+    let cells: u32 = stats.tiles.iter().map(|t| (t.0 / 8) * (t.0 / 8)).sum();
+    eprintln!(
+        "64x64 atlas: {smoke} tiles ({cells} of 64 8x8 cells), {} lowered, {} dropped",
+        stats.lowered, stats.dropped
+    );
+    assert!(stats.lowered > 0 && stats.dropped > 0, "{stats:?}");
+    assert!(cells <= 64, "{cells} cells in a 64x64 atlas");
+    assert_eq!(smoke, 64, "the atlas should be full of 8x8 tiles");
     assert_clean(gpu);
 }
 
@@ -807,8 +921,8 @@ fn bad_reference_params_are_errors_at_their_pass(gpu: &Gpu) {
             "seconds_per_frame: 0.0),\n        ),\n        // The blur chain",
             "seconds_per_frame: 0.0, lighting: \"per_pixel\"),\n        ),\n        // The blur chain",
         ), "'particles'", "declare, after particle_atlas"),
-        (particle_frame(PARTICLES_REFERENCE, "per_pixel", 4), "'particle_lighting'", "tile_size of 'particle_lighting' must be in 8..=1024"),
-        (particle_frame(PARTICLES_REFERENCE, "per_pixel", 1024), "'particle_lighting'", "holds 1 tiles of 1024x1024, the scene has 4"),
+        (particle_frame(PARTICLES_REFERENCE, "per_pixel", 4), "'particle_lighting'", "max_tile of 'particle_lighting' must be one of [8, 16, 32, 64], not 4"),
+        (particle_frame(PARTICLES_REFERENCE, "per_pixel", 32).replace("size: Absolute(1024, 1024)", "size: Absolute(16, 16)"), "'particle_lighting'", "the particle atlas (16x16) is smaller than one tile of max_tile 32"),
         (probe_frame(r#"filter: "trilinear""#), "'probe_capture'", "filter must be"),
         (probe_frame(r#"filter: "ggx", ggx_samples: 0"#), "'probe_capture'", "ggx_samples must be 1..=16384"),
     ];
@@ -827,6 +941,8 @@ fn bad_reference_params_are_errors_at_their_pass(gpu: &Gpu) {
 
 gpu_tests!(
     per_pixel_particle_lighting_agrees_with_the_atlas_in_particle_footprints_and_nowhere_else,
+    atlas_tile_sizes_follow_particle_screen_size_near_and_far,
+    a_full_particle_atlas_lowers_tiles_then_drops_and_reports_it,
     finer_atlas_tiles_are_closer_to_the_per_pixel_reference,
     particles_reference_frame_is_doom_post_with_the_reference_reads,
     bad_reference_params_are_errors_at_their_pass,

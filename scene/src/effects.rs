@@ -130,6 +130,59 @@ impl Emitter {
             + SWAY;
         (centre, radius)
     }
+
+    /// Particle `particle` of this emitter (scene index `index`) at `seconds`: a pure function,
+    /// so every pass that needs a particle (the atlas allocation, the lighting, the billboards)
+    /// derives the same one. Staggered births put each particle at its own phase of one cycle;
+    /// smoke grows to twice its size ([`Emitter::bounds`] counts on it), embers shrink.
+    pub fn particle(&self, index: u32, particle: u32, seconds: f32) -> Particle {
+        let phase = seconds / self.lifetime + random(index, particle, 0);
+        let age = phase - phase.floor();
+        let tau = std::f32::consts::TAU;
+        let angle = random(index, particle, 1) * tau;
+        let radius = random(index, particle, 2).sqrt() * self.spread;
+        let sway = (seconds * 0.9 + random(index, particle, 3) * tau).sin() * SWAY * age;
+        let birth =
+            self.position + Vec3::new(angle.cos() * radius + sway, 0.0, angle.sin() * radius);
+        let smoke = self.kind == EmitterKind::Smoke;
+        let (size, strength) = if smoke {
+            (self.size * (1.0 + age), 0.55 * (std::f32::consts::PI * age).sin())
+        } else {
+            (self.size * (1.0 - 0.5 * age), 1.0 - age)
+        };
+        Particle {
+            centre: birth + Vec3::Y * (self.rise * age),
+            size,
+            strength,
+        }
+    }
+}
+
+/// One particle of an emitter at one time: where its billboard stands and how strongly it draws.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Particle {
+    /// Centre of the camera-facing billboard.
+    pub centre: Vec3,
+    /// Half the billboard's width (metres).
+    pub size: f32,
+    /// Opacity of smoke, brightness of embers.
+    pub strength: f32,
+}
+
+/// The particle shader's hash (PCG-like, u32 wrapping): the same bits on every machine.
+fn hash(x: u32) -> u32 {
+    let h = x.wrapping_mul(747796405).wrapping_add(2891336453);
+    let h = ((h >> ((h >> 28) + 4)) ^ h).wrapping_mul(277803737);
+    (h >> 22) ^ h
+}
+
+/// A uniform number in [0, 1) of (emitter, particle, salt).
+fn random(emitter: u32, particle: u32, salt: u32) -> f32 {
+    let x = emitter
+        .wrapping_mul(7919)
+        .wrapping_add(particle.wrapping_mul(131))
+        .wrapping_add(salt);
+    (hash(x) & 0xff_ffff) as f32 / 16_777_216.0
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -264,6 +317,23 @@ mod tests {
         for p in [Vec3::new(0.5, 0.0, 0.0), Vec3::new(-0.5, 2.0, 0.0)] {
             assert!((p - centre).length() + 0.4 <= radius, "{p} outside");
         }
+    }
+
+    #[test]
+    fn particles_stay_inside_the_emitter_bounds_and_move_with_time() {
+        let emitter = emitter_from_desc(&smoke(), 0).unwrap();
+        let (centre, radius) = emitter.bounds();
+        for i in 0..emitter.count {
+            for seconds in [0.0, 0.7, 2.9, 100.0] {
+                let p = emitter.particle(2, i, seconds);
+                let corner = p.size * std::f32::consts::SQRT_2;
+                assert!((p.centre - centre).length() + corner <= radius + 1e-4, "{i} {seconds}");
+                assert!((0.0..=0.55).contains(&p.strength), "{}", p.strength);
+            }
+        }
+        assert_ne!(emitter.particle(2, 0, 0.0), emitter.particle(2, 0, 0.5));
+        assert_ne!(emitter.particle(2, 0, 0.0), emitter.particle(3, 0, 0.0));
+        assert_eq!(emitter.particle(2, 5, 1.25), emitter.particle(2, 5, 1.25));
     }
 
     #[test]

@@ -59,7 +59,7 @@ pub use cluster::{
 pub use desc::{
     SceneDesc, SceneError, load_scene, load_scene_desc, parse_scene_desc, read_scene_source,
 };
-pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER};
+pub use effects::{Emitter, EmitterKind, GlassPane, MAX_PARTICLES_PER_EMITTER, Particle};
 pub use grid::{GridConfig, GridError, GridGeometry};
 pub use light_ratio::{LightRatio, measure_light_ratio};
 pub use procedural::{bench_scene_desc, build_scene};

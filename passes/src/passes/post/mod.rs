@@ -2,8 +2,9 @@
 //! particles, the rough-glass blur chain and glass on the graphics queue; TAA, bloom, tonemap with
 //! bloom, and UI compose on the async compute queue.
 //!
-//! - `particle_light_atlas` ([`particle_light_atlas`]): each emitter's tile of the atlas lit
-//!   through the clusters by the shared light walk (shaders/cluster_lights.wgsl).
+//! - `particle_light_atlas` ([`particle_light_atlas`]): a tile per smoke particle, sized from
+//!   its screen size ([`particle_tiles`]), lit through the clusters by the shared light walk
+//!   (shaders/cluster_lights.wgsl).
 //! - `particles` ([`particles`]): billboards blended into hdr, lit from the atlas.
 //! - `downsample` ([`downsample`]): one level of the glass blur chain.
 //! - `glass` ([`glass`]): hdr plus the scene's glass panes into `scene`.
@@ -18,6 +19,7 @@ pub mod bloom;
 mod downsample;
 mod glass;
 pub mod particle_light_atlas;
+pub mod particle_tiles;
 pub mod particles;
 mod taa;
 mod tonemap_upsample;
@@ -117,6 +119,11 @@ struct FrameClock {
 /// Uniform slots are 256 bytes apart (wgpu's minimum dynamic-offset alignment).
 const SLOT: u64 = 256;
 
+/// Frames a per-frame ring holds: the schedule's unrolled frames, and one more.
+fn ring_slots(ctx: &SetupContext<'_>) -> u64 {
+    u64::from(ctx.schedule.frames.max(1)) + 1
+}
+
 /// A post kind's `@group(1)`: settings (binding 0), frame clock (1, dynamic offset), linear
 /// clamp sampler (2), optional read-only storage (3).
 ///
@@ -128,6 +135,7 @@ struct OwnGroup {
     layout: wgpu::BindGroupLayout,
     group: wgpu::BindGroup,
     clock: wgpu::Buffer,
+    storage: Option<wgpu::Buffer>,
     slots: u64,
     queue: wgpu::Queue,
 }
@@ -205,7 +213,7 @@ impl OwnGroup {
             contents: settings,
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let slots = u64::from(ctx.schedule.frames.max(1)) + 1;
+        let slots = ring_slots(ctx);
         let clock = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(&format!("{label} clock")),
             size: SLOT * slots,
@@ -221,7 +229,7 @@ impl OwnGroup {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(&format!("{label} storage")),
                 contents: &contents,
-                usage: wgpu::BufferUsages::STORAGE,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             })
         });
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
@@ -275,8 +283,17 @@ impl OwnGroup {
             layout,
             group,
             clock,
+            storage,
             slots,
             queue: ctx.queue.clone(),
+        }
+    }
+
+    /// Writes `bytes` into the storage buffer at byte `offset` (a pass whose storage changes
+    /// per frame keeps a ring of [`OwnGroup::slots`] copies in it).
+    fn write_storage(&self, offset: u64, bytes: &[u8]) {
+        if let Some(storage) = &self.storage {
+            self.queue.write_buffer(storage, offset, bytes);
         }
     }
 

@@ -1,14 +1,19 @@
 //! `particle_light_atlas`: the talk's decoupled particle lighting (shaders/particle_light_atlas.wgsl).
-//! Each emitter of the scene owns a `tile_size` x `tile_size` tile of the atlas (default 32;
-//! rgba16float; the talk's 4k atlas is R11G11B10); every texel is lit once per frame at its world
-//! point by the same light walk as the surfaces (`particle_light`, shaders/particle_lighting.wgsl,
-//! through `direct_light`, shaders/cluster_lights.wgsl), so particle lighting costs the same at
-//! any screen resolution. `particles` reads the tiles, and takes the tile size, `ambient` and
-//! `shadows` from this pass (its per-pixel reference lights like the atlas).
+//! Every smoke particle the frame draws owns a tile of the atlas (rgba16float; the talk's 4k atlas
+//! is R11G11B10), 8, 16 or 32 texels a side from its billboard's width on screen this frame, up to
+//! `max_tile` (particle_tiles.rs: the allocation, a pure function of the frame that `particles`
+//! computes too). Every texel is lit once per frame at its point of the particle's own billboard
+//! by the same light walk as the surfaces (`particle_light`, shaders/particle_lighting.wgsl,
+//! through `direct_light`, shaders/cluster_lights.wgsl), the function the per-pixel reference
+//! lights each fragment by. `particles` reads the tiles bicubically, and takes `max_tile`,
+//! `ambient` and `shadows` from this pass; this pass takes the particles' clock
+//! (`seconds_per_frame`) from the `particles` pass that samples the atlas.
 //!
 //! Params: `scene`; `ambient` (default (0.03, 0.03, 0.035)); `shadows` (default true);
-//! `tile_size` (texels per side of an emitter's tile, default 32, 8..=1024: the knob the sweep
-//! charts the atlas's error against).
+//! `max_tile` (the largest tile, texels a side: 8, 16, 32 or 64, default 32; the knob the sweep
+//! charts the atlas's error against: 8 gives every particle 8x8). When the atlas cannot hold
+//! every tile, the particles smallest on screen get smaller tiles, then are dropped; each frame's
+//! sizes, lowered and dropped counts are in [`super::particle_tiles::take_stats`].
 //!
 //! Reads: view (uniform), cluster offsets, cluster items, light data (storage), the shadow atlas
 //! (sampled) and its records (storage); writes the atlas (storage). Shadows are the opaque
@@ -21,7 +26,9 @@ use fg_graph::desc::Usage;
 use serde::Deserialize;
 
 use super::OwnGroup;
-use super::particles::{TILE_SIZE, gpu_emitters};
+use super::particle_tiles::{
+    self, DEFAULT_MAX_TILE, GpuParticle, MAX_TILES, frame_particles, particle_count,
+};
 use crate::passes::clustered::room::{self, Room, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
@@ -33,21 +40,17 @@ struct Params {
     ambient: (f32, f32, f32),
     /// Sample the shadow atlas (off: every light reaches every card point).
     shadows: bool,
-    /// Texels per side of an emitter's tile.
-    tile_size: u32,
+    /// The largest tile a particle gets (texels a side).
+    max_tile: u32,
 }
 
-/// What `particles` takes from the atlas pass: its tile size, ambient and shadows.
+/// What `particles` takes from the atlas pass: its largest tile, ambient and shadows.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AtlasLighting {
-    pub tile_size: u32,
+    pub max_tile: u32,
     pub ambient: [f32; 3],
     pub shadows: bool,
 }
-
-/// The bicubic read keeps 2 texels inside the tile (particles.wgsl): fewer than 8 leaves no
-/// interior; more than 1024 fills the largest atlas with one tile.
-const TILE_SIZES: std::ops::RangeInclusive<u32> = 8..=1024;
 
 /// The validated lighting params of the `particle_light_atlas` pass `pass`.
 pub fn lighting_of(
@@ -56,12 +59,10 @@ pub fn lighting_of(
 ) -> Result<AtlasLighting, SetupError> {
     let params: Params = ctx.params_of(pass)?;
     let name = &ctx.graph.pass(pass).name;
-    if !TILE_SIZES.contains(&params.tile_size) {
+    if !MAX_TILES.contains(&params.max_tile) {
         return Err(ctx.error(format!(
-            "tile_size of '{name}' must be in {}..={}, not {}",
-            TILE_SIZES.start(),
-            TILE_SIZES.end(),
-            params.tile_size
+            "max_tile of '{name}' must be one of {MAX_TILES:?}, not {}",
+            params.max_tile
         )));
     }
     let (r, g, b) = params.ambient;
@@ -73,10 +74,21 @@ pub fn lighting_of(
         }
     }
     Ok(AtlasLighting {
-        tile_size: params.tile_size,
+        max_tile: params.max_tile,
         ambient: [r, g, b],
         shadows: params.shadows,
     })
+}
+
+/// An atlas must hold at least one tile of `max_tile`.
+pub fn check_atlas(atlas: (u32, u32), max_tile: u32) -> Result<(), String> {
+    if atlas.0 < max_tile || atlas.1 < max_tile {
+        return Err(format!(
+            "the particle atlas ({}x{}) is smaller than one tile of max_tile {max_tile}",
+            atlas.0, atlas.1
+        ));
+    }
+    Ok(())
 }
 
 impl Default for Params {
@@ -85,7 +97,7 @@ impl Default for Params {
             scene: SceneParams::default(),
             ambient: (0.03, 0.03, 0.035),
             shadows: true,
-            tile_size: TILE_SIZE,
+            max_tile: DEFAULT_MAX_TILE,
         }
     }
 }
@@ -100,9 +112,12 @@ struct Settings {
 struct ParticleLightAtlas {
     pipeline: wgpu::ComputePipeline,
     own: OwnGroup,
-    emitters: u32,
-    tile_size: u32,
-    _room: Arc<Room>,
+    count: usize,
+    max_tile: u32,
+    atlas: (u32, u32),
+    resolution: (u32, u32),
+    seconds_per_frame: f32,
+    room: Arc<Room>,
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -117,41 +132,73 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     for (name, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {
         super::check_param(ctx, name, value, 0.0..=1e4)?;
     }
-    let tile_size = lighting_of(ctx, ctx.pass)?.tile_size;
-    let emitters = gpu_emitters(&room.scene, atlas, tile_size).map_err(|e| ctx.error(e))?;
+    let max_tile = lighting_of(ctx, ctx.pass)?.max_tile;
+    check_atlas(atlas, max_tile).map_err(|e| ctx.error(e))?;
+    let atlas_resource = ctx
+        .graph
+        .accesses_of(ctx.pass)
+        .iter()
+        .find(|a| a.usage == Usage::StorageWrite)
+        .map(|a| a.resource)
+        .expect("checked above");
+    let seconds_per_frame = match super::particles::reader_of(ctx, atlas_resource) {
+        Some(pass) => super::particles::seconds_per_frame_of(ctx, pass)?,
+        None => super::particles::DEFAULT_SECONDS_PER_FRAME,
+    };
+    let count = particle_count(&room.scene);
+    let slots = super::ring_slots(ctx);
     let settings = Settings {
         ambient: [r, g, b, 0.0],
-        counts: [emitters.len() as u32, u32::from(params.shadows), 0, 0],
+        counts: [count as u32, u32::from(params.shadows), slots as u32, 0],
     };
+    let ring = vec![GpuParticle::default(); count * slots as usize];
     let own = OwnGroup::with_shadow_sampler(
         ctx,
         bytemuck::bytes_of(&settings),
-        Some(bytemuck::cast_slice(&emitters)),
+        Some(bytemuck::cast_slice(&ring)),
     );
     let pipeline = super::compute_pipeline(ctx, &own)?;
     Ok(Box::new(ParticleLightAtlas {
         pipeline,
         own,
-        emitters: emitters.len() as u32,
-        tile_size,
-        _room: room,
+        count,
+        max_tile,
+        atlas,
+        resolution: ctx.graph.resolution,
+        seconds_per_frame,
+        room,
     }))
 }
 
 impl Pass for ParticleLightAtlas {
     fn record(&mut self, encoder: &mut wgpu::CommandEncoder, inputs: &PassInputs<'_>) {
-        if self.emitters == 0 {
+        if self.count == 0 {
             return;
         }
-        let offset = self.own.tick(inputs.frame, 0.0);
-        let groups = self.tile_size.div_ceil(8);
+        let seconds = super::particles::seconds_of(inputs.scene_frame, self.seconds_per_frame);
+        let camera = self.room.camera(inputs.scene_frame, self.resolution);
+        let (particles, mut stats) = frame_particles(
+            &self.room.scene,
+            &camera,
+            self.resolution,
+            seconds,
+            self.atlas,
+            self.max_tile,
+        );
+        let slot = inputs.frame % self.own.slots;
+        let bytes: &[u8] = bytemuck::cast_slice(&particles);
+        self.own.write_storage(slot * bytes.len() as u64, bytes);
+        stats.frame = inputs.frame;
+        particle_tiles::record_stats(stats);
+        let offset = self.own.tick(inputs.frame, f64::from(seconds));
+        let groups = self.max_tile.div_ceil(8);
         super::dispatch(
             encoder,
             inputs,
             &self.pipeline,
             &self.own,
             offset,
-            (groups, groups, self.emitters),
+            (groups, groups, self.count as u32),
         );
     }
 }

@@ -1,8 +1,11 @@
 //! `particles`: the scene's particle emitters as camera-facing billboards blended into the HDR
 //! L-buffer (shaders/particles.wgsl), depth-tested against pre-Z without writing. Smoke is lit from
-//! its emitter's tile of the particle atlas (`particle_light_atlas`, read through a bicubic
-//! kernel) and covers what is behind it (premultiplied alpha); embers are emissive and only add. Every particle is a function of
-//! its emitter, its index and the time `frame * seconds_per_frame`: deterministic, no state.
+//! its own tile of the particle atlas (`particle_light_atlas`, read through a bicubic kernel)
+//! and covers what is behind it (premultiplied alpha); embers are emissive and only add. Every
+//! particle is a function of its emitter, its index and the time `frame * seconds_per_frame`
+//! (`fg_scene::Emitter::particle`): deterministic, no state. Each frame this pass derives the
+//! particles and their tiles as the atlas pass does (particle_tiles.rs) and draws them from a
+//! per-frame ring; smoke the full atlas dropped is not drawn.
 //!
 //! Reads: the view (uniform), the particle atlas (sampled), depth (depth read); writes hdr
 //! (colour attachment, loaded: the pass blends over what opaque and composite left).
@@ -13,76 +16,29 @@
 //! `ambient` and `shadows`). The reference binds the cluster lists, lights and shadow atlas,
 //! which production does not declare: a frame that selects it adds, after the atlas, the reads
 //! cluster_offsets, cluster_items, light_data (`StorageRead`), shadow_atlas (`Sampled`) and
-//! shadow_data (`StorageRead`) (tests/frames/particles_reference.ron). The tile size, ambient and
-//! shadows come from the `particle_light_atlas` pass that writes the atlas.
+//! shadow_data (`StorageRead`) (tests/frames/particles_reference.ron). The reference draws the
+//! particles a full atlas dropped. `max_tile`, ambient and shadows come from the
+//! `particle_light_atlas` pass that writes the atlas.
 
 use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use fg_graph::graph::PassId;
-use fg_scene::{EmitterKind, MAX_PARTICLES_PER_EMITTER, Scene};
+use fg_graph::graph::{PassId, ResourceId};
 use serde::Deserialize;
 
 use super::OwnGroup;
 use super::particle_light_atlas::{self, AtlasLighting};
+use super::particle_tiles::{DEFAULT_MAX_TILE, GpuParticle, frame_particles, particle_count};
 use crate::passes::clustered::room::{self, Room, SceneParams};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-/// Texels per side of an emitter's atlas tile by default (`particle_light_atlas`'s `tile_size`;
-/// the talk's adaptive 8..32 is not modelled: every emitter gets the same).
-pub const TILE_SIZE: u32 = 32;
+/// `seconds_per_frame` by default.
+pub const DEFAULT_SECONDS_PER_FRAME: f32 = 1.0 / 30.0;
 
-/// The WGSL `Emitter` (shaders/particle_common.wgsl).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct GpuEmitter {
-    origin: [f32; 4],
-    colour: [f32; 4],
-    motion: [f32; 4],
-    bounds: [f32; 4],
-    tile: [u32; 4],
-}
-
-/// The scene's emitters as the shaders read them, tile `k` (`tile` texels a side) of an atlas
-/// `atlas.0` wide. An error when the atlas has no room for every emitter's tile.
-pub fn gpu_emitters(
-    scene: &Scene,
-    atlas: (u32, u32),
-    tile: u32,
-) -> Result<Vec<GpuEmitter>, String> {
-    let tile = tile.max(1);
-    let per_row = atlas.0 / tile;
-    let rows = atlas.1 / tile;
-    let room_for = per_row as usize * rows as usize;
-    if scene.emitters.len() > room_for {
-        return Err(format!(
-            "the particle atlas ({}x{}) holds {room_for} tiles of {tile}x{tile}, the scene has {} emitters",
-            atlas.0,
-            atlas.1,
-            scene.emitters.len()
-        ));
-    }
-    Ok(scene
-        .emitters
-        .iter()
-        .enumerate()
-        .map(|(k, e)| {
-            let (centre, radius) = e.bounds();
-            let kind = match e.kind {
-                EmitterKind::Smoke => 0.0,
-                EmitterKind::Embers => 1.0,
-            };
-            let k = k as u32;
-            GpuEmitter {
-                origin: e.position.extend(e.spread).to_array(),
-                colour: e.colour.extend(e.size).to_array(),
-                motion: [e.rise, e.lifetime, kind, e.count as f32],
-                bounds: centre.extend(radius).to_array(),
-                tile: [(k % per_row) * tile, (k / per_row) * tile, tile, 0],
-            }
-        })
-        .collect())
+/// The particles' time at scene frame `scene_frame` (the clock both particle passes use).
+pub fn seconds_of(scene_frame: u64, seconds_per_frame: f32) -> f32 {
+    (scene_frame as f64 * f64::from(seconds_per_frame)) as f32
 }
 
 #[derive(Debug, Deserialize)]
@@ -100,7 +56,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             scene: SceneParams::default(),
-            seconds_per_frame: 1.0 / 30.0,
+            seconds_per_frame: DEFAULT_SECONDS_PER_FRAME,
             lighting: "atlas".into(),
         }
     }
@@ -117,23 +73,46 @@ struct Settings {
 struct Particles {
     pipeline: wgpu::RenderPipeline,
     own: OwnGroup,
-    counts: Vec<u32>,
+    count: usize,
+    max_tile: u32,
+    atlas: (u32, u32),
+    resolution: (u32, u32),
     seconds_per_frame: f32,
-    _room: Arc<Room>,
+    room: Arc<Room>,
 }
 
 /// The `particle_light_atlas` pass that writes `atlas` (None when no pass of that kind does).
-fn atlas_writer(ctx: &SetupContext<'_>, atlas: fg_graph::graph::ResourceId) -> Option<PassId> {
-    (0..ctx.graph.passes.len() as u32)
-        .map(PassId)
-        .find(|&pass| {
-            ctx.graph.pass(pass).kind == "particle_light_atlas"
-                && ctx
-                    .graph
-                    .accesses_of(pass)
-                    .iter()
-                    .any(|a| a.resource == atlas && a.usage == Usage::StorageWrite)
-        })
+fn atlas_writer(ctx: &SetupContext<'_>, atlas: ResourceId) -> Option<PassId> {
+    pass_of(ctx, "particle_light_atlas", atlas, Usage::StorageWrite)
+}
+
+/// The `particles` pass that samples `atlas` (None when no pass of that kind does).
+pub fn reader_of(ctx: &SetupContext<'_>, atlas: ResourceId) -> Option<PassId> {
+    pass_of(ctx, "particles", atlas, Usage::Sampled)
+}
+
+fn pass_of(ctx: &SetupContext<'_>, kind: &str, resource: ResourceId, usage: Usage) -> Option<PassId> {
+    (0..ctx.graph.passes.len() as u32).map(PassId).find(|&pass| {
+        ctx.graph.pass(pass).kind == kind
+            && ctx
+                .graph
+                .accesses_of(pass)
+                .iter()
+                .any(|a| a.resource == resource && a.usage == usage)
+    })
+}
+
+/// The validated `seconds_per_frame` of the `particles` pass `pass`.
+pub fn seconds_per_frame_of(ctx: &SetupContext<'_>, pass: PassId) -> Result<f32, SetupError> {
+    let params: Params = ctx.params_of(pass)?;
+    let value = params.seconds_per_frame;
+    if !(value.is_finite() && (0.0..=10.0).contains(&value)) {
+        let name = &ctx.graph.pass(pass).name;
+        return Err(ctx.error(format!(
+            "seconds_per_frame of '{name}' must be a number in [0, 10], not {value}"
+        )));
+    }
+    Ok(value)
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -180,20 +159,27 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let lighting = match atlas_writer(ctx, atlas_resource) {
         Some(pass) => particle_light_atlas::lighting_of(ctx, pass)?,
         None => AtlasLighting {
-            tile_size: TILE_SIZE,
+            max_tile: DEFAULT_MAX_TILE,
             ambient: [0.03, 0.03, 0.035],
             shadows: true,
         },
     };
-    let emitters =
-        gpu_emitters(&room.scene, atlas, lighting.tile_size).map_err(|e| ctx.error(e))?;
+    particle_light_atlas::check_atlas(atlas, lighting.max_tile).map_err(|e| ctx.error(e))?;
+    let count = particle_count(&room.scene);
+    let slots = super::ring_slots(ctx);
     let [r, g, b] = lighting.ambient;
     let settings = Settings {
         atlas: [atlas.0 as f32, atlas.1 as f32, 0.0, 0.0],
         ambient: [r, g, b, 0.0],
-        counts: [u32::from(lighting.shadows), 0, 0, 0],
+        counts: [
+            u32::from(lighting.shadows),
+            count as u32,
+            slots as u32,
+            u32::from(per_pixel),
+        ],
     };
-    let storage = Some(bytemuck::cast_slice(&emitters[..]));
+    let ring = vec![GpuParticle::default(); count * slots as usize];
+    let storage = Some(bytemuck::cast_slice(&ring[..]));
     let own = if per_pixel {
         OwnGroup::with_shadow_sampler(ctx, bytemuck::bytes_of(&settings), storage)
     } else {
@@ -241,18 +227,15 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             multiview_mask: None,
             cache: None,
         });
-    let counts = room
-        .scene
-        .emitters
-        .iter()
-        .map(|e| e.count.min(MAX_PARTICLES_PER_EMITTER))
-        .collect();
     Ok(Box::new(Particles {
         pipeline,
         own,
-        counts,
+        count,
+        max_tile: lighting.max_tile,
+        atlas,
+        resolution: ctx.graph.resolution,
         seconds_per_frame,
-        _room: room,
+        room,
     }))
 }
 
@@ -264,16 +247,29 @@ impl Pass for Particles {
         let Some(target) = inputs.nth(Usage::ColorAttachment, 0).and_then(|b| b.view()) else {
             return;
         };
-        let seconds = inputs.scene_frame as f64 * f64::from(self.seconds_per_frame);
-        let offset = self.own.tick(inputs.frame, seconds);
+        if self.count == 0 {
+            return;
+        }
+        // The same particles and tiles the atlas pass lit this frame (particle_tiles.rs).
+        let seconds = seconds_of(inputs.scene_frame, self.seconds_per_frame);
+        let camera = self.room.camera(inputs.scene_frame, self.resolution);
+        let (particles, _) = frame_particles(
+            &self.room.scene,
+            &camera,
+            self.resolution,
+            seconds,
+            self.atlas,
+            self.max_tile,
+        );
+        let slot = inputs.frame % self.own.slots;
+        let bytes: &[u8] = bytemuck::cast_slice(&particles);
+        self.own.write_storage(slot * bytes.len() as u64, bytes);
+        let offset = self.own.tick(inputs.frame, f64::from(seconds));
         let mut pass = super::begin_render(encoder, inputs.label, target, false, Some(depth));
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.own.group, &[offset]);
-        for (k, count) in self.counts.iter().enumerate() {
-            // Instance `emitter * MAX + i` is particle i of the emitter (particles.wgsl).
-            let first = k as u32 * MAX_PARTICLES_PER_EMITTER;
-            pass.draw(0..6, first..first + count);
-        }
+        // Instance i is particle i of the frame (particles.wgsl).
+        pass.draw(0..6, 0..self.count as u32);
     }
 }
