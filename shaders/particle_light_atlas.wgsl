@@ -34,6 +34,27 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let uv = (vec2<f32>(id.xy) + vec2<f32>(0.5)) / f32(tile);
-    let radiance = particle_light(tile_to_world(p, uv), settings.ambient.rgb);
+    let world = tile_to_world(p, uv);
+    var radiance = vec3<f32>(0.0);
+    if (read_on_screen(p, world)) {
+        radiance = particle_light(world, settings.ambient.rgb);
+    }
     textureStore(particle_atlas, p.tile.xy + id.xy, vec4<f32>(radiance, 1.0));
+}
+
+// Whether a fragment on screen can read the texel lit at `world`: its point is on screen or
+// within 3 texels of it (the bicubic taps reach 1.5). The others are never read, and lighting
+// them would walk every light (particle_light off screen): a billboard larger than the screen
+// would cost more than the screen.
+fn read_on_screen(p: Particle, world: vec3<f32>) -> bool {
+    let clip = view.view_proj * vec4<f32>(world, 1.0);
+    if (clip.w <= 0.0) {
+        return false;
+    }
+    let texel_metres = 2.0 * p.centre.w / (f32(p.tile.z) - 2.0 * TILE_BORDER);
+    let next = view.view_proj * vec4<f32>(world + camera_right() * texel_metres, 1.0);
+    let frag = vec2<f32>(clip.x, -clip.y) / clip.w * 0.5 * view.resolution.xy;
+    // The billboard is parallel to the image plane: a texel spans the same pixels all over it.
+    let margin = 3.0 * abs(next.x / next.w - clip.x / clip.w) * 0.5 * view.resolution.x;
+    return all(abs(frag) <= view.resolution.xy * 0.5 + vec2<f32>(margin));
 }
