@@ -810,7 +810,11 @@ fn atlas_stats(gpu: &Gpu, source: &str) -> ParticleAtlasStats {
     take_stats();
     let (_, _) = particle_run(gpu, source, &[], 1);
     let stats = take_stats();
-    assert!(stats.len() >= 2, "one stats record a frame: {}", stats.len());
+    assert!(
+        stats.len() >= 2,
+        "one stats record a frame: {}",
+        stats.len()
+    );
     stats.into_iter().last().unwrap()
 }
 
@@ -821,8 +825,8 @@ fn atlas_tile_sizes_follow_particle_screen_size_near_and_far(gpu: &Gpu) {
     let source = particle_frame(PARTICLES_REFERENCE, "atlas", 32).replace(SCENE_FILE, CLOSE_SCENE);
     let stats = atlas_stats(gpu, &source);
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let scene =
-        fg_scene::build_scene(&fg_scene::load_scene_desc(&root.join(CLOSE_SCENE)).unwrap()).unwrap();
+    let scene = fg_scene::build_scene(&fg_scene::load_scene_desc(&root.join(CLOSE_SCENE)).unwrap())
+        .unwrap();
     let mut first = 0;
     let mut by_emitter = Vec::new();
     for emitter in &scene.emitters {
@@ -833,14 +837,21 @@ fn atlas_tile_sizes_follow_particle_screen_size_near_and_far(gpu: &Gpu) {
     assert_eq!(first, stats.tiles.len(), "a stats entry per particle");
     for (kind, tiles) in &by_emitter {
         for &(tile, width) in *tiles {
-            let expected = if *kind == fg_scene::EmitterKind::Smoke { tile_for(width, 32) } else { 0 };
+            let expected = if *kind == fg_scene::EmitterKind::Smoke {
+                tile_for(width, 32)
+            } else {
+                0
+            };
             assert_eq!(tile, expected, "{kind:?} particle {width:.1} px wide");
         }
     }
     let (near, far) = (by_emitter[1].1, by_emitter[4].1);
     let widths = |tiles: &[(u32, f32)]| {
         let w: Vec<f32> = tiles.iter().map(|t| t.1).collect();
-        (w.iter().copied().fold(f32::MAX, f32::min), w.iter().copied().fold(0.0, f32::max))
+        (
+            w.iter().copied().fold(f32::MAX, f32::min),
+            w.iter().copied().fold(0.0, f32::max),
+        )
     };
     eprintln!(
         "near plume: widths {:.1?} px, far plume: {:.1?} px; tiles by size: {:?}",
@@ -858,7 +869,8 @@ fn atlas_tile_sizes_follow_particle_screen_size_near_and_far(gpu: &Gpu) {
 /// lowers tiles, then drops particles, says so in the stats, keeps every tile inside the atlas
 /// without overlap, and renders without a validation error.
 fn a_full_particle_atlas_lowers_tiles_then_drops_and_reports_it(gpu: &Gpu) {
-    let full = r#"Texture(name: "particle_atlas", format: "rgba16float", size: Absolute(1024, 1024))"#;
+    let full =
+        r#"Texture(name: "particle_atlas", format: "rgba16float", size: Absolute(1024, 1024))"#;
     let source = particle_frame(PARTICLES_REFERENCE, "atlas", 32).replace(SCENE_FILE, CLOSE_SCENE);
     assert!(source.contains(full), "the atlas declaration changed");
     let source = source.replace(full, &full.replace("1024, 1024", "64, 64"));

@@ -146,7 +146,10 @@ impl Emitter {
             self.position + Vec3::new(angle.cos() * radius + sway, 0.0, angle.sin() * radius);
         let smoke = self.kind == EmitterKind::Smoke;
         let (size, strength) = if smoke {
-            (self.size * (1.0 + age), 0.55 * (std::f32::consts::PI * age).sin())
+            (
+                self.size * (1.0 + age),
+                0.55 * (std::f32::consts::PI * age).sin(),
+            )
         } else {
             (self.size * (1.0 - 0.5 * age), 1.0 - age)
         };
@@ -327,7 +330,10 @@ mod tests {
             for seconds in [0.0, 0.7, 2.9, 100.0] {
                 let p = emitter.particle(2, i, seconds);
                 let corner = p.size * std::f32::consts::SQRT_2;
-                assert!((p.centre - centre).length() + corner <= radius + 1e-4, "{i} {seconds}");
+                assert!(
+                    (p.centre - centre).length() + corner <= radius + 1e-4,
+                    "{i} {seconds}"
+                );
                 assert!((0.0..=0.55).contains(&p.strength), "{}", p.strength);
             }
         }

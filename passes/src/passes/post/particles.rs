@@ -91,15 +91,22 @@ pub fn reader_of(ctx: &SetupContext<'_>, atlas: ResourceId) -> Option<PassId> {
     pass_of(ctx, "particles", atlas, Usage::Sampled)
 }
 
-fn pass_of(ctx: &SetupContext<'_>, kind: &str, resource: ResourceId, usage: Usage) -> Option<PassId> {
-    (0..ctx.graph.passes.len() as u32).map(PassId).find(|&pass| {
-        ctx.graph.pass(pass).kind == kind
-            && ctx
-                .graph
-                .accesses_of(pass)
-                .iter()
-                .any(|a| a.resource == resource && a.usage == usage)
-    })
+fn pass_of(
+    ctx: &SetupContext<'_>,
+    kind: &str,
+    resource: ResourceId,
+    usage: Usage,
+) -> Option<PassId> {
+    (0..ctx.graph.passes.len() as u32)
+        .map(PassId)
+        .find(|&pass| {
+            ctx.graph.pass(pass).kind == kind
+                && ctx
+                    .graph
+                    .accesses_of(pass)
+                    .iter()
+                    .any(|a| a.resource == resource && a.usage == usage)
+        })
 }
 
 /// The validated `seconds_per_frame` of the `particles` pass `pass`.
