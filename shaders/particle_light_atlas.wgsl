@@ -12,7 +12,8 @@ const CLUSTER_BINDING: u32 = 1u;
 struct AtlasSettings {
     // rgb: light from everything but the clustered lights (no probes here); w unused.
     ambient: vec4<f32>,
-    // x: particles a frame; y: 1 when shadows are sampled; z: frames in the particle ring.
+    // x: particles a frame; y: 1 when shadows are sampled; z: frames in the particle ring; w:
+    // 8x8 blocks a side of the largest tile.
     counts: vec4<u32>,
 };
 
@@ -22,24 +23,28 @@ fn particle_shadows() -> bool {
     return settings.counts.y != 0u;
 }
 
-// One workgroup per 8x8 texels of the largest tile; z: the particle.
+// Workgroup x: one 8x8 block of the largest tile (settings.counts.w blocks a side); y + z *
+// 65535: the particle (a dispatch dimension holds at most 65535 groups).
 @compute @workgroup_size(8, 8, 1)
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.z >= settings.counts.x) {
+fn main(@builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
+    let index = group.z * 65535u + group.y;
+    if (index >= settings.counts.x) {
         return;
     }
-    let p = particle_of(id.z, settings.counts.z, settings.counts.x);
+    let p = particle_of(index, settings.counts.z, settings.counts.x);
     let tile = p.tile.z;
+    let blocks = settings.counts.w;
+    let id = vec2<u32>(group.x % blocks, group.x / blocks) * 8u + local.xy;
     if (id.x >= tile || id.y >= tile) {
         return;
     }
-    let uv = (vec2<f32>(id.xy) + vec2<f32>(0.5)) / f32(tile);
+    let uv = (vec2<f32>(id) + vec2<f32>(0.5)) / f32(tile);
     let world = tile_to_world(p, uv);
     var radiance = vec3<f32>(0.0);
     if (read_on_screen(p, world)) {
         radiance = particle_light(world, settings.ambient.rgb);
     }
-    textureStore(particle_atlas, p.tile.xy + id.xy, vec4<f32>(radiance, 1.0));
+    textureStore(particle_atlas, p.tile.xy + id, vec4<f32>(radiance, 1.0));
 }
 
 // Whether a fragment on screen can read the texel lit at `world`: its point is on screen or

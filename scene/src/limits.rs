@@ -83,12 +83,12 @@ pub const PROBES: CountRange = up_to("probes", 256, PROBE_INDEX);
 pub const EMITTERS: CountRange = up_to(
     "emitters",
     1024,
-    "the 1024 x 1024 particle atlas of frames/doom.ron holds 1024 tiles of 32 x 32",
+    "the particle passes derive and upload every particle of a frame on the CPU (at most 1024 x 256)",
 );
 pub const PARTICLES: CountRange = up_to(
     "an emitter's count",
     crate::effects::MAX_PARTICLES_PER_EMITTER,
-    "the particle pass draws emitter * 256 + particle",
+    "one emitter's particles are at most 256 (fg_scene::MAX_PARTICLES_PER_EMITTER)",
 );
 pub const GLASS: CountRange = up_to("glass", 1024, "as many panes as emitters");
 pub const KEYFRAMES: CountRange = up_to("camera_path", 4096, "an hour at one keyframe a second");

@@ -102,6 +102,9 @@ impl Default for Params {
     }
 }
 
+/// The most workgroups a dispatch dimension may have (WebGPU's default limit).
+const MAX_GROUPS: u32 = 65535;
+
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Settings {
@@ -149,7 +152,12 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let slots = super::ring_slots(ctx);
     let settings = Settings {
         ambient: [r, g, b, 0.0],
-        counts: [count as u32, u32::from(params.shadows), slots as u32, 0],
+        counts: [
+            count as u32,
+            u32::from(params.shadows),
+            slots as u32,
+            max_tile.div_ceil(8),
+        ],
     };
     let ring = vec![GpuParticle::default(); count * slots as usize];
     let own = OwnGroup::with_shadow_sampler(
@@ -191,14 +199,17 @@ impl Pass for ParticleLightAtlas {
         stats.frame = inputs.frame;
         particle_tiles::record_stats(stats);
         let offset = self.own.tick(inputs.frame, f64::from(seconds));
-        let groups = self.max_tile.div_ceil(8);
+        // particle_light_atlas.wgsl: x the 8x8 blocks of a tile, y + z * 65535 the particle.
+        let blocks = self.max_tile.div_ceil(8);
+        let count = self.count as u32;
+        let (rows, layers) = (count.min(MAX_GROUPS), count.div_ceil(MAX_GROUPS));
         super::dispatch(
             encoder,
             inputs,
             &self.pipeline,
             &self.own,
             offset,
-            (groups, groups, self.count as u32),
+            (blocks * blocks, rows, layers),
         );
     }
 }
