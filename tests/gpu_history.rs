@@ -59,6 +59,7 @@ fn registry() -> Registry {
         name: "accumulate",
         shader: vec![ACCUMULATE],
         create,
+        internal_usages: &[],
     });
     registry
 }

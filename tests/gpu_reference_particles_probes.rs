@@ -253,7 +253,7 @@ fn ggx_prefilter_spreads_a_bright_face_more_at_higher_roughness(gpu: &Gpu) {
 }
 
 /// tests/frames/doom_lit.ron at 64x36 with probe_capture's `params` and the cubes Imported, so
-/// they can be read back (the frame's readers give them the sampled usage the filter needs).
+/// they can be read back.
 fn probe_frame(params: &str) -> String {
     let frame = include_str!("frames/doom_lit.ron")
         .replace("resolution: (320, 180)", "resolution: (64, 36)")
@@ -825,6 +825,109 @@ fn bad_reference_params_are_errors_at_their_pass(gpu: &Gpu) {
     }
 }
 
+/// The probe capture with nothing after it: the cubes are the frame's output, so no pass of the
+/// frame samples them (issue 16: the executor gave the texture only the declared accesses'
+/// usages, and the filter's sampled view of each mip failed wgpu validation).
+fn probes_alone_frame(filter: &str) -> String {
+    format!(
+        r#"Frame(
+    name: "probes_alone",
+    resolution: (64, 36),
+    outputs: ["probe_cubes"],
+    resources: [
+        Texture(name: "decal_atlas", format: "rgba8unorm", size: Absolute(512, 512), mips: 6, layers: 2, lifetime: Persistent),
+        Texture(name: "probe_cubes", format: "rgba16float", size: Absolute(32, 32), mips: 5, layers: 48, lifetime: Imported),
+        Buffer(name: "view", bytes: 512),
+        Buffer(name: "cluster_offsets", bytes: 24576),
+        Buffer(name: "cluster_items", bytes: 1572864),
+        Buffer(name: "light_data", bytes: 360448),
+        Buffer(name: "decal_data", bytes: 131072),
+        Buffer(name: "probe_data", bytes: 4896),
+    ],
+    passes: [
+        Pass(
+            name: "cluster_upload",
+            kind: "cluster_upload",
+            writes: [
+                (resource: "view", usage: CopyDst),
+                (resource: "cluster_offsets", usage: CopyDst),
+                (resource: "cluster_items", usage: CopyDst),
+                (resource: "light_data", usage: CopyDst),
+                (resource: "decal_data", usage: CopyDst),
+                (resource: "probe_data", usage: CopyDst),
+            ],
+            params: (scene: (file: "scene/scenes/doom_room.ron"), grid: (16, 8, 24)),
+        ),
+        Pass(
+            name: "decal_bake",
+            kind: "decal_atlas",
+            writes: [(resource: "decal_atlas", usage: ColorAttachment)],
+            params: (once: true),
+        ),
+        Pass(
+            name: "probe_capture",
+            kind: "probe_capture",
+            reads: [
+                (resource: "view", usage: Uniform),
+                (resource: "cluster_offsets", usage: StorageRead),
+                (resource: "cluster_items", usage: StorageRead),
+                (resource: "light_data", usage: StorageRead),
+                (resource: "decal_data", usage: StorageRead),
+                (resource: "probe_data", usage: StorageRead),
+                (resource: "decal_atlas", usage: Sampled),
+            ],
+            writes: [(resource: "probe_cubes", usage: ColorAttachment)],
+            params: (scene: (file: "scene/scenes/doom_room.ron"), once: true, {filter}),
+        ),
+    ],
+)"#
+    )
+}
+
+/// Issue 16: where nothing but the capture's own filter samples the cubes, both filters run
+/// without a validation error and fill every mip: the box keeps each mip's mean red within 0.5%
+/// of mip 0's (a 2x2 box of a power-of-two mip keeps it exactly, up to f16 rounding; measured
+/// 0.12% at mip 4 on lavapipe and llvmpipe); GGX at 16 samples leaves each mip lit (mean above
+/// half of mip 0's; measured 0.83 of it at mip 4).
+fn probe_filter_runs_where_nothing_else_samples_the_cubes(gpu: &Gpu) {
+    let layers = 48;
+    for filter in [r#"filter: "box""#, r#"filter: "ggx", ggx_samples: 16"#] {
+        let mut executor = common::executor(
+            gpu,
+            "probes_alone.ron",
+            &probes_alone_frame(filter),
+            &Default::default(),
+            &Default::default(),
+        );
+        common::advance(&mut executor, 1);
+        assert_clean(gpu);
+        let texture = texture_of(&executor, "probe_cubes");
+        let mips: Vec<Layers> = (0..MIPS).map(|m| read_mip(gpu, texture, m)).collect();
+        let means: Vec<f32> = mips
+            .iter()
+            .map(|mip| mip[..layers].iter().map(|l| mean(l)).sum::<f32>() / layers as f32)
+            .collect();
+        println!("{filter}: each mip's mean red over the 48 faces {means:?}");
+        assert!(means[0] > 0.0, "{filter}: the capture left mip 0 black");
+        for (mip, m) in means.iter().enumerate().skip(1) {
+            if filter.contains("box") {
+                assert!(
+                    (m - means[0]).abs() < 0.005 * means[0],
+                    "{filter}: mip {mip}'s mean {m} is not mip 0's {}",
+                    means[0]
+                );
+            } else {
+                assert!(
+                    *m > 0.5 * means[0],
+                    "{filter}: mip {mip}'s mean {m}, mip 0's {}",
+                    means[0]
+                );
+            }
+        }
+    }
+    assert_clean(gpu);
+}
+
 gpu_tests!(
     per_pixel_particle_lighting_agrees_with_the_atlas_in_particle_footprints_and_nowhere_else,
     finer_atlas_tiles_are_closer_to_the_per_pixel_reference,
@@ -834,4 +937,5 @@ gpu_tests!(
     ggx_prefilter_spreads_a_bright_face_more_at_higher_roughness,
     ggx_prefilter_converges_on_the_room_probes_and_box_mips_are_measured_against_it,
     probe_filter_costs_are_measured,
+    probe_filter_runs_where_nothing_else_samples_the_cubes,
 );

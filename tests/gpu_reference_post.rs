@@ -73,6 +73,7 @@ fn registry() -> Registry {
         name: "spots",
         shader: vec![SPOTS],
         create: create_spots,
+        internal_usages: &[],
     });
     registry
 }

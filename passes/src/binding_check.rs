@@ -337,6 +337,7 @@ mod tests {
             name: "k",
             shader: vec![wgsl],
             create: no_pass,
+            internal_usages: &[],
         });
         check_bindings_with(&graph(frame), &registry)
             .into_iter()

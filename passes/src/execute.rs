@@ -207,6 +207,13 @@ impl Executor {
             options.no_alias,
             options.clobber,
             gpu.adapter.is_gl(),
+            &|pass, usage| {
+                registry
+                    .kind(&graph.pass(pass).kind)
+                    .map_or(wgpu::TextureUsages::empty(), |kind| {
+                        kind.internal_usage(usage)
+                    })
+            },
         );
 
         let mut modules: HashMap<&str, (wgpu::ShaderModule, std::sync::Arc<CheckedShader>)> =

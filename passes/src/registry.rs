@@ -222,6 +222,21 @@ pub struct Kind {
     /// WGSL sources, concatenated in order (shared modules first); empty for a kind without a shader.
     pub shader: Vec<&'static str>,
     pub create: Constructor,
+    /// Work the kind does on its own accesses that their declared usages do not say, as the
+    /// wgpu usages it needs on a texture it declares with a usage (`probe_capture` samples the
+    /// cube mips it renders to filter the next). The executor ORs them into the texture's usages
+    /// (`Resources::new`); empty for most kinds.
+    pub internal_usages: &'static [(Usage, wgpu::TextureUsages)],
+}
+
+impl Kind {
+    /// The wgpu usages the kind needs beyond `usage`'s own on a texture it declares with `usage`.
+    pub fn internal_usage(&self, usage: Usage) -> wgpu::TextureUsages {
+        self.internal_usages
+            .iter()
+            .filter(|(u, _)| *u == usage)
+            .fold(wgpu::TextureUsages::empty(), |all, (_, extra)| all | *extra)
+    }
 }
 
 /// A kind's shader, checked on first use: the checked module, or naga's message.

@@ -7,7 +7,7 @@
 //! f-1 did not, and reads the one it wrote.
 
 use fg_graph::desc::{Lifetime, Usage};
-use fg_graph::graph::{Graph, ResourceKind};
+use fg_graph::graph::{Graph, PassId, ResourceKind};
 use fg_graph::schedule::{InstanceAccess, InstanceCopy, InstanceId, Schedule};
 
 use crate::arena::{ArenaPlan, plan_arena};
@@ -93,7 +93,9 @@ pub(crate) fn gl_makes_it_a_cube(width: u32, height: u32, layers: u32) -> bool {
 }
 
 impl Resources {
-    /// `gl`: the device is wgpu's GL backend (see [`gl_makes_it_a_cube`]).
+    /// `gl`: the device is wgpu's GL backend (see [`gl_makes_it_a_cube`]). `internal_usage`:
+    /// what a pass needs on a texture it declares with a usage beyond that usage's own
+    /// ([`crate::registry::Kind::internal_usages`]).
     pub fn new(
         device: &wgpu::Device,
         graph: &Graph,
@@ -101,9 +103,18 @@ impl Resources {
         no_alias: bool,
         clobber: bool,
         gl: bool,
+        internal_usage: &dyn Fn(PassId, Usage) -> wgpu::TextureUsages,
     ) -> Resources {
         let plan = plan_textures(graph, schedule, no_alias);
         let arena_plan = plan_arena(graph, schedule);
+        let mut internal = vec![wgpu::TextureUsages::empty(); plan.textures.len()];
+        for (submission, accesses) in schedule.submissions.iter().zip(schedule.accesses.iter()) {
+            for access in accesses {
+                if let Some(texture) = plan.texture_of[access.instance.index()] {
+                    internal[texture] |= internal_usage(submission.pass, access.usage);
+                }
+            }
+        }
         let textures = plan
             .textures
             .iter()
@@ -114,9 +125,7 @@ impl Resources {
                 let mut usage = planned
                     .usages
                     .iter()
-                    .fold(wgpu::TextureUsages::empty(), |u, usage| {
-                        u | texture_usage(*usage)
-                    });
+                    .fold(internal[index], |u, usage| u | texture_usage(*usage));
                 let imported = planned.instances.iter().any(|i| {
                     graph.resource(schedule.instance(*i).resource).lifetime == Lifetime::Imported
                 });

@@ -27,11 +27,13 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../shaders/lights.wgsl"),
             ],
             create: lights::create,
+            internal_usages: &[],
         },
         Kind {
             name: "depth_prepass",
             shader: vec![SCENE, include_str!("../../../shaders/depth_prepass.wgsl")],
             create: depth_prepass::create,
+            internal_usages: &[],
         },
         Kind {
             name: "forward",
@@ -41,6 +43,7 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../shaders/forward.wgsl"),
             ],
             create: forward::create,
+            internal_usages: &[],
         },
         Kind {
             name: "tonemap",
@@ -49,11 +52,13 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../shaders/tonemap.wgsl"),
             ],
             create: tonemap::create,
+            internal_usages: &[],
         },
         Kind {
             name: "present",
             shader: vec![],
             create: present::create,
+            internal_usages: &[],
         },
     ]
     .into_iter()

@@ -55,21 +55,25 @@ pub fn kinds() -> Vec<Kind> {
             name: "cluster_upload",
             shader: vec![],
             create: upload::create,
+            internal_usages: &[],
         },
         Kind {
             name: "depth_velocity",
             shader: vec![VIEW, include_str!("../../../../shaders/doom_prez.wgsl")],
             create: prez::create,
+            internal_usages: &[],
         },
         Kind {
             name: "decal_atlas",
             shader: vec![include_str!("../../../../shaders/decal_atlas.wgsl")],
             create: atlas::create,
+            internal_usages: &[],
         },
         Kind {
             name: "shadow_atlas",
             shader: vec![include_str!("../../../../shaders/shadow_atlas.wgsl")],
             create: shadows::create,
+            internal_usages: &[],
         },
         Kind {
             name: "probe_capture",
@@ -83,6 +87,8 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/probe_capture.wgsl"),
             ],
             create: probes::create,
+            // The filter samples each mip of the cubes it renders to make the next.
+            internal_usages: &[(Usage::ColorAttachment, wgpu::TextureUsages::TEXTURE_BINDING)],
         },
         Kind {
             name: "forward_opaque",
@@ -98,6 +104,7 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/doom_opaque.wgsl"),
             ],
             create: opaque::create,
+            internal_usages: &[],
         },
         Kind {
             name: "ssao",
@@ -108,6 +115,7 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/ssao.wgsl"),
             ],
             create: ssao::create,
+            internal_usages: &[],
         },
         Kind {
             name: "ssr",
@@ -118,6 +126,7 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/ssr.wgsl"),
             ],
             create: ssr::create,
+            internal_usages: &[],
         },
         Kind {
             name: "deferred_composite",
@@ -129,6 +138,7 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/deferred_composite.wgsl"),
             ],
             create: composite::create,
+            internal_usages: &[],
         },
         Kind {
             name: "debug_view",
@@ -137,6 +147,7 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/debug_view.wgsl"),
             ],
             create: debug_view::create,
+            internal_usages: &[],
         },
     ]
 }

@@ -51,6 +51,7 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/particle_light_atlas.wgsl"),
             ],
             create: particle_light_atlas::create,
+            internal_usages: &[],
         },
         Kind {
             name: "particles",
@@ -66,26 +67,31 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/particles.wgsl"),
             ],
             create: particles::create,
+            internal_usages: &[],
         },
         Kind {
             name: "downsample",
             shader: vec![POST, include_str!("../../../../shaders/downsample.wgsl")],
             create: downsample::create,
+            internal_usages: &[],
         },
         Kind {
             name: "glass",
             shader: vec![VIEW, POST, include_str!("../../../../shaders/glass.wgsl")],
             create: glass::create,
+            internal_usages: &[],
         },
         Kind {
             name: "taa",
             shader: vec![POST, include_str!("../../../../shaders/taa.wgsl")],
             create: taa::create,
+            internal_usages: &[],
         },
         Kind {
             name: "bloom",
             shader: vec![POST, include_str!("../../../../shaders/bloom.wgsl")],
             create: bloom::create,
+            internal_usages: &[],
         },
         Kind {
             name: "tonemap_upsample",
@@ -95,11 +101,13 @@ pub fn kinds() -> Vec<Kind> {
                 include_str!("../../../../shaders/tonemap_upsample.wgsl"),
             ],
             create: tonemap_upsample::create,
+            internal_usages: &[],
         },
         Kind {
             name: "ui_compose",
             shader: vec![POST, include_str!("../../../../shaders/ui_compose.wgsl")],
             create: ui_compose::create,
+            internal_usages: &[],
         },
     ]
 }
