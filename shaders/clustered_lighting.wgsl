@@ -16,7 +16,7 @@ struct ClusterDecal {
     projection: mat4x4<f32>,
     // uv_atlas = uv * xy + zw.
     scale_bias: vec4<f32>,
-    // World axes of the decal box (z: the projection direction, pointing out of the surface).
+    // World axes of the decal box (z: the projection axis, either way through the surface).
     axis_x: vec4<f32>,
     axis_y: vec4<f32>,
     axis_z: vec4<f32>,
@@ -123,9 +123,12 @@ fn apply_decal(index: u32, s: ptr<function, Surface>, dpdx_p: vec3<f32>, dpdy_p:
         return;
     }
     let decal = decal_data[index];
-    // Faces turned away from the projection direction take no decal.
-    let facing = dot((*s).normal, decal.axis_z.xyz);
-    let fade = clamp(abs(facing) * 2.0 - 0.2, 0.0, 1.0) * clamp((0.5 - abs(q.z - 0.5)) * 8.0, 0.0, 1.0);
+    // Both sides of the box take the decal: the procedural scene projects its wall decals along
+    // +x on both walls, so the right-hand walls face theirs from behind. It fades out as the face
+    // turns edge-on to the projection axis (none below |n.z| = 0.1, whole from 0.6), where it
+    // would smear, and towards the box's near and far faces.
+    let facing = abs(dot((*s).normal, decal.axis_z.xyz));
+    let fade = clamp(facing * 2.0 - 0.2, 0.0, 1.0) * clamp((0.5 - abs(q.z - 0.5)) * 8.0, 0.0, 1.0);
     if (fade <= 0.0) {
         return;
     }
@@ -142,9 +145,8 @@ fn apply_decal(index: u32, s: ptr<function, Surface>, dpdx_p: vec3<f32>, dpdy_p:
     (*s).roughness = mix((*s).roughness, 1.0 - detail.a, a);
     // Normal-map blending: the decal's tangent-space normal in the decal's frame around the surface normal.
     let t = detail.rg * 2.0 - vec2<f32>(1.0);
-    let side = select(-1.0, 1.0, facing >= 0.0);
     let decal_normal = normalize(t.x * decal.axis_x.xyz - t.y * decal.axis_y.xyz + (*s).normal * max(1.0 - dot(t, t), 0.05));
-    (*s).normal = normalize(mix((*s).normal, decal_normal, a * side * side));
+    (*s).normal = normalize(mix((*s).normal, decal_normal, a));
 }
 
 // The one lighting function. `frag`: pixel position (for the cell); `eye`: camera position;
