@@ -306,10 +306,11 @@ fn room_passes_that_disagree_on_the_scene_are_refused(gpu: &Gpu) {
 
 gpu_tests!(
     clustered_lbuffer_equals_brute_force_at_16_64_256_lights,
-    scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights,
-    a_device_without_subgroups_renders_the_same_room_bit_for_bit,
     clusters_miss_no_light_that_reaches_a_pixel,
     doom_room_renders_a_lit_room,
     a_full_item_list_is_a_warning_naming_the_fix,
-    room_passes_that_disagree_on_the_scene_are_refused,
+    room_passes_that_disagree_on_the_scene_are_refused;
+    needs_subgroups:
+    scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights,
+    a_device_without_subgroups_renders_the_same_room_bit_for_bit,
 );

@@ -6,8 +6,18 @@ use fg_passes::{DeviceOptions, Gpu};
 /// The GPU test files' `main`: `gpu_tests!(a, b)` runs `fn a(gpu: &Gpu)` and `fn b(gpu: &Gpu)`
 /// as libtest would, each on a device of its own. With FGC_SKIP_GPU=1 each is reported ignored
 /// (the summary counts it as skipped, never as passed).
+/// `gpu_tests!(a, b; needs_subgroups: c)`: `c` is reported ignored where the adapter has no
+/// subgroup operations (Mesa's GL llvmpipe), saying so.
 #[allow(unused_macros)]
 macro_rules! gpu_tests {
+    ($($test:ident),* ; needs_subgroups: $($needs:ident),* $(,)?) => {
+        fn main() -> std::process::ExitCode {
+            common::run_gpu_tests_needing_subgroups(
+                &[$((stringify!($test), $test as fn(&fg_passes::Gpu))),*],
+                &[$((stringify!($needs), $needs as fn(&fg_passes::Gpu))),*],
+            )
+        }
+    };
     ($($test:ident),* $(,)?) => {
         fn main() -> std::process::ExitCode {
             common::run_gpu_tests(&[$((stringify!($test), $test as fn(&fg_passes::Gpu))),*])
@@ -43,6 +53,53 @@ pub fn run_gpu_tests(tests: &[GpuTest]) -> std::process::ExitCode {
     )
 }
 
+/// [`run_gpu_tests`], with `needing` reported ignored where the adapter has no subgroup
+/// operations (the adapter is asked once, before any test runs).
+#[allow(dead_code)]
+pub fn run_gpu_tests_needing_subgroups(
+    tests: &[GpuTest],
+    needing: &[GpuTest],
+) -> std::process::ExitCode {
+    let skip_gpu = skip_gpu();
+    let listing = std::env::args().any(|a| a == "--list");
+    let no_subgroups = match (skip_gpu, listing) {
+        (None, false) => Gpu::new(&DeviceOptions::default())
+            .ok()
+            .filter(|gpu| !gpu.subgroups)
+            .map(|gpu| {
+                format!(
+                    "the adapter '{}' ({}) has no subgroup operations",
+                    gpu.adapter.name, gpu.adapter.backend
+                )
+            }),
+        _ => None,
+    };
+    if let (Some(reason), false) = (&no_subgroups, needing.is_empty()) {
+        eprintln!(
+            "{reason}: the {} tests that need them are skipped",
+            needing.len()
+        );
+    }
+    let trial =
+        |&(name, test): &GpuTest| -> DeviceTest { (name, Box::new(move || test(&gpu(name)))) };
+    let trials = tests
+        .iter()
+        .map(|t| (trial(t), skip_gpu.is_some()))
+        .chain(
+            needing
+                .iter()
+                .map(|t| (trial(t), skip_gpu.is_some() || no_subgroups.is_some())),
+        )
+        .collect();
+    if let Some(reason) = skip_gpu {
+        eprintln!(
+            "{reason}: the {} tests here are skipped",
+            tests.len() + needing.len()
+        );
+    }
+    run_marked(trials)
+}
+
 #[allow(dead_code)]
 pub fn run_device_tests(tests: &[(&'static str, fn())]) -> std::process::ExitCode {
     harness(
@@ -56,26 +113,36 @@ pub fn run_device_tests(tests: &[(&'static str, fn())]) -> std::process::ExitCod
 /// Tests that need a device: with FGC_SKIP_GPU=1 each is reported ignored.
 #[allow(dead_code)]
 fn harness(tests: Vec<DeviceTest>) -> std::process::ExitCode {
-    let skip = std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1");
-    run_or_skip(tests, skip.then_some("FGC_SKIP_GPU=1"))
+    run_or_skip(tests, skip_gpu())
+}
+
+/// `Some("FGC_SKIP_GPU=1")` when the GPU tests are to be skipped.
+fn skip_gpu() -> Option<&'static str> {
+    (std::env::var("FGC_SKIP_GPU").as_deref() == Ok("1")).then_some("FGC_SKIP_GPU=1")
 }
 
 /// Runs `tests` under libtest's command line; with a reason to skip, each is reported ignored
 /// (the summary counts it as skipped, never as passed) and the reason printed once.
 #[allow(dead_code)]
 pub fn run_or_skip(tests: Vec<DeviceTest>, skip: Option<&str>) -> std::process::ExitCode {
-    let arguments = libtest_mimic::Arguments::from_args();
     if let Some(reason) = skip {
         eprintln!("{reason}: the {} tests here are skipped", tests.len());
     }
+    run_marked(tests.into_iter().map(|t| (t, skip.is_some())).collect())
+}
+
+/// Runs each test under libtest's command line, or reports it ignored where its flag is set.
+#[allow(dead_code)]
+fn run_marked(tests: Vec<(DeviceTest, bool)>) -> std::process::ExitCode {
+    let arguments = libtest_mimic::Arguments::from_args();
     let trials = tests
         .into_iter()
-        .map(|(name, test)| {
+        .map(|((name, test), ignored)| {
             libtest_mimic::Trial::test(name, move || {
                 test();
                 Ok(())
             })
-            .with_ignored_flag(skip.is_some())
+            .with_ignored_flag(ignored)
         })
         .collect();
     let conclusion = libtest_mimic::run(&arguments, trials);
