@@ -83,9 +83,7 @@ fn cube_texture(gpu: &Gpu, faces: &Layers) -> wgpu::Texture {
     );
     // The upload lands now, not in the first filter's timed submission.
     gpu.queue.submit([]);
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .unwrap();
+    fg_passes::device::wait_until_idle(&gpu.device);
     texture
 }
 
@@ -124,9 +122,7 @@ fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32) -> Layers {
     );
     gpu.queue.submit([encoder.finish()]);
     buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .unwrap();
+    fg_passes::device::wait_until_idle(&gpu.device);
     let data = buffer.slice(..).get_mapped_range().unwrap();
     (0..layers)
         .map(|l| {
@@ -162,9 +158,7 @@ fn filter(gpu: &Gpu, texture: &wgpu::Texture, filter: Filter, samples: u32) -> (
     );
     let start = std::time::Instant::now();
     gpu.queue.submit([encoder.finish()]);
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .unwrap();
+    fg_passes::device::wait_until_idle(&gpu.device);
     let ms = start.elapsed().as_secs_f64() * 1e3;
     ((0..MIPS).map(|m| read_mip(gpu, texture, m)).collect(), ms)
 }

@@ -169,9 +169,16 @@ impl Gpu {
 
     /// Waits until the GPU has finished everything submitted.
     pub fn wait_idle(&self) {
-        // A lost device shows up as a recorded error on the next call; nothing to add here.
-        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        wait_until_idle(&self.device);
     }
+}
+
+/// Waits until `device` has finished everything submitted. wgpu's GL backend ends an
+/// "indefinite" wait after u32::MAX ns (4.3 s) with a timeout, which llvmpipe reaches on a
+/// loaded machine (a readback then waited forever for its map), so the wait is repeated until
+/// it succeeds. A lost device shows up as a recorded error on the next call.
+pub fn wait_until_idle(device: &wgpu::Device) {
+    while let Err(wgpu::PollError::Timeout) = device.poll(wgpu::PollType::wait_indefinitely()) {}
 }
 
 fn pick_adapter(

@@ -458,7 +458,7 @@ impl Executor {
                 }
             }
             None => {
-                let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+                crate::device::wait_until_idle(&self.device);
             }
         }
         self.frames += frames as u64;

@@ -177,7 +177,7 @@ pub fn read_rows(
     slice.map_async(wgpu::MapMode::Read, move |result| {
         let _ = sender.send(result);
     });
-    let _ = device.poll(wgpu::PollType::wait_indefinitely());
+    crate::device::wait_until_idle(device);
     receiver
         .recv()
         .map_err(|e| ReadbackError::Map(e.to_string()))?

@@ -71,12 +71,12 @@ impl Timer {
     pub fn read(&self, device: &wgpu::Device, spans: usize) -> Vec<f64> {
         let count = self.count(spans) as usize;
         if count == 0 {
-            let _ = device.poll(wgpu::PollType::wait_indefinitely());
+            crate::device::wait_until_idle(device);
             return Vec::new();
         }
         let slice = self.readback.slice(..count as u64 * 8);
         slice.map_async(wgpu::MapMode::Read, |_| {});
-        let _ = device.poll(wgpu::PollType::wait_indefinitely());
+        crate::device::wait_until_idle(device);
         let ticks: Vec<u64> = match slice.get_mapped_range() {
             Ok(bytes) => bytemuck::cast_slice::<u8, u64>(&bytes).to_vec(),
             Err(_) => return vec![0.0; spans],
