@@ -41,6 +41,23 @@ fn f32_to_f16(value: f32) -> u16 {
     sign | ((exponent as u16) << 10) | rounded as u16
 }
 
+/// Whether a square texture of `layers` layers gets a spare one on `gpu`: on GL, as the
+/// executor does (passes/src/resources.rs), since wgpu's GL backend would make it a cube map,
+/// which the filter's `texture_2d_array` binding samples as black.
+fn spare_layer(gpu: &Gpu, layers: u32) -> bool {
+    gpu.adapter.is_gl() && layers.is_multiple_of(6)
+}
+
+/// The layers of a square `texture` that hold faces: all but the spare one GL gets.
+fn face_layers(gpu: &Gpu, texture: &wgpu::Texture) -> u32 {
+    let layers = texture.depth_or_array_layers();
+    if layers > 1 && spare_layer(gpu, layers - 1) && texture.width() == texture.height() {
+        layers - 1
+    } else {
+        layers
+    }
+}
+
 /// A cube-map array texture (rgba16float, CUBE x CUBE, MIPS mips) whose mip 0 is `faces`.
 fn cube_texture(gpu: &Gpu, faces: &Layers) -> wgpu::Texture {
     let layers = faces.len() as u32;
@@ -49,7 +66,7 @@ fn cube_texture(gpu: &Gpu, faces: &Layers) -> wgpu::Texture {
         size: wgpu::Extent3d {
             width: CUBE,
             height: CUBE,
-            depth_or_array_layers: layers,
+            depth_or_array_layers: layers + u32::from(spare_layer(gpu, layers)),
         },
         mip_level_count: MIPS,
         sample_count: 1,
@@ -90,7 +107,7 @@ fn cube_texture(gpu: &Gpu, faces: &Layers) -> wgpu::Texture {
 /// Every layer of mip `mip` of an rgba16float array texture.
 fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32) -> Layers {
     let size = (texture.width() >> mip).max(1);
-    let layers = texture.depth_or_array_layers();
+    let layers = face_layers(gpu, texture);
     let row = (size * 8).div_ceil(256) * 256;
     let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("mip readback"),
@@ -154,7 +171,7 @@ fn filter(gpu: &Gpu, texture: &wgpu::Texture, filter: Filter, samples: u32) -> (
         &mut encoder,
         texture,
         MIPS,
-        texture.depth_or_array_layers(),
+        face_layers(gpu, texture),
     );
     let start = std::time::Instant::now();
     gpu.queue.submit([encoder.finish()]);
