@@ -31,11 +31,12 @@ fn vs_clear(@builtin(vertex_index) index: u32) -> @builtin(position) vec4<f32> {
     return vec4<f32>(uv * 2.0 - vec2<f32>(1.0), 1.0, 1.0);
 }
 
-// The static level's depth, tile for tile as the atlas lays them out.
-@group(2) @binding(0) var static_depth: texture_depth_2d;
+// The static level's depth, tile for tile as the atlas lays them out; bound as an unfilterable
+// float texture, since GL cannot textureLoad a depth texture.
+@group(2) @binding(0) var static_depth: texture_2d<f32>;
 
 // Drawn with `vs_clear`'s triangle, depth compare Always: the tile becomes its static depth.
 @fragment
 fn fs_restore(@builtin(position) frag: vec4<f32>) -> @builtin(frag_depth) f32 {
-    return textureLoad(static_depth, vec2<i32>(frag.xy), 0);
+    return textureLoad(static_depth, vec2<i32>(frag.xy), 0).r;
 }

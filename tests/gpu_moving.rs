@@ -368,7 +368,7 @@ fn taa_frame() -> String {
         assert!(text.contains(from), "doom_post.ron has no `{from}`");
         text = text.replacen(from, to, 1);
     }
-    common::imported(text, &["scene"])
+    common::imported(text, &["hdr"])
 }
 
 fn to_ycocg(c: &[f32; 4]) -> [f32; 3] {
@@ -495,7 +495,7 @@ fn taa_ghosting_behind_a_moving_box_stays_in_the_neighbourhood_and_fades_within_
             executor.run_repetition(1);
         }
         let taa = read_hdr(gpu, &executor, "taa_out").unwrap();
-        let input = read_hdr(gpu, &executor, "scene").unwrap();
+        let input = read_hdr(gpu, &executor, "hdr").unwrap();
         ghosts.push(error(&taa, &input, &trail));
         calms.push(error(&taa, &input, &calm));
         if k > 0 {
