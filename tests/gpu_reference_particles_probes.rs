@@ -44,6 +44,23 @@ fn f32_to_f16(value: f32) -> u16 {
     sign | ((exponent as u16) << 10) | rounded as u16
 }
 
+/// Whether a square texture of `layers` layers gets a spare one on `gpu`: on GL, as the
+/// executor does (passes/src/resources.rs), since wgpu's GL backend would make it a cube map,
+/// which the filter's `texture_2d_array` binding samples as black.
+fn spare_layer(gpu: &Gpu, layers: u32) -> bool {
+    gpu.adapter.is_gl() && layers.is_multiple_of(6)
+}
+
+/// The layers of a square `texture` that hold faces: all but the spare one GL gets.
+fn face_layers(gpu: &Gpu, texture: &wgpu::Texture) -> u32 {
+    let layers = texture.depth_or_array_layers();
+    if layers > 1 && spare_layer(gpu, layers - 1) && texture.width() == texture.height() {
+        layers - 1
+    } else {
+        layers
+    }
+}
+
 /// A cube-map array texture (rgba16float, CUBE x CUBE, MIPS mips) whose mip 0 is `faces`.
 fn cube_texture(gpu: &Gpu, faces: &Layers) -> wgpu::Texture {
     let layers = faces.len() as u32;
@@ -52,7 +69,7 @@ fn cube_texture(gpu: &Gpu, faces: &Layers) -> wgpu::Texture {
         size: wgpu::Extent3d {
             width: CUBE,
             height: CUBE,
-            depth_or_array_layers: layers,
+            depth_or_array_layers: layers + u32::from(spare_layer(gpu, layers)),
         },
         mip_level_count: MIPS,
         sample_count: 1,
@@ -86,16 +103,14 @@ fn cube_texture(gpu: &Gpu, faces: &Layers) -> wgpu::Texture {
     );
     // The upload lands now, not in the first filter's timed submission.
     gpu.queue.submit([]);
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .unwrap();
+    fg_passes::device::wait_until_idle(&gpu.device);
     texture
 }
 
 /// Every layer of mip `mip` of an rgba16float array texture.
 fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32) -> Layers {
     let size = (texture.width() >> mip).max(1);
-    let layers = texture.depth_or_array_layers();
+    let layers = face_layers(gpu, texture);
     let row = (size * 8).div_ceil(256) * 256;
     let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("mip readback"),
@@ -127,9 +142,7 @@ fn read_mip(gpu: &Gpu, texture: &wgpu::Texture, mip: u32) -> Layers {
     );
     gpu.queue.submit([encoder.finish()]);
     buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .unwrap();
+    fg_passes::device::wait_until_idle(&gpu.device);
     let data = buffer.slice(..).get_mapped_range().unwrap();
     (0..layers)
         .map(|l| {
@@ -161,13 +174,11 @@ fn filter(gpu: &Gpu, texture: &wgpu::Texture, filter: Filter, samples: u32) -> (
         &mut encoder,
         texture,
         MIPS,
-        texture.depth_or_array_layers(),
+        face_layers(gpu, texture),
     );
     let start = std::time::Instant::now();
     gpu.queue.submit([encoder.finish()]);
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .unwrap();
+    fg_passes::device::wait_until_idle(&gpu.device);
     let ms = start.elapsed().as_secs_f64() * 1e3;
     ((0..MIPS).map(|m| read_mip(gpu, texture, m)).collect(), ms)
 }
@@ -256,7 +267,7 @@ fn ggx_prefilter_spreads_a_bright_face_more_at_higher_roughness(gpu: &Gpu) {
 }
 
 /// tests/frames/doom_lit.ron at 64x36 with probe_capture's `params` and the cubes Imported, so
-/// they can be read back (the frame's readers give them the sampled usage the filter needs).
+/// they can be read back.
 fn probe_frame(params: &str) -> String {
     let frame = include_str!("frames/doom_lit.ron")
         .replace("resolution: (320, 180)", "resolution: (64, 36)")
@@ -951,6 +962,109 @@ fn bad_reference_params_are_errors_at_their_pass(gpu: &Gpu) {
     }
 }
 
+/// The probe capture with nothing after it: the cubes are the frame's output, so no pass of the
+/// frame samples them (issue 16: the executor gave the texture only the declared accesses'
+/// usages, and the filter's sampled view of each mip failed wgpu validation).
+fn probes_alone_frame(filter: &str) -> String {
+    format!(
+        r#"Frame(
+    name: "probes_alone",
+    resolution: (64, 36),
+    outputs: ["probe_cubes"],
+    resources: [
+        Texture(name: "decal_atlas", format: "rgba8unorm", size: Absolute(512, 512), mips: 6, layers: 2, lifetime: Persistent),
+        Texture(name: "probe_cubes", format: "rgba16float", size: Absolute(32, 32), mips: 5, layers: 48, lifetime: Imported),
+        Buffer(name: "view", bytes: 512),
+        Buffer(name: "cluster_offsets", bytes: 24576),
+        Buffer(name: "cluster_items", bytes: 1572864),
+        Buffer(name: "light_data", bytes: 360448),
+        Buffer(name: "decal_data", bytes: 131072),
+        Buffer(name: "probe_data", bytes: 4896),
+    ],
+    passes: [
+        Pass(
+            name: "cluster_upload",
+            kind: "cluster_upload",
+            writes: [
+                (resource: "view", usage: CopyDst),
+                (resource: "cluster_offsets", usage: CopyDst),
+                (resource: "cluster_items", usage: CopyDst),
+                (resource: "light_data", usage: CopyDst),
+                (resource: "decal_data", usage: CopyDst),
+                (resource: "probe_data", usage: CopyDst),
+            ],
+            params: (scene: (file: "scene/scenes/doom_room.ron"), grid: (16, 8, 24)),
+        ),
+        Pass(
+            name: "decal_bake",
+            kind: "decal_atlas",
+            writes: [(resource: "decal_atlas", usage: ColorAttachment)],
+            params: (once: true),
+        ),
+        Pass(
+            name: "probe_capture",
+            kind: "probe_capture",
+            reads: [
+                (resource: "view", usage: Uniform),
+                (resource: "cluster_offsets", usage: StorageRead),
+                (resource: "cluster_items", usage: StorageRead),
+                (resource: "light_data", usage: StorageRead),
+                (resource: "decal_data", usage: StorageRead),
+                (resource: "probe_data", usage: StorageRead),
+                (resource: "decal_atlas", usage: Sampled),
+            ],
+            writes: [(resource: "probe_cubes", usage: ColorAttachment)],
+            params: (scene: (file: "scene/scenes/doom_room.ron"), once: true, {filter}),
+        ),
+    ],
+)"#
+    )
+}
+
+/// Issue 16: where nothing but the capture's own filter samples the cubes, both filters run
+/// without a validation error and fill every mip: the box keeps each mip's mean red within 0.5%
+/// of mip 0's (a 2x2 box of a power-of-two mip keeps it exactly, up to f16 rounding; measured
+/// 0.12% at mip 4 on lavapipe and llvmpipe); GGX at 16 samples leaves each mip lit (mean above
+/// half of mip 0's; measured 0.83 of it at mip 4).
+fn probe_filter_runs_where_nothing_else_samples_the_cubes(gpu: &Gpu) {
+    let layers = 48;
+    for filter in [r#"filter: "box""#, r#"filter: "ggx", ggx_samples: 16"#] {
+        let mut executor = common::executor(
+            gpu,
+            "probes_alone.ron",
+            &probes_alone_frame(filter),
+            &Default::default(),
+            &Default::default(),
+        );
+        common::advance(&mut executor, 1);
+        assert_clean(gpu);
+        let texture = texture_of(&executor, "probe_cubes");
+        let mips: Vec<Layers> = (0..MIPS).map(|m| read_mip(gpu, texture, m)).collect();
+        let means: Vec<f32> = mips
+            .iter()
+            .map(|mip| mip[..layers].iter().map(|l| mean(l)).sum::<f32>() / layers as f32)
+            .collect();
+        println!("{filter}: each mip's mean red over the 48 faces {means:?}");
+        assert!(means[0] > 0.0, "{filter}: the capture left mip 0 black");
+        for (mip, m) in means.iter().enumerate().skip(1) {
+            if filter.contains("box") {
+                assert!(
+                    (m - means[0]).abs() < 0.005 * means[0],
+                    "{filter}: mip {mip}'s mean {m} is not mip 0's {}",
+                    means[0]
+                );
+            } else {
+                assert!(
+                    *m > 0.5 * means[0],
+                    "{filter}: mip {mip}'s mean {m}, mip 0's {}",
+                    means[0]
+                );
+            }
+        }
+    }
+    assert_clean(gpu);
+}
+
 gpu_tests!(
     per_pixel_particle_lighting_agrees_with_the_atlas_in_particle_footprints_and_nowhere_else,
     atlas_tile_sizes_follow_particle_screen_size_near_and_far,
@@ -962,4 +1076,5 @@ gpu_tests!(
     ggx_prefilter_spreads_a_bright_face_more_at_higher_roughness,
     ggx_prefilter_converges_on_the_room_probes_and_box_mips_are_measured_against_it,
     probe_filter_costs_are_measured,
+    probe_filter_runs_where_nothing_else_samples_the_cubes,
 );

@@ -207,6 +207,13 @@ impl Executor {
             options.no_alias,
             options.clobber,
             gpu.adapter.is_gl(),
+            &|pass, usage| {
+                registry
+                    .kind(&graph.pass(pass).kind)
+                    .map_or(wgpu::TextureUsages::empty(), |kind| {
+                        kind.internal_usage(usage)
+                    })
+            },
         );
 
         let mut modules: HashMap<&str, (wgpu::ShaderModule, std::sync::Arc<CheckedShader>)> =
@@ -451,7 +458,7 @@ impl Executor {
                 }
             }
             None => {
-                let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+                crate::device::wait_until_idle(&self.device);
             }
         }
         self.frames += frames as u64;
