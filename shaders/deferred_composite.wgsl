@@ -57,7 +57,8 @@ fn fog_transmittance(eye: vec3<f32>, position: vec3<f32>) -> f32 {
 
 @fragment
 fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
-    let size = vec2<f32>(textureDimensions(depth));
+    // The rendered rectangle of depth (all of it at full resolution).
+    let size = rendered_size(vec2<f32>(textureDimensions(depth)));
     let texel = vec2<i32>(min(in.uv * size, size - vec2<f32>(1.0)));
     let d = textureLoad(depth, texel, 0).x;
     if (d >= 1.0) {
@@ -91,7 +92,7 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
             reflection = acc.specular / acc.weight;
         }
         if (settings.switches.y != 0u) {
-            let traced = textureSampleLevel(ssr, linear_sampler, in.uv, 0.0);
+            let traced = textureSampleLevel(ssr, linear_sampler, view_rendered_uv(in.uv, vec2<f32>(textureDimensions(ssr))), 0.0);
             reflection = mix(reflection, traced.rgb, clamp(traced.a, 0.0, 1.0));
         }
         // The forward pass's Fresnel (shade_surface), so probes alone reproduce its reflections.
@@ -101,7 +102,7 @@ fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
         if (settings.switches.z != 0u) {
             // The 2 x 2 half-resolution texels around the pixel in one gather: a box blur of the
             // SSAO's per-pixel noise on its 2x upsample.
-            let ao4 = textureGather(0, ssao, linear_sampler, in.uv);
+            let ao4 = textureGather(0, ssao, linear_sampler, view_rendered_uv(in.uv, vec2<f32>(textureDimensions(ssao))));
             let ao = ao4.x + ao4.y + ao4.z + ao4.w;
             reflection *= specular_occlusion(n_dot_v, ao * 0.25, roughness);
         }

@@ -8,7 +8,8 @@ struct View {
     world_to_view: mat4x4<f32>,
     // xyz: camera position; w: time in seconds.
     camera_position: vec4<f32>,
-    // width, height, 1/width, 1/height of the render target.
+    // width, height, 1/width, 1/height of the rendered image: the render target's, or under
+    // dynamic resolution the rectangle of it the frame renders (frag.xy * zw is screen uv).
     resolution: vec4<f32>,
     // Cluster grid dimensions (x, y, slices) and 0.
     grid: vec4<u32>,
@@ -18,9 +19,27 @@ struct View {
     counts: vec4<u32>,
     // Clip to world (the deferred passes rebuild positions from depth).
     inv_view_proj: mat4x4<f32>,
+    // xy: dynamic resolution's share of each full-size target the frame renders, from its
+    // top-left corner (1, 1 at full resolution; PassInputs::render_scale).
+    render_scale: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> view: View;
+
+// The rendered rectangle of a target of `size` texels (all of it at full resolution): fullscreen
+// passes address their inputs' texels as screen uv times this.
+fn rendered_size(size: vec2<f32>) -> vec2<f32> {
+    return size * view.render_scale.xy;
+}
+
+// The texture uv of screen uv `uv` in a full-extent target of `size` texels, kept where bilinear
+// taps read only texels the scaled frame wrote (the rest hold older bytes). Identity at full
+// resolution.
+fn view_rendered_uv(uv: vec2<f32>, size: vec2<f32>) -> vec2<f32> {
+    let k = view.render_scale.xy;
+    let limit = select(vec2<f32>(2.0), (floor(size * k) - 1.0) / size, k < vec2<f32>(1.0));
+    return min(uv * k, limit);
+}
 
 // The cluster cell of the surface point `position` seen at pixel `frag` (pixel coordinates):
 // the grid's column and row of the pixel, and the log slice of the point's view depth.

@@ -17,8 +17,10 @@ fn vs_main(@builtin(vertex_index) vertex: u32) -> @builtin(position) vec4<f32> {
     return fullscreen_position(vertex);
 }
 
+// `uv` is texture uv (the target's viewport is the frame's rendered rectangle, so the source's).
 fn tap(uv: vec2<f32>) -> vec3<f32> {
-    return textureSampleLevel(source, linear_clamp, uv, 0.0).rgb;
+    let limit = rendered_limit(vec2<f32>(textureDimensions(source)));
+    return textureSampleLevel(source, linear_clamp, min(uv, limit), 0.0).rgb;
 }
 
 @fragment

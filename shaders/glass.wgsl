@@ -62,7 +62,8 @@ fn pane_uv(frag: vec2<f32>, normal: vec3<f32>) -> vec2<f32> {
 
 @fragment
 fn fs_pane(in: PaneVaryings) -> @location(0) vec4<f32> {
-    let light = textureSampleLevel(glass_chain, linear_clamp, pane_uv(in.clip.xy, in.normal), chain_level(in.tint_roughness.a)).rgb;
+    let uv = rendered_uv(pane_uv(in.clip.xy, in.normal), vec2<f32>(textureDimensions(glass_chain)));
+    let light = textureSampleLevel(glass_chain, linear_clamp, uv, chain_level(in.tint_roughness.a)).rgb;
     return vec4<f32>(light * in.tint_roughness.rgb, 1.0);
 }
 

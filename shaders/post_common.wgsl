@@ -12,7 +12,25 @@ struct FrameClock {
     // Seconds of animation time (particles): frame times the pass's step.
     seconds: f32,
     pad: u32,
+    // Dynamic resolution: per axis the share of each full-size target the passes before TAA
+    // render, from its top-left corner (1, 1 at full resolution; PassInputs::render_scale).
+    render_scale: vec2<f32>,
+    pad2: vec2<u32>,
 };
+
+// The texture uv of screen uv `uv` (0..1 over the rendered image) in a full-extent target of
+// `size` texels, kept where bilinear taps read only texels the scaled frame wrote: the texels
+// past its rectangle hold an older frame's or another resource's bytes. Identity at full resolution.
+fn rendered_uv(uv: vec2<f32>, size: vec2<f32>) -> vec2<f32> {
+    return min(uv * clock.render_scale, rendered_limit(size));
+}
+
+// The largest texture uv whose bilinear taps stay inside the rendered rectangle of a target of
+// `size` texels (2, no limit, at full resolution, where clamp-to-edge already does it).
+fn rendered_limit(size: vec2<f32>) -> vec2<f32> {
+    let k = clock.render_scale;
+    return select(vec2<f32>(2.0), (floor(size * k) - 1.0) / size, k < vec2<f32>(1.0));
+}
 
 @group(1) @binding(1) var<uniform> clock: FrameClock;
 @group(1) @binding(2) var linear_clamp: sampler;

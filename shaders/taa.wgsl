@@ -87,14 +87,30 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if (id.x >= size.x || id.y >= size.y) {
         return;
     }
-    let pixel = vec2<i32>(id.xy);
-    let last = vec2<i32>(size) - vec2<i32>(1);
-    let current = textureLoad(scene, pixel, 0).rgb;
+    // Dynamic resolution: scene, velocity and depth hold the frame in their top-left `rect`
+    // (render_scale of them); history and output are the full output. TAA is the upsample: the
+    // current frame is read at this output pixel's screen uv, its neighbourhood around the
+    // rendered pixel there, and the history stays full size, so frames of different scales
+    // accumulate into one image. At full resolution `centre` is the pixel and nothing is resampled.
+    let k = clock.render_scale;
+    let upsampling = any(k < vec2<f32>(1.0));
+    let rect = vec2<i32>(round(vec2<f32>(size) * k));
+    let last = rect - vec2<i32>(1);
+    let uv = (vec2<f32>(id.xy) + vec2<f32>(0.5)) / vec2<f32>(size);
+    var pixel = vec2<i32>(id.xy);
+    var current = vec3<f32>(0.0);
+    if (upsampling) {
+        pixel = min(vec2<i32>(uv * vec2<f32>(rect)), last);
+        let limit = (vec2<f32>(last)) / vec2<f32>(size);
+        current = textureSampleLevel(scene, linear_clamp, min(uv * k, limit), 0.0).rgb;
+    } else {
+        current = textureLoad(scene, pixel, 0).rgb;
+    }
     if (settings.blend.z > 0.5) {
         var mean = current;
         if (clock.history_valid != 0u) {
             let n = f32(clock.frame);
-            mean = mix(textureLoad(history, pixel, 0).rgb, current, 1.0 / (n + 1.0));
+            mean = mix(textureLoad(history, vec2<i32>(id.xy), 0).rgb, current, 1.0 / (n + 1.0));
         }
         let rounded = vec3<f32>(nearest_f16(mean.r), nearest_f16(mean.g), nearest_f16(mean.b));
         textureStore(resolved, id.xy, vec4<f32>(rounded, 1.0));
@@ -126,7 +142,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let gamma = settings.blend.y;
     let box_low = max(low, mean - gamma * sigma);
     let box_high = min(high, mean + gamma * sigma);
-    let uv = (vec2<f32>(id.xy) + vec2<f32>(0.5)) / vec2<f32>(size);
     let previous_uv = uv - textureLoad(velocity, nearest, 0).xy;
     let inside = all(previous_uv >= vec2<f32>(0.0)) && all(previous_uv <= vec2<f32>(1.0));
     var result = current;

@@ -40,6 +40,22 @@ pub struct RunArgs {
     /// Leave subgroup operations off, as on an adapter without them (GL): plain iteration.
     #[arg(long)]
     pub no_subgroups: bool,
+    /// Dynamic resolution held at S in [0.5, 1]: the passes before TAA render S of the output's
+    /// width and height into their full-size targets, and TAA upsamples (1 is the plain frame).
+    #[arg(long, value_name = "S", value_parser = parse_scale)]
+    pub scale: Option<f32>,
+}
+
+pub fn parse_scale(text: &str) -> Result<f32, String> {
+    let scale: f32 = text.trim().parse().map_err(|e| format!("'{text}': {e}"))?;
+    if (fg_passes::MIN_SCALE..=1.0).contains(&scale) {
+        Ok(scale)
+    } else {
+        Err(format!(
+            "{scale} is outside [{}, 1] (the share of the output's width and height rendered)",
+            fg_passes::MIN_SCALE
+        ))
+    }
 }
 
 pub fn parse_resolution(text: &str) -> Result<(u32, u32), String> {
@@ -107,6 +123,7 @@ fn build(gpu: &Gpu, registry: &Registry, args: &RunArgs, source: &str) -> miette
     let options = ExecOptions {
         clobber: args.clobber,
         no_alias: args.no_alias,
+        scale: args.scale.unwrap_or(1.0),
         ..Default::default()
     };
     Executor::new(gpu, &compiled.graph, &compiled.schedule, registry, &options)
@@ -264,6 +281,16 @@ fn print_summary(r: &fg_passes::report::RunReport) {
         "{}: {} frames at {}x{} on {}",
         r.frame, r.frames_rendered, r.resolution.0, r.resolution.1, r.adapter.name
     );
+    if r.render_scale != [1.0, 1.0] {
+        let rendered = |n: u32, k: f32| (n as f32 * k).round() as u32;
+        println!(
+            "  dynamic resolution: rendered {}x{} ({:.3} x {:.3} of the output), TAA upsamples",
+            rendered(r.resolution.0, r.render_scale[0]),
+            rendered(r.resolution.1, r.render_scale[1]),
+            r.render_scale[0],
+            r.render_scale[1]
+        );
+    }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} ms"));
     let t = &r.frame_time;
     println!(

@@ -34,7 +34,7 @@ use crate::scene::Scene;
 use crate::shader::CheckedShader;
 use crate::timer::Timer;
 
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct ExecOptions {
     /// Fill each transient with a loud pattern when it is acquired.
     pub clobber: bool,
@@ -42,6 +42,38 @@ pub struct ExecOptions {
     pub no_alias: bool,
     /// Which frame of the scene (camera path, world time) each rendered frame shows.
     pub scene_clock: SceneClock,
+    /// Dynamic resolution: the share of the output's width and height the passes before TAA
+    /// render (in [0.5, 1]; 1 renders the whole target). See [`render_scale`];
+    /// [`Executor::set_scale`] changes it between repetitions.
+    pub scale: f32,
+}
+
+impl Default for ExecOptions {
+    fn default() -> Self {
+        ExecOptions {
+            clobber: false,
+            no_alias: false,
+            scene_clock: SceneClock::default(),
+            scale: 1.0,
+        }
+    }
+}
+
+/// The smallest dynamic-resolution scale.
+pub const MIN_SCALE: f32 = 0.5;
+
+/// Per axis, the share of a full-size target the passes before TAA render at `scale` of an
+/// output of `resolution`: the render size `round(resolution * scale)` (at least 1) over the
+/// output size, so the rendered rectangle is whole pixels of the full-size targets. `scale` is
+/// clamped to [0.5, 1] (NaN is 1); exactly `[1.0, 1.0]` at 1.
+pub fn render_scale(resolution: (u32, u32), scale: f32) -> [f32; 2] {
+    let scale = if scale.is_nan() { 1.0 } else { scale.clamp(MIN_SCALE, 1.0) };
+    let axis = |size: u32| {
+        let size = size.max(1);
+        let rendered = (size as f32 * scale).round().clamp(1.0, size as f32);
+        rendered / size as f32
+    };
+    [axis(resolution.0), axis(resolution.1)]
 }
 
 /// The scene frame a rendered frame shows. The executor's own frame counter (history parity,
@@ -184,6 +216,8 @@ pub struct Executor {
     frames: u64,
     /// Which scene frame each rendered frame shows; `restart` changes it.
     scene_clock: SceneClock,
+    /// Dynamic resolution ([`ExecOptions::scale`]); `set_scale` changes it.
+    scale: f32,
 }
 
 impl Executor {
@@ -315,6 +349,7 @@ impl Executor {
             },
             frames: 0,
             scene_clock: options.scene_clock,
+            scale: options.scale,
         })
     }
 
@@ -346,6 +381,17 @@ impl Executor {
         self.frames
     }
 
+    /// The dynamic-resolution scale of the repetitions from now on (see [`render_scale`]): a
+    /// controller sets it between repetitions; TAA's full-size history carries over.
+    pub fn set_scale(&mut self, scale: f32) {
+        self.scale = scale;
+    }
+
+    /// The scale the next repetition renders at, as [`render_scale`] gives it per axis.
+    pub fn render_scale(&self) -> [f32; 2] {
+        render_scale(self.graph.resolution, self.scale)
+    }
+
     /// Runs the first `frames` frames of the schedule (all of them when `frames >= schedule.frames`)
     /// and waits for the GPU.
     ///
@@ -361,6 +407,7 @@ impl Executor {
         self.scratch.record_ms.resize(n, None);
         self.scratch.spans.clear();
         let scratch = &mut self.scratch;
+        let render_scale = render_scale(self.graph.resolution, self.scale);
 
         let started = Stamp::now();
         let mut encoder = self
@@ -405,6 +452,7 @@ impl Executor {
                 frame,
                 scene_frame,
                 previous_scene_frame,
+                render_scale,
             };
             let pass_started = Stamp::now();
             if let Some(pass) = self.passes[submission.pass.index()].as_mut() {

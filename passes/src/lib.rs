@@ -32,6 +32,8 @@ pub use binding_check::{
     BindingError, UnknownKind, check_bindings, check_bindings_with, unknown_kinds,
 };
 pub use device::{DeviceError, DeviceOptions, Gpu};
-pub use execute::{Breakdown, ExecError, ExecOptions, Executor, Repetition, SceneClock};
+pub use execute::{
+    Breakdown, ExecError, ExecOptions, Executor, MIN_SCALE, Repetition, SceneClock, render_scale,
+};
 pub use readback::RgbaImage;
 pub use registry::{Kind, Pass, PassInputs, Registry, SetupContext, SetupError};

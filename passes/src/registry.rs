@@ -46,9 +46,36 @@ pub struct PassInputs<'a> {
     pub scene_frame: u64,
     /// The scene frame the frame before showed (equal to `scene_frame` while the scene is held).
     pub previous_scene_frame: u64,
+    /// Dynamic resolution: per axis the share of every full-size target the passes before TAA
+    /// render (`execute::render_scale`; `[1.0, 1.0]` renders all of it). Those passes draw into
+    /// the top-left rectangle of that share ([`PassInputs::set_viewport`]); TAA upsamples it.
+    pub render_scale: [f32; 2],
 }
 
 impl PassInputs<'_> {
+    /// Whether the frame renders a sub-rectangle of its targets.
+    pub fn scaled(&self) -> bool {
+        self.render_scale != [1.0, 1.0]
+    }
+
+    /// Restricts `pass` to the rendered rectangle of a target of `size` texels (fractional for
+    /// the targets smaller than the output, so a fullscreen uv in [0, 1] spans the same share of
+    /// every target). Nothing at full resolution: the default viewport, bit for bit.
+    pub fn set_viewport(&self, pass: &mut wgpu::RenderPass<'_>, size: (u32, u32)) {
+        if self.scaled() {
+            let width = size.0 as f32 * self.render_scale[0];
+            let height = size.1 as f32 * self.render_scale[1];
+            pass.set_viewport(0.0, 0.0, width, height, 0.0, 1.0);
+        }
+    }
+
+    /// [`PassInputs::set_viewport`] for the `n`-th declared access with `usage` (mip 0's size).
+    pub fn set_viewport_of(&self, pass: &mut wgpu::RenderPass<'_>, usage: Usage, n: usize) {
+        if let Some(texture) = self.nth(usage, n).and_then(|b| b.texture()) {
+            self.set_viewport(pass, (texture.width(), texture.height()));
+        }
+    }
+
     /// The `n`-th declared access with `usage`.
     pub fn nth(&self, usage: Usage, n: usize) -> Option<&Bound> {
         self.resources

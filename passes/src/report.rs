@@ -96,6 +96,9 @@ pub struct RunReport {
     pub format: &'static str,
     pub frame: String,
     pub resolution: (u32, u32),
+    /// Dynamic resolution: the share of the output's width and height the passes before TAA
+    /// rendered (`[1, 1]`: the whole frame), as the executor holds it at the end of the run.
+    pub render_scale: [f32; 2],
     pub frames_rendered: u64,
     pub adapter: AdapterSummary,
     pub passes: Vec<PassTimes>,
@@ -355,6 +358,7 @@ pub fn report(
         format: FORMAT,
         frame: graph.name.clone(),
         resolution: graph.resolution,
+        render_scale: executor.render_scale(),
         frames_rendered: executor.frames(),
         adapter: adapter.clone(),
         frame_time: FrameTime {

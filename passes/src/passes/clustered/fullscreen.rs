@@ -105,6 +105,7 @@ pub(super) fn draw(
         occlusion_query_set: None,
         multiview_mask: None,
     });
+    inputs.set_viewport_of(&mut pass, fg_graph::desc::Usage::ColorAttachment, 0);
     pass.set_pipeline(pipeline);
     pass.set_bind_group(0, inputs.bind_group, &[]);
     if let Some(settings) = settings {

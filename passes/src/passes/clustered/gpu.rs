@@ -18,6 +18,8 @@ pub struct View {
     pub counts: [u32; 4],
     /// Clip to world: the deferred passes rebuild positions from depth.
     pub inv_view_proj: [[f32; 4]; 4],
+    /// xy: dynamic resolution's share of each full-size target rendered (`PassInputs::render_scale`).
+    pub render_scale: [f32; 4],
 }
 
 #[repr(C)]
@@ -59,12 +61,12 @@ pub fn view_proj(camera: &Camera) -> Mat4 {
 pub fn view(
     camera: &Camera,
     previous: &Camera,
-    resolution: (u32, u32),
+    render: RenderSize,
     clusters: &Clusters,
     counts: [u32; 3],
 ) -> View {
     let g = &clusters.geometry;
-    let (w, h) = (resolution.0 as f32, resolution.1 as f32);
+    let (w, h) = (render.size.0 as f32, render.size.1 as f32);
     View {
         view_proj: view_proj(camera).to_cols_array_2d(),
         prev_view_proj: view_proj(previous).to_cols_array_2d(),
@@ -75,6 +77,25 @@ pub fn view(
         slice_log: [g.slice_log_scale, g.slice_log_bias, 0.0, 0.0],
         counts: [counts[0], counts[1], counts[2], 0],
         inv_view_proj: view_proj(camera).inverse().to_cols_array_2d(),
+        render_scale: [render.scale[0], render.scale[1], 0.0, 0.0],
+    }
+}
+
+/// The rectangle the frame renders: its size in pixels and its share of the output per axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSize {
+    pub size: (u32, u32),
+    pub scale: [f32; 2],
+}
+
+impl RenderSize {
+    /// At `scale` (`PassInputs::render_scale`) of an output of `resolution`.
+    pub fn new(resolution: (u32, u32), scale: [f32; 2]) -> RenderSize {
+        let axis = |n: u32, k: f32| ((n as f32 * k).round() as u32).max(1);
+        RenderSize {
+            size: (axis(resolution.0, scale[0]), axis(resolution.1, scale[1])),
+            scale,
+        }
     }
 }
 

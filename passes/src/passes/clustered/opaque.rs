@@ -332,6 +332,7 @@ impl Pass for Opaque {
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        inputs.set_viewport_of(&mut pass, Usage::DepthRead, 0);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.settings, &[]);

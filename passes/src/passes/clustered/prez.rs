@@ -74,6 +74,7 @@ impl Pass for Prez {
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        inputs.set_viewport_of(&mut pass, Usage::DepthWrite, 0);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         self.mesh.draw(&mut pass, instances);

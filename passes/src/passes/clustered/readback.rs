@@ -28,6 +28,16 @@ pub struct HdrImage {
 
 /// Reads back the single-instance (Imported or Persistent) rgba16float texture `resource`.
 pub fn read_hdr(gpu: &Gpu, executor: &Executor, resource: &str) -> Result<HdrImage, String> {
+    read_hdr_instance(gpu, executor, resource, InstanceCopy::Single)
+}
+
+/// [`read_hdr`] of one instance of `resource`: `Single`, or one copy of a History pair.
+pub fn read_hdr_instance(
+    gpu: &Gpu,
+    executor: &Executor,
+    resource: &str,
+    copy: InstanceCopy,
+) -> Result<HdrImage, String> {
     let id = executor
         .graph
         .resource_by_name(resource)
@@ -36,8 +46,8 @@ pub fn read_hdr(gpu: &Gpu, executor: &Executor, resource: &str) -> Result<HdrIma
         .schedule
         .instances
         .iter()
-        .position(|i| i.resource == id && i.copy == InstanceCopy::Single)
-        .ok_or_else(|| format!("'{resource}' has no single instance (make it Imported)"))?;
+        .position(|i| i.resource == id && i.copy == copy)
+        .ok_or_else(|| format!("'{resource}' has no instance {copy:?} (make it Imported)"))?;
     let index = executor.resources.plan.texture_of[instance]
         .ok_or_else(|| format!("'{resource}' is not a texture"))?;
     let texture = &executor.resources.textures[index];

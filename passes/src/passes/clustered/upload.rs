@@ -166,10 +166,12 @@ impl Pass for Upload {
         let clusters = fg_scene::build_clusters(&camera, &self.items, &self.grid);
         let scene = &self.room.scene;
         let (lights, decals, probes) = gpu::items(scene, &clusters);
+        // The cameras keep the output's aspect; the view's pixels are the rendered rectangle's.
+        let render = gpu::RenderSize::new(self.resolution, inputs.render_scale);
         let mut view = gpu::view(
             &camera,
             &previous,
-            self.resolution,
+            render,
             &clusters,
             [
                 lights.len() as u32,
@@ -178,7 +180,7 @@ impl Pass for Upload {
             ],
         );
         if self.jitter {
-            jitter_view(&mut view, inputs.frame, self.jitter_period, self.resolution);
+            jitter_view(&mut view, inputs.frame, self.jitter_period, render.size);
         }
         let offsets: Vec<u32> = clusters
             .offsets

@@ -219,7 +219,7 @@ fn record_steps(
     pipelines: &[wgpu::ComputePipeline],
     steps: &[Step],
 ) {
-    let offset = own.tick(inputs.frame, 0.0);
+    let offset = own.tick_at(inputs, 0.0);
     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
         label: Some(inputs.label),
         timestamp_writes: None,

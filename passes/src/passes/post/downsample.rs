@@ -19,6 +19,8 @@ struct Settings {
 struct Downsample {
     pipeline: wgpu::RenderPipeline,
     own: OwnGroup,
+    /// The target level's size (its mip's, which the view does not tell).
+    size: (u32, u32),
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -46,7 +48,11 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         "vs_main",
         &[Some(target.into())],
     )?;
-    Ok(Box::new(Downsample { pipeline, own }))
+    Ok(Box::new(Downsample {
+        pipeline,
+        own,
+        size: (width, height),
+    }))
 }
 
 impl Pass for Downsample {
@@ -54,8 +60,9 @@ impl Pass for Downsample {
         let Some(target) = inputs.nth(Usage::ColorAttachment, 0).and_then(|b| b.view()) else {
             return;
         };
-        let offset = self.own.tick(inputs.frame, 0.0);
+        let offset = self.own.tick_at(inputs, 0.0);
         let mut pass = super::begin_render(encoder, inputs.label, target, true, None);
+        inputs.set_viewport(&mut pass, self.size);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.own.group, &[offset]);

@@ -241,8 +241,9 @@ impl Pass for Glass {
         let Some(target) = inputs.nth(Usage::ColorAttachment, 0).and_then(|b| b.view()) else {
             return;
         };
-        let offset = self.own.tick(inputs.frame, 0.0);
+        let offset = self.own.tick_at(inputs, 0.0);
         let mut pass = super::begin_render(encoder, inputs.label, target, false, Some(depth));
+        inputs.set_viewport_of(&mut pass, Usage::DepthRead, 0);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.own.group, &[offset]);
         if let Some(copy) = &self.copy {

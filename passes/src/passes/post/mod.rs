@@ -112,6 +112,9 @@ struct FrameClock {
     history_valid: u32,
     seconds: f32,
     pad: u32,
+    /// `PassInputs::render_scale`.
+    render_scale: [f32; 2],
+    pad2: [u32; 2],
 }
 
 /// Uniform slots are 256 bytes apart (wgpu's minimum dynamic-offset alignment).
@@ -282,13 +285,25 @@ impl OwnGroup {
 
     /// Writes frame `frame`'s clock (its scene time `seconds`) into its slot; returns the
     /// dynamic offset to bind with.
+    /// Its `render_scale` is 1 (the particle kinds, which do not read it).
     fn tick(&self, frame: u64, seconds: f64) -> u32 {
+        self.tick_scaled(frame, seconds, [1.0, 1.0])
+    }
+
+    /// [`OwnGroup::tick`] with the frame's dynamic-resolution scale (`PassInputs::render_scale`).
+    fn tick_at(&self, inputs: &PassInputs<'_>, seconds: f64) -> u32 {
+        self.tick_scaled(inputs.frame, seconds, inputs.render_scale)
+    }
+
+    fn tick_scaled(&self, frame: u64, seconds: f64, render_scale: [f32; 2]) -> u32 {
         let slot = frame % self.slots;
         let clock = FrameClock {
             frame: frame as u32,
             history_valid: u32::from(frame > 0),
             seconds: seconds as f32,
             pad: 0,
+            render_scale,
+            pad2: [0; 2],
         };
         self.queue
             .write_buffer(&self.clock, slot * SLOT, bytemuck::bytes_of(&clock));
@@ -339,7 +354,7 @@ impl Pass for TargetCompute {
         let Some(target) = inputs.nth(Usage::StorageWrite, 0).and_then(|b| b.texture()) else {
             return;
         };
-        let offset = self.own.tick(inputs.frame, 0.0);
+        let offset = self.own.tick_at(inputs, 0.0);
         let groups = (target.width().div_ceil(8), target.height().div_ceil(8), 1);
         dispatch(encoder, inputs, &self.pipeline, &self.own, offset, groups);
     }

@@ -267,6 +267,7 @@ impl Pass for Particles {
         let seconds = inputs.scene_frame as f64 * f64::from(self.seconds_per_frame);
         let offset = self.own.tick(inputs.frame, seconds);
         let mut pass = super::begin_render(encoder, inputs.label, target, false, Some(depth));
+        inputs.set_viewport_of(&mut pass, Usage::DepthRead, 0);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.own.group, &[offset]);
