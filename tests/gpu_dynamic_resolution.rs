@@ -65,6 +65,11 @@ fn assert_history_finite(gpu: &Gpu, executor: &Executor, when: &str) {
             .filter(|t| t.iter().any(|c| !c.is_finite()))
             .count();
         assert_eq!(bad, 0, "{when}: {bad} texels of taa_history[{copy}] not finite");
+        let lit = history.texels.iter().filter(|t| t[0] + t[1] + t[2] > 0.01).count();
+        assert!(
+            lit > history.texels.len() / 2,
+            "{when}: taa_history[{copy}] is mostly black ({lit} lit texels): not the frame"
+        );
     }
 }
 

@@ -117,11 +117,16 @@ impl Resources {
                     .fold(wgpu::TextureUsages::empty(), |u, usage| {
                         u | texture_usage(*usage)
                     });
-                let imported = planned.instances.iter().any(|i| {
-                    graph.resource(schedule.instance(*i).resource).lifetime == Lifetime::Imported
+                // Imported: read back at the end of a run; History: its last copy can be too
+                // (a test reads TAA's history in HDR).
+                let read_back = planned.instances.iter().any(|i| {
+                    matches!(
+                        graph.resource(schedule.instance(*i).resource).lifetime,
+                        Lifetime::Imported | Lifetime::History
+                    )
                 });
-                if imported {
-                    usage |= wgpu::TextureUsages::COPY_SRC; // read back at the end of a run
+                if read_back {
+                    usage |= wgpu::TextureUsages::COPY_SRC;
                 }
                 if clobber && planned.transient {
                     usage |= clobber_usage(device, format);
