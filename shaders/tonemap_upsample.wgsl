@@ -1,7 +1,7 @@
 // tonemap (kind `tonemap_upsample`, async compute): the anti-aliased image plus bloom (bilinear
 // from half resolution, bloom's pyramid level 0), through the same display transform as `tonemap`
-// (tonemap_operator.wgsl), into the 8-bit ldr target. The dynamic-resolution upsample is not
-// here yet: the passes before TAA render the whole target, so the source is read 1:1.
+// (tonemap_operator.wgsl), into the 8-bit ldr target. The source is TAA's full-size history at
+// every dynamic-resolution scale (TAA upsamples the rendered rectangle), so it is read 1:1.
 
 @group(0) @binding(0) var source: texture_2d<f32>;
 @group(0) @binding(1) var bloom: texture_2d<f32>;

@@ -495,7 +495,20 @@ mod tests {
             declaration_order: false,
             validation: true,
             no_subgroups: false,
+            scale: None,
         }
+    }
+
+    #[test]
+    fn scale_is_taken_in_half_to_one_and_refused_outside() {
+        assert_eq!(parse_scale("0.5"), Ok(0.5));
+        assert_eq!(parse_scale(" 1 "), Ok(1.0));
+        assert_eq!(parse_scale("0.75"), Ok(0.75));
+        for bad in ["0.49", "1.01", "0", "-1", "NaN", "inf"] {
+            let error = parse_scale(bad).unwrap_err();
+            assert!(error.contains("outside [0.5, 1]"), "{bad}: {error}");
+        }
+        assert!(parse_scale("half").unwrap_err().contains("'half'"));
     }
 
     /// An edit that does not parse, one that parses but binds an undeclared resource (the

@@ -96,9 +96,9 @@ fn check_refuses_bad_params_at_their_line() {
         ),
         (
             "out_of_range",
-            "dynamic_resolution: 1.0",
-            "dynamic_resolution: 0.5",
-            "pass 'tonemap': dynamic_resolution 0.5 is not supported",
+            "bloom_strength: 0.5",
+            "bloom_strength: 500.0",
+            "pass 'tonemap': bloom_strength must be a number in [0, 100], got 500",
         ),
         (
             "negative_colour",
@@ -297,4 +297,18 @@ fn compile_and_verify_take_a_memory_model() {
     assert!(!output.status.success());
     assert!(stderr.contains("bad.json: not a memory model"), "{stderr}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `fgc run --scale` takes [0.5, 1] and refuses anything else before it looks for a GPU.
+#[test]
+fn run_refuses_a_scale_outside_half_to_one() {
+    for bad in ["0.3", "1.5"] {
+        let output = fgc(&["run", "frames/doom.ron", "--scale", bad]);
+        let (stdout, stderr) = text(&output);
+        assert!(!output.status.success(), "--scale {bad} was accepted: {stdout}");
+        assert!(
+            stderr.contains("--scale") && stderr.contains("outside [0.5, 1]"),
+            "--scale {bad}: {stderr}"
+        );
+    }
 }

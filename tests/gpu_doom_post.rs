@@ -556,7 +556,7 @@ fn ui_writes_only_its_hud_regions(gpu: &Gpu) {
 }
 
 /// Bad parameters are errors that name the pass and point into the frame file, never panics:
-/// a dynamic resolution the passes cannot render yet, and a value of the wrong type.
+/// a value out of its range, and a value of the wrong type.
 fn bad_params_are_errors_at_their_pass(gpu: &Gpu) {
     let setup_error = |source: &str| {
         let compiled = fg_graph::compile_source("doom_post.ron", source, &Default::default())
@@ -575,12 +575,12 @@ fn bad_params_are_errors_at_their_pass(gpu: &Gpu) {
     };
     let scaled = frame(
         &[],
-        &[("dynamic_resolution: 1.0", "dynamic_resolution: 0.75")],
+        &[("bloom_strength: 0.5", "bloom_strength: 500.0")],
     );
     let error = setup_error(&scaled);
     let message = error.to_string();
     assert!(
-        message.contains("'tonemap'") && message.contains("dynamic_resolution 0.75"),
+        message.contains("'tonemap'") && message.contains("bloom_strength must be a number"),
         "{message}"
     );
     // The span is the pass's name.

@@ -173,7 +173,7 @@ fn switching_scale_every_frame_converges_back_to_native(gpu: &Gpu) {
     let mut switched = executor(gpu, held);
     // 1, 0.5, 0.9, 0.6, 0.8, 0.7, ...: every frame another size, both ends included.
     let scale = |f: u32| {
-        if f % 2 == 0 {
+        if f.is_multiple_of(2) {
             1.0 - 0.1 * (f / 2 % 6) as f32
         } else {
             0.5 + 0.1 * (f / 2 % 6) as f32

@@ -222,7 +222,7 @@ mod tests {
     #[test]
     fn layouts_match_the_wgsl_structs() {
         // Sizes the WGSL structs of shaders/doom_view.wgsl and clustered_lighting.wgsl have.
-        assert_eq!(std::mem::size_of::<View>(), 336);
+        assert_eq!(std::mem::size_of::<View>(), 352);
         assert_eq!(std::mem::size_of::<ClusterLight>(), 176);
         assert_eq!(std::mem::size_of::<ClusterDecal>(), 128);
         assert_eq!(std::mem::size_of::<ClusterProbe>(), 96);

@@ -2,9 +2,10 @@
 //! transform `tonemap` uses (shaders/tonemap_operator.wgsl, one WGSL function for both kinds)
 //! into the 8-bit target (shaders/tonemap_upsample.wgsl). Bloom is upsampled bilinearly.
 //!
-//! `dynamic_resolution` is accepted at 1.0 only: the passes before TAA do not render into a
-//! sub-rectangle of their targets yet, so there is no scaled viewport to upsample from. A value
-//! below 1 is refused rather than faked.
+//! Dynamic resolution is no param here: the scale is the executor's, per frame
+//! (`ExecOptions::scale`, `fgc run --scale`), and the upsample from the rendered rectangle is
+//! TAA's (also on the compute queue), whose history is full size. So this pass reads a full-size
+//! source 1:1 at any scale.
 //!
 //! Reads: the anti-aliased image and bloom (sampled); writes ldr (storage).
 
@@ -23,8 +24,6 @@ struct Params {
     operator: Operator,
     /// How much of the bloom texture is added to the radiance.
     bloom_strength: f32,
-    /// Share of the target the frame was rendered at (1.0: all of it; the only value supported).
-    dynamic_resolution: f32,
 }
 
 impl Default for Params {
@@ -33,7 +32,6 @@ impl Default for Params {
             exposure: 1.0,
             operator: Operator::Reinhard,
             bloom_strength: 0.5,
-            dynamic_resolution: 1.0,
         }
     }
 }
@@ -54,13 +52,6 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let exposure = super::check_param(ctx, "exposure", params.exposure, 0.0..=1e4)?;
     let bloom_strength =
         super::check_param(ctx, "bloom_strength", params.bloom_strength, 0.0..=100.0)?;
-    if params.dynamic_resolution != 1.0 {
-        return Err(ctx.error(format!(
-            "dynamic_resolution {} is not supported: the passes before TAA render the whole target \
-             (no scaled viewport yet), so only 1.0 is accepted",
-            params.dynamic_resolution
-        )));
-    }
     let settings = Settings {
         exposure,
         curve: params.operator.code(),
