@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod dynres;
 mod exercise;
 mod run;
 mod sweep;

@@ -44,6 +44,20 @@ pub struct RunArgs {
     /// width and height into their full-size targets, and TAA upsamples (1 is the plain frame).
     #[arg(long, value_name = "S", value_parser = parse_scale)]
     pub scale: Option<f32>,
+    /// Dynamic resolution driven by a GPU budget of MS milliseconds a frame: after each frame
+    /// the controller (src/dynres.rs) steps the scale from its measured GPU time, starting at
+    /// --scale (default 1); the report lists every frame's scale and time (`scale_steps`).
+    #[arg(long, value_name = "MS", value_parser = parse_budget)]
+    pub gpu_budget: Option<f64>,
+}
+
+pub fn parse_budget(text: &str) -> Result<f64, String> {
+    let ms: f64 = text.trim().parse().map_err(|e| format!("'{text}': {e}"))?;
+    if ms.is_finite() && ms > 0.0 {
+        Ok(ms)
+    } else {
+        Err(format!("{ms} is not a positive number of milliseconds"))
+    }
 }
 
 pub fn parse_scale(text: &str) -> Result<f32, String> {
@@ -208,8 +222,35 @@ fn render(
     });
     let mut measurements = Measurements::default();
     let mut left = frames.max(1);
+    // Under a budget every frame is its own repetition, so its time picks the next one's scale.
+    let mut controller = args
+        .gpu_budget
+        .map(|ms| crate::dynres::Controller::new(ms, args.scale.unwrap_or(1.0)));
+    let mut steps = Vec::new();
     while left > 0 {
-        let repetition = executor.run_repetition(left.min(per_repetition));
+        let chunk = if controller.is_some() {
+            1
+        } else {
+            per_repetition
+        };
+        let frame = executor.frames();
+        let render_scale = executor.render_scale();
+        let repetition = executor.run_repetition(left.min(chunk));
+        if let Some(controller) = &mut controller {
+            let scale = controller.scale();
+            let gpu_ms = frame_gpu_ms(executor, &repetition);
+            // The first frame holds the once-only work (probe capture, decal bake, the cold
+            // shadow atlas): it says nothing about the frames after it.
+            let next_scale = controller.update(gpu_ms.filter(|_| frame > 0));
+            executor.set_scale(next_scale);
+            steps.push(fg_passes::report::ScaleStep {
+                frame,
+                scale,
+                render_scale,
+                gpu_ms,
+                next_scale,
+            });
+        }
         left -= repetition.frames;
         if let Some(bar) = &bar {
             bar.inc(repetition.frames as u64);
@@ -219,7 +260,19 @@ fn render(
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    write_outputs(gpu, executor, &measurements, &args.out)
+    write_outputs(gpu, executor, &measurements, steps, &args.out)
+}
+
+/// The GPU ms of the submissions a repetition ran (None when one has no timestamp).
+fn frame_gpu_ms(executor: &Executor, repetition: &fg_passes::Repetition) -> Option<f64> {
+    executor
+        .schedule
+        .submissions
+        .iter()
+        .zip(&repetition.gpu_ms)
+        .filter(|(submission, _)| submission.frame < repetition.frames)
+        .map(|(_, ms)| *ms)
+        .sum()
 }
 
 /// Writes the image, report and trace; returns the number of validation errors reported.
@@ -227,6 +280,7 @@ fn write_outputs(
     gpu: &Gpu,
     executor: &Executor,
     measurements: &Measurements,
+    scale_steps: Vec<fg_passes::report::ScaleStep>,
     out: &Path,
 ) -> miette::Result<usize> {
     std::fs::create_dir_all(out)
@@ -245,12 +299,13 @@ fn write_outputs(
             Err(error) => eprintln!("warning: output '{resource}' not written: {error}"),
         }
     }
-    let run_report = report(
+    let mut run_report = report(
         executor,
         measurements,
         &gpu.adapter,
         gpu.validation_errors(),
     );
+    run_report.scale_steps = scale_steps;
     let report_path = out.join(format!("{name}.report.json"));
     std::fs::write(
         &report_path,
@@ -289,6 +344,22 @@ fn print_summary(r: &fg_passes::report::RunReport) {
             rendered(r.resolution.1, r.render_scale[1]),
             r.render_scale[0],
             r.render_scale[1]
+        );
+    }
+    if let Some(last) = r.scale_steps.last() {
+        let changes = r
+            .scale_steps
+            .iter()
+            .filter(|s| s.next_scale != s.scale)
+            .count();
+        let ms = last
+            .gpu_ms
+            .map_or("n/a".to_string(), |v| format!("{v:.3} ms"));
+        println!(
+            "  gpu budget: {changes} scale change(s) over {} frames; last frame {ms} at scale {:.3}, next {:.3}",
+            r.scale_steps.len(),
+            last.scale,
+            last.next_scale
         );
     }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3} ms"));
@@ -496,6 +567,7 @@ mod tests {
             validation: true,
             no_subgroups: false,
             scale: None,
+            gpu_budget: None,
         }
     }
 
@@ -509,6 +581,10 @@ mod tests {
             assert!(error.contains("outside [0.5, 1]"), "{bad}: {error}");
         }
         assert!(parse_scale("half").unwrap_err().contains("'half'"));
+        assert_eq!(parse_budget("16.6"), Ok(16.6));
+        for bad in ["0", "-1", "inf", "NaN"] {
+            assert!(parse_budget(bad).is_err(), "{bad}");
+        }
     }
 
     /// An edit that does not parse, one that parses but binds an undeclared resource (the

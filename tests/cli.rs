@@ -299,13 +299,31 @@ fn compile_and_verify_take_a_memory_model() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `fgc run --scale` takes [0.5, 1] and refuses anything else before it looks for a GPU.
+/// `fgc run --scale` takes [0.5, 1] and `--gpu-budget` a positive time; anything else is
+/// refused before it looks for a GPU.
 #[test]
-fn run_refuses_a_scale_outside_half_to_one() {
+fn run_refuses_a_scale_outside_half_to_one_and_a_budget_not_above_zero() {
+    for bad in ["0", "-3", "inf"] {
+        let flag = format!("--gpu-budget={bad}");
+        let output = fgc(&["run", "frames/doom.ron", &flag]);
+        let (stdout, stderr) = text(&output);
+        assert!(
+            !output.status.success(),
+            "--gpu-budget {bad} was accepted: {stdout}"
+        );
+        assert!(
+            stderr.contains("--gpu-budget")
+                && stderr.contains("not a positive number of milliseconds"),
+            "--gpu-budget {bad}: {stderr}"
+        );
+    }
     for bad in ["0.3", "1.5"] {
         let output = fgc(&["run", "frames/doom.ron", "--scale", bad]);
         let (stdout, stderr) = text(&output);
-        assert!(!output.status.success(), "--scale {bad} was accepted: {stdout}");
+        assert!(
+            !output.status.success(),
+            "--scale {bad} was accepted: {stdout}"
+        );
         assert!(
             stderr.contains("--scale") && stderr.contains("outside [0.5, 1]"),
             "--scale {bad}: {stderr}"

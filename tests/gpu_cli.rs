@@ -127,7 +127,56 @@ fn view_sizes_blocks_by_the_report_fgc_run_writes(_: &Gpu) {
     );
 }
 
+/// `fgc run --gpu-budget` on doom.ron (96x54, 5 frames): a budget no frame meets drives the
+/// scale down to 0.5 and holds it there; one every frame meets keeps 1. The report has a step a
+/// frame, each rendering the scale the one before chose.
+fn run_gpu_budget_drives_the_scale_from_the_measured_time(_: &Gpu) {
+    let steps = |budget: &str| {
+        let out =
+            std::env::temp_dir().join(format!("fgc-cli-budget-{}-{budget}", std::process::id()));
+        let output = fgc(&[
+            "run",
+            "frames/doom.ron",
+            "--resolution",
+            "96x54",
+            "--frames",
+            "5",
+            "--gpu-budget",
+            budget,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let (stdout, stderr) = text(&output);
+        assert!(output.status.success(), "{stdout}\n{stderr}");
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("doom.report.json")).unwrap())
+                .unwrap();
+        let _ = std::fs::remove_dir_all(&out);
+        let steps = report["scale_steps"].as_array().unwrap().clone();
+        assert_eq!(steps.len(), 5, "{steps:?}");
+        for (k, pair) in steps.windows(2).enumerate() {
+            assert_eq!(pair[0]["frame"], k as u64);
+            assert_eq!(pair[1]["scale"], pair[0]["next_scale"], "{steps:?}");
+        }
+        assert!(
+            steps.iter().all(|s| s["gpu_ms"].as_f64().unwrap() > 0.0),
+            "{steps:?}"
+        );
+        (steps, report["render_scale"].clone())
+    };
+    let (tight, render_scale) = steps("0.001");
+    // The first frame (once-only work) is not fed: frame 1 still renders at 1.
+    assert_eq!(tight[1]["scale"], 1.0, "{tight:?}");
+    assert!(tight[1]["next_scale"].as_f64().unwrap() < 1.0, "{tight:?}");
+    assert_eq!(tight[4]["scale"], 0.5, "{tight:?}");
+    assert_eq!(render_scale, serde_json::json!([0.5, 0.5]));
+    let (loose, render_scale) = steps("1000000");
+    assert!(loose.iter().all(|s| s["next_scale"] == 1.0), "{loose:?}");
+    assert_eq!(render_scale, serde_json::json!([1.0, 1.0]));
+}
+
 gpu_tests!(
+    run_gpu_budget_drives_the_scale_from_the_measured_time,
     run_refuses_a_kind_the_pass_library_does_not_have,
     view_sizes_blocks_by_the_report_fgc_run_writes,
     run_reports_first_and_steady_frames_that_agree_for_any_frame_count,

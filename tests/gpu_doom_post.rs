@@ -573,10 +573,7 @@ fn bad_params_are_errors_at_their_pass(gpu: &Gpu) {
             Err(other) => panic!("not a setup error: {other}"),
         }
     };
-    let scaled = frame(
-        &[],
-        &[("bloom_strength: 0.5", "bloom_strength: 500.0")],
-    );
+    let scaled = frame(&[], &[("bloom_strength: 0.5", "bloom_strength: 500.0")]);
     let error = setup_error(&scaled);
     let message = error.to_string();
     assert!(

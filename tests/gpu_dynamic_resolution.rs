@@ -51,7 +51,13 @@ fn source() -> String {
 }
 
 fn executor(gpu: &Gpu, exec: ExecOptions) -> Executor {
-    common::executor(gpu, "frames/doom.ron", &source(), &Default::default(), &exec)
+    common::executor(
+        gpu,
+        "frames/doom.ron",
+        &source(),
+        &Default::default(),
+        &exec,
+    )
 }
 
 /// Every texel of both copies of TAA's history finite (a NaN would spread from frame to frame).
@@ -64,8 +70,15 @@ fn assert_history_finite(gpu: &Gpu, executor: &Executor, when: &str) {
             .iter()
             .filter(|t| t.iter().any(|c| !c.is_finite()))
             .count();
-        assert_eq!(bad, 0, "{when}: {bad} texels of taa_history[{copy}] not finite");
-        let lit = history.texels.iter().filter(|t| t[0] + t[1] + t[2] > 0.01).count();
+        assert_eq!(
+            bad, 0,
+            "{when}: {bad} texels of taa_history[{copy}] not finite"
+        );
+        let lit = history
+            .texels
+            .iter()
+            .filter(|t| t[0] + t[1] + t[2] > 0.01)
+            .count();
         assert!(
             lit > history.texels.len() / 2,
             "{when}: taa_history[{copy}] is mostly black ({lit} lit texels): not the frame"
@@ -74,7 +87,11 @@ fn assert_history_finite(gpu: &Gpu, executor: &Executor, when: &str) {
 }
 
 /// GPU ms of the passes in `names` in the repetition, summed (None without timestamps).
-fn gpu_ms_of(executor: &Executor, repetition: &fg_passes::Repetition, names: &[&str]) -> Option<f64> {
+fn gpu_ms_of(
+    executor: &Executor,
+    repetition: &fg_passes::Repetition,
+    names: &[&str],
+) -> Option<f64> {
     let mut total = 0.0;
     for (s, submission) in executor.schedule.submissions.iter().enumerate() {
         let ran = submission.frame < repetition.frames;
@@ -181,10 +198,14 @@ fn switching_scale_every_frame_converges_back_to_native(gpu: &Gpu) {
     };
     run_frames(&mut switched, switching, scale);
     assert_history_finite(gpu, &switched, "after switching");
-    let after_switching = backbuffer(&switched).flip_mean(&backbuffer(&native)).unwrap();
+    let after_switching = backbuffer(&switched)
+        .flip_mean(&backbuffer(&native))
+        .unwrap();
     run_frames(&mut switched, settle, |_| 1.0);
     assert_history_finite(gpu, &switched, "after settling");
-    let flip = backbuffer(&switched).flip_mean(&backbuffer(&native)).unwrap();
+    let flip = backbuffer(&switched)
+        .flip_mean(&backbuffer(&native))
+        .unwrap();
     eprintln!(
         "switching scale for {switching} frames: mean FLIP {after_switching:.4} against native; after {settle} more at 1: {flip:.4}"
     );

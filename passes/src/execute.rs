@@ -67,7 +67,11 @@ pub const MIN_SCALE: f32 = 0.5;
 /// output size, so the rendered rectangle is whole pixels of the full-size targets. `scale` is
 /// clamped to [0.5, 1] (NaN is 1); exactly `[1.0, 1.0]` at 1.
 pub fn render_scale(resolution: (u32, u32), scale: f32) -> [f32; 2] {
-    let scale = if scale.is_nan() { 1.0 } else { scale.clamp(MIN_SCALE, 1.0) };
+    let scale = if scale.is_nan() {
+        1.0
+    } else {
+        scale.clamp(MIN_SCALE, 1.0)
+    };
     let axis = |size: u32| {
         let size = size.max(1);
         let rendered = (size as f32 * scale).round().clamp(1.0, size as f32);

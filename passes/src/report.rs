@@ -91,6 +91,19 @@ impl Measurements {
     }
 }
 
+/// One frame of a dynamic-resolution run driven by a GPU budget.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScaleStep {
+    pub frame: u64,
+    /// The scale it rendered at (`ExecOptions::scale`) and its share per axis.
+    pub scale: f32,
+    pub render_scale: [f32; 2],
+    /// Its GPU time, the sum of its passes' timestamps (None without timestamps).
+    pub gpu_ms: Option<f64>,
+    /// The scale the controller set for the next frame.
+    pub next_scale: f32,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct RunReport {
     pub format: &'static str,
@@ -99,6 +112,10 @@ pub struct RunReport {
     /// Dynamic resolution: the share of the output's width and height the passes before TAA
     /// rendered (`[1, 1]`: the whole frame), as the executor holds it at the end of the run.
     pub render_scale: [f32; 2],
+    /// Under `fgc run --gpu-budget`: every frame's scale and measured GPU time and the scale
+    /// the controller chose for the next (absent otherwise).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub scale_steps: Vec<ScaleStep>,
     pub frames_rendered: u64,
     pub adapter: AdapterSummary,
     pub passes: Vec<PassTimes>,
@@ -359,6 +376,7 @@ pub fn report(
         frame: graph.name.clone(),
         resolution: graph.resolution,
         render_scale: executor.render_scale(),
+        scale_steps: Vec::new(),
         frames_rendered: executor.frames(),
         adapter: adapter.clone(),
         frame_time: FrameTime {
