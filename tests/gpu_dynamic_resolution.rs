@@ -3,7 +3,7 @@
 //! no NaN or Inf, stays within a FLIP bound of the native frame, and the passes before TAA take
 //! less GPU time (measured and printed, not asserted: lavapipe shares the machine's cores);
 //! switching the scale every frame for 16 frames then holding 1 converges back to the native
-//! image. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
+//! image; with transients clobbered a scaled frame is unchanged. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
 
 #[macro_use]
 mod common;
@@ -216,8 +216,39 @@ fn switching_scale_every_frame_converges_back_to_native(gpu: &Gpu) {
     assert_clean(gpu);
 }
 
+/// At 0.5 and 0.73 with every transient filled with NaN or magenta when acquired (`clobber`),
+/// the frame is the very frame rendered without: no pass reads memory nothing wrote this frame.
+/// (The part of a target past the rendered rectangle is defined where its pass clears the
+/// whole attachment; the clamps of `rendered_uv` keep bilinear taps off it, which this test
+/// does not see: a tap of a cleared texel is defined.)
+fn scaled_frames_read_no_undefined_memory(gpu: &Gpu) {
+    // 0.73: 117x66 of 160x90, so the half-size targets' rectangles end inside a texel.
+    for scale in [0.5, 0.73] {
+        let image = |clobber: bool| {
+            let mut executor = executor(
+                gpu,
+                ExecOptions {
+                    clobber,
+                    scale,
+                    ..Default::default()
+                },
+            );
+            run_frames(&mut executor, 3, |_| scale);
+            backbuffer(&executor)
+        };
+        let (plain, clobbered) = (image(false), image(true));
+        assert!(
+            plain == clobbered,
+            "clobbered transients changed the frame at scale {scale}: a pass reads memory nothing wrote (mean FLIP {})",
+            plain.flip_mean(&clobbered).unwrap()
+        );
+    }
+    assert_clean(gpu);
+}
+
 gpu_tests!(
     scale_one_is_bit_identical_to_the_frame_without_it,
+    scaled_frames_read_no_undefined_memory,
     half_scale_is_finite_close_to_native_and_cheaper,
     switching_scale_every_frame_converges_back_to_native,
 );
