@@ -273,6 +273,7 @@ impl Pass for Particles {
         self.own.write_storage(slot * bytes.len() as u64, bytes);
         let offset = self.own.tick(inputs.frame, f64::from(seconds));
         let mut pass = super::begin_render(encoder, inputs.label, target, false, Some(depth));
+        inputs.set_viewport_of(&mut pass, Usage::DepthRead, 0);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, inputs.bind_group, &[]);
         pass.set_bind_group(1, &self.own.group, &[offset]);
