@@ -94,6 +94,26 @@ pub enum Descriptor {
     },
 }
 
+impl Descriptor {
+    /// A resource's descriptor, created with `usages`.
+    pub fn of(kind: &ResourceKind, usages: Usages) -> Descriptor {
+        match kind {
+            ResourceKind::Texture(t) => Descriptor::Texture {
+                format: t.format.name.to_string(),
+                width: t.width,
+                height: t.height,
+                mips: t.mips,
+                layers: t.layers,
+                usages,
+            },
+            ResourceKind::Buffer { bytes } => Descriptor::Buffer {
+                size: *bytes,
+                usages,
+            },
+        }
+    }
+}
+
 impl std::fmt::Display for Descriptor {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -339,23 +359,7 @@ pub fn descriptors(graph: &Graph, live: &[bool]) -> Vec<Option<Descriptor>> {
         .resources
         .iter()
         .zip(usages)
-        .map(|(r, usages)| {
-            let usages = usages?;
-            Some(match &r.kind {
-                ResourceKind::Texture(t) => Descriptor::Texture {
-                    format: t.format.name.to_string(),
-                    width: t.width,
-                    height: t.height,
-                    mips: t.mips,
-                    layers: t.layers,
-                    usages,
-                },
-                ResourceKind::Buffer { bytes } => Descriptor::Buffer {
-                    size: *bytes,
-                    usages,
-                },
-            })
-        })
+        .map(|(r, usages)| Some(Descriptor::of(&r.kind, usages?)))
         .collect()
 }
 

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 
 use super::{Faults, Rule};
 use crate::contract::{FORMAT, MODEL_FORMAT, Schedule};
-use crate::graph::{Graph, ResourceKind, usage_from_name};
+use crate::graph::{Graph, usage_from_name};
 use crate::memory_model::{Descriptor, MemoryModel, Usages};
 
 pub(super) fn check_memory(
@@ -95,20 +95,7 @@ pub(super) fn check_memory(
         else {
             continue;
         };
-        let descriptor = match &res.kind {
-            ResourceKind::Texture(t) => Descriptor::Texture {
-                format: t.format.name.to_string(),
-                width: t.width,
-                height: t.height,
-                mips: t.mips,
-                layers: t.layers,
-                usages,
-            },
-            ResourceKind::Buffer { bytes } => Descriptor::Buffer {
-                size: *bytes,
-                usages,
-            },
-        };
+        let descriptor = Descriptor::of(&res.kind, usages);
         match model.needs.get(&descriptor) {
             None => malformed(format!(
                 "'{}': the memory model has no entry for {descriptor}",

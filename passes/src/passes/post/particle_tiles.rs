@@ -198,7 +198,8 @@ fn fit(
     (lowered.iter().filter(|&&l| l).count(), dropped)
 }
 
-/// Places every tile (largest first, then in draw order) along the blocks' Z-order curves.
+/// Places every tile (largest first, then in draw order) along the blocks' Z-order curves. The
+/// tiles must fit the atlas: [`fit`] has lowered or dropped what does not.
 fn place(particles: &mut [GpuParticle], atlas: (u32, u32), max_tile: u32) {
     let mut order: Vec<usize> = (0..particles.len())
         .filter(|&k| particles[k].tile[2] > 0)
@@ -255,11 +256,13 @@ mod tests {
 
     #[test]
     fn placed_tiles_stay_inside_the_atlas_and_never_overlap() {
+        // 53 cells of 8 x 8 in an atlas of 64 (four 32 x 32 blocks): they fit, as `fit` ensures.
         let mut particles = smoke(&[8, 32, 16, 8, 8, 32, 16, 16, 8, 0, 8, 16]);
-        let atlas = (64, 32);
+        let atlas = (64, 64);
         place(&mut particles, atlas, 32);
         let mut used = vec![false; (atlas.0 * atlas.1) as usize];
-        for p in &particles {
+        // A size of 0 is a particle with no tile.
+        for p in particles.iter().filter(|p| p.tile[2] > 0) {
             let [x, y, size, _] = p.tile;
             assert_eq!((x % size, y % size), (0, 0), "{:?} unaligned", p.tile);
             for ty in y..y + size {
