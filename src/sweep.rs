@@ -191,6 +191,7 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
                 &point.source,
                 &spec.cameras,
                 point.is_reference,
+                vec![point.scale],
             );
             measured.push(measure::measure(&gpu, &registry, &plan, || bar.inc(1))?);
         }
@@ -216,12 +217,16 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
             label(&format!("case {}, default", case.name)),
             label(&format!("case {}, reference", case.name)),
         );
+        let production_scales = match case.scales.is_empty() {
+            true => vec![technique.default_scale()],
+            false => case.scales.clone(),
+        };
         let measured = [
-            (&production_label, production, false),
-            (&reference_label, reference, true),
+            (&production_label, production, false, production_scales),
+            (&reference_label, reference, true, vec![1.0]),
         ]
-        .map(|(label, source, is_reference)| {
-            let plan = plan(&spec, technique, label, source, &cameras, is_reference);
+        .map(|(label, source, is_reference, scales)| {
+            let plan = plan(&spec, technique, label, source, &cameras, is_reference, scales);
             measure::measure(&gpu, &registry, &plan, || bar.inc(1))
         });
         let [production, reference] = measured;
@@ -325,7 +330,7 @@ fn technique_rows(
         };
         rows.push(Row {
             technique: technique.name.clone(),
-            knob: format!("{}.{}", technique.knob.pass, technique.knob.param),
+            knob: technique.knob.name(),
             value: point.value.clone(),
             gpu_ms: result.gpu_ms,
             frame_gpu_ms: result.frame_gpu_ms,

@@ -9,13 +9,14 @@ mod common;
 use common::{fgc, text};
 use fg_passes::Gpu;
 
-const CASES: [&str; 6] = [
+const CASES: [&str; 7] = [
     "taa_fast_motion",
     "ssr_edges_and_occluders",
     "ssao_silhouettes",
     "pcf_grazing",
     "particles_filling_the_screen",
     "light_at_the_near_plane",
+    "resolution_changing_every_frame",
 ];
 
 fn out_dir(tag: &str) -> std::path::PathBuf {

@@ -21,6 +21,8 @@ pub struct Plan<'a> {
     /// Read the technique's term too (the frame has [`TERM_OUTPUT`]).
     pub term: bool,
     pub cost: Cost,
+    /// The render scale of each frame in turn, cycled (`[1.0]`: native resolution).
+    pub scales: Vec<f32>,
 }
 
 pub struct Measured {
@@ -85,10 +87,13 @@ pub fn measure(
                 start: camera.saturating_sub(u64::from(frames - 1)),
             },
         });
-        for per_pass in render(&mut executor, plan.settle_frames).iter().flatten() {
+        let mut scales = Scales::new(&plan.scales);
+        let settled = render(&mut executor, plan.settle_frames, &mut scales);
+        for per_pass in settled.iter().flatten() {
             first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
         }
-        for per_pass in render(&mut executor, plan.measure_frames).iter().flatten() {
+        let measured = render(&mut executor, plan.measure_frames, &mut scales);
+        for per_pass in measured.iter().flatten() {
             first_frame_ms.get_or_insert_with(|| of_technique(per_pass));
             technique_ms += of_technique(per_pass);
             frame_ms += per_pass.iter().sum::<f64>();
@@ -142,13 +147,18 @@ pub fn set_up(
     .map_err(|error| crate::run::located(label, source, error))
 }
 
-/// Renders `frames` frames; per frame, its GPU ms per pass (graph pass index), `None` for a frame
-/// without timestamps.
-fn render(executor: &mut Executor, frames: u32) -> Vec<Option<Vec<f64>>> {
-    let per_repetition = executor.schedule.frames.max(1);
+/// Renders `frames` frames, each at the next of `scales` (one frame a repetition where they
+/// differ, since the scale changes between repetitions); per frame, its GPU ms per pass (graph
+/// pass index), `None` for a frame without timestamps.
+fn render(executor: &mut Executor, frames: u32, scales: &mut Scales) -> Vec<Option<Vec<f64>>> {
+    let per_repetition = match scales.varying() {
+        true => 1,
+        false => executor.schedule.frames.max(1),
+    };
     let mut measurements = Measurements::default();
     let mut left = frames;
     while left > 0 {
+        executor.set_scale(scales.next());
         let repetition = executor.run_repetition(left.min(per_repetition));
         left -= repetition.frames;
         measurements.add(repetition);
@@ -161,6 +171,29 @@ fn render(executor: &mut Executor, frames: u32) -> Vec<Option<Vec<f64>>> {
             timed.then(|| per_pass.iter().map(|ms| ms.unwrap_or(0.0)).collect())
         })
         .collect()
+}
+
+/// The render scale of each frame in turn, cycled.
+struct Scales<'a> {
+    scales: &'a [f32],
+    next: usize,
+}
+
+impl<'a> Scales<'a> {
+    fn new(scales: &'a [f32]) -> Scales<'a> {
+        Scales { scales, next: 0 }
+    }
+
+    fn varying(&self) -> bool {
+        self.scales.iter().any(|&s| s != self.scales[0])
+    }
+
+    /// The next frame's scale (1 when there are none).
+    fn next(&mut self) -> f32 {
+        let scale = self.scales.get(self.next % self.scales.len().max(1));
+        self.next += 1;
+        scale.copied().unwrap_or(1.0)
+    }
 }
 
 /// The frame's display image: its first output but the sweep's own term view (the backbuffer).

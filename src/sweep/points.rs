@@ -6,7 +6,8 @@ use super::measure::Plan;
 use super::spec::{self, Case, Motion, Spec, Technique, ron_text};
 
 /// How to render one point: a reference holds the camera and renders `reference_frames` (its
-/// cost is measured over the last `measure_frames` of them).
+/// cost is measured over the last `measure_frames` of them); `scales` is the render scale of
+/// each frame in turn (`[1.0]` at native resolution).
 pub fn plan<'a>(
     spec: &Spec,
     technique: &'a Technique,
@@ -14,6 +15,7 @@ pub fn plan<'a>(
     source: &'a str,
     cameras: &'a [u64],
     is_reference: bool,
+    scales: Vec<f32>,
 ) -> Plan<'a> {
     let (settle_frames, motion) = if is_reference {
         let frames = technique
@@ -37,6 +39,7 @@ pub fn plan<'a>(
         measure_frames: spec.measure_frames,
         term: technique.term.is_some(),
         cost: technique.cost,
+        scales,
     }
 }
 
@@ -44,11 +47,15 @@ pub fn plan<'a>(
 pub struct Point {
     pub value: String,
     pub source: String,
+    /// The render scale it runs at (the knob's value for a `render_scale` technique, else 1).
+    pub scale: f32,
     pub is_reference: bool,
     pub is_default: bool,
 }
 
 /// The technique's reference first (every other point is compared with it), then its values.
+/// A `render_scale` technique's reference is its frame at native resolution (scale 1, plus any
+/// reference edits), and each value runs the frame at that scale.
 pub fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String> {
     let context = |e: String| format!("technique '{}': {e}", technique.name);
     let source = &technique_frame(technique, source).map_err(context)?;
@@ -56,20 +63,31 @@ pub fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String>
     let mut points = vec![Point {
         value: "reference".into(),
         source: reference_source,
+        scale: 1.0,
         is_reference: true,
         is_default: false,
     }];
     for value in technique.values() {
-        let edit = ParamEdit {
-            pass: technique.knob.pass.clone(),
-            param: technique.knob.param.clone(),
-            value: ron_text(&value),
+        let text = ron_text(&value);
+        let (source, scale) = match &technique.knob.pass {
+            Some(pass) => {
+                let edit = ParamEdit {
+                    pass: pass.clone(),
+                    param: technique.knob.param.clone(),
+                    value: text.clone(),
+                };
+                let edited = edit::apply(source, std::slice::from_ref(&edit)).map_err(context)?;
+                (edited, 1.0)
+            }
+            // Spec::load checks it is a number in [0.5, 1].
+            None => (source.clone(), text.parse().unwrap_or(1.0)),
         };
         points.push(Point {
-            source: edit::apply(source, std::slice::from_ref(&edit)).map_err(context)?,
-            value: edit.value,
+            source,
+            scale,
             is_reference: false,
-            is_default: ron_text(&value) == ron_text(&technique.default),
+            is_default: text == ron_text(&technique.default),
+            value: text,
         });
     }
     Ok(points)

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use fg_passes::MIN_SCALE;
 use miette::{LabeledSpan, NamedSource, miette};
 use serde::Deserialize;
 
@@ -43,6 +44,10 @@ pub struct Case {
     /// Cameras instead of the sweep's.
     #[serde(default)]
     pub cameras: Option<Vec<u64>>,
+    /// The render scale of each of the default's frames in turn (dynamic resolution changing
+    /// scale between frames); the reference renders at 1. Empty: the technique's own scale.
+    #[serde(default)]
+    pub scales: Vec<f32>,
     /// One sentence for the reader: what breaks and what the frame does about it.
     pub about: String,
     /// The FLIP mean against the reference the case is held under (at this sweep's resolution
@@ -118,11 +123,32 @@ pub enum Cost {
     FirstFrame,
 }
 
+/// What a technique varies: a param of one pass, `(pass: "ssao", param: "samples")`, or with no
+/// pass the executor's dynamic-resolution scale, `(param: "render_scale")` (`fgc run --scale`).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Knob {
-    pub pass: String,
+    #[serde(default)]
+    pub pass: Option<String>,
     pub param: String,
+}
+
+/// The knob without a pass: the share of the output the passes before TAA render.
+pub const RENDER_SCALE: &str = "render_scale";
+
+impl Knob {
+    /// Whether the knob is the render scale rather than a pass param.
+    pub fn is_render_scale(&self) -> bool {
+        self.pass.is_none()
+    }
+
+    /// `pass.param`, or `render_scale`: the CSV's and the charts' name for it.
+    pub fn name(&self) -> String {
+        match &self.pass {
+            Some(pass) => format!("{pass}.{}", self.param),
+            None => self.param.clone(),
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -218,7 +244,27 @@ impl Spec {
             if t.passes.is_empty() {
                 return Err(format!("technique '{}': `passes` is empty", t.name));
             }
-            if t.reference.is_empty() {
+            if t.knob.is_render_scale() {
+                if t.knob.param != RENDER_SCALE {
+                    return Err(format!(
+                        "technique '{}': knob `(param: \"{}\")` names no pass; the only knob \
+                         without one is `(param: \"{RENDER_SCALE}\")`",
+                        t.name, t.knob.param
+                    ));
+                }
+                for value in t.values() {
+                    let text = ron_text(&value);
+                    if !text
+                        .parse::<f32>()
+                        .is_ok_and(|s| (MIN_SCALE..=1.0).contains(&s))
+                    {
+                        return Err(format!(
+                            "technique '{}': render scale {text}: expected a number in [{MIN_SCALE}, 1]",
+                            t.name
+                        ));
+                    }
+                }
+            } else if t.reference.is_empty() {
                 return Err(format!(
                     "technique '{}': `reference` is empty; name the param edits that select its reference",
                     t.name
@@ -252,6 +298,16 @@ impl Spec {
             if case.cameras.as_ref().is_some_and(Vec::is_empty) {
                 return Err(format!("case '{}': `cameras` is empty", case.name));
             }
+            if let Some(scale) = case
+                .scales
+                .iter()
+                .find(|s| !(MIN_SCALE..=1.0).contains(*s))
+            {
+                return Err(format!(
+                    "case '{}': render scale {scale}: expected [{MIN_SCALE}, 1]",
+                    case.name
+                ));
+            }
         }
         Ok(())
     }
@@ -271,6 +327,15 @@ impl Spec {
 }
 
 impl Technique {
+    /// The render scale its default runs at: the default's value for a `render_scale` knob,
+    /// else 1.
+    pub fn default_scale(&self) -> f32 {
+        match self.knob.is_render_scale() {
+            true => ron_text(&self.default).parse().unwrap_or(1.0),
+            false => 1.0,
+        }
+    }
+
     /// The knob's values, the default among them (first when it was missing; values are
     /// compared as written).
     pub fn values(&self) -> Vec<RonText> {
@@ -338,6 +403,36 @@ mod tests {
             error.contains("cannot reach camera 8: make every camera at least 9"),
             "{error}"
         );
+    }
+
+    #[test]
+    fn a_knob_without_a_pass_is_the_render_scale_in_its_range() {
+        let spec = |param: &str, values: &str| {
+            format!(
+                r#"Sweep(frame: "f.ron", resolution: (64, 36), cameras: [0], settle_frames: 1,
+                   measure_frames: 1, techniques: [Technique(name: "dynres", passes: ["opaque"],
+                   knob: (param: "{param}"), values: {values}, default: 1.0, reference: [])],
+                   cases: [Case(name: "switching", technique: "dynres", scales: [1.0, 0.5],
+                   about: "")])"#
+            )
+        };
+        let check = |param: &str, values: &str| {
+            fg_graph::parse::ron_options()
+                .from_str::<Spec>(&spec(param, values))
+                .unwrap()
+                .check()
+        };
+        assert_eq!(check("render_scale", "[0.5, 0.75]"), Ok(()));
+        let error = check("render_scale", "[0.25]").unwrap_err();
+        assert!(error.contains("render scale 0.25: expected a number in [0.5, 1]"), "{error}");
+        let error = check("blend", "[0.5]").unwrap_err();
+        assert!(error.contains("the only knob without one is"), "{error}");
+        let spec: Spec = fg_graph::parse::ron_options()
+            .from_str(&spec("render_scale", "[0.5]"))
+            .unwrap();
+        assert_eq!(spec.techniques[0].knob.name(), "render_scale");
+        assert_eq!(spec.techniques[0].default_scale(), 1.0);
+        assert_eq!(spec.cases[0].scales, [1.0, 0.5]);
     }
 
     #[test]
