@@ -3,7 +3,8 @@
 //! DOOM room at 64, 256 and 1024 lights over its camera walk; sweeps grid settings in seconds.
 //!
 //! `cargo run --release -p fg-scene --example light_ratio -- [WxH] [near_extended far_extended]`
-//! FG_TIMES=0,2,4 (seconds on the camera walk; default 0,2,...,12), FG_SLICES=1 (per-slice rows).
+//! FG_TIMES=0,2,4 (seconds on the camera walk; default 0,2,...,12), FG_SLICES=1 (per-slice rows),
+//! FG_GRID=32,16,48 (the grid's cells across, down and in depth; default 16,8,24).
 
 use fg_scene::{GridConfig, LightRatio, build_scene, load_scene_desc, measure_light_ratio};
 
@@ -17,10 +18,17 @@ fn main() {
         })
         .unwrap_or((320, 180));
     let defaults = GridConfig::default();
+    let dims = std::env::var("FG_GRID")
+        .ok()
+        .and_then(|v| {
+            let d: Vec<u32> = v.split(',').filter_map(|t| t.parse().ok()).collect();
+            <[u32; 3]>::try_from(d).ok()
+        })
+        .unwrap_or(defaults.dims());
     let near_extended = args.get(1).and_then(|a| a.parse().ok());
     let far_extended = args.get(2).and_then(|a| a.parse().ok());
     let grid = GridConfig::new(
-        defaults.dims(),
+        dims,
         near_extended.unwrap_or(defaults.near_extended()),
         far_extended.unwrap_or(defaults.far_extended()),
     )

@@ -108,10 +108,18 @@ pub fn case_sources(
     ))
 }
 
-/// The frame every point of `technique` starts from: `source` with its `with` edits and the
-/// term view, if any.
+/// The frame every point of `technique` starts from: `source` with its `with` edits, its
+/// resource fields and the term view, if any.
 pub fn technique_frame(technique: &Technique, source: &str) -> Result<String, String> {
-    let source = edit::apply(source, &param_edits(&technique.with))?;
+    let mut source = edit::apply(source, &param_edits(&technique.with))?;
+    for change in &technique.resources {
+        source = edit::set_resource_field(
+            &source,
+            &change.resource,
+            &change.field,
+            &ron_text(&change.value),
+        )?;
+    }
     match &technique.term {
         Some(resource) => edit::add_term_view(&source, resource),
         None => Ok(source),

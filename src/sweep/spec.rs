@@ -107,6 +107,10 @@ pub struct Technique {
     /// only acts in a mode the frame does not ship (`ggx_samples` under `filter: "ggx"`).
     #[serde(default)]
     pub with: Vec<Edit>,
+    /// Resource fields every point's frame sets, the reference's too: buffers big enough for
+    /// the largest value the knob tries (a finer cluster grid).
+    #[serde(default)]
+    pub resources: Vec<ResourceEdit>,
     /// Which frames' time is the technique's cost.
     #[serde(default)]
     pub cost: Cost,
