@@ -5,10 +5,11 @@
 // are laid out like a probe's).
 
 struct ShadowCaster {
-    // World to the projector's clip space (depth 0..1); unused for a point light.
+    // A projector: world to its clip space (depth 0..1). A point light: its six faces' tile
+    // origins in atlas uv, two a column (column c: face 2c in xy, face 2c + 1 in zw).
     view_proj: mat4x4<f32>,
-    // The tile in atlas uv: xy origin, zw size (a point light's face f is f tiles to the right
-    // of face 0); zw = 0: the light casts no shadow.
+    // The tile in atlas uv: xy origin (a point light's face 0), zw size (every face's);
+    // zw = 0: the light casts no shadow.
     rect: vec4<f32>,
     // x: one atlas texel in uv; y: normal offset per metre from the light; z: depth bias;
     // w: 1 for a point light's cube, 0 for a projector.
@@ -32,7 +33,11 @@ fn shadow_pcf(atlas: texture_depth_2d, compare: sampler_comparison, caster: Shad
     if (caster.filtering.w > 0.5) {
         let d = offset_position - caster.center.xyz;
         let face = cube_face_sample_coords(d);
-        origin.x += face.z * caster.rect.z;
+        // The faces' tiles lie anywhere in the atlas (a variable-index read needs a variable).
+        var faces = caster.view_proj;
+        let index = u32(face.z);
+        let pair = faces[index / 2u];
+        origin = select(pair.xy, pair.zw, (index & 1u) == 1u);
         tile_uv = face.xy;
         // The faces' 90-degree projection: depth = far / (far - near) * (1 - near / z).
         let z = max(abs(d.x), max(abs(d.y), abs(d.z)));

@@ -26,6 +26,7 @@ mod probes;
 pub mod raycast;
 pub mod readback;
 pub mod room;
+pub mod shadow_pack;
 mod shadow_tiles;
 pub mod shadows;
 mod ssao;

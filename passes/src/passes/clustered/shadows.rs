@@ -1,16 +1,22 @@
 //! `shadow_atlas`: the cached shadow atlas of the talk ("shadows are cached / packed into an
-//! atlas"; "light doesn't move? cache"). Each frame the most important lights (intensity over
-//! squared distance to the camera) hold tiles of the Persistent depth atlas: up to
-//! `point_lights` point lights six tiles each (a cube, faces laid out like the probes'), up to
-//! `projectors` projectors one tile each. The atlas is `tile`-texel tiles in rows; each row holds
-//! one point light's six faces, then projector tiles. The talk's split: a second texture of the
-//! atlas's size keeps each tile's static level ("cache static geometry shadow map"), rendered
-//! only when its light is new to the atlas or its shape changed. An atlas tile is updated when
-//! its static tile was, or when a moving object that stands elsewhere than at the tile's last
-//! update is in the tile's frustum bounds (the box around the frustum) now or then ("update?
-//! composite dynamic geometry with cached result"): the static tile is copied in and the moving
-//! objects drawn on top. `cached: false` renders every tile, static and moving, every frame:
-//! the reference.
+//! atlas"; "light doesn't move? cache"; "variable resolution based on distance"; "time slicing
+//! also based on distance"). Each frame the most important lights (intensity over squared
+//! distance to the camera) hold tiles of the Persistent depth atlas: up to `point_lights` point
+//! lights six tiles each (a cube), up to `projectors` projectors one tile each. A light's tile
+//! edge is `tile` within `lod_distance` of the camera and halves with each doubling of the
+//! distance, down to `min_tile` (default `tile`: one size); the tiles are square cells of a buddy
+//! allocator over the atlas (shadow_pack.rs). When the wanted tiles do not fit, the least
+//! important lights are lowered first, then dropped (both in the stats and the warnings).
+//! The talk's split: a second texture of the atlas's size keeps each tile's static level
+//! ("cache static geometry shadow map"), rendered only when its light took its cells (new to
+//! the atlas, resized, or its shape changed). An atlas tile is updated when its static tile
+//! was, or when a moving object that stands elsewhere than at the tile's last update is in the
+//! tile's frustum bounds now or then ("update? composite dynamic geometry with cached
+//! result"): the static tile is copied in and the moving objects drawn on top. Time slicing:
+//! `max_updates` caps the tile updates a frame (the longest waiting first, then the most
+//! important), and `far_refresh` has a light `k` halvings below `tile` look for motion every
+//! `2^k` frames; a light with a tile never rendered casts no shadow until it is. `cached:
+//! false` renders every tile, static and moving, every frame: the reference.
 //! Writes the atlas (DepthWrite) and the shadow records (CopyDst buffer, `ShadowCaster` of
 //! shaders/shadows.wgsl, one per scene light, indexed by the scene index the light data carries
 //! in `axis_z.w`).
@@ -28,10 +34,12 @@ use fg_scene::LightShape;
 use serde::Deserialize;
 
 use super::room::{self, Room, RoomMesh, SceneParams};
+use super::shadow_pack::{Packer, size_for_distance};
 use super::shadow_tiles::{
-    Held, SHADOW_NEAR, TileContent, allocate, in_view, light_origin, projector_far, tile_view_proj,
+    Held, SHADOW_NEAR, Slicing, TileContent, Wanted, due_updates, in_view, light_origin, place,
+    projector_far, tile_view_proj,
 };
-pub use super::shadow_tiles::{tile_bounds, tile_is_stale};
+pub use super::shadow_tiles::{tile_bounds, tile_is_stale, tiles_of};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -44,8 +52,16 @@ struct Params {
     point_lights: Option<u32>,
     /// How many projectors cast shadows (one tile each, after the cubes in each row).
     projectors: Option<u32>,
-    /// Tile edge in texels.
+    /// Tile edge in texels of the nearest lights (a power of two).
     tile: u32,
+    /// The smallest tile edge distance or room may give a light (None: `tile`, one size).
+    min_tile: Option<u32>,
+    /// Metres from the camera within which a light gets `tile`; each doubling halves it.
+    lod_distance: f32,
+    /// At most this many tile updates a frame (None: every due one).
+    max_updates: Option<u32>,
+    /// A light `k` halvings below `tile` looks for moving objects every `2^k` frames.
+    far_refresh: bool,
 }
 
 impl Default for Params {
@@ -56,6 +72,10 @@ impl Default for Params {
             point_lights: None,
             projectors: None,
             tile: 256,
+            min_tile: None,
+            lod_distance: 8.0,
+            max_updates: None,
+            far_refresh: false,
         }
     }
 }
@@ -75,8 +95,10 @@ pub struct ShadowCaster {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ShadowFrameStats {
     pub frame: u64,
-    /// Scene indices of the lights holding tiles this frame.
+    /// Scene indices of the lights holding tiles this frame, most important first.
     pub casters: Vec<usize>,
+    /// Each caster's tile edge (texels).
+    pub sizes: Vec<u32>,
     /// Atlas tiles updated this frame (a point light has six; the rest came from the cache).
     pub rendered_tiles: usize,
     /// Static tiles rendered this frame (lights new to the atlas; none without the cache).
@@ -85,6 +107,14 @@ pub struct ShadowFrameStats {
     /// moving object moved since the tile's last render and is in its frustum bounds now or was
     /// then.
     pub moved_tiles: usize,
+    /// Lights given smaller tiles than their distance asks, for room.
+    pub lowered: Vec<usize>,
+    /// Lights wanted but left without tiles: no room even at `min_tile`.
+    pub dropped: Vec<usize>,
+    /// Due tile updates the budget left for later: (light, tile, frames waited so far).
+    pub waiting: Vec<(usize, usize, u64)>,
+    /// Casters with a tile never rendered (waiting), unshadowed this frame.
+    pub unshadowed: Vec<usize>,
 }
 
 thread_local! {
@@ -96,14 +126,6 @@ thread_local! {
 /// Takes the stats recorded on this thread so far.
 pub fn take_stats() -> Vec<ShadowFrameStats> {
     STATS.with(|stats| std::mem::take(&mut *stats.borrow_mut()))
-}
-
-/// Tiles a light of this shape holds.
-pub fn tiles_of(shape: &LightShape) -> usize {
-    match shape {
-        LightShape::Point(_) => 6,
-        LightShape::Projector(_) => 1,
-    }
 }
 
 /// The smallest tile the atlas accepts (texels on a side).
@@ -129,14 +151,33 @@ struct Shadows {
     records_bytes: u64,
     cached: bool,
     tile: u32,
+    min_tile: u32,
+    lod_distance: f32,
+    slicing: Slicing,
     atlas_size: (u32, u32),
-    columns: u32,
-    /// What each row's cube holds, and each projector tile (None: free).
-    cubes: Vec<Option<Held>>,
-    spots: Vec<Option<Held>>,
+    point_lights: usize,
+    projectors: usize,
+    /// The atlas's free cells, and its whole area in `min_tile` cells.
+    packer: Packer,
+    capacity: u64,
+    /// The lights holding tiles, most important first.
+    held: Vec<Held>,
+    /// What the run had to lower, drop or delay, for the warnings.
+    shortfalls: Shortfalls,
     /// False until the whole atlas has been cleared once.
     initialised: bool,
     resolution: (u32, u32),
+}
+
+/// Frames on which the atlas lowered, dropped or delayed something, and the worst of each.
+#[derive(Default)]
+struct Shortfalls {
+    lowered_frames: u64,
+    most_lowered: usize,
+    dropped_frames: u64,
+    most_dropped: usize,
+    waited_frames: u64,
+    longest_wait: u64,
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -157,24 +198,43 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         .ok_or_else(|| ctx.error("shadow_atlas writes a depth texture"))?;
     // Below 16 texels a tile is useless, and the per-tile staging (a matrix slot per tile)
     // would grow without bound.
+    let min_tile = params.min_tile.unwrap_or(params.tile);
     if params.tile < MIN_TILE
-        || params.tile.saturating_mul(6) > atlas_size.0
-        || params.tile > atlas_size.1
+        || !params.tile.is_power_of_two()
+        || params.tile > atlas_size.0.min(atlas_size.1)
     {
         return Err(ctx.error(format!(
-            "tile {}: it must be at least {MIN_TILE} texels, and six tiles must fit across the {}x{} atlas",
+            "tile {}: it must be at least {MIN_TILE} texels, a power of two, and fit the {}x{} atlas",
             params.tile, atlas_size.0, atlas_size.1
         )));
     }
-    let (columns, rows) = (atlas_size.0 / params.tile, atlas_size.1 / params.tile);
-    let spot_capacity = rows * (columns - 6);
-    let point_lights = params.point_lights.unwrap_or(rows);
-    let projectors = params.projectors.unwrap_or(spot_capacity);
-    if point_lights > rows || projectors > spot_capacity {
+    if min_tile < MIN_TILE || !min_tile.is_power_of_two() || min_tile > params.tile {
         return Err(ctx.error(format!(
-            "{point_lights} point lights and {projectors} projectors do not fit: tiles of {} make \
-             {rows} rows of {columns}, room for {rows} cubes and {spot_capacity} projectors",
+            "min_tile {min_tile}: it must be a power of two from {MIN_TILE} to tile ({})",
             params.tile
+        )));
+    }
+    if !(params.lod_distance.is_finite() && params.lod_distance > 0.0) {
+        return Err(ctx.error(format!(
+            "lod_distance {}: it must be finite and above 0 metres",
+            params.lod_distance
+        )));
+    }
+    if params.max_updates == Some(0) {
+        return Err(ctx.error("max_updates 0 would never render a tile: give at least 1"));
+    }
+    let (columns, rows) = (atlas_size.0 / params.tile, atlas_size.1 / params.tile);
+    let cells = columns * rows;
+    let point_lights = params.point_lights.unwrap_or(cells / 8);
+    let projectors = params
+        .projectors
+        .unwrap_or(cells.saturating_sub(6 * point_lights));
+    let packer = Packer::new(columns, rows, params.tile, min_tile);
+    let capacity = packer.free_cells();
+    let asked = u64::from(point_lights) * 6 + u64::from(projectors);
+    if asked > capacity {
+        return Err(ctx.error(format!(
+            "{point_lights} point lights and {projectors} projectors do not fit: they take              {asked} tiles, and the atlas holds {capacity} of min_tile {min_tile}"
         )));
     }
     let records_bytes = (room.scene.lights.len() * std::mem::size_of::<ShadowCaster>()) as u64;
@@ -241,7 +301,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         }],
     });
     let restore = restore_pipeline(ctx, &[&layout, &statics_layout], format)?;
-    let records_offset = (rows * columns).max(1) as u64 * TILE_STRIDE;
+    // A matrix slot for each tile a held light may have.
+    let records_offset = ((point_lights + projectors) as u64 * 6).max(1) * TILE_STRIDE;
     let ring = (0..ctx.schedule.frames.max(1) + 1)
         .map(|slot| {
             let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -281,10 +342,20 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         records_bytes,
         cached: params.cached,
         tile: params.tile,
+        min_tile,
+        lod_distance: params.lod_distance,
+        slicing: Slicing {
+            max_updates: params.max_updates,
+            far_refresh: params.far_refresh,
+            tile: params.tile,
+        },
         atlas_size,
-        columns,
-        cubes: vec![None; point_lights as usize],
-        spots: vec![None; projectors as usize],
+        point_lights: point_lights as usize,
+        projectors: projectors as usize,
+        packer,
+        capacity,
+        held: Vec::new(),
+        shortfalls: Shortfalls::default(),
         initialised: false,
         resolution: ctx.graph.resolution,
     }))
@@ -377,9 +448,11 @@ fn restore_pipeline(
 }
 
 impl Shadows {
-    /// The `count` lights of one kind that matter most to `camera`, best first: in view, then by
-    /// power times the square of their reach over the squared distance (their screen coverage).
-    fn select(&self, camera: &fg_scene::Camera, point: bool, count: usize) -> Vec<TileContent> {
+    /// The lights that get tiles, most important first: the best `point_lights` point lights
+    /// and `projectors` projectors, ranked in view first, then by power times the square of
+    /// their reach over the squared distance (their screen coverage); each with the tile edge
+    /// its distance to `camera` asks for.
+    fn select(&self, camera: &fg_scene::Camera) -> Vec<Wanted> {
         let eye = camera.position();
         let mut ranked: Vec<(f32, usize)> = self
             .room
@@ -387,7 +460,6 @@ impl Shadows {
             .lights
             .iter()
             .enumerate()
-            .filter(|(_, light)| matches!(light.shape, LightShape::Point(_)) == point)
             .map(|(index, light)| {
                 let power = light.intensity * light.color.max_element();
                 let origin = light_origin(&light.shape);
@@ -402,23 +474,87 @@ impl Shadows {
             })
             .collect();
         ranked.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let (mut points, mut spots) = (0, 0);
         ranked
             .into_iter()
-            .take(count)
-            .map(|(_, light)| TileContent {
-                light,
-                shape: self.room.scene.lights[light].shape,
+            .filter(|&(_, light)| {
+                let (taken, limit) = match self.room.scene.lights[light].shape {
+                    LightShape::Point(_) => (&mut points, self.point_lights),
+                    LightShape::Projector(_) => (&mut spots, self.projectors),
+                };
+                *taken += 1;
+                *taken <= limit
+            })
+            .map(|(_, light)| {
+                let shape = self.room.scene.lights[light].shape;
+                let distance = light_origin(&shape).distance(eye);
+                Wanted {
+                    content: TileContent { light, shape },
+                    size: size_for_distance(distance, self.tile, self.min_tile, self.lod_distance),
+                }
             })
             .collect()
     }
 
-    /// Atlas tile (column, row) of face `face` of cube `slot`, or of projector tile `slot`.
-    fn tile_cell(&self, cube: bool, slot: usize, face: usize) -> (u32, u32) {
-        if cube {
-            (face as u32, slot as u32)
-        } else {
-            let per_row = (self.columns - 6) as usize;
-            (6 + (slot % per_row) as u32, (slot / per_row) as u32)
+    /// The light's record: a projector's matrix and tile; a cube's six tile origins (in the
+    /// matrix's columns, two faces a column) and its tile size.
+    fn record_of(&self, held: &Held) -> ShadowCaster {
+        let uv = |(x, y): (u32, u32)| {
+            [
+                x as f32 / self.atlas_size.0 as f32,
+                y as f32 / self.atlas_size.1 as f32,
+            ]
+        };
+        let size = [
+            held.size as f32 / self.atlas_size.0 as f32,
+            held.size as f32 / self.atlas_size.1 as f32,
+        ];
+        let (cube, tan, view_proj) = match held.content.shape {
+            LightShape::Projector(p) => (
+                false,
+                p.tan_half_width.max(p.tan_half_height),
+                tile_view_proj(&held.content.shape, 0).to_cols_array_2d(),
+            ),
+            LightShape::Point(_) => {
+                let mut faces = [[0.0; 4]; 4];
+                for (face, &cell) in held.cells.iter().enumerate() {
+                    let [u, v] = uv(cell);
+                    faces[face / 2][face % 2 * 2] = u;
+                    faces[face / 2][face % 2 * 2 + 1] = v;
+                }
+                (true, 1.0, faces)
+            }
+        };
+        let [u, v] = uv(held.cells[0]);
+        ShadowCaster {
+            view_proj,
+            rect: [u, v, size[0], size[1]],
+            // A tile texel spans 2 tan / size metres per metre of distance: offset 1.5 of them.
+            filtering: [
+                1.0 / self.atlas_size.0.max(self.atlas_size.1) as f32,
+                3.0 * tan / held.size as f32,
+                2e-5,
+                if cube { 1.0 } else { 0.0 },
+            ],
+            center: light_origin(&held.content.shape).extend(0.0).to_array(),
+            depth_range: [SHADOW_NEAR, projector_far(&held.content.shape), 0.0, 0.0],
+        }
+    }
+
+    fn tally(&mut self, stats: &ShadowFrameStats) {
+        let s = &mut self.shortfalls;
+        if !stats.lowered.is_empty() {
+            s.lowered_frames += 1;
+            s.most_lowered = s.most_lowered.max(stats.lowered.len());
+        }
+        if !stats.dropped.is_empty() {
+            s.dropped_frames += 1;
+            s.most_dropped = s.most_dropped.max(stats.dropped.len());
+        }
+        if !stats.waiting.is_empty() {
+            s.waited_frames += 1;
+            let longest = stats.waiting.iter().map(|w| w.2).max().unwrap_or(0);
+            s.longest_wait = s.longest_wait.max(longest);
         }
     }
 }
@@ -435,72 +571,45 @@ impl Pass for Shadows {
         };
         let camera = self.room.camera(inputs.scene_frame, self.resolution);
         let keep_cache = self.cached && self.initialised;
-        let wanted_cubes = self.select(&camera, true, self.cubes.len());
-        let wanted_spots = self.select(&camera, false, self.spots.len());
+        let wanted = self.select(&camera);
+        let placement = place(
+            &mut self.held,
+            &mut self.packer,
+            &wanted,
+            self.min_tile,
+            self.capacity,
+        );
         let now = self.room.time(inputs.scene_frame);
         let scene = &self.room.scene;
         // A tile shows the world at `rendered_at`.
         let moved = |content: &TileContent, face: usize, rendered_at: f32| {
             tile_is_stale(scene, &content.shape, face, rendered_at, now)
         };
-        let (dirty_cubes, moved_cubes) =
-            allocate(&mut self.cubes, &wanted_cubes, 6, keep_cache, now, &moved);
-        let (dirty_spots, moved_spots) =
-            allocate(&mut self.spots, &wanted_spots, 1, keep_cache, now, &moved);
+        let (updates, waiting) = due_updates(
+            &mut self.held,
+            keep_cache,
+            &self.slicing,
+            inputs.frame,
+            now,
+            &moved,
+        );
         let clear_all = !self.initialised;
         self.initialised = true;
 
-        // Every held tile's matrix (dynamic offsets) and the records, into this frame's staging slot.
+        // Every held tile's matrix (dynamic offsets) and the records of the lights whose tiles
+        // all hold a render, into this frame's staging slot.
         let (staging, group) = &self.ring[(inputs.frame % self.ring.len() as u64) as usize];
         let mut bytes = vec![0u8; (self.records_offset + self.records_bytes) as usize];
         let mut records = vec![ShadowCaster::default(); self.room.scene.lights.len()];
-        let texel = 1.0 / self.atlas_size.0.max(self.atlas_size.1) as f32;
-        let tile_uv = [
-            self.tile as f32 / self.atlas_size.0 as f32,
-            self.tile as f32 / self.atlas_size.1 as f32,
-        ];
-        let held = self
-            .cubes
-            .iter()
-            .enumerate()
-            .map(|(slot, t)| (true, slot, t))
-            .chain(
-                self.spots
-                    .iter()
-                    .enumerate()
-                    .map(|(slot, t)| (false, slot, t)),
-            );
-        for (cube, slot, tile) in held {
-            let Some((content, _)) = tile else { continue };
-            for face in 0..if cube { 6 } else { 1 } {
-                let (column, row) = self.tile_cell(cube, slot, face);
-                let at = ((row * self.columns + column) as u64 * TILE_STRIDE) as usize;
-                let matrix = tile_view_proj(&content.shape, face).to_cols_array_2d();
+        for (index, held) in self.held.iter().enumerate() {
+            for face in 0..held.tiles() {
+                let at = ((index * 6 + face) as u64 * TILE_STRIDE) as usize;
+                let matrix = tile_view_proj(&held.content.shape, face).to_cols_array_2d();
                 bytes[at..at + 64].copy_from_slice(bytemuck::bytes_of(&matrix));
             }
-            let (column, row) = self.tile_cell(cube, slot, 0);
-            let tan = match content.shape {
-                LightShape::Projector(p) => p.tan_half_width.max(p.tan_half_height),
-                LightShape::Point(_) => 1.0,
-            };
-            records[content.light] = ShadowCaster {
-                view_proj: tile_view_proj(&content.shape, 0).to_cols_array_2d(),
-                rect: [
-                    column as f32 * tile_uv[0],
-                    row as f32 * tile_uv[1],
-                    tile_uv[0],
-                    tile_uv[1],
-                ],
-                // A tile texel spans 2 tan / tile metres per metre of distance: offset 1.5 of them.
-                filtering: [
-                    texel,
-                    3.0 * tan / self.tile as f32,
-                    2e-5,
-                    if cube { 1.0 } else { 0.0 },
-                ],
-                center: light_origin(&content.shape).extend(0.0).to_array(),
-                depth_range: [SHADOW_NEAR, projector_far(&content.shape), 0.0, 0.0],
-            };
+            if held.ready() {
+                records[held.content.light] = self.record_of(held);
+            }
         }
         let at = self.records_offset as usize;
         bytes[at..].copy_from_slice(bytemuck::cast_slice(&records));
@@ -517,26 +626,8 @@ impl Pass for Shadows {
         }
 
         let instances = self.mesh.prepare(inputs);
-        // (column, row, whether the static tile stands: only moving geometry changed).
-        let dirty_tiles: Vec<(u32, u32, bool)> = dirty_cubes
-            .iter()
-            .map(|&(slot, face, moved)| (true, slot, face, moved))
-            .chain(
-                dirty_spots
-                    .iter()
-                    .map(|&(slot, face, moved)| (false, slot, face, moved)),
-            )
-            .map(|(cube, slot, face, moved)| {
-                let (column, row) = self.tile_cell(cube, slot, face);
-                (column, row, moved)
-            })
-            .collect();
-        let static_tiles: Vec<(u32, u32)> = if self.cached {
-            dirty_tiles
-                .iter()
-                .filter(|t| !t.2)
-                .map(|&(column, row, _)| (column, row))
-                .collect()
+        let static_tiles: Vec<_> = if self.cached {
+            updates.iter().filter(|u| !u.moved).collect()
         } else {
             Vec::new()
         };
@@ -551,18 +642,19 @@ impl Pass for Shadows {
                 .forget_lifetime()
         };
         // Selects the tile's viewport, scissor and matrix.
-        let select = |pass: &mut wgpu::RenderPass<'_>, column: u32, row: u32| {
-            let (x, y) = (column * self.tile, row * self.tile);
-            let size = self.tile as f32;
-            pass.set_viewport(x as f32, y as f32, size, size, 0.0, 1.0);
-            pass.set_scissor_rect(x, y, self.tile, self.tile);
-            let offset = ((row * self.columns + column) as u64 * TILE_STRIDE) as u32;
+        let held = &self.held;
+        let select = |pass: &mut wgpu::RenderPass<'_>, index: usize, face: usize| {
+            let (x, y) = held[index].cells[face];
+            let size = held[index].size;
+            pass.set_viewport(x as f32, y as f32, size as f32, size as f32, 0.0, 1.0);
+            pass.set_scissor_rect(x, y, size, size);
+            let offset = ((index * 6 + face) as u64 * TILE_STRIDE) as u32;
             pass.set_bind_group(1, group, &[offset]);
         };
         if !static_tiles.is_empty() || (self.cached && clear_all) {
             let mut pass = open(encoder, &self.statics);
-            for &(column, row) in &static_tiles {
-                select(&mut pass, column, row);
+            for update in &static_tiles {
+                select(&mut pass, update.held, update.face);
                 if !clear_all {
                     pass.set_pipeline(&self.clear);
                     pass.draw(0..3, 0..1);
@@ -572,8 +664,8 @@ impl Pass for Shadows {
             }
         }
         let mut pass = open(encoder, atlas);
-        for &(column, row, _) in &dirty_tiles {
-            select(&mut pass, column, row);
+        for update in &updates {
+            select(&mut pass, update.held, update.face);
             if self.cached {
                 // The static tile, then the moving objects nearer than it.
                 pass.set_pipeline(&self.restore);
@@ -591,22 +683,50 @@ impl Pass for Shadows {
             }
         }
         drop(pass);
-        let casters = self
-            .cubes
-            .iter()
-            .chain(&self.spots)
-            .flatten()
-            .map(|(t, _)| t.light)
-            .collect();
-        STATS.with(|stats| {
-            stats.borrow_mut().push(ShadowFrameStats {
-                frame: inputs.frame,
-                casters,
-                rendered_tiles: dirty_tiles.len(),
-                static_tiles: static_tiles.len(),
-                moved_tiles: moved_cubes + moved_spots,
-            })
-        });
+        let light = |u: &super::shadow_tiles::Update| self.held[u.held].content.light;
+        let stats = ShadowFrameStats {
+            frame: inputs.frame,
+            casters: self.held.iter().map(|h| h.content.light).collect(),
+            sizes: self.held.iter().map(|h| h.size).collect(),
+            rendered_tiles: updates.len(),
+            static_tiles: static_tiles.len(),
+            moved_tiles: updates.iter().filter(|u| u.moved).count(),
+            lowered: placement.lowered,
+            dropped: placement.dropped,
+            waiting: waiting
+                .iter()
+                .map(|u| {
+                    let since = self.held[u.held].waiting_since[u.face].unwrap_or(inputs.frame);
+                    (light(u), u.face, inputs.frame - since + 1)
+                })
+                .collect(),
+            unshadowed: self
+                .held
+                .iter()
+                .filter(|h| !h.ready())
+                .map(|h| h.content.light)
+                .collect(),
+        };
+        self.tally(&stats);
+        STATS.with(|all| all.borrow_mut().push(stats));
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        let s = &self.shortfalls;
+        let mut out = Vec::new();
+        if s.lowered_frames > 0 || s.dropped_frames > 0 {
+            out.push(format!(
+                "the shadow atlas was full: on {} frame(s) up to {} light(s) got smaller tiles                  than their distance asks, on {} frame(s) up to {} light(s) got none (unshadowed).                  Give the atlas more texels, or lower `tile`, `min_tile`, `point_lights` or                  `projectors`",
+                s.lowered_frames, s.most_lowered, s.dropped_frames, s.most_dropped
+            ));
+        }
+        if s.waited_frames > 0 {
+            out.push(format!(
+                "shadow tile updates waited for the `max_updates` budget on {} frame(s), the                  longest {} frame(s) (a light whose tiles wait for their first render is                  unshadowed until then)",
+                s.waited_frames, s.longest_wait
+            ));
+        }
+        out
     }
 }
 
