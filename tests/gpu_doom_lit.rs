@@ -202,7 +202,10 @@ fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pix
         r#"mode: "clustered", shadows: false"#,
     )]);
     let stats = take_stats();
-    assert_eq!(stats[0].casters, vec![0, 1], "both lights hold tiles");
+    // (Casters are listed most important first.)
+    let mut casters = stats[0].casters.clone();
+    casters.sort_unstable();
+    assert_eq!(casters, vec![0, 1], "both lights hold tiles");
     // Shadows only take light away ...
     for (lit, open) in shadowed.texels.iter().zip(&unshadowed.texels) {
         for c in 0..3 {

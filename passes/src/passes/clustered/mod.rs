@@ -27,6 +27,7 @@ pub mod raycast;
 pub mod readback;
 pub mod room;
 pub mod shadow_pack;
+mod shadow_pipelines;
 mod shadow_tiles;
 pub mod shadows;
 mod ssao;

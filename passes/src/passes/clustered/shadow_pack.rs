@@ -64,7 +64,12 @@ impl Packer {
             let parent = self.root >> (level - 1);
             let (px, py) = (x - x % parent, y - y % parent);
             let half = parent / 2;
-            let quarters = [(py, px), (py, px + half), (py + half, px), (py + half, px + half)];
+            let quarters = [
+                (py, px),
+                (py, px + half),
+                (py + half, px),
+                (py + half, px + half),
+            ];
             let others: Vec<_> = quarters.into_iter().filter(|&q| q != (y, x)).collect();
             if !others.iter().all(|q| self.free[level].contains(q)) {
                 break;
@@ -82,7 +87,9 @@ impl Packer {
         self.free
             .iter()
             .enumerate()
-            .map(|(level, cells)| cells.len() as u64 * (1u64 << (2 * (self.free.len() - 1 - level))))
+            .map(|(level, cells)| {
+                cells.len() as u64 * (1u64 << (2 * (self.free.len() - 1 - level)))
+            })
             .sum()
     }
 }
@@ -212,10 +219,7 @@ mod tests {
             vec![Some(128), Some(128), Some(128)]
         );
         // Room for 7 cells: all at 32 take 8, so the last projector is dropped.
-        assert_eq!(
-            plan_sizes(&wanted, 32, 7),
-            vec![Some(32), Some(32), None]
-        );
+        assert_eq!(plan_sizes(&wanted, 32, 7), vec![Some(32), Some(32), None]);
         assert_eq!(plan_sizes(&wanted, 32, 0), vec![None, None, None]);
     }
 }

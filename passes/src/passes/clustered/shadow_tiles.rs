@@ -301,7 +301,11 @@ pub(super) fn due_updates(
     let mut due = Vec::new();
     for (index, h) in held.iter().enumerate() {
         let halvings = (slicing.tile / h.size.max(1)).max(1).trailing_zeros();
-        let period = if slicing.far_refresh { 1u64 << halvings } else { 1 };
+        let period = if slicing.far_refresh {
+            1u64 << halvings
+        } else {
+            1
+        };
         // Spread lights of one period over its frames.
         let refresh = (frame + h.content.light as u64) % period == 0;
         for face in 0..h.tiles() {
@@ -321,7 +325,13 @@ pub(super) fn due_updates(
             }
         }
     }
-    due.sort_by_key(|u| (held[u.held].waiting_since[u.face].unwrap_or(frame), u.held, u.face));
+    due.sort_by_key(|u| {
+        (
+            held[u.held].waiting_since[u.face].unwrap_or(frame),
+            u.held,
+            u.face,
+        )
+    });
     let budget = slicing.max_updates.map_or(due.len(), |b| b as usize);
     let waiting = due.split_off(budget.min(due.len()));
     for u in &due {
@@ -401,7 +411,10 @@ mod tests {
         let sizes: Vec<(usize, u32)> = held.iter().map(|h| (h.content.light, h.size)).collect();
         assert_eq!(sizes, vec![(0, 128), (1, 64), (2, 64)]);
         assert_disjoint(&held, 512, 256);
-        assert!(held.iter().all(|h| !h.ready()), "placed tiles have no render yet");
+        assert!(
+            held.iter().all(|h| !h.ready()),
+            "placed tiles have no render yet"
+        );
         // Rendered once, the same wants again keep every cell.
         for h in &mut held {
             h.rendered_at = [Some(0.0); 6];
@@ -471,8 +484,7 @@ mod tests {
         };
         let per_frame: Vec<usize> = (3..11)
             .map(|frame| {
-                let (render, _) =
-                    due_updates(&mut held, true, &slicing, frame, frame as f32, all);
+                let (render, _) = due_updates(&mut held, true, &slicing, frame, frame as f32, all);
                 render.len()
             })
             .collect();

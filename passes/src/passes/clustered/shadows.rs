@@ -35,6 +35,8 @@ use serde::Deserialize;
 
 use super::room::{self, Room, RoomMesh, SceneParams};
 use super::shadow_pack::{Packer, size_for_distance};
+pub(crate) use super::shadow_pipelines::comparison_sampler;
+use super::shadow_pipelines::{clear_pipeline, depth_pass, restore_pipeline, static_tiles};
 use super::shadow_tiles::{
     Held, SHADOW_NEAR, Slicing, TileContent, Wanted, due_updates, in_view, light_origin, place,
     projector_far, tile_view_proj,
@@ -92,13 +94,17 @@ pub struct ShadowCaster {
 }
 
 /// What one frame of a `shadow_atlas` pass did.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ShadowFrameStats {
     pub frame: u64,
     /// Scene indices of the lights holding tiles this frame, most important first.
     pub casters: Vec<usize>,
     /// Each caster's tile edge (texels).
     pub sizes: Vec<u32>,
+    /// Each caster's tiles' texel origins in the atlas (six for a cube).
+    pub cells: Vec<Vec<(u32, u32)>>,
+    /// The lights that wanted tiles, most important first (casters and dropped).
+    pub wanted: Vec<usize>,
     /// Atlas tiles updated this frame (a point light has six; the rest came from the cache).
     pub rendered_tiles: usize,
     /// Static tiles rendered this frame (lights new to the atlas; none without the cache).
@@ -115,6 +121,10 @@ pub struct ShadowFrameStats {
     pub waiting: Vec<(usize, usize, u64)>,
     /// Casters with a tile never rendered (waiting), unshadowed this frame.
     pub unshadowed: Vec<usize>,
+    /// Tiles of shadowing casters that show the world as it was (a moving object moved in
+    /// them since their render and their update waits, or their light's refresh is not due):
+    /// (light, tile, seconds behind). Empty when every due update renders.
+    pub stale: Vec<(usize, usize, f32)>,
 }
 
 thread_local! {
@@ -231,12 +241,6 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         .unwrap_or(cells.saturating_sub(6 * point_lights));
     let packer = Packer::new(columns, rows, params.tile, min_tile);
     let capacity = packer.free_cells();
-    let asked = u64::from(point_lights) * 6 + u64::from(projectors);
-    if asked > capacity {
-        return Err(ctx.error(format!(
-            "{point_lights} point lights and {projectors} projectors do not fit: they take              {asked} tiles, and the atlas holds {capacity} of min_tile {min_tile}"
-        )));
-    }
     let records_bytes = (room.scene.lights.len() * std::mem::size_of::<ShadowCaster>()) as u64;
     let have = ctx
         .graph
@@ -259,50 +263,14 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let clear = clear_pipeline(ctx, &layout, format)?;
     // The static cache costs a second atlas; the reference does without.
     let statics_size = if params.cached { atlas_size } else { (1, 1) };
-    let statics = ctx
-        .device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some(&format!("{} static tiles", ctx.name())),
-            size: wgpu::Extent3d {
-                width: statics_size.0,
-                height: statics_size.1,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        })
-        .create_view(&Default::default());
-    let statics_layout = ctx
-        .device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some(ctx.name()),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    // Read with textureLoad as a float: GL has no textureLoad of depth.
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
-    let statics_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(ctx.name()),
-        layout: &statics_layout,
-        entries: &[wgpu::BindGroupEntry {
-            binding: 0,
-            resource: wgpu::BindingResource::TextureView(&statics),
-        }],
-    });
+    let (statics, statics_layout, statics_group) = static_tiles(ctx, format, statics_size);
     let restore = restore_pipeline(ctx, &[&layout, &statics_layout], format)?;
-    // A matrix slot for each tile a held light may have.
-    let records_offset = ((point_lights + projectors) as u64 * 6).max(1) * TILE_STRIDE;
+    // A matrix slot for each tile a held light may have: no more lights than the scene has,
+    // nor than the atlas has cells.
+    let holders = (u64::from(point_lights) + u64::from(projectors))
+        .min(room.scene.lights.len() as u64)
+        .min(capacity);
+    let records_offset = (holders * 6).max(1) * TILE_STRIDE;
     let ring = (0..ctx.schedule.frames.max(1) + 1)
         .map(|slot| {
             let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -359,92 +327,6 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         initialised: false,
         resolution: ctx.graph.resolution,
     }))
-}
-
-/// Resets the viewport's tile to the far plane: a triangle at depth 1, compared Always.
-fn clear_pipeline(
-    ctx: &SetupContext<'_>,
-    layout: &wgpu::BindGroupLayout,
-    format: wgpu::TextureFormat,
-) -> Result<wgpu::RenderPipeline, SetupError> {
-    let mut depth = super::super::depth_state(format, true);
-    depth.depth_compare = Some(wgpu::CompareFunction::Always);
-    Ok(ctx
-        .device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(&format!("{} clear tile", ctx.name())),
-            layout: Some(&super::layout(ctx, &[layout])),
-            vertex: wgpu::VertexState {
-                module: ctx.shader_module()?,
-                entry_point: Some("vs_clear"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: Some(depth),
-            multisample: Default::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        }))
-}
-
-/// A render pass into the depth texture `view` alone.
-fn depth_pass<'a>(
-    label: &'a str,
-    view: &'a wgpu::TextureView,
-    load: wgpu::LoadOp<f32>,
-) -> wgpu::RenderPassDescriptor<'a> {
-    wgpu::RenderPassDescriptor {
-        label: Some(label),
-        color_attachments: &[],
-        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-            view,
-            depth_ops: Some(wgpu::Operations {
-                load,
-                store: wgpu::StoreOp::Store,
-            }),
-            stencil_ops: None,
-        }),
-        timestamp_writes: None,
-        occlusion_query_set: None,
-        multiview_mask: None,
-    }
-}
-
-/// Copies the static tile under the viewport into the atlas: `vs_clear`'s triangle, the depth
-/// from `fs_restore`, compared Always.
-fn restore_pipeline(
-    ctx: &SetupContext<'_>,
-    layouts: &[&wgpu::BindGroupLayout],
-    format: wgpu::TextureFormat,
-) -> Result<wgpu::RenderPipeline, SetupError> {
-    let module = ctx.shader_module()?;
-    let mut depth = super::super::depth_state(format, true);
-    depth.depth_compare = Some(wgpu::CompareFunction::Always);
-    Ok(ctx
-        .device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(&format!("{} restore tile", ctx.name())),
-            layout: Some(&super::layout(ctx, layouts)),
-            vertex: wgpu::VertexState {
-                module,
-                entry_point: Some("vs_clear"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: Some(depth),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module,
-                entry_point: Some("fs_restore"),
-                compilation_options: Default::default(),
-                targets: &[],
-            }),
-            multiview_mask: None,
-            cache: None,
-        }))
 }
 
 impl Shadows {
@@ -684,10 +566,27 @@ impl Pass for Shadows {
         }
         drop(pass);
         let light = |u: &super::shadow_tiles::Update| self.held[u.held].content.light;
+        let mut stale = Vec::new();
+        for h in self.held.iter().filter(|h| h.ready()) {
+            for face in 0..h.tiles() {
+                if let Some(at) = h.rendered_at[face]
+                    && at < now
+                    && moved(&h.content, face, at)
+                {
+                    stale.push((h.content.light, face, now - at));
+                }
+            }
+        }
         let stats = ShadowFrameStats {
             frame: inputs.frame,
             casters: self.held.iter().map(|h| h.content.light).collect(),
             sizes: self.held.iter().map(|h| h.size).collect(),
+            cells: self
+                .held
+                .iter()
+                .map(|h| h.cells[..h.tiles()].to_vec())
+                .collect(),
+            wanted: wanted.iter().map(|w| w.content.light).collect(),
             rendered_tiles: updates.len(),
             static_tiles: static_tiles.len(),
             moved_tiles: updates.iter().filter(|u| u.moved).count(),
@@ -706,6 +605,7 @@ impl Pass for Shadows {
                 .filter(|h| !h.ready())
                 .map(|h| h.content.light)
                 .collect(),
+            stale,
         };
         self.tally(&stats);
         STATS.with(|all| all.borrow_mut().push(stats));
@@ -728,17 +628,6 @@ impl Pass for Shadows {
         }
         out
     }
-}
-
-/// The sampler of the one PCF lookup (shaders/shadows.wgsl): bilinear depth comparisons.
-pub(crate) fn comparison_sampler(device: &wgpu::Device) -> wgpu::Sampler {
-    device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("shadow comparison"),
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        compare: Some(wgpu::CompareFunction::LessEqual),
-        ..Default::default()
-    })
 }
 
 #[cfg(test)]
