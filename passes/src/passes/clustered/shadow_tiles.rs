@@ -307,7 +307,7 @@ pub(super) fn due_updates(
             1
         };
         // Spread lights of one period over its frames.
-        let refresh = (frame + h.content.light as u64) % period == 0;
+        let refresh = (frame + h.content.light as u64).is_multiple_of(period);
         for face in 0..h.tiles() {
             let update = match h.rendered_at[face] {
                 None => Some(false),

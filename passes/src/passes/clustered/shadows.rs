@@ -238,7 +238,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let point_lights = params.point_lights.unwrap_or(cells / 8);
     let projectors = params
         .projectors
-        .unwrap_or(cells.saturating_sub(6 * point_lights));
+        .unwrap_or(cells.saturating_sub(point_lights.saturating_mul(6)));
     let packer = Packer::new(columns, rows, params.tile, min_tile);
     let capacity = packer.free_cells();
     let records_bytes = (room.scene.lights.len() * std::mem::size_of::<ShadowCaster>()) as u64;
@@ -616,13 +616,18 @@ impl Pass for Shadows {
         let mut out = Vec::new();
         if s.lowered_frames > 0 || s.dropped_frames > 0 {
             out.push(format!(
-                "the shadow atlas was full: on {} frame(s) up to {} light(s) got smaller tiles                  than their distance asks, on {} frame(s) up to {} light(s) got none (unshadowed).                  Give the atlas more texels, or lower `tile`, `min_tile`, `point_lights` or                  `projectors`",
+                "the shadow atlas was full: on {} frame(s) up to {} light(s) got smaller tiles \
+                 than their distance asks, on {} frame(s) up to {} light(s) got none (unshadowed). \
+                 Give the atlas more texels, or lower `tile`, `min_tile`, `point_lights` or \
+                 `projectors`",
                 s.lowered_frames, s.most_lowered, s.dropped_frames, s.most_dropped
             ));
         }
         if s.waited_frames > 0 {
             out.push(format!(
-                "shadow tile updates waited for the `max_updates` budget on {} frame(s), the                  longest {} frame(s) (a light whose tiles wait for their first render is                  unshadowed until then)",
+                "shadow tile updates waited for the `max_updates` budget on {} frame(s), the \
+                 longest {} frame(s) (a light whose tiles wait for their first render is \
+                 unshadowed until then)",
                 s.waited_frames, s.longest_wait
             ));
         }
