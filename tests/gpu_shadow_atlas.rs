@@ -246,92 +246,112 @@ fn relative_difference(a: &HdrImage, b: &HdrImage) -> f64 {
     difference / total.max(1e-9)
 }
 
-/// The budget: `max_updates: 8` with `far_refresh` against every due update every frame, 16
-/// frames at 0.1 s with the boxes moving and the camera walking, both cached. No frame renders
-/// more than 8 tiles; no update waits more than ceil(tiles / 8) frames (the longest waiting go
-/// first); the full run never shows a stale tile. The lag is measured each frame: stale
-/// tiles, how far behind they are, and the L-buffer's difference from the full run's.
+/// Budgets of 8, 16 and 32 tile updates a frame with `far_refresh`, against every due update
+/// every frame: 16 frames at 0.1 s with the boxes moving and the camera walking, all cached,
+/// in lockstep. No frame renders more than its budget; no update waits more than
+/// ceil(tiles / budget) frames (the longest waiting go first); the full run never shows a
+/// stale tile. The lag is measured per budget: waiting and stale tiles, how far behind the
+/// stale ones are, and the L-buffer's difference from the full run's.
 fn time_slicing_keeps_the_budget_bounds_the_wait_and_its_lag_is_measured(gpu: &Gpu) {
     const SECONDS: f32 = 0.1;
-    const BUDGET: u32 = 8;
+    const BUDGETS: [u32; 3] = [8, 16, 32];
     let frames = 16;
-    let sliced_params = format!("{SIZES}, max_updates: Some({BUDGET}), far_refresh: true");
-    let mut executors = [SIZES, sliced_params.as_str()].map(|params| {
-        common::executor(
-            gpu,
-            "doom_lit.ron",
-            &frame(SECONDS, params, &[]),
-            &Default::default(),
-            &Default::default(),
-        )
-    });
+    let mut params = vec![SIZES.to_string()];
+    params.extend(BUDGETS.map(|b| format!("{SIZES}, max_updates: Some({b}), far_refresh: true")));
+    let mut executors: Vec<_> = params
+        .iter()
+        .map(|params| {
+            common::executor(
+                gpu,
+                "doom_lit.ron",
+                &frame(SECONDS, params, &[]),
+                &Default::default(),
+                &Default::default(),
+            )
+        })
+        .collect();
     take_stats();
-    let mut differences = Vec::new();
-    let mut all_stats: [Vec<ShadowFrameStats>; 2] = Default::default();
+    // Per run (full first), every frame's stats, and each sliced run's L-buffer difference.
+    let mut stats: Vec<Vec<ShadowFrameStats>> = vec![Vec::new(); executors.len()];
+    let mut differences: Vec<Vec<f64>> = vec![Vec::new(); BUDGETS.len()];
     for _ in 0..frames {
         let mut images = Vec::new();
         for (k, executor) in executors.iter_mut().enumerate() {
             executor.run_repetition(1);
-            all_stats[k].extend(take_stats());
+            stats[k].extend(take_stats());
             images.push(read_hdr(gpu, executor, "hdr").unwrap());
         }
-        differences.push(relative_difference(&images[1], &images[0]));
-    }
-    let [full, sliced] = all_stats;
-    assert_eq!(full.len(), frames);
-    // The most tiles the sliced atlas held: none of them waits longer than the frames the
-    // budget takes to go through all of them.
-    let tiles = sliced
-        .iter()
-        .map(|s| s.cells.iter().map(Vec::len).sum::<usize>())
-        .max()
-        .unwrap_or(0);
-    let bound = tiles.div_ceil(BUDGET as usize) as u64;
-    let (mut longest_wait, mut stale_frames, mut stale_tiles, mut behind, mut waits) =
-        (0u64, 0usize, 0usize, 0.0f32, 0usize);
-    for (k, s) in sliced.iter().enumerate() {
-        let wait = s.waiting.iter().map(|w| w.2).max().unwrap_or(0);
-        let worst_behind = s.stale.iter().map(|t| t.2).fold(0.0f32, f32::max) / SECONDS;
-        eprintln!(
-            "frame {}: full run {} updates; sliced {} updates, {} waiting (longest {wait} \
-             frames), {} lights unshadowed, {} stale tiles (up to {worst_behind:.0} frames \
-             behind); L-buffer |sliced - full| {:.5} relative",
-            s.frame,
-            full[k].rendered_tiles,
-            s.rendered_tiles,
-            s.waiting.len(),
-            s.unshadowed.len(),
-            s.stale.len(),
-            differences[k]
-        );
-        assert!(s.rendered_tiles <= BUDGET as usize, "frame {}", s.frame);
-        assert!(full[k].stale.is_empty() && full[k].waiting.is_empty());
-        longest_wait = longest_wait.max(wait);
-        waits += s.waiting.len();
-        if !s.stale.is_empty() {
-            stale_frames += 1;
+        for (k, d) in differences.iter_mut().enumerate() {
+            d.push(relative_difference(&images[k + 1], &images[0]));
         }
-        stale_tiles += s.stale.len();
-        behind += s.stale.iter().map(|t| t.2 / SECONDS).sum::<f32>();
     }
-    let mean_behind = behind / stale_tiles.max(1) as f32;
-    let mean_difference = differences.iter().sum::<f64>() / differences.len() as f64;
-    eprintln!(
-        "time slicing lag over {frames} frames ({tiles} tiles, budget {BUDGET}): longest wait \
-         {longest_wait} frames (bound {bound}), {waits} waiting tile-frames, {stale_tiles} stale \
-         tile-frames on {stale_frames} frames, {mean_behind:.2} frames behind on average; mean \
-         L-buffer difference {mean_difference:.5}, last frame {:.5}",
-        differences[frames - 1]
-    );
+    let full = &stats[0];
+    assert_eq!(full.len(), frames);
     assert!(
-        longest_wait <= bound,
-        "a tile waited {longest_wait} frames (bound {bound})"
+        full.iter()
+            .all(|s| s.stale.is_empty() && s.waiting.is_empty())
     );
-    assert!(
-        waits > 0 && stale_tiles > 0,
-        "the budget never bound: the test shows nothing"
-    );
-    assert!(mean_difference > 0.0, "slicing changed nothing");
+    for (k, &budget) in BUDGETS.iter().enumerate() {
+        let sliced = &stats[k + 1];
+        // The most tiles the sliced atlas held: none of them waits longer than the frames the
+        // budget takes to go through all of them.
+        let tiles = sliced
+            .iter()
+            .map(|s| s.cells.iter().map(Vec::len).sum::<usize>())
+            .max()
+            .unwrap_or(0);
+        let bound = tiles.div_ceil(budget as usize) as u64;
+        let (mut longest_wait, mut stale_tiles, mut behind, mut waits, mut unshadowed) =
+            (0u64, 0usize, 0.0f32, 0usize, 0usize);
+        for (f, s) in sliced.iter().enumerate() {
+            let wait = s.waiting.iter().map(|w| w.2).max().unwrap_or(0);
+            if budget == BUDGETS[0] {
+                let worst = s.stale.iter().map(|t| t.2).fold(0.0f32, f32::max) / SECONDS;
+                eprintln!(
+                    "budget {budget}, frame {}: full run {} updates; sliced {} updates, {} \
+                     waiting (longest {wait} frames), {} lights unshadowed, {} stale tiles (up \
+                     to {worst:.0} frames behind); L-buffer |sliced - full| {:.5} relative",
+                    s.frame,
+                    full[f].rendered_tiles,
+                    s.rendered_tiles,
+                    s.waiting.len(),
+                    s.unshadowed.len(),
+                    s.stale.len(),
+                    differences[k][f]
+                );
+            }
+            assert!(s.rendered_tiles <= budget as usize, "frame {}", s.frame);
+            longest_wait = longest_wait.max(wait);
+            waits += s.waiting.len();
+            unshadowed += s.unshadowed.len();
+            stale_tiles += s.stale.len();
+            behind += s.stale.iter().map(|t| t.2 / SECONDS).sum::<f32>();
+        }
+        let mean_behind = behind / stale_tiles.max(1) as f32;
+        let d = &differences[k];
+        let mean_difference = d.iter().sum::<f64>() / d.len() as f64;
+        let updates: usize = sliced.iter().map(|s| s.rendered_tiles).sum();
+        let full_updates: usize = full.iter().map(|s| s.rendered_tiles).sum();
+        eprintln!(
+            "time slicing, budget {budget} ({tiles} tiles, {frames} frames): {updates} updates \
+             against {full_updates} full; longest wait {longest_wait} frames (bound {bound}), \
+             {waits} waiting tile-frames, {unshadowed} unshadowed light-frames, {stale_tiles} \
+             stale tile-frames {mean_behind:.2} frames behind on average; L-buffer |sliced - \
+             full| mean {mean_difference:.5}, worst frame {:.5}, last {:.5}",
+            d.iter().copied().fold(0.0, f64::max),
+            d[frames - 1]
+        );
+        assert!(
+            longest_wait <= bound,
+            "budget {budget}: a tile waited {longest_wait} frames (bound {bound})"
+        );
+        if budget == BUDGETS[0] {
+            assert!(
+                waits > 0 && stale_tiles > 0 && mean_difference > 0.0,
+                "the budget never bound: the test shows nothing"
+            );
+        }
+    }
     assert_clean(gpu);
 }
 
