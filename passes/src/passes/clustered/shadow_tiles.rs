@@ -1,6 +1,7 @@
 //! The shadow atlas's tiles, apart from the GPU work (shadows.rs): each tile's view-projection
-//! and the box around its frustum, when a moving object makes a tile stale, and which held
-//! lights keep, lose or take tiles from frame to frame.
+//! and the box around its frustum, when a moving object makes a tile stale, which lights keep,
+//! take, resize or lose tiles from frame to frame (`place`, over shadow_pack.rs's packer), and
+//! which due updates a frame renders under the time-slicing budget (`due_updates`).
 
 use fg_scene::LightShape;
 use glam::{Mat3, Mat4, Vec3};
