@@ -6,6 +6,8 @@
 
 struct DebugSettings {
     show: u32,
+    pad: u32,
+    pad2: vec2<u32>,
 };
 
 @group(1) @binding(0) var<uniform> settings: DebugSettings;

@@ -6,6 +6,7 @@
 struct Settings {
     exposure: f32,
     curve: u32, // CURVE_REINHARD or CURVE_ACES
+    pad: vec2<u32>,
 };
 
 @group(1) @binding(0) var<uniform> settings: Settings;

@@ -159,7 +159,7 @@ fn hostile_params_are_refused_never_a_panic() {
     // The editing reaches the pass: a pass without params, and a value replaced in place.
     let bloom = with_param(frames[0], "bloom", "levels", "9").unwrap();
     let refused = set_up(&gpu, &bloom).unwrap_err();
-    assert!(refused.contains("levels 9: expected 1 to 8"), "{refused}");
+    assert!(refused.contains("levels 9: expected 1..=8"), "{refused}");
     let grid = with_param(frames[0], "cluster_upload", "grid", "(0, 8, 24)").unwrap();
     assert!(grid.contains("grid: (0, 8, 24), jitter: true)"), "{grid}");
     assert!(set_up(&gpu, &grid).is_err());
@@ -234,4 +234,38 @@ fn hostile_params_are_refused_never_a_panic() {
     }
     eprintln!("{tried} hostile params tried");
     assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// docs/PASSES.md's signature lines and params tables are generated from the kinds'
+/// declarations (`fg_passes::decl`); `FGC_BLESS=1` rewrites them.
+#[test]
+fn passes_md_tables_are_the_declarations() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/PASSES.md");
+    let docs = std::fs::read_to_string(&path).unwrap();
+    let decls = fg_passes::Registry::builtin().decls();
+    assert!(decls.len() >= 7, "{} declared kinds", decls.len());
+    let generated =
+        fg_passes::decl::regenerate_docs(&docs, &decls).unwrap_or_else(|e| panic!("{e}"));
+    if generated == docs {
+        return;
+    }
+    if std::env::var_os("FGC_BLESS").is_some() {
+        std::fs::write(&path, generated).unwrap();
+        return;
+    }
+    let stale: Vec<&str> = decls
+        .iter()
+        .map(|(kind, _)| *kind)
+        .filter(|kind| {
+            let (begin, end) = fg_passes::decl::doc_markers(kind);
+            let part = |text: &str| {
+                let start = text.find(&begin).unwrap();
+                text[start..text.find(&end).unwrap()].to_string()
+            };
+            part(&docs) != part(&generated)
+        })
+        .collect();
+    panic!(
+        "docs/PASSES.md is stale for {stale:?}: run `FGC_BLESS=1 cargo test --test dry_run passes_md`"
+    );
 }

@@ -60,6 +60,7 @@ fn registry() -> Registry {
         shader: vec![ACCUMULATE],
         create,
         internal_usages: &[],
+        decl: None,
     });
     registry
 }

@@ -108,6 +108,7 @@ fn a_pass_whose_shader_binds_an_undeclared_resource_is_refused(gpu: &Gpu) {
         ],
         create: never_created,
         internal_usages: &[],
+        decl: None,
     });
     let compiled =
         fg_graph::compile_source("frames/minimal.ron", MINIMAL, &Default::default()).unwrap();

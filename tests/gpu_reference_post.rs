@@ -74,6 +74,7 @@ fn registry() -> Registry {
         shader: vec![SPOTS],
         create: create_spots,
         internal_usages: &[],
+        decl: None,
     });
     registry
 }

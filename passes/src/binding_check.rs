@@ -1,7 +1,10 @@
 //! The shader binding check: every pass's `@group(0)` against its declared reads and writes.
 //!
-//! The rule (see [`crate::shader`]): a pass's bindable accesses (sampled, storage, uniform), in
-//! declaration order, are `@group(0) @binding(0..n)`. The check refuses a binding the description
+//! The rule ([`binding_targets`]): a kind declared with a signature ([`crate::decl::Slot`]) binds
+//! each bindable access (sampled, storage, uniform) to the `@group(0)` variable named as its
+//! slot: the k-th access of a usage is the signature's k-th slot of that usage, whatever the
+//! binding numbers and the order of the other usages. A kind without a declaration binds its
+//! bindable accesses, in declaration order, at `@group(0) @binding(0..n)`. The check refuses a binding the description
 //! does not declare, a declared access the shader does not bind, a binding whose type does not fit
 //! the usage, and a declared storage write the shader only reads. It needs no GPU: `fgc check` runs it.
 //! A binding only reference entry points use ([`crate::shader::REFERENCE_SUFFIX`]) may be left
@@ -14,6 +17,7 @@
 use fg_graph::desc::Usage;
 use fg_graph::graph::{Access, Graph, ResourceKind, Span, usage_name};
 
+use crate::decl::KindDecl;
 use crate::registry::Registry;
 use crate::shader::{BindingType, ShaderBinding};
 
@@ -46,6 +50,23 @@ pub enum Problem {
         binding: u32,
         resource: String,
         usage: &'static str,
+    },
+    #[error(
+        "it declares '{resource}' as {usage}, its slot `{slot}`, but its shader binds no `{slot}` in @group(0)"
+    )]
+    SlotUnbound {
+        slot: String,
+        resource: String,
+        usage: &'static str,
+    },
+    #[error(
+        "it declares '{resource}' as {usage}, but kind '{kind}' has no {usage} slot for it (its signature: {signature})"
+    )]
+    NoSlot {
+        kind: String,
+        resource: String,
+        usage: &'static str,
+        signature: String,
     },
     #[error(
         "its shader binds @group(0) @binding({binding}) `{name}` as {ty}, which does not fit '{resource}' declared as {usage}"
@@ -97,6 +118,12 @@ impl Problem {
                 "declare the resource under the pass's reads or writes (bindable accesses bind @group(0) in the order listed)"
             }
             Problem::Unbound { .. } => "remove the access, or bind it in the shader",
+            Problem::SlotUnbound { .. } => {
+                "name the shader's @group(0) variable as the slot (the kind's signature), or rename the slot"
+            }
+            Problem::NoSlot { .. } => {
+                "remove the access, or add a slot of its usage to the kind's signature (its declaration)"
+            }
             Problem::Mismatch { .. } => {
                 "make the usage and the WGSL binding agree (sampled: texture_2d; storage: var<storage> or texture_storage_2d; uniform: var<uniform>)"
             }
@@ -193,8 +220,11 @@ pub fn check_bindings_with(graph: &Graph, registry: &Registry) -> Vec<BindingErr
             .iter()
             .filter(|a| bindable(a.usage))
             .collect();
-        for shader_binding in &bindings {
-            match accesses.get(shader_binding.binding as usize) {
+        let decl = registry.kind(&pass.kind).and_then(|k| k.decl);
+        let usages: Vec<Usage> = accesses.iter().map(|a| a.usage).collect();
+        let targets = binding_targets(decl.as_ref(), &usages, &bindings);
+        for (shader_binding, target) in bindings.iter().zip(&targets) {
+            match target.map(|i| accesses[i]) {
                 Some(access) => {
                     if let Some(problem) = check_one(graph, shader_binding, access) {
                         errors.push(error(access.span.clone(), problem));
@@ -212,19 +242,78 @@ pub fn check_bindings_with(graph: &Graph, registry: &Registry) -> Vec<BindingErr
                 )),
             }
         }
+        let slots = decl.map(|d| access_slots(&d, &usages));
         for (index, access) in accesses.iter().enumerate() {
-            if !bindings.iter().any(|b| b.binding as usize == index) {
-                let resource = graph.resource(access.resource).name.to_string();
-                let problem = Problem::Unbound {
+            if targets.contains(&Some(index)) {
+                continue;
+            }
+            let resource = graph.resource(access.resource).name.to_string();
+            let usage = usage_name(access.usage);
+            let problem = match (&slots, decl) {
+                (Some(slots), Some(decl)) => match slots[index] {
+                    Some(slot) => Problem::SlotUnbound {
+                        slot: slot.to_string(),
+                        resource,
+                        usage,
+                    },
+                    None => Problem::NoSlot {
+                        kind: pass.kind.to_string(),
+                        resource,
+                        usage,
+                        signature: decl.signature_text(),
+                    },
+                },
+                _ => Problem::Unbound {
                     binding: index as u32,
                     resource,
-                    usage: usage_name(access.usage),
-                };
-                errors.push(error(access.span.clone(), problem));
-            }
+                    usage,
+                },
+            };
+            errors.push(error(access.span.clone(), problem));
         }
     }
     errors
+}
+
+/// Which bindable access each group-0 binding of a shader binds: for `bindings[i]`, an index
+/// into the pass's bindable accesses (`usages`, in declaration order), `None` for none. A
+/// declared kind matches names ([`access_slots`] against the WGSL variable's); a kind without
+/// a declaration binds the n-th bindable access at `@binding(n)`.
+pub fn binding_targets(
+    decl: Option<&KindDecl>,
+    usages: &[Usage],
+    bindings: &[ShaderBinding],
+) -> Vec<Option<usize>> {
+    match decl {
+        None => bindings
+            .iter()
+            .map(|b| Some(b.binding as usize).filter(|&i| i < usages.len()))
+            .collect(),
+        Some(decl) => {
+            let slots = access_slots(decl, usages);
+            bindings
+                .iter()
+                .map(|b| slots.iter().position(|s| *s == Some(b.name.as_str())))
+                .collect()
+        }
+    }
+}
+
+/// Each bindable access's slot in the kind's signature: the k-th access of a usage is the k-th
+/// slot of that usage (`None`: the signature has fewer).
+pub fn access_slots(decl: &KindDecl, usages: &[Usage]) -> Vec<Option<&'static str>> {
+    usages
+        .iter()
+        .enumerate()
+        .map(|(i, usage)| {
+            let rank = usages[..i].iter().filter(|u| *u == usage).count();
+            decl.signature
+                .iter()
+                .filter(|s| s.usage == *usage)
+                .nth(rank)
+                .map(|s| s.name)
+        })
+        .collect()
 }
 
 fn check_one(graph: &Graph, binding: &ShaderBinding, access: &Access) -> Option<Problem> {
@@ -338,11 +427,84 @@ mod tests {
             shader: vec![wgsl],
             create: no_pass,
             internal_usages: &[],
+            decl: None,
         });
         check_bindings_with(&graph(frame), &registry)
             .into_iter()
             .map(|e| e.problem)
             .collect()
+    }
+
+    /// As [`check`], the kind declared with `signature`.
+    fn check_declared(
+        wgsl: &'static str,
+        frame: &str,
+        signature: &'static [crate::decl::Slot],
+    ) -> Vec<Problem> {
+        let mut registry = Registry::empty();
+        registry.register(Kind {
+            name: "k",
+            shader: vec![wgsl],
+            create: no_pass,
+            internal_usages: &[],
+            decl: Some(crate::decl::KindDecl {
+                params: <crate::decl::NoParams as crate::decl::Params>::specs,
+                settings: None,
+                signature,
+            }),
+        });
+        check_bindings_with(&graph(frame), &registry)
+            .into_iter()
+            .map(|e| e.problem)
+            .collect()
+    }
+
+    #[test]
+    fn a_declared_kind_binds_by_slot_name_not_by_order() {
+        use crate::decl::slot;
+        // The storage write at binding 0, the read at 1: the reverse of the frame's order.
+        let wgsl = r#"@group(0) @binding(0) var dst: texture_storage_2d<rgba8unorm, write>;
+            @group(0) @binding(1) var src: texture_2d<f32>;
+            @compute @workgroup_size(8, 8) fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+                textureStore(dst, id.xy, textureLoad(src, id.xy, 0));
+            }"#;
+        const SIGNATURE: &[crate::decl::Slot] = &[
+            slot("dst", Usage::StorageWrite),
+            slot("src", Usage::Sampled),
+        ];
+        assert_eq!(check_declared(wgsl, FRAME, SIGNATURE), []);
+        // By order, binding 0 would be `src` and refused.
+        assert!(matches!(
+            &check(wgsl, FRAME)[..],
+            [Problem::Mismatch { .. }, ..]
+        ));
+        // A slot the shader does not name, and a variable no slot names.
+        const RENAMED: &[crate::decl::Slot] = &[
+            slot("dst", Usage::StorageWrite),
+            slot("source", Usage::Sampled),
+        ];
+        let problems = check_declared(wgsl, FRAME, RENAMED);
+        assert!(
+            matches!(
+                &problems[..],
+                [Problem::Undeclared { binding: 1, name, .. }, Problem::SlotUnbound { slot, .. }]
+                    if name == "src" && slot == "source"
+            ),
+            "{problems:?}"
+        );
+        // An access of a usage the signature has no slot for.
+        const NO_SAMPLED: &[crate::decl::Slot] = &[slot("dst", Usage::StorageWrite)];
+        let problems = check_declared(wgsl, FRAME, NO_SAMPLED);
+        assert!(
+            problems.iter().any(|p| matches!(
+                p,
+                Problem::NoSlot {
+                    usage: "sampled",
+                    ..
+                }
+            )),
+            "{problems:?}"
+        );
     }
 
     /// src (rgba16float) -> k -> dst (rgba8unorm, storage)

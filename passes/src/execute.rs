@@ -22,7 +22,7 @@ use fg_graph::desc::{Lifetime, Usage};
 use fg_graph::graph::{Graph, PassId};
 use fg_graph::schedule::{InstanceCopy, Schedule};
 
-use crate::binding_check::{BindingError, bindable, check_bindings_with};
+use crate::binding_check::{BindingError, bindable, binding_targets, check_bindings_with};
 use crate::clobber::Clobber;
 use crate::cpu_clock::Stamp;
 use crate::device::Gpu;
@@ -293,7 +293,8 @@ impl Executor {
                     });
                     (module, checked.clone())
                 });
-                layouts[id.index()] = resource_layout(device, graph, pass, checked);
+                layouts[id.index()] =
+                    resource_layout(device, graph, pass, kind.decl.as_ref(), checked);
             }
             let shader = modules
                 .get(kind.name)
@@ -588,18 +589,21 @@ fn prepare(
         .as_ref()
         .and_then(|layout| {
             let shader = registry.shader(&pass.kind).ok().flatten()?;
-            let bindable: Vec<&Bound> = inputs
+            let (usages, bindable): (Vec<Usage>, Vec<&Bound>) = inputs
                 .iter()
                 .filter(|(u, _)| bindable(*u))
-                .map(|(_, b)| b)
-                .collect();
+                .map(|(u, b)| (*u, b))
+                .unzip();
+            let decl = registry.kind(&pass.kind).and_then(|k| k.decl);
+            let targets = binding_targets(decl.as_ref(), &usages, &shader.bindings);
             let entries: Vec<wgpu::BindGroupEntry> = shader
                 .bindings
                 .iter()
-                .filter_map(|b| {
+                .zip(targets)
+                .filter_map(|(b, target)| {
                     Some(wgpu::BindGroupEntry {
                         binding: b.binding,
-                        resource: bindable.get(b.binding as usize)?.binding_resource()?,
+                        resource: bindable.get(target?)?.binding_resource()?,
                     })
                 })
                 .collect();

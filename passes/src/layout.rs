@@ -2,7 +2,8 @@
 
 use fg_graph::graph::{Graph, Pass, ResourceKind};
 
-use crate::binding_check::bindable;
+use crate::binding_check::{bindable, binding_targets};
+use crate::decl::KindDecl;
 use crate::formats::texture_format;
 use crate::shader::{BindingType, CheckedShader};
 
@@ -12,6 +13,7 @@ pub fn resource_layout(
     device: &wgpu::Device,
     graph: &Graph,
     pass: &Pass,
+    decl: Option<&KindDecl>,
     shader: &CheckedShader,
 ) -> Option<wgpu::BindGroupLayout> {
     if shader.bindings.is_empty() {
@@ -21,11 +23,14 @@ pub fn resource_layout(
         .iter()
         .filter(|a| bindable(a.usage))
         .collect();
+    let usages: Vec<_> = accesses.iter().map(|a| a.usage).collect();
+    let targets = binding_targets(decl, &usages, &shader.bindings);
     let entries: Vec<wgpu::BindGroupLayoutEntry> = shader
         .bindings
         .iter()
-        .filter_map(|binding| {
-            let access = accesses.get(binding.binding as usize)?;
+        .zip(targets)
+        .filter_map(|(binding, target)| {
+            let access = accesses[target?];
             let resource = graph.resource(access.resource);
             let texture = match &resource.kind {
                 ResourceKind::Texture(t) => Some(t),

@@ -10,6 +10,7 @@ pub mod arena;
 pub mod binding_check;
 pub mod clobber;
 pub mod cpu_clock;
+pub mod decl;
 pub mod device;
 pub mod execute;
 pub mod formats;

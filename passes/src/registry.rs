@@ -128,16 +128,84 @@ impl SetupContext<'_> {
         fg_graph::parse::ron_options()
             .from_str::<T>(&params.text)
             .map_err(|e| {
-                let start = params.offset
-                    + fg_graph::error::offset_of(&params.text, e.span.start.line, e.span.start.col);
-                let end = params.offset
-                    + fg_graph::error::offset_of(&params.text, e.span.end.line, e.span.end.col);
+                let start =
+                    fg_graph::error::offset_of(&params.text, e.span.start.line, e.span.start.col);
+                let end = fg_graph::error::offset_of(&params.text, e.span.end.line, e.span.end.col);
+                // A value's own refusal (a choice it does not have) names the field it is of.
+                let message = match (&e.code, field_before(&params.text, start)) {
+                    (ron::Error::Message(m), Some(field)) => format!("{field} {m}"),
+                    _ => e.code.to_string(),
+                };
                 SetupError::Params {
                     pass: pass.name.to_string(),
-                    span: start..end.max(start),
-                    message: e.code.to_string(),
+                    span: params.offset + start..params.offset + end.max(start),
+                    message,
                 }
             })
+    }
+
+    /// The pass's declared params ([`crate::decl::params!`]), deserialised and range-checked;
+    /// a value out of its range is refused at its line.
+    pub fn checked_params<T: crate::decl::Params>(&self) -> Result<T, SetupError> {
+        let params: T = self.params()?;
+        params
+            .check()
+            .map_err(|(name, message)| self.param_error(name, message))?;
+        Ok(params)
+    }
+
+    /// An error about param `name`, pointing at it in the frame file (at the pass when the
+    /// frame does not give it).
+    pub fn param_error(&self, name: &str, message: impl Into<String>) -> SetupError {
+        let pass = self.graph.pass(self.pass);
+        let span = pass
+            .params
+            .as_ref()
+            .and_then(|p| field_span(&p.text, name).map(|s| p.offset + s.start..p.offset + s.end))
+            .unwrap_or_else(|| pass.span.clone());
+        SetupError::Pass {
+            pass: pass.name.to_string(),
+            span,
+            message: message.into(),
+        }
+    }
+
+    /// Refuses a pass whose accesses are not the kind's `signature`: for each usage, as many
+    /// accesses as the signature has slots of it, and none of a usage it does not list.
+    pub fn check_signature(&self, signature: &[crate::decl::Slot]) -> Result<(), SetupError> {
+        let accesses = self.graph.accesses_of(self.pass);
+        let mut usages: Vec<Usage> = Vec::new();
+        for usage in signature
+            .iter()
+            .map(|s| s.usage)
+            .chain(accesses.iter().map(|a| a.usage))
+        {
+            if !usages.contains(&usage) {
+                usages.push(usage);
+            }
+        }
+        for usage in usages {
+            let slots: Vec<&str> = signature
+                .iter()
+                .filter(|s| s.usage == usage)
+                .map(|s| s.name)
+                .collect();
+            let found = accesses.iter().filter(|a| a.usage == usage).count();
+            if found != slots.len() {
+                let kind = &self.graph.pass(self.pass).kind;
+                let named = if slots.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", slots.join(", "))
+                };
+                return Err(self.error(format!(
+                    "a '{kind}' pass declares {} {} access(es){named}, this one {found}",
+                    slots.len(),
+                    usage_name(usage)
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// Refuses any `params`: for kinds that take none, so a misspelt or misplaced parameter is an
@@ -192,6 +260,29 @@ impl SetupContext<'_> {
             message: message.into(),
         }
     }
+}
+
+/// The field whose value starts at `offset` of a params text (`(mode: "x")`: `mode`).
+fn field_before(text: &str, offset: usize) -> Option<&str> {
+    let before = text.get(..offset)?.trim_end().strip_suffix(':')?.trim_end();
+    let start = before
+        .rfind(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .map_or(0, |i| i + 1);
+    Some(&before[start..]).filter(|f| !f.is_empty())
+}
+
+/// Where field `name` is written in a params text (its name), if it is.
+fn field_span(text: &str, name: &str) -> Option<std::ops::Range<usize>> {
+    let ident = |c: char| c.is_alphanumeric() || c == '_';
+    text.match_indices(name)
+        .map(|(i, _)| i)
+        .find(|&i| {
+            let end = i + name.len();
+            !text[..i].ends_with(ident)
+                && !text[end..].starts_with(ident)
+                && text[end..].trim_start().starts_with(':')
+        })
+        .map(|i| i..i + name.len())
 }
 
 /// Why a pass could not be created.
@@ -254,6 +345,9 @@ pub struct Kind {
     /// cube mips it renders to filter the next). The executor ORs them into the texture's usages
     /// (`Resources::new`); empty for most kinds.
     pub internal_usages: &'static [(Usage, wgpu::TextureUsages)],
+    /// The kind's declaration (params, settings uniform, signature, doc entry); `None` for a
+    /// kind declared only by its code (kinds registered from outside, the ones not yet migrated).
+    pub decl: Option<crate::decl::KindDecl>,
 }
 
 impl Kind {
@@ -296,6 +390,14 @@ impl Registry {
 
     pub fn kind(&self, name: &str) -> Option<&Kind> {
         self.kinds.iter().map(|(k, _)| k).find(|k| k.name == name)
+    }
+
+    /// The declared kinds and their declarations, in registration order.
+    pub fn decls(&self) -> Vec<(&'static str, crate::decl::KindDecl)> {
+        self.kinds
+            .iter()
+            .filter_map(|(k, _)| Some((k.name, k.decl?)))
+            .collect()
     }
 
     pub fn names(&self) -> Vec<&'static str> {

@@ -1,7 +1,8 @@
 //! WGSL in, a validated naga module and its group-0 interface out.
 //!
 //! A pass kind's shader binds the resources of its declared accesses in `@group(0)`, one binding
-//! per bindable access in declaration order (reads, then writes); `@group(1)` and up are the
+//! per bindable access (by slot name for a declared kind, else in declaration order: see
+//! [`crate::binding_check::binding_targets`]); `@group(1)` and up are the
 //! pass's own (camera, parameters). [`reflect`] lists what group 0 binds and whether the shader
 //! ever writes each binding, which is all the binding check and the executor need.
 

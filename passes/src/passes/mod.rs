@@ -28,12 +28,14 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: lights::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "depth_prepass",
             shader: vec![SCENE, include_str!("../../../shaders/depth_prepass.wgsl")],
             create: depth_prepass::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "forward",
@@ -44,6 +46,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: forward::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "tonemap",
@@ -53,12 +56,14 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: tonemap::create,
             internal_usages: &[],
+            decl: Some(tonemap::DECL),
         },
         Kind {
             name: "present",
             shader: vec![],
             create: present::create,
             internal_usages: &[],
+            decl: None,
         },
     ]
     .into_iter()

@@ -1,13 +1,14 @@
 //! `tonemap`: HDR to display, a compute pass that can run on the async queue.
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 
+use crate::decl::{KindDecl, ParamValue, SettingsDecl, params, settings, slot};
 use crate::registry::{Pass, SetupContext, SetupError};
 
-/// The display curve of shaders/tonemap_operator.wgsl, shared with `tonemap_upsample`.
-#[derive(Debug, Default, Deserialize)]
+/// The display curve of shaders/tonemap_operator.wgsl, shared with `tonemap_upsample`: a RON
+/// identifier (`operator: Aces`), the variant's index the shader's `CURVE_*`.
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
 pub(super) enum Operator {
     #[default]
     Reinhard,
@@ -15,46 +16,53 @@ pub(super) enum Operator {
 }
 
 impl Operator {
-    /// The shader's `operator` value.
-    pub(super) fn code(&self) -> u32 {
-        match self {
-            Operator::Reinhard => 0,
-            Operator::Aces => 1,
-        }
+    /// The shader's `curve` value.
+    pub(super) fn code(self) -> u32 {
+        self as u32
     }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    exposure: f32,
-    operator: Operator,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            exposure: 1.0,
-            operator: Operator::Reinhard,
-        }
+impl ParamValue for Operator {
+    fn type_name() -> String {
+        "`Reinhard` or `Aces` (RON identifier)".into()
+    }
+    fn render(&self) -> String {
+        format!("{self:?}")
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    exposure: f32,
-    operator: u32,
-    pad: [u32; 2],
+params! {
+    struct Params {
+        /// Multiplies the radiance before the curve (as `tonemap_upsample`).
+        exposure: f32 = 1.0, in [0.0, 1e4];
+        /// Reinhard, or the ACES fit.
+        operator: Operator = Operator::Reinhard;
+    }
 }
+
+settings! {
+    struct Settings {
+        exposure: f32,
+        curve: u32,
+        pad: [u32; 2],
+    }
+}
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<Settings>("Settings")),
+    signature: &[
+        slot("hdr", Usage::Sampled),
+        slot("ldr", Usage::StorageWrite),
+    ],
+};
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::StorageWrite, 1)?;
-    let operator = params.operator.code();
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let settings = Settings {
-        exposure: super::check_param(ctx, "exposure", params.exposure, 0.0..=1e4)?,
-        operator,
+        exposure: params.exposure,
+        curve: params.operator.code(),
         pad: [0; 2],
     };
     super::storage_target_compute(ctx, bytemuck::bytes_of(&settings))

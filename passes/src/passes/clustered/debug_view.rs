@@ -3,33 +3,39 @@
 //! octahedral rg16float normals as `n * 0.5 + 0.5`) or `"red"` (the first channel as grey, e.g.
 //! the SSAO term; `fgc sweep` reads a technique's own output this way).
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    show: String,
+choices! {
+    enum Show { Normals = "normals", Red = "red" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            show: "normals".into(),
-        }
+params! {
+    struct Params {
+        /// What to show: the octahedral normals as `n * 0.5 + 0.5`, or the first channel as grey.
+        show: Show = Show::Normals;
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    /// 0: normals, 1: the red channel as grey.
-    show: u32,
-    pad: [u32; 3],
+settings! {
+    struct DebugSettings {
+        /// 0: normals, 1: the red channel as grey.
+        show: u32,
+        pad: u32,
+        pad2: [u32; 2],
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<DebugSettings>("DebugSettings")),
+    signature: &[
+        slot("source", Usage::Sampled),
+        slot("target", Usage::ColorAttachment),
+    ],
+};
 
 struct DebugView {
     pipeline: wgpu::RenderPipeline,
@@ -37,17 +43,13 @@ struct DebugView {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
-    ctx.expect(Usage::Sampled, 1)?;
-    let show = match params.show.as_str() {
-        "normals" => 0,
-        "red" => 1,
-        other => {
-            return Err(ctx.error(format!("show '{other}': expected \"normals\" or \"red\"")));
-        }
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
+    let settings = DebugSettings {
+        show: params.show.code(),
+        pad: 0,
+        pad2: [0; 2],
     };
-    let settings = Settings { show, pad: [0; 3] };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let (layout, mut groups) =
         super::fullscreen::settings_groups(ctx, &[bytemuck::bytes_of(&settings)], None);

@@ -57,24 +57,28 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![],
             create: upload::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "depth_velocity",
             shader: vec![VIEW, include_str!("../../../../shaders/doom_prez.wgsl")],
             create: prez::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "decal_atlas",
             shader: vec![include_str!("../../../../shaders/decal_atlas.wgsl")],
             create: atlas::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "shadow_atlas",
             shader: vec![include_str!("../../../../shaders/shadow_atlas.wgsl")],
             create: shadows::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "probe_capture",
@@ -90,6 +94,7 @@ pub fn kinds() -> Vec<Kind> {
             create: probes::create,
             // The filter samples each mip of the cubes it renders to make the next.
             internal_usages: &[(Usage::ColorAttachment, wgpu::TextureUsages::TEXTURE_BINDING)],
+            decl: None,
         },
         Kind {
             name: "forward_opaque",
@@ -106,6 +111,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: opaque::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "ssao",
@@ -117,6 +123,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: ssao::create,
             internal_usages: &[],
+            decl: Some(ssao::DECL),
         },
         Kind {
             name: "ssr",
@@ -128,6 +135,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: ssr::create,
             internal_usages: &[],
+            decl: Some(ssr::DECL),
         },
         Kind {
             name: "deferred_composite",
@@ -140,6 +148,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: composite::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "debug_view",
@@ -149,6 +158,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: debug_view::create,
             internal_usages: &[],
+            decl: Some(debug_view::DECL),
         },
     ]
 }

@@ -8,54 +8,58 @@
 //! reference needs `scene` (the frame's scene params, as the room passes take them) for its boxes,
 //! which it binds in group 1 (binding 2) beside its settings.
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
 use super::room::SceneParams;
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    radius: f32,
-    strength: f32,
-    samples: u32,
-    bias: f32,
-    /// "screen" or "reference".
-    mode: String,
-    /// The scene whose boxes the reference casts against (needed by "reference" only).
-    scene: Option<SceneParams>,
-    reference_rays: u32,
+choices! {
+    enum Mode { Screen = "screen", Reference = "reference" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            radius: 1.0,
-            strength: 1.5,
-            // The knee of the samples chart (docs/RESULTS.md): 12 cost 27% more for the same term.
-            samples: 8,
-            bias: 0.02,
-            mode: "screen".into(),
-            scene: None,
-            reference_rays: 256,
-        }
+params! {
+    struct Params {
+        /// Metres.
+        radius: f32 = 1.0, in [1e-6, 1e4];
+        /// The occlusion's weight.
+        strength: f32 = 1.5, in [0.0, 1e4];
+        /// Hemisphere samples per pixel (8: the knee of docs/RESULTS.md's chart; 12 cost 27% more for the same term).
+        samples: u32 = 8, in [1, 64];
+        /// Metres: the depth difference below which a sample is not occluded.
+        bias: f32 = 0.02, in [-1e4, 1e4];
+        /// The SSAO above, or the reference ray cast against the scene's boxes.
+        mode: Mode = Mode::Screen;
+        /// The scene whose boxes the reference casts against (needed by `"reference"` only).
+        scene: Option<SceneParams> = None;
+        /// Rays per pixel of the reference.
+        reference_rays: u32 = 256, in [1, 4096];
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    radius: f32,
-    strength: f32,
-    samples: u32,
-    bias: f32,
-    mode: u32,
-    reference_rays: u32,
-    box_count: u32,
-    pad: u32,
+settings! {
+    struct SsaoSettings {
+        radius: f32,
+        strength: f32,
+        samples: u32,
+        bias: f32,
+        mode: u32,
+        reference_rays: u32,
+        box_count: u32,
+        pad: u32,
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<SsaoSettings>("SsaoSettings")),
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("depth", Usage::Sampled),
+        slot("normals", Usage::Sampled),
+        slot("ao", Usage::ColorAttachment),
+    ],
+};
 
 struct Ssao {
     pipeline: wgpu::RenderPipeline,
@@ -65,35 +69,12 @@ struct Ssao {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
-    if !(params.radius.is_finite() && params.radius > 0.0) {
-        return Err(ctx.error("radius must be a finite number of metres > 0"));
-    }
-    if !(params.strength.is_finite() && params.strength >= 0.0 && params.bias.is_finite()) {
-        return Err(ctx.error("strength must be finite and >= 0, bias finite"));
-    }
-    if !(1..=64).contains(&params.samples) {
-        return Err(ctx.error(format!("samples {}: expected 1..=64", params.samples)));
-    }
-    let mode = match params.mode.as_str() {
-        "screen" => 0,
-        "reference" => 1,
-        other => {
-            return Err(ctx.error(format!(
-                "mode '{other}': expected \"screen\" or \"reference\""
-            )));
-        }
-    };
-    if !(1..=4096).contains(&params.reference_rays) {
-        return Err(ctx.error(format!(
-            "reference_rays {}: expected 1..=4096",
-            params.reference_rays
-        )));
-    }
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
+    let mode = params.mode.code();
     let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
     let box_count = boxes.count;
-    let settings = Settings {
+    let settings = SsaoSettings {
         radius: params.radius,
         strength: params.strength,
         samples: params.samples,

@@ -15,53 +15,60 @@
 //! the probes stand in for both. It needs `scene` (the frame's scene params, as the room passes
 //! take them) for its boxes, which it binds in group 1 (binding 2) beside its settings.
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
 use super::room::SceneParams;
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    max_distance: f32,
-    thickness: f32,
-    steps: u32,
-    min_smoothness: f32,
-    /// "screen" or "reference".
-    mode: String,
-    /// The scene whose boxes the reference casts against (needed by "reference" only).
-    scene: Option<SceneParams>,
-    reference_tolerance: f32,
+choices! {
+    enum Mode { Screen = "screen", Reference = "reference" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            max_distance: 12.0,
-            thickness: 0.25,
-            steps: 32,
-            min_smoothness: 0.3,
-            mode: "screen".into(),
-            scene: None,
-            reference_tolerance: 0.02,
-        }
+params! {
+    struct Params {
+        /// Metres the march goes.
+        max_distance: f32 = 12.0, in [1e-6, 1e4];
+        /// Metres behind a surface a step still hits it.
+        thickness: f32 = 0.25, in [1e-6, 1e4];
+        /// March steps.
+        steps: u32 = 32, in [1, 256];
+        /// Below this smoothness the probes alone reflect.
+        min_smoothness: f32 = 0.3, in [0.0, 1.0];
+        /// The march above, or the reference ray cast against the scene's boxes.
+        mode: Mode = Mode::Screen;
+        /// The scene whose boxes the reference casts against (needed by `"reference"` only).
+        scene: Option<SceneParams> = None;
+        /// Metres: the reference's visibility test.
+        reference_tolerance: f32 = 0.02, in [1e-6, 1e4];
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    max_distance: f32,
-    thickness: f32,
-    steps: u32,
-    history_valid: u32,
-    min_smoothness: f32,
-    mode: u32,
-    box_count: u32,
-    reference_tolerance: f32,
+settings! {
+    struct SsrSettings {
+        max_distance: f32,
+        thickness: f32,
+        steps: u32,
+        history_valid: u32,
+        min_smoothness: f32,
+        mode: u32,
+        box_count: u32,
+        reference_tolerance: f32,
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<SsrSettings>("SsrSettings")),
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("depth", Usage::Sampled),
+        slot("normals", Usage::Sampled),
+        slot("specular", Usage::Sampled),
+        slot("history", Usage::Sampled),
+        slot("reflections", Usage::ColorAttachment),
+    ],
+};
 
 struct Ssr {
     pipeline: wgpu::RenderPipeline,
@@ -74,33 +81,12 @@ struct Ssr {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
-    let finite_positive = |x: f32| x.is_finite() && x > 0.0;
-    if !finite_positive(params.max_distance) || !finite_positive(params.thickness) {
-        return Err(ctx.error("max_distance and thickness must be finite numbers of metres > 0"));
-    }
-    if !(1..=256).contains(&params.steps) {
-        return Err(ctx.error(format!("steps {}: expected 1..=256", params.steps)));
-    }
-    if !(0.0..=1.0).contains(&params.min_smoothness) {
-        return Err(ctx.error("min_smoothness must be in 0..=1"));
-    }
-    let mode = match params.mode.as_str() {
-        "screen" => 0,
-        "reference" => 1,
-        other => {
-            return Err(ctx.error(format!(
-                "mode '{other}': expected \"screen\" or \"reference\""
-            )));
-        }
-    };
-    if !(params.reference_tolerance.is_finite() && params.reference_tolerance > 0.0) {
-        return Err(ctx.error("reference_tolerance must be a finite number of metres > 0"));
-    }
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
+    let mode = params.mode.code();
     let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
     let box_count = boxes.count;
-    let settings = |history_valid: u32| Settings {
+    let settings = |history_valid: u32| SsrSettings {
         max_distance: params.max_distance,
         thickness: params.thickness,
         steps: params.steps,

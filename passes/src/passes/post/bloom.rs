@@ -25,34 +25,36 @@
 //!
 //! Reads: the anti-aliased image (sampled); writes bloom (storage).
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
 use super::OwnGroup;
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Luminance above which light blooms (only the excess does).
-    threshold: f32,
-    /// Levels of the pyramid, 1 to 8: each doubles the widest glow's width.
-    levels: u32,
-    /// "pyramid" or "reference" (the mean of the levels' Gaussians at the target's size).
-    mode: String,
+choices! {
+    enum Mode { Pyramid = "pyramid", Reference = "reference" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            threshold: 1.0,
-            levels: 6,
-            mode: "pyramid".into(),
-        }
+params! {
+    struct Params {
+        /// Luminance above which light blooms (only the excess does).
+        threshold: f32 = 1.0, in [0.0, 1e4];
+        /// Levels of the pyramid: each doubles the widest glow's width.
+        levels: u32 = 6, in [1, MAX_LEVELS];
+        /// The pyramid, or the mean of the levels' Gaussians at the target's size (the reference).
+        mode: Mode = Mode::Pyramid;
     }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<BloomSettings>("BloomSettings")),
+    signature: &[
+        slot("source", Usage::Sampled),
+        slot("bloom", Usage::StorageWrite),
+    ],
+};
 
 pub const MAX_LEVELS: u32 = 8;
 
@@ -80,36 +82,25 @@ pub fn level_sigmas(levels: u32) -> Vec<f32> {
         .collect()
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    threshold: [f32; 4],
-    sigma: [f32; 8],
+settings! {
+    struct BloomSettings {
+        /// x: luminance threshold; y: levels.
+        threshold: [f32; 4],
+        /// The reference's sigma of level k in source pixels.
+        sigma: [f32; 8],
+    }
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::Sampled, 1)?;
-    ctx.expect(Usage::StorageWrite, 1)?;
-    let threshold = super::check_param(ctx, "threshold", params.threshold, 0.0..=1e4)?;
-    let levels = params.levels;
-    if !(1..=MAX_LEVELS).contains(&levels) {
-        return Err(ctx.error(format!("levels {levels}: expected 1 to {MAX_LEVELS}")));
-    }
-    let reference = match params.mode.as_str() {
-        "pyramid" => false,
-        "reference" => true,
-        other => {
-            return Err(ctx.error(format!(
-                "mode '{other}': expected \"pyramid\" or \"reference\""
-            )));
-        }
-    };
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
+    let (threshold, levels) = (params.threshold, params.levels);
+    let reference = params.mode == Mode::Reference;
     let (source, _) = super::texture_access(ctx, Usage::Sampled, 0)?;
     let (target, _) = super::texture_access(ctx, Usage::StorageWrite, 0)?;
     let mut sigma = [1.0f32; 8];
     sigma[..levels as usize].copy_from_slice(&level_sigmas(levels));
-    let settings = Settings {
+    let settings = BloomSettings {
         threshold: [threshold, levels as f32, 0.0, 0.0],
         sigma,
     };

@@ -4,17 +4,27 @@
 //!
 //! Reads: the source level (sampled, exactly one mip); writes the target level (colour attachment).
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 
 use super::OwnGroup;
+use crate::decl::{KindDecl, NoParams, SettingsDecl, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    target_texel: [f32; 4],
+settings! {
+    struct DownsampleSettings {
+        /// xy: 1 / the target level's size.
+        target_texel: [f32; 4],
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <NoParams as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<DownsampleSettings>("DownsampleSettings")),
+    signature: &[
+        slot("source", Usage::Sampled),
+        slot("target", Usage::ColorAttachment),
+    ],
+};
 
 struct Downsample {
     pipeline: wgpu::RenderPipeline,
@@ -25,8 +35,7 @@ struct Downsample {
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.no_params()?;
-    ctx.expect(Usage::Sampled, 1)?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
+    ctx.check_signature(DECL.signature)?;
     for access in ctx.graph.accesses_of(ctx.pass) {
         if access.mips.1 != 1 {
             return Err(ctx.error(format!(
@@ -37,7 +46,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         }
     }
     let ((width, height), _) = super::texture_access(ctx, Usage::ColorAttachment, 0)?;
-    let settings = Settings {
+    let settings = DownsampleSettings {
         target_texel: [1.0 / width as f32, 1.0 / height as f32, 0.0, 0.0],
     };
     let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);

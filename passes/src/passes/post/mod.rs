@@ -54,6 +54,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: particle_light_atlas::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "particles",
@@ -70,30 +71,35 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: particles::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "downsample",
             shader: vec![POST, include_str!("../../../../shaders/downsample.wgsl")],
             create: downsample::create,
             internal_usages: &[],
+            decl: Some(downsample::DECL),
         },
         Kind {
             name: "glass",
             shader: vec![VIEW, POST, include_str!("../../../../shaders/glass.wgsl")],
             create: glass::create,
             internal_usages: &[],
+            decl: None,
         },
         Kind {
             name: "taa",
             shader: vec![POST, include_str!("../../../../shaders/taa.wgsl")],
             create: taa::create,
             internal_usages: &[],
+            decl: Some(taa::DECL),
         },
         Kind {
             name: "bloom",
             shader: vec![POST, include_str!("../../../../shaders/bloom.wgsl")],
             create: bloom::create,
             internal_usages: &[],
+            decl: Some(bloom::DECL),
         },
         Kind {
             name: "tonemap_upsample",
@@ -104,12 +110,14 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: tonemap_upsample::create,
             internal_usages: &[],
+            decl: Some(tonemap_upsample::DECL),
         },
         Kind {
             name: "ui_compose",
             shader: vec![POST, include_str!("../../../../shaders/ui_compose.wgsl")],
             create: ui_compose::create,
             internal_usages: &[],
+            decl: Some(ui_compose::DECL),
         },
     ]
 }

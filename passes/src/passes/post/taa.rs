@@ -20,47 +20,48 @@
 //! Reads: the composed scene, velocity, depth, last frame's history (all sampled); writes this
 //! frame's history (storage).
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Weight of the current frame (the rest is history).
-    blend: f32,
-    /// Width of the colour box in standard deviations of the neighbourhood.
-    gamma: f32,
-    /// "filter" (the TAA above) or "accumulate" (the running mean: the reference).
-    mode: String,
+choices! {
+    enum Mode { Filter = "filter", Accumulate = "accumulate" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            // docs/RESULTS.md: 0.1 was worse than no TAA under the walk's motion; 0.2 is as good
-            // as 0.1 on a held camera and better moving.
-            blend: 0.2,
-            gamma: 1.25,
-            mode: "filter".into(),
-        }
+params! {
+    struct Params {
+        /// Weight of the current frame, the rest history (docs/RESULTS.md: 0.1 was worse than no TAA under the walk's motion; 0.2 is as good on a held camera and better moving).
+        blend: f32 = 0.2, in [0.0, 1.0];
+        /// Width of the colour box in standard deviations of the neighbourhood.
+        gamma: f32 = 1.25, in [0.0, 100.0];
+        /// The TAA above, or the running mean of every frame (the reference).
+        mode: Mode = Mode::Filter;
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    blend: [f32; 4],
+settings! {
+    struct TaaSettings {
+        /// x: weight of the current frame; y: gamma of the variance clip; z: 1 accumulate, 0 filter.
+        blend: [f32; 4],
+    }
 }
 
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<TaaSettings>("TaaSettings")),
+    signature: &[
+        slot("scene", Usage::Sampled),
+        slot("velocity", Usage::Sampled),
+        slot("depth", Usage::Sampled),
+        slot("history", Usage::Sampled),
+        slot("resolved", Usage::StorageWrite),
+    ],
+};
+
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::Sampled, 4)?;
-    ctx.expect(Usage::StorageWrite, 1)?;
-    let blend = super::check_param(ctx, "blend", params.blend, 0.0..=1.0)?;
-    let gamma = super::check_param(ctx, "gamma", params.gamma, 0.0..=100.0)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     // The shader reads the history as its fourth sampled texture, and only that one may be last
     // frame's copy.
     let previous: Vec<bool> = ctx
@@ -75,17 +76,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             "a 'taa' pass reads last frame's history: its fourth sampled read, and only that one, needs `previous: true`",
         ));
     }
-    let accumulate = match params.mode.as_str() {
-        "filter" => 0.0,
-        "accumulate" => 1.0,
-        other => {
-            return Err(ctx.error(format!(
-                "mode '{other}': expected \"filter\" or \"accumulate\""
-            )));
-        }
-    };
-    let settings = Settings {
-        blend: [blend, gamma, accumulate, 0.0],
+    let accumulate = params.mode.code() as f32;
+    let settings = TaaSettings {
+        blend: [params.blend, params.gamma, accumulate, 0.0],
     };
     super::TargetCompute::create(ctx, bytemuck::bytes_of(&settings))
 }

@@ -9,53 +9,50 @@
 //!
 //! Reads: the anti-aliased image and bloom (sampled); writes ldr (storage).
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
+use crate::decl::{KindDecl, SettingsDecl, params, settings, slot};
 use crate::registry::{Pass, SetupContext, SetupError};
 
 use super::super::tonemap::Operator;
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    exposure: f32,
-    operator: Operator,
-    /// How much of the bloom texture is added to the radiance.
-    bloom_strength: f32,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            exposure: 1.0,
-            operator: Operator::Reinhard,
-            bloom_strength: 0.5,
-        }
+params! {
+    struct Params {
+        /// Multiplies the radiance before the curve (as `tonemap`).
+        exposure: f32 = 1.0, in [0.0, 1e4];
+        /// Reinhard, or the ACES fit (as `tonemap`).
+        operator: Operator = Operator::Reinhard;
+        /// How much of the bloom texture is added to the radiance.
+        bloom_strength: f32 = 0.5, in [0.0, 100.0];
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    exposure: f32,
-    curve: u32,
-    bloom_strength: f32,
-    pad: f32,
+settings! {
+    struct TonemapSettings {
+        exposure: f32,
+        curve: u32,
+        bloom_strength: f32,
+        pad: f32,
+    }
 }
 
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<TonemapSettings>("TonemapSettings")),
+    signature: &[
+        slot("source", Usage::Sampled),
+        slot("bloom", Usage::Sampled),
+        slot("ldr", Usage::StorageWrite),
+    ],
+};
+
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::Sampled, 2)?;
-    ctx.expect(Usage::StorageWrite, 1)?;
-    let exposure = super::check_param(ctx, "exposure", params.exposure, 0.0..=1e4)?;
-    let bloom_strength =
-        super::check_param(ctx, "bloom_strength", params.bloom_strength, 0.0..=100.0)?;
-    let settings = Settings {
-        exposure,
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
+    let settings = TonemapSettings {
+        exposure: params.exposure,
         curve: params.operator.code(),
-        bloom_strength,
+        bloom_strength: params.bloom_strength,
         pad: 0.0,
     };
     super::TargetCompute::create(ctx, bytemuck::bytes_of(&settings))

@@ -7,27 +7,27 @@
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
+use crate::decl::{KindDecl, Scalar, SettingsDecl, WgslField, params, settings, slot};
 use crate::registry::{Pass, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Fill of the health bar, 0..1.
-    health: f32,
-    /// Fill of the ammo bar, 0..1.
-    ammo: f32,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            health: 0.8,
-            ammo: 0.45,
-        }
+params! {
+    struct Params {
+        /// Fill of the health bar.
+        health: f32 = 0.8, in [0.0, 1.0];
+        /// Fill of the ammo bar.
+        ammo: f32 = 0.45, in [0.0, 1.0];
     }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<UiSettings>("UiSettings")),
+    signature: &[
+        slot("ldr", Usage::Sampled),
+        slot("backbuffer", Usage::StorageWrite),
+    ],
+};
 
 /// One HUD rectangle: pixels `min..max` (max exclusive), premultiplied colour drawn over.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,29 +96,32 @@ pub fn hud_elements(width: u32, height: u32, health: f32, ammo: f32) -> Vec<HudE
     elements
 }
 
+/// The WGSL `Element`.
 #[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
 struct GpuElement {
     rect: [u32; 4],
     colour: [f32; 4],
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    counts: [u32; 4],
-    elements: [GpuElement; MAX_ELEMENTS],
+impl WgslField for GpuElement {
+    const SCALAR: Scalar = Scalar::Struct;
+}
+
+settings! {
+    struct UiSettings {
+        /// x: elements.
+        counts: [u32; 4],
+        elements: [GpuElement; MAX_ELEMENTS],
+    }
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::Sampled, 1)?;
-    ctx.expect(Usage::StorageWrite, 1)?;
-    let health = super::check_param(ctx, "health", params.health, 0.0..=1.0)?;
-    let ammo = super::check_param(ctx, "ammo", params.ammo, 0.0..=1.0)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let ((width, height), _) = super::texture_access(ctx, Usage::StorageWrite, 0)?;
-    let elements = hud_elements(width, height, health, ammo);
-    let mut settings = Settings::zeroed();
+    let elements = hud_elements(width, height, params.health, params.ammo);
+    let mut settings = UiSettings::zeroed();
     settings.counts[0] = elements.len().min(MAX_ELEMENTS) as u32;
     for (slot, e) in settings.elements.iter_mut().zip(&elements) {
         *slot = GpuElement {
