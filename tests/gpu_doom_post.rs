@@ -580,8 +580,8 @@ fn bad_params_are_errors_at_their_pass(gpu: &Gpu) {
         message.contains("'tonemap'") && message.contains("bloom_strength must be a number"),
         "{message}"
     );
-    // The span is the pass's name.
-    assert_eq!(&scaled[error.span()], r#""tonemap""#);
+    // The span is the param's name in the pass's params.
+    assert_eq!(&scaled[error.span()], "bloom_strength");
 
     let mistyped = frame(
         &[],

@@ -685,6 +685,14 @@ mod tests {
         let nan = parse("(radius: NaN)").unwrap();
         assert!(nan.check().is_err());
         let error = parse("(mode: \"exact\")").unwrap_err();
+        let text = "(radius: 1.0,\n mode: \"exact\")";
+        let spanned = parse(text).unwrap_err();
+        let at = fg_graph::error::offset_of(text, spanned.span.start.line, spanned.span.start.col);
+        assert_eq!(
+            crate::registry::field_before(text, at),
+            Some("mode"),
+            "at {at}"
+        );
         assert!(
             error
                 .to_string()

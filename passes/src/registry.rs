@@ -262,9 +262,12 @@ impl SetupContext<'_> {
     }
 }
 
-/// The field whose value starts at `offset` of a params text (`(mode: "x")`: `mode`).
-fn field_before(text: &str, offset: usize) -> Option<&str> {
-    let before = text.get(..offset)?.trim_end().strip_suffix(':')?.trim_end();
+/// The field whose value the error at `offset` of a params text is about (`(mode: "x")`:
+/// `mode`): ron puts a string's own error just inside its opening quote; a value's at its start.
+pub(crate) fn field_before(text: &str, offset: usize) -> Option<&str> {
+    let before = text.get(..offset)?.trim_end();
+    let before = before.strip_suffix('"').unwrap_or(before).trim_end();
+    let before = before.strip_suffix(':')?.trim_end();
     let start = before
         .rfind(|c: char| !(c.is_alphanumeric() || c == '_'))
         .map_or(0, |i| i + 1);

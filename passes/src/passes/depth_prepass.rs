@@ -2,7 +2,14 @@
 
 use fg_graph::desc::Usage;
 
+use crate::decl::{KindDecl, NoParams, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+pub const DECL: KindDecl = KindDecl {
+    params: <NoParams as crate::decl::Params>::specs,
+    settings: None,
+    signature: &[slot("depth", Usage::DepthWrite)],
+};
 use crate::scene::{Scene, Vertex};
 
 struct DepthPrepass {
@@ -12,7 +19,7 @@ struct DepthPrepass {
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.no_params()?;
-    ctx.expect(Usage::DepthWrite, 1)?;
+    ctx.check_signature(DECL.signature)?;
     let format = super::forward::attachment_format(ctx, Usage::DepthWrite)?;
     let pipeline = ctx
         .device

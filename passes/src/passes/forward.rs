@@ -1,33 +1,35 @@
 //! `forward`: shades the scene with every light of the light list, depth-tested against the pre-pass.
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
-use serde::Deserialize;
 
+use crate::decl::{KindDecl, SettingsDecl, params, settings, slot};
 use crate::formats::texture_format;
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 use crate::scene::{Scene, Vertex, settings_group};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    ambient: (f32, f32, f32),
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            ambient: (0.02, 0.02, 0.03),
-        }
+params! {
+    struct Params {
+        /// Finite, >= 0 (linear colour): the light every surface gets besides the list's.
+        ambient: (f32, f32, f32) = (0.02, 0.02, 0.03);
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Shading {
-    ambient: [f32; 4],
+settings! {
+    struct Shading {
+        ambient: [f32; 4],
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<Shading>("Shading")),
+    signature: &[
+        slot("depth", Usage::DepthRead),
+        slot("list", Usage::StorageRead),
+        slot("hdr", Usage::ColorAttachment),
+    ],
+};
 
 struct Forward {
     pipeline: wgpu::RenderPipeline,
@@ -53,9 +55,8 @@ pub(super) fn attachment_format(
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::DepthRead, 1)?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let depth = attachment_format(ctx, Usage::DepthRead)?;
     let colour = attachment_format(ctx, Usage::ColorAttachment)?;
     let shading = Shading {

@@ -1,39 +1,37 @@
 //! `lights`: fills a light-list buffer (count, then lights) on the GPU.
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
+use crate::decl::{KindDecl, SettingsDecl, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    count: u32,
-    radius: f32,
-    intensity: f32,
-    seed: u32,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            count: 4,
-            radius: 20.0,
-            intensity: 1.0,
-            seed: 0,
-        }
+params! {
+    struct Params {
+        /// Lights to place, at most `(bytes - 16) / 32` of the list (checked at setup).
+        count: u32 = 4;
+        /// Metres: each light's range (the light's w).
+        radius: f32 = 20.0, in [1e-3, 1e6];
+        /// Each light's intensity.
+        intensity: f32 = 1.0, in [0.0, 1e6];
+        /// Seeds the placement and hue hash.
+        seed: u32 = 0;
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    count: u32,
-    radius: f32,
-    intensity: f32,
-    seed: u32,
+settings! {
+    struct Settings {
+        count: u32,
+        radius: f32,
+        intensity: f32,
+        seed: u32,
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<Settings>("Settings")),
+    signature: &[slot("list", Usage::StorageWrite)],
+};
 
 /// Bytes of the list header and of one light (shaders/lighting.wgsl).
 const HEADER: u64 = 16;
@@ -46,8 +44,8 @@ struct Lights {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::StorageWrite, 1)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let list = ctx
         .graph
         .accesses_of(ctx.pass)
@@ -63,8 +61,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     }
     let settings = Settings {
         count: params.count,
-        radius: super::check_param(ctx, "radius", params.radius, 1e-3..=1e6)?,
-        intensity: super::check_param(ctx, "intensity", params.intensity, 0.0..=1e6)?,
+        radius: params.radius,
+        intensity: params.intensity,
         seed: params.seed,
     };
     let (pipeline, settings) = super::settings_compute(ctx, bytemuck::bytes_of(&settings))?;

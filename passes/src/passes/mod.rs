@@ -28,14 +28,14 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: lights::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(lights::DECL),
         },
         Kind {
             name: "depth_prepass",
             shader: vec![SCENE, include_str!("../../../shaders/depth_prepass.wgsl")],
             create: depth_prepass::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(depth_prepass::DECL),
         },
         Kind {
             name: "forward",
@@ -46,7 +46,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: forward::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(forward::DECL),
         },
         Kind {
             name: "tonemap",

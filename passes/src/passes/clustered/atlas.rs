@@ -3,23 +3,32 @@
 //! smoothness, every mip rendered from the pattern itself (prefiltered). Later frames record nothing.
 
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
+use crate::decl::{KindDecl, SettingsDecl, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Generate on the first frame only (the atlas is Persistent); false regenerates every frame.
-    once: bool,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params { once: true }
+params! {
+    struct Params {
+        /// Render on the pass's first recorded frame only (the atlas is Persistent); `false` renders every frame.
+        once: bool = true;
     }
 }
+
+settings! {
+    /// One mip's uniform (each at a 256-byte offset of one buffer).
+    struct AtlasMip {
+        /// 1 / (mip width), 1 / (mip height).
+        texel: [f32; 2],
+        pad: [f32; 2],
+    }
+}
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<AtlasMip>("AtlasMip")),
+    signature: &[slot("atlas", Usage::ColorAttachment)],
+};
 
 struct Atlas {
     pipeline: wgpu::RenderPipeline,
@@ -30,8 +39,8 @@ struct Atlas {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let (mips, layers) = super::texture_shape(ctx, Usage::ColorAttachment, 0)?;
     if layers != 2 {
@@ -53,9 +62,12 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     for mip in 0..mips {
         let w = (width >> mip).max(1) as f32;
         let h = (height >> mip).max(1) as f32;
-        let values = [1.0 / w, 1.0 / h, 0.0, 0.0];
+        let values = AtlasMip {
+            texel: [1.0 / w, 1.0 / h],
+            pad: [0.0; 2],
+        };
         let start = 256 * mip as usize;
-        uniforms[start..start + 16].copy_from_slice(bytemuck::cast_slice(&values));
+        uniforms[start..start + 16].copy_from_slice(bytemuck::bytes_of(&values));
     }
     let buffer = ctx
         .device

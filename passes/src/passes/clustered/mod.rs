@@ -71,7 +71,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![include_str!("../../../../shaders/decal_atlas.wgsl")],
             create: atlas::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(atlas::DECL),
         },
         Kind {
             name: "shadow_atlas",
