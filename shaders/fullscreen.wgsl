@@ -13,7 +13,7 @@ fn vs_fullscreen(@builtin(vertex_index) index: u32) -> FullscreenVaryings {
     return FullscreenVaryings(vec4<f32>(corner * vec2<f32>(2.0, -2.0) + vec2<f32>(-1.0, 1.0), 0.0, 1.0), corner);
 }
 
-// The inverse of doom_opaque.wgsl's `octahedral`.
+// The inverse of forward_opaque.wgsl's `octahedral`.
 fn octahedral_decode(e: vec2<f32>) -> vec3<f32> {
     var n = vec3<f32>(e, 1.0 - abs(e.x) - abs(e.y));
     if (n.z < 0.0) {

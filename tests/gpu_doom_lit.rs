@@ -14,7 +14,7 @@ mod common;
 use common::assert_clean;
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
-use fg_passes::passes::clustered::shadows::{ShadowFrameStats, take_stats, tiles_of};
+use fg_passes::passes::clustered::shadow_atlas::{ShadowFrameStats, take_stats, tiles_of};
 use fg_passes::{Executor, Gpu};
 use glam::Vec3;
 

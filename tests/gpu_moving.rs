@@ -15,7 +15,9 @@ use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::gpu::view_proj;
 use fg_passes::passes::clustered::raycast::nearest_hit;
 use fg_passes::passes::clustered::readback::{HdrImage, f16_to_f32, read_hdr};
-use fg_passes::passes::clustered::shadows::{ShadowFrameStats, take_stats, tile_bounds, tiles_of};
+use fg_passes::passes::clustered::shadow_atlas::{
+    ShadowFrameStats, take_stats, tile_bounds, tiles_of,
+};
 use fg_passes::{Executor, Gpu};
 use fg_scene::Scene;
 use glam::{Mat4, Vec2, Vec3};

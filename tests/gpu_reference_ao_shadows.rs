@@ -15,7 +15,7 @@ use common::assert_clean;
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::raycast;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
-use fg_passes::passes::clustered::shadows::take_stats;
+use fg_passes::passes::clustered::shadow_atlas::take_stats;
 use fg_passes::{Executor, Gpu};
 use fg_scene::SceneBox;
 use glam::{Vec2, Vec3};

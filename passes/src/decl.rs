@@ -394,7 +394,7 @@ impl KindDecl {
     /// The kind's doc entry: its signature and params table, as docs/PASSES.md holds them.
     pub fn doc(&self, kind: &str) -> String {
         let mut out = format!(
-            "<!-- generated from the declaration in {kind}'s file: FGC_BLESS=1 cargo test --test dry_run passes_md -->\n"
+            "<!-- generated from kind `{kind}`'s declaration: FGC_BLESS=1 cargo test --test dry_run passes_md -->\n"
         );
         let accesses: Vec<String> = self
             .signature

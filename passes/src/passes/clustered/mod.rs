@@ -1,36 +1,36 @@
 //! The clustered forward lighting of DOOM 2016 ("The Devil is in the Details"): the room frame's
 //! pass kinds. `frames/doom_room.ron` wires them:
 //!
-//! - `cluster_upload` ([`upload`]): CPU cluster build (fg-scene) per frame, uploads view, offset
+//! - `cluster_upload` ([`cluster_upload`]): CPU cluster build (fg-scene) per frame, uploads view, offset
 //!   list, item list, lights, decals, probes.
-//! - `depth_velocity` ([`prez`]): pre-Z with velocity.
-//! - `decal_atlas` ([`atlas`]): the procedural decal atlas (Persistent), first frame only.
-//! - `probe_capture` ([`probes`]): the probes' cube maps (Persistent), first frame only.
-//! - `shadow_atlas` ([`shadows`]): the cached shadow atlas (Persistent) and its records.
-//! - `forward_opaque` ([`opaque`]): one shader, one lighting function (shaders/clustered_lighting.wgsl),
+//! - `depth_velocity` ([`depth_velocity`]): pre-Z with velocity.
+//! - `decal_atlas` ([`decal_atlas`]): the procedural decal atlas (Persistent), first frame only.
+//! - `probe_capture` ([`probe_capture`]): the probes' cube maps (Persistent), first frame only.
+//! - `shadow_atlas` ([`shadow_atlas`]): the cached shadow atlas (Persistent) and its records.
+//! - `forward_opaque` ([`forward_opaque`]): one shader, one lighting function (shaders/clustered_lighting.wgsl),
 //!   `mode` clustered | brute_force | count (uniform switch, same shader).
 //! - The deferred passes, fullscreen triangles over the thin G-buffer ([`fullscreen`]): `ssao`
-//!   ([`ssao`]), `ssr` ([`ssr`]), `deferred_composite` ([`composite`]: probes + SSR, specular
+//!   ([`ssao`]), `ssr` ([`ssr`]), `deferred_composite` ([`deferred_composite`]: probes + SSR, specular
 //!   occlusion, fog, blended onto the L-buffer) and `debug_view` ([`debug_view`]: normals, or one channel).
 
-mod atlas;
-mod composite;
+pub mod cluster_upload;
 mod debug_view;
+mod decal_atlas;
+mod deferred_composite;
+mod depth_velocity;
+mod forward_opaque;
 mod fullscreen;
 pub mod gpu;
-mod opaque;
 mod pipeline;
-mod prez;
+mod probe_capture;
 pub mod probe_filter;
-mod probes;
 pub mod raycast;
 pub mod readback;
 pub mod room;
+pub mod shadow_atlas;
 mod shadow_tiles;
-pub mod shadows;
 mod ssao;
 mod ssr;
-pub mod upload;
 
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
@@ -55,28 +55,31 @@ pub fn kinds() -> Vec<Kind> {
         Kind {
             name: "cluster_upload",
             shader: vec![],
-            create: upload::create,
+            create: cluster_upload::create,
             internal_usages: &[],
             decl: None,
         },
         Kind {
             name: "depth_velocity",
-            shader: vec![VIEW, include_str!("../../../../shaders/doom_prez.wgsl")],
-            create: prez::create,
+            shader: vec![
+                VIEW,
+                include_str!("../../../../shaders/depth_velocity.wgsl"),
+            ],
+            create: depth_velocity::create,
             internal_usages: &[],
             decl: None,
         },
         Kind {
             name: "decal_atlas",
             shader: vec![include_str!("../../../../shaders/decal_atlas.wgsl")],
-            create: atlas::create,
+            create: decal_atlas::create,
             internal_usages: &[],
-            decl: Some(atlas::DECL),
+            decl: Some(decal_atlas::DECL),
         },
         Kind {
             name: "shadow_atlas",
             shader: vec![include_str!("../../../../shaders/shadow_atlas.wgsl")],
-            create: shadows::create,
+            create: shadow_atlas::create,
             internal_usages: &[],
             decl: None,
         },
@@ -91,7 +94,7 @@ pub fn kinds() -> Vec<Kind> {
                 CLUSTERED,
                 include_str!("../../../../shaders/probe_capture.wgsl"),
             ],
-            create: probes::create,
+            create: probe_capture::create,
             // The filter samples each mip of the cubes it renders to make the next.
             internal_usages: &[(Usage::ColorAttachment, wgpu::TextureUsages::TEXTURE_BINDING)],
             decl: None,
@@ -107,9 +110,9 @@ pub fn kinds() -> Vec<Kind> {
                 BOX_RAYCAST,
                 CLUSTER_LIGHTS,
                 CLUSTERED,
-                include_str!("../../../../shaders/doom_opaque.wgsl"),
+                include_str!("../../../../shaders/forward_opaque.wgsl"),
             ],
-            create: opaque::create,
+            create: forward_opaque::create,
             internal_usages: &[],
             decl: None,
         },
@@ -146,7 +149,7 @@ pub fn kinds() -> Vec<Kind> {
                 PROBES,
                 include_str!("../../../../shaders/deferred_composite.wgsl"),
             ],
-            create: composite::create,
+            create: deferred_composite::create,
             internal_usages: &[],
             decl: None,
         },

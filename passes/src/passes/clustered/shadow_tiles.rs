@@ -1,4 +1,4 @@
-//! The shadow atlas's tiles, apart from the GPU work (shadows.rs): each tile's view-projection
+//! The shadow atlas's tiles, apart from the GPU work (shadow_atlas.rs): each tile's view-projection
 //! and the box around its frustum, when a moving object makes a tile stale, and which held
 //! lights keep, lose or take tiles from frame to frame.
 
@@ -43,7 +43,7 @@ pub(super) fn tile_view_proj(shape: &LightShape, face: usize) -> Mat4 {
                 SHADOW_NEAR,
                 projector_far(shape),
             );
-            let (forward, up) = super::probes::cube_face_basis(face);
+            let (forward, up) = super::probe_capture::cube_face_basis(face);
             projection * glam::camera::rh::view::look_at_mat4(obb.center, obb.center + forward, up)
         }
     }

@@ -285,8 +285,8 @@ impl OwnGroup {
                 resource: storage.as_entire_binding(),
             });
         }
-        let comparison =
-            shadow_sampler.then(|| crate::passes::clustered::shadows::comparison_sampler(device));
+        let comparison = shadow_sampler
+            .then(|| crate::passes::clustered::shadow_atlas::comparison_sampler(device));
         if let Some(comparison) = &comparison {
             group_entries.push(wgpu::BindGroupEntry {
                 binding: 4,

@@ -1,4 +1,4 @@
-//! `forward_opaque`: the room's forward opaque pass. One shader (shaders/doom_opaque.wgsl around
+//! `forward_opaque`: the room's forward opaque pass. One shader (shaders/forward_opaque.wgsl around
 //! the one lighting function `shade_surface`), depth-tested (less-equal, no writes) against prez; three targets:
 //! HDR L-buffer, normals, specular + smoothness. `mode` is a uniform switch of that shader:
 //! `clustered` (the cell's lists), `brute_force` (the reference: every light, decal and probe for
@@ -75,7 +75,7 @@ enum Shadowing {
     Mode(String),
 }
 
-/// shaders/doom_opaque.wgsl's SHADOWS_* values.
+/// shaders/forward_opaque.wgsl's SHADOWS_* values.
 const SHADOWS_NONE: u32 = 0;
 const SHADOWS_PCF: u32 = 1;
 const SHADOWS_RAY_TRACED: u32 = 2;
@@ -212,7 +212,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         });
     let layout = settings_layout(ctx.device, ctx.name());
     let sampler = super::linear_sampler(ctx.device, ctx.name());
-    let shadow_sampler = super::shadows::comparison_sampler(ctx.device);
+    let shadow_sampler = super::shadow_atlas::comparison_sampler(ctx.device);
     let settings = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some(ctx.name()),
         layout: &layout,

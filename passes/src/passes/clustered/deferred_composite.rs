@@ -80,7 +80,7 @@ fn refuse_reflections_added_twice(ctx: &SetupContext<'_>) -> Result<(), SetupErr
             .any(|a| a.resource == lbuffer && a.usage == Usage::ColorAttachment);
         if pass.kind.as_str() == "forward_opaque"
             && writes_lbuffer
-            && super::opaque::adds_probe_reflections(ctx, id)?
+            && super::forward_opaque::adds_probe_reflections(ctx, id)?
         {
             return Err(ctx.error(format!(
                 "reflections: true would count the probes' reflections twice: the opaque pass \
