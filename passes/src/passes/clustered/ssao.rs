@@ -1,6 +1,6 @@
 //! `ssao`: half-resolution hemisphere ambient occlusion (shaders/ssao.wgsl) from the frame's view
 //! (uniform), depth and the G-buffer normals (sampled), into an r8unorm colour attachment (1 open,
-//! 0 occluded). Params: `radius` (metres, default 1), `strength` (1.5), `samples` (12), `bias`
+//! 0 occluded). Params: `radius` (metres, default 1), `strength` (1.5), `samples` (8), `bias`
 //! (metres, 0.02); `mode`: "screen" (default, the screen-space approximation) or "reference"
 //! (a uniform branch of the same shader: `reference_rays` (default 256, 1..=4096)
 //! cosine-weighted rays of `radius` metres from each pixel's world point against the scene's
