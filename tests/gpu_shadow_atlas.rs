@@ -15,7 +15,7 @@ use std::collections::BTreeSet;
 use common::assert_clean;
 use fg_passes::Gpu;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
-use fg_passes::passes::clustered::shadows::{ShadowFrameStats, take_stats, tiles_of};
+use fg_passes::passes::clustered::shadow_atlas::{ShadowFrameStats, take_stats, tiles_of};
 use fg_scene::Scene;
 
 const LIT: &str = include_str!("frames/doom_lit.ron");

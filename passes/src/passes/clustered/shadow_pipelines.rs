@@ -1,4 +1,4 @@
-//! The shadow atlas's GPU objects (shadows.rs records with them): the static tiles' texture,
+//! The shadow atlas's GPU objects (shadow_atlas.rs records with them): the static tiles' texture,
 //! the pipelines that clear a tile and copy a static tile into the atlas, the depth-only render
 //! pass, and the comparison sampler of the one PCF lookup.
 

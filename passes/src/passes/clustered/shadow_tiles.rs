@@ -1,4 +1,4 @@
-//! The shadow atlas's tiles, apart from the GPU work (shadows.rs): each tile's view-projection
+//! The shadow atlas's tiles, apart from the GPU work (shadow_atlas.rs): each tile's view-projection
 //! and the box around its frustum, when a moving object makes a tile stale, which lights keep,
 //! take, resize or lose tiles from frame to frame (`place`, over shadow_pack.rs's packer), and
 //! which due updates a frame renders under the time-slicing budget (`due_updates`).
@@ -42,7 +42,7 @@ pub(super) fn tile_view_proj(shape: &LightShape, face: usize) -> Mat4 {
                 SHADOW_NEAR,
                 projector_far(shape),
             );
-            let (forward, up) = super::probes::cube_face_basis(face);
+            let (forward, up) = super::probe_capture::cube_face_basis(face);
             projection * glam::camera::rh::view::look_at_mat4(obb.center, obb.center + forward, up)
         }
     }
