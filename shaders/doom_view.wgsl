@@ -42,7 +42,9 @@ fn view_rendered_uv(uv: vec2<f32>, size: vec2<f32>) -> vec2<f32> {
 }
 
 // The cluster cell of the surface point `position` seen at pixel `frag` (pixel coordinates):
-// the grid's column and row of the pixel, and the log slice of the point's view depth.
+// the grid's column and row of the pixel, and the log slice of the point's view depth. The
+// build's grid is regular on the rasterised image (jitter included: cluster_upload moves it with
+// the projection), so the pixel's column and row are the point's.
 fn cell_of(frag: vec2<f32>, position: vec3<f32>) -> u32 {
     let dims = view.grid.xyz;
     let x = min(u32(frag.x * view.resolution.z * f32(dims.x)), dims.x - 1u);

@@ -1,6 +1,6 @@
 //! GPU tests of clustered forward lighting on frames/doom_room.ron (small images): the clustered
 //! L-buffer equals the brute-force reference (the same shader, every light, decal and probe for
-//! every pixel) at several light counts; the clusters miss no light that reaches a pixel (the
+//! every pixel) at several light counts, and with TAA's jitter at a fine grid; the clusters miss no light that reaches a pixel (the
 //! ratio of lights evaluated to lights reaching is printed, and the CPU recount of it agrees: its
 //! goal of 2.0 is measured by `cargo bench -p fg-passes --bench clustered`, not asserted); a full item list is a warning; the
 //! room renders; wgpu and the Vulkan validation layer report nothing. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
@@ -79,6 +79,45 @@ fn clustered_lbuffer_equals_brute_force_at_16_64_256_lights(gpu: &Gpu) {
             "{lights} lights: clustered differs from brute force by {largest} ({differing} pixels)"
         );
     }
+    assert_clean(gpu);
+}
+
+/// The same equality with the camera jittered (TAA's sub-pixel offset, as doom.ron has it) at a
+/// fine grid, 32 x 16 x 48 at 192 x 108: its rows are 6.75 pixels tall, so pixel row 67's centre
+/// lies on a row border and the second frame's jitter (-1/4, +1/6 pixel) carries the points some
+/// pixels see across it. The cell lists must be those of the grid the rasteriser samples.
+fn jittered_clustered_lbuffer_equals_brute_force_at_a_32_16_48_grid(gpu: &Gpu) {
+    let fine = |mode: &str| {
+        let source = room_frame((192, 108), 256, mode)
+            .replace("grid: (16, 8, 24))", "grid: (32, 16, 48), jitter: true)")
+            .replace(
+                r#"Buffer(name: "cluster_offsets", bytes: 24576)"#,
+                r#"Buffer(name: "cluster_offsets", bytes: 196608)"#,
+            )
+            .replace(
+                r#"Buffer(name: "cluster_items", bytes: 1572864)"#,
+                r#"Buffer(name: "cluster_items", bytes: 6291456)"#,
+            );
+        assert!(source.contains("jitter: true") && source.contains("bytes: 6291456"));
+        // Two frames: frame 0's jitter is (0, -1/6) pixel, frame 1's (-1/4, +1/6).
+        read_hdr(gpu, &run(gpu, &source, 2), "lbuffer").unwrap()
+    };
+    let clustered = fine("clustered");
+    let reference = fine("brute_force");
+    let (mut largest, mut differing) = (0f32, 0);
+    for (a, b) in clustered.texels.iter().zip(&reference.texels) {
+        let d = (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f32::max);
+        differing += usize::from(d > 0.0);
+        largest = largest.max(d);
+    }
+    eprintln!(
+        "32 x 16 x 48, jittered: largest HDR difference {largest:e}, {differing} of {} pixels differ",
+        reference.texels.len()
+    );
+    assert!(
+        largest < 1e-3,
+        "jittered 32 x 16 x 48 grid: clustered differs from brute force by {largest} ({differing} pixels)"
+    );
     assert_clean(gpu);
 }
 
@@ -306,6 +345,7 @@ fn room_passes_that_disagree_on_the_scene_are_refused(gpu: &Gpu) {
 
 gpu_tests!(
     clustered_lbuffer_equals_brute_force_at_16_64_256_lights,
+    jittered_clustered_lbuffer_equals_brute_force_at_a_32_16_48_grid,
     clusters_miss_no_light_that_reaches_a_pixel,
     doom_room_renders_a_lit_room,
     a_full_item_list_is_a_warning_naming_the_fix,

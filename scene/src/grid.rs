@@ -26,6 +26,11 @@
 //! Cells: `x` left to right, `y` top to bottom (pixel order), `cell_index = x + dim_x * (y +
 //! dim_y * slice)`. A cell is the exact frustum piece between two NDC x lines, two NDC y lines and
 //! two depths; in the build's clip space (x_ndc, y_ndc, 1/depth) it is an axis-aligned box.
+//!
+//! The lines are regular in the NDC the rasteriser samples. Under TAA's sub-pixel jitter that is
+//! the camera's NDC moved by the frame's offset ([`GridConfig::with_ndc_offset`]), so the cells
+//! the build lists tile the jittered image and a pixel's cell (from its position on screen)
+//! holds the point it sees; in the camera's own NDC the lines are moved back by the offset.
 
 use crate::camera::Camera;
 use crate::volume::FrustumPiece;
@@ -60,6 +65,7 @@ pub struct GridConfig {
     far_extended: f32,
     max_rows_per_cell: u32,
     item_list_capacity: u32,
+    ndc_offset: [f32; 2],
 }
 
 /// The talk's grid: 16 x 8 x 24.
@@ -109,6 +115,7 @@ impl GridConfig {
             far_extended,
             max_rows_per_cell: DEFAULT_MAX_ROWS_PER_CELL,
             item_list_capacity,
+            ndc_offset: [0.0; 2],
         })
     }
 
@@ -125,8 +132,19 @@ impl GridConfig {
         self
     }
 
+    /// The grid for a projection that moves the camera's NDC by `offset` (TAA's jitter: the
+    /// rasterised image's NDC is the camera's plus `offset`), so its cells tile the image the
+    /// rasteriser samples. Non-finite components count as 0.
+    pub fn with_ndc_offset(mut self, offset: [f32; 2]) -> GridConfig {
+        self.ndc_offset = offset.map(|o| if o.is_finite() { o } else { 0.0 });
+        self
+    }
+
     pub fn dims(&self) -> [u32; 3] {
         self.dims
+    }
+    pub fn ndc_offset(&self) -> [f32; 2] {
+        self.ndc_offset
     }
     pub fn near_extended(&self) -> f32 {
         self.near_extended
@@ -158,6 +176,9 @@ pub struct GridGeometry {
     /// Shader slice lookup: `clamp(floor(log2(depth) * slice_log_scale + slice_log_bias), 0, N-1)`.
     pub slice_log_scale: f32,
     pub slice_log_bias: f32,
+    /// The rasterised image's NDC less the camera's ([`GridConfig::with_ndc_offset`]): the grid
+    /// is regular in the former; column and row ranges are in the latter.
+    pub ndc_offset: [f32; 2],
 }
 
 impl GridGeometry {
@@ -188,6 +209,7 @@ impl GridGeometry {
             scale_y: camera.scale_y(),
             slice_log_scale,
             slice_log_bias,
+            ndc_offset: grid.ndc_offset,
         }
     }
 
@@ -210,16 +232,24 @@ impl GridGeometry {
         )
     }
 
-    /// NDC x range of column `x`.
+    /// Camera NDC x range of column `x`.
     pub fn column_ndc(&self, x: u32) -> (f32, f32) {
         let width = 2.0 / self.dims[0] as f32;
-        (-1.0 + x as f32 * width, -1.0 + (x + 1) as f32 * width)
+        let shift = self.ndc_offset[0];
+        (
+            -1.0 + x as f32 * width - shift,
+            -1.0 + (x + 1) as f32 * width - shift,
+        )
     }
 
-    /// NDC y range of row `y` (row 0 is the top of the screen).
+    /// Camera NDC y range of row `y` (row 0 is the top of the screen).
     pub fn row_ndc(&self, y: u32) -> (f32, f32) {
         let height = 2.0 / self.dims[1] as f32;
-        (1.0 - (y + 1) as f32 * height, 1.0 - y as f32 * height)
+        let shift = self.ndc_offset[1];
+        (
+            1.0 - (y + 1) as f32 * height - shift,
+            1.0 - y as f32 * height - shift,
+        )
     }
 
     /// Depth range of slice `slice`.
@@ -464,6 +494,16 @@ mod tests {
         }
         assert_eq!(geometry.row_ndc(0), (0.75, 1.0));
         assert_eq!(geometry.column_ndc(0), (-1.0, -0.875));
+    }
+
+    #[test]
+    fn an_ndc_offset_moves_the_lines_back_into_camera_ndc() {
+        let grid = GridConfig::default().with_ndc_offset([0.25, -0.5]);
+        let geometry = GridGeometry::new(&camera(0.1, 100.0), &grid);
+        assert_eq!(geometry.column_ndc(0), (-1.25, -1.125));
+        assert_eq!(geometry.row_ndc(0), (1.25, 1.5));
+        let nan = GridConfig::default().with_ndc_offset([f32::NAN, f32::INFINITY]);
+        assert_eq!(nan.ndc_offset(), [0.0, 0.0]);
     }
 
     #[test]

@@ -79,8 +79,10 @@ pub fn measure_light_ratio(
         for px in 0..width {
             let u = (px as f32 + 0.5) / width as f32;
             let v = (py as f32 + 0.5) / height as f32;
-            let Some((point, depth)) =
-                surface_at(&camera, view_to_world, &boxes, 2.0 * u - 1.0, 1.0 - 2.0 * v)
+            // The pixel centre in the camera's NDC (the grid's may be moved by a jitter).
+            let [shift_x, shift_y] = geometry.ndc_offset;
+            let (ndc_x, ndc_y) = (2.0 * u - 1.0 - shift_x, 1.0 - 2.0 * v - shift_y);
+            let Some((point, depth)) = surface_at(&camera, view_to_world, &boxes, ndc_x, ndc_y)
             else {
                 continue;
             };

@@ -72,6 +72,18 @@ fn no_misses_over_random_scenes_odd_grid() {
     assert_eq!(accuracy.misses(), 0);
 }
 
+/// A grid moved by a sub-cell NDC offset (TAA's jitter, as cluster_upload builds it): the build
+/// lists what overlaps the moved cells, screen edges included.
+#[test]
+fn no_misses_over_random_scenes_with_an_ndc_offset_grid() {
+    let grid = GridConfig::new([12, 7, 10], 2.0, 100.0)
+        .unwrap()
+        .with_ndc_offset([0.05, -0.07]);
+    let accuracy = checked_random_scene_accuracy(0x7a5, 16, &grid);
+    assert_eq!(accuracy.misses(), 0);
+    assert!(accuracy.lights.exact > 0);
+}
+
 #[test]
 fn no_misses_in_the_doom_room_along_its_camera_path() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/doom_room.ron");

@@ -405,7 +405,12 @@ pub(super) fn screen_range(volume: &ConvexVolume, context: &ViewContext) -> Scre
             context,
         )
     };
-    let (min_ndc, max_ndc) = ([low.x, low.y], [high.x, high.y]);
+    // Into the rasterised image's NDC (the camera's under no jitter), where the grid is regular.
+    let [shift_x, shift_y] = context.geometry.ndc_offset;
+    let (min_ndc, max_ndc) = (
+        [low.x + shift_x, low.y + shift_y],
+        [high.x + shift_x, high.y + shift_y],
+    );
     let (min_depth, max_depth) = (low.z, high.z);
     if min_depth > context.far {
         return ScreenRange::NotVisible; // past the far plane

@@ -592,6 +592,9 @@ mod tests {
                 .unwrap()
                 .with_max_rows_per_cell(3),
             GridConfig::default().with_item_list_capacity(500),
+            GridConfig::new([32, 16, 48], 2.0, 100.0)
+                .unwrap()
+                .with_ndc_offset([-0.006, 0.004]),
         ];
         let mut rng = SplitMix64::new(11);
         for round in 0..40 {

@@ -30,8 +30,10 @@ struct Params {
     far_extended: f32,
     /// Sub-pixel camera jitter for TAA: every frame's projection moves by the frame's Halton
     /// (2, 3) offset (8 positions, within half a pixel). The previous view-projection moves by
-    /// the same offset, so prez's velocity stays the motion alone. The cluster build and the
-    /// cell lookup keep the unjittered grid (an offset under a pixel against cells 20+ pixels wide).
+    /// the same offset, so prez's velocity stays the motion alone. The cluster grid moves with
+    /// it: the build lists the cells of the jittered image, so the cell a pixel looks up from its
+    /// screen position holds the point it sees (an unjittered grid lists, for a pixel within the
+    /// offset of a cell border, the neighbouring cell's lights).
     jitter: bool,
     /// Halton positions before the jitter repeats (8 for TAA's filter; TAA's `accumulate`
     /// reference wants at least as many as the frames it averages).
@@ -163,11 +165,17 @@ impl Pass for Upload {
         let previous = self
             .room
             .camera(inputs.previous_scene_frame, self.resolution);
-        let clusters = fg_scene::build_clusters(&camera, &self.items, &self.grid);
-        let scene = &self.room.scene;
-        let (lights, decals, probes) = gpu::items(scene, &clusters);
         // The cameras keep the output's aspect; the view's pixels are the rendered rectangle's.
         let render = gpu::RenderSize::new(self.resolution, inputs.render_scale);
+        let shift = self
+            .jitter
+            .then(|| jitter_ndc(inputs.frame, self.jitter_period, render.size));
+        let grid = self
+            .grid
+            .with_ndc_offset(shift.map_or([0.0; 2], |s| [s.x, s.y]));
+        let clusters = fg_scene::build_clusters(&camera, &self.items, &grid);
+        let scene = &self.room.scene;
+        let (lights, decals, probes) = gpu::items(scene, &clusters);
         let mut view = gpu::view(
             &camera,
             &previous,
@@ -179,8 +187,8 @@ impl Pass for Upload {
                 probes.len() as u32,
             ],
         );
-        if self.jitter {
-            jitter_view(&mut view, inputs.frame, self.jitter_period, render.size);
+        if let Some(shift) = shift {
+            jitter_view(&mut view, shift);
         }
         let offsets: Vec<u32> = clusters
             .offsets
@@ -263,18 +271,22 @@ pub fn jitter_pixels(frame: u64, period: u32) -> (f32, f32) {
     (halton(index, 2) - 0.5, halton(index, 3) - 0.5)
 }
 
-/// Moves both view-projections by `frame`'s jitter (clip xy += offset * w): the rasteriser
-/// samples off the pixel centre, and current minus previous (prez's velocity) is unchanged. The
-/// inverse moves with them, so the deferred passes rebuild from depth the points the jittered
-/// rasteriser drew.
-fn jitter_view(view: &mut View, frame: u64, period: u32, resolution: (u32, u32)) {
+/// `frame`'s jitter as an NDC offset of an image of `resolution` pixels (y up, so a pixel offset
+/// down is an NDC offset down).
+fn jitter_ndc(frame: u64, period: u32, resolution: (u32, u32)) -> glam::Vec2 {
     let (x, y) = jitter_pixels(frame, period);
-    let ndc = glam::Vec3::new(
+    glam::Vec2::new(
         2.0 * x / resolution.0.max(1) as f32,
         -2.0 * y / resolution.1.max(1) as f32,
-        0.0,
-    );
-    let shift = glam::Mat4::from_translation(ndc);
+    )
+}
+
+/// Moves both view-projections by the jitter `ndc` (clip xy += ndc * w): the rasteriser samples
+/// off the pixel centre, and current minus previous (prez's velocity) is unchanged. The inverse
+/// moves with them, so the deferred passes rebuild from depth the points the jittered rasteriser
+/// drew.
+fn jitter_view(view: &mut View, ndc: glam::Vec2) {
+    let shift = glam::Mat4::from_translation(ndc.extend(0.0));
     for matrix in [&mut view.view_proj, &mut view.prev_view_proj] {
         *matrix = (shift * glam::Mat4::from_cols_array_2d(matrix)).to_cols_array_2d();
     }
@@ -285,7 +297,7 @@ fn jitter_view(view: &mut View, frame: u64, period: u32, resolution: (u32, u32))
 
 #[cfg(test)]
 mod tests {
-    use super::{View, jitter_pixels, jitter_view};
+    use super::{View, jitter_ndc, jitter_pixels, jitter_view};
 
     #[test]
     fn a_jittered_view_rebuilds_positions_with_the_jittered_inverse() {
@@ -299,7 +311,7 @@ mod tests {
         view.view_proj = projection.to_cols_array_2d();
         view.prev_view_proj = projection.to_cols_array_2d();
         view.inv_view_proj = projection.inverse().to_cols_array_2d();
-        jitter_view(&mut view, 1, 8, (320, 180));
+        jitter_view(&mut view, jitter_ndc(1, 8, (320, 180)));
         let jittered = glam::Mat4::from_cols_array_2d(&view.view_proj);
         assert_ne!(jittered, projection);
         let point = glam::Vec3::new(0.3, -0.2, 0.5);
