@@ -1,7 +1,7 @@
 //! GPU tests of clustered forward lighting on frames/doom_room.ron (small images): the clustered
 //! L-buffer equals the brute-force reference (the same shader, every light, decal and probe for
-//! every pixel) at several light counts, and with TAA's jitter at a fine grid; the clusters miss no light that reaches a pixel (the
-//! ratio of lights evaluated to lights reaching is printed, and the CPU recount of it agrees: its
+//! every pixel) at several light counts, and with TAA's jitter at a fine grid; the clusters miss
+//! no light that reaches a pixel (the ratio of lights evaluated to lights reaching is printed, and the CPU recount of it agrees: its
 //! goal of 2.0 is measured by `cargo bench -p fg-passes --bench clustered`, not asserted); a full item list is a warning; the
 //! room renders; wgpu and the Vulkan validation layer report nothing. Without an adapter they fail, saying how to get one, unless FGC_SKIP_GPU=1.
 
