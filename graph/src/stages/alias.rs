@@ -15,8 +15,9 @@
 //! use order), which meets each heap's bound on most frames. A heap that misses its bound tries
 //! more orders, keeping the smallest heap: up to [`GREEDY_BY_SIZE_LIMIT`] instances, largest
 //! size x duration first, longest first, and first use (a linear scan over the instances still
-//! alive), then for the smallest heaps seeded random orders; at any size, where the heap is
-//! still more than 1% over its bound, best fit (the smallest gap that holds it) by breadth:
+//! alive), then for the smallest heaps seeded random orders; where the heap is still more than
+//! 1% over its bound (2% past the limit, where each whole-heap order costs about a fifth of
+//! the compile), best fit (the smallest gap that holds it) by breadth:
 //! the instances alive at the fullest submissions first, which packs a heap of long-lived
 //! instances tighter where it peaks. The bound is the heap's own (its most bytes alive at
 //! once): textures and buffers never share a heap, so where they peak at different
@@ -34,8 +35,10 @@ use crate::schedule::{Heap, HeapKind, Instance, InstanceId, Placement};
 
 pub const ALIGNMENT: u64 = 256;
 /// Heaps of up to this many instances that miss their bound try every greedy order; larger
-/// ones try greedy by size and best fit by breadth only.
-pub const GREEDY_BY_SIZE_LIMIT: usize = 4000;
+/// ones (frames of about a thousand passes and more) try greedy by size and best fit by
+/// breadth only: on long-lived frames of 1,000 passes (3,900 texture instances) the other
+/// orders were half the compile and changed no placement in the schedule digest's corpus.
+pub const GREEDY_BY_SIZE_LIMIT: usize = 3000;
 
 /// Heaps, and the placement of each instance (None for non-transients).
 pub fn alias(
@@ -220,7 +223,8 @@ fn overlaps(members: &[Interval]) -> (FlatLists<u32>, u64) {
 
 /// Tries orders until one meets the heap's lower bound (see the module docs): largest first;
 /// for heaps up to [`GREEDY_BY_SIZE_LIMIT`], largest size x duration, longest, first use and,
-/// for the smallest heaps, seeded random orders; then, more than 1% over, best fit by breadth.
+/// for the smallest heaps, seeded random orders; then, more than 1% over (2% past the limit),
+/// best fit by breadth.
 fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
     // A heap whose members stacked reach 2^32 - 1 units (1 TiB) has ranges too large to pack
     // (each member at most `align - 1` units above the one before).
@@ -304,8 +308,14 @@ fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
             }
         }
     }
-    // Another whole-heap order only where the greedy ones leave more than 1% over the bound.
-    if best_height > bound + bound / 100 {
+    // Another whole-heap order only where the greedy ones leave more than 1% over the bound
+    // (2% past the limit, see the module docs).
+    let slack = if members.len() <= GREEDY_BY_SIZE_LIMIT {
+        bound / 100
+    } else {
+        bound / 50
+    };
+    if best_height > bound + slack {
         let offsets = place_in_sequence(
             members,
             aligns,
