@@ -465,7 +465,7 @@ impl<T> Watched<T> {
     }
 }
 
-/// What a build of the frame depends on: its text and the text of every scene file it names
+/// What a build of the frame depends on: its text and the text of every file its `inputs` name
 /// (an edit of either rebuilds it).
 fn inputs(source: &str, scenes: &[PathBuf]) -> String {
     let mut inputs = source.to_string();
@@ -477,7 +477,7 @@ fn inputs(source: &str, scenes: &[PathBuf]) -> String {
     inputs
 }
 
-/// Keeps rendering; on a change to the frame or a scene file it names, rebuilds, and keeps the
+/// Keeps rendering; on a change to the frame or a file its `inputs` name, rebuilds, and keeps the
 /// old graph when that fails.
 fn watch(gpu: &Gpu, registry: &Registry, args: &RunArgs, executor: Executor) -> miette::Result<()> {
     use notify::Watcher;
@@ -500,7 +500,8 @@ fn watch(gpu: &Gpu, registry: &Registry, args: &RunArgs, executor: Executor) -> 
     watcher
         .watch(&watched_dirs[0], notify::RecursiveMode::NonRecursive)
         .into_diagnostic()?;
-    // Scene files the frame names are watched too (their directories, added as builds name them).
+    // The files the frame's inputs name are watched too (their directories, added as builds
+    // name them): the frame says which files it reads.
     let mut watch_scenes = |scenes: &[PathBuf]| {
         for scene in scenes {
             let dir = directory(scene);
@@ -513,7 +514,7 @@ fn watch(gpu: &Gpu, registry: &Registry, args: &RunArgs, executor: Executor) -> 
             }
         }
     };
-    let mut scenes = fg_passes::passes::clustered::room::scene_files(&executor.graph);
+    let mut scenes = fg_passes::passes::clustered::room::input_files(&executor.graph);
     watch_scenes(&scenes);
     eprintln!("watching {} (ctrl-c to stop)", args.file.display());
     let mut watched = Watched::new(executor, inputs(&read(&args.file)?, &scenes));
@@ -530,7 +531,7 @@ fn watch(gpu: &Gpu, registry: &Registry, args: &RunArgs, executor: Executor) -> 
                     Reload::Reloaded => {
                         eprintln!("reloaded {}", args.file.display());
                         scenes =
-                            fg_passes::passes::clustered::room::scene_files(&watched.current.graph);
+                            fg_passes::passes::clustered::room::input_files(&watched.current.graph);
                         watch_scenes(&scenes);
                         render(gpu, &mut watched.current, args, args.frames)?;
                     }
@@ -686,7 +687,7 @@ mod tests {
             ..args()
         };
         let build = || build(&gpu, &registry, &args, &frame);
-        let scenes = fg_passes::passes::clustered::room::scene_files(&build().unwrap().graph);
+        let scenes = fg_passes::passes::clustered::room::input_files(&build().unwrap().graph);
         assert_eq!(scenes, vec![scene.clone()]);
         let mut watched = Watched::new(build().unwrap(), inputs(&frame, &scenes));
         watched.current.run_repetition(1);

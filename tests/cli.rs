@@ -80,7 +80,7 @@ fn check_refuses_a_shader_that_binds_an_undeclared_resource() {
 }
 
 /// `fgc check` sets the passes up on wgpu's noop device: a misspelt param, a value out of its
-/// range and two passes' params that disagree are errors at their pass, before any GPU is
+/// range and a composite that disagrees with the frame's `inputs.reflections` are errors at their pass, before any GPU is
 /// involved.
 #[test]
 fn check_refuses_bad_params_at_their_line() {
@@ -102,14 +102,14 @@ fn check_refuses_bad_params_at_their_line() {
         ),
         (
             "negative_colour",
-            "deferred_reflections: true",
-            "deferred_reflections: true, ambient: (0.1, -1.0, 0.0)",
+            r#"mode: "clustered"),"#,
+            r#"mode: "clustered", ambient: (0.1, -1.0, 0.0)),"#,
             "pass 'opaque': ambient must be three finite numbers >= 0 (a linear colour), got (0.1, -1, 0)",
         ),
         (
             "reflections_twice",
-            "deferred_reflections: true",
-            "deferred_reflections: false",
+            "reflections: Deferred",
+            "reflections: Forward",
             "pass 'composite': reflections: true would count the probes' reflections twice",
         ),
     ] {

@@ -89,7 +89,7 @@ fn scene_counts_past_their_range_are_errors_at_the_scene_files_line() {
             stderr.contains(&edited_line),
             "{field}: the snippet\n{stderr}"
         );
-        let asked = "the scene was asked for by pass 'shadows' of frame.ron:44:19";
+        let asked = "the scene was asked for by pass 'shadows' of frame.ron:45:19";
         assert!(stderr.contains(asked), "{field}: {stderr}");
         assert!(!stderr.contains("panicked") && !stderr.contains("memory allocation"));
     }
@@ -120,7 +120,7 @@ fn a_scene_syntax_error_names_the_scene_file_and_the_pass() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A frame's override of a procedural count is the frame's mistake: reported at its pass.
+/// A frame's override of a procedural count is the frame's mistake: reported at its `inputs`.
 #[test]
 fn a_frame_override_past_the_range_is_an_error_at_the_frames_pass() {
     let dir = scratch("override");
@@ -128,20 +128,28 @@ fn a_frame_override_past_the_range_is_an_error_at_the_frames_pass() {
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("frames/doom_room.ron"))
             .unwrap()
             .replacen(
-                "scene: (file: \"scene/scenes/doom_room.ron\")",
-                "scene: (file: \"scene/scenes/doom_room.ron\", lights: 99999999)",
+                "inputs: (scene: \"scene/scenes/doom_room.ron\")",
+                "inputs: (scene: \"scene/scenes/doom_room.ron\", lights: 99999999)",
                 1,
             )
             .replace("scene/scenes/doom_room.ron", "edited.ron");
     std::fs::write(dir.join("edited.ron"), SCENE).unwrap();
-    std::fs::write(dir.join("frame.ron"), text).unwrap();
+    std::fs::write(dir.join("frame.ron"), &text).unwrap();
     let (ok, stderr) = check(&dir);
     assert!(!ok, "{stderr}");
     assert!(
         stderr.contains("scene override: procedural.lights must be in 0..=4096"),
         "{stderr}"
     );
-    assert!(stderr.contains("frame.ron:44:19"), "at the pass: {stderr}");
+    let at = text.find("99999999").unwrap();
+    let (line, column) = (
+        text[..at].lines().count(),
+        at - text[..at].rfind('\n').unwrap(),
+    );
+    assert!(
+        stderr.contains(&format!("frame.ron:{line}:{column}")),
+        "at the inputs field: {stderr}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

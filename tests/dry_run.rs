@@ -1,11 +1,11 @@
 //! Passes set up on wgpu's noop device (`Gpu::dry_run`, what `fgc check` uses): no GPU needed.
-//! The scene cache sees edits, `--watch` finds the scene files, and every documented numeric
+//! The scene cache sees edits, `--watch` finds the files the frame's inputs name, and every documented numeric
 //! param of every kind survives hostile values (refused, never a panic).
 
 use fg_passes::{ExecOptions, Executor, Gpu, Registry};
 
 const ROOM: &str = include_str!("../frames/doom_room.ron");
-const SCENE: &str = r#"(file: "scene/scenes/doom_room.ron")"#;
+const SCENE: &str = r#"scene: "scene/scenes/doom_room.ron""#;
 
 fn set_up(gpu: &Gpu, source: &str) -> Result<(), String> {
     let compiled = fg_graph::compile_source("doom_room.ron", source, &Default::default())
@@ -33,7 +33,7 @@ fn an_edited_scene_file_is_built_again() {
     std::fs::write(&scene_file, &scene).unwrap();
     let frame = ROOM.replace(
         SCENE,
-        &format!("(file: {:?})", scene_file.display().to_string()),
+        &format!("scene: {:?}", scene_file.display().to_string()),
     );
     assert!(frame.contains("fgc-dry-run"));
     set_up(&gpu, &frame).expect("the room sets up");
@@ -50,16 +50,33 @@ fn an_edited_scene_file_is_built_again() {
     );
 }
 
-/// What `fgc run --watch` watches beside the frame: every scene file its passes name, once.
+/// A room pass in a frame whose `inputs` name no scene is refused at that pass, saying what to
+/// add (the scene used to default per pass; now the frame names it once).
 #[test]
-fn scene_files_are_the_files_the_passes_name() {
+fn a_room_pass_without_the_frames_scene_is_refused_naming_the_inputs_field() {
+    let gpu = Gpu::dry_run().expect("wgpu's noop device");
+    let line = ROOM.lines().find(|l| l.contains(SCENE)).unwrap();
+    let frame = ROOM.replace(&format!("{line}\n"), "");
+    assert!(!frame.contains("inputs:"), "doom_room.ron has one inputs line");
+    let error = set_up(&gpu, &frame).expect_err("no scene is an error");
+    assert!(
+        error.contains("pass 'shadows'")
+            && error.contains("kind 'shadow_atlas' draws the frame's scene, but the frame names none")
+            && error.contains(r#"inputs: (scene: "scene/scenes/doom_room.ron")"#),
+        "{error}"
+    );
+}
+
+/// What `fgc run --watch` watches beside the frame: the files its `inputs` name.
+#[test]
+fn watched_files_are_the_files_the_frame_inputs_name() {
     let compiled = fg_graph::compile_source(
         "doom.ron",
         include_str!("../frames/doom.ron"),
         &Default::default(),
     )
     .unwrap_or_else(|e| panic!("{:?}", e.reports()));
-    let files = fg_passes::passes::clustered::room::scene_files(&compiled.graph);
+    let files = fg_passes::passes::clustered::room::input_files(&compiled.graph);
     assert_eq!(
         files,
         vec![std::path::PathBuf::from("scene/scenes/doom_room.ron")]
@@ -70,7 +87,7 @@ fn scene_files_are_the_files_the_passes_name() {
         &Default::default(),
     )
     .unwrap_or_else(|e| panic!("{:?}", e.reports()));
-    assert!(fg_passes::passes::clustered::room::scene_files(&minimal.graph).is_empty());
+    assert!(fg_passes::passes::clustered::room::input_files(&minimal.graph).is_empty());
 }
 
 /// The numeric params of every kind, as docs/PASSES.md's tables list them: `(kind, param, type)`.

@@ -10,10 +10,10 @@ use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 mod common;
 
 use common::assert_clean;
-use fg_passes::{ExecOptions, Executor, Gpu};
+use fg_passes::{Executor, Gpu};
 
 const ROOM: &str = include_str!("../frames/doom_room.ron");
-const SCENE: &str = r#"(file: "scene/scenes/doom_room.ron")"#;
+const SCENE: &str = r#"inputs: (scene: "scene/scenes/doom_room.ron")"#;
 
 /// doom_room.ron at `resolution` with `lights` lights, the opaque pass in `mode`, and the
 /// L-buffer Imported so it can be read back.
@@ -25,7 +25,7 @@ fn room_frame(resolution: (u32, u32), lights: u32, mode: &str) -> String {
         )
         .replace(
             SCENE,
-            &format!(r#"(file: "scene/scenes/doom_room.ron", lights: Some({lights}))"#),
+            &format!(r#"inputs: (scene: "scene/scenes/doom_room.ron", lights: Some({lights}))"#),
         )
         .replace(r#"mode: "clustered""#, &format!(r#"mode: "{mode}""#))
         .replace(
@@ -271,45 +271,11 @@ fn a_full_item_list_is_a_warning_naming_the_fix(gpu: &Gpu) {
     assert_clean(gpu);
 }
 
-/// Every room pass of a frame draws one scene: an opaque pass told to use 64 lights while the
-/// upload builds the clusters of 256 would index lights that are not there, so it is refused,
-/// naming both passes.
-fn room_passes_that_disagree_on_the_scene_are_refused(gpu: &Gpu) {
-    let opaque = ROOM.find(r#"kind: "forward_opaque","#).unwrap();
-    let scene = opaque + ROOM[opaque..].find(SCENE).unwrap();
-    let mut source = ROOM.replace("resolution: (640, 360)", "resolution: (64, 36)");
-    let scene = scene - (ROOM.len() - source.len());
-    source.replace_range(
-        scene..scene + SCENE.len(),
-        r#"(file: "scene/scenes/doom_room.ron", lights: Some(64))"#,
-    );
-    let compiled = fg_graph::compile_source("doom_room.ron", &source, &Default::default())
-        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
-    let error = match Executor::new(
-        gpu,
-        &compiled.graph,
-        &compiled.schedule,
-        &fg_passes::Registry::builtin(),
-        &ExecOptions::default(),
-    ) {
-        Ok(_) => panic!("disagreeing scenes were accepted"),
-        Err(error) => error.to_string(),
-    };
-    assert!(
-        error.contains("'opaque'")
-            && error.contains("lights Some(64)")
-            && error.contains("draws one scene"),
-        "{error}"
-    );
-    assert_clean(gpu);
-}
-
 gpu_tests!(
     clustered_lbuffer_equals_brute_force_at_16_64_256_lights,
     clusters_miss_no_light_that_reaches_a_pixel,
     doom_room_renders_a_lit_room,
-    a_full_item_list_is_a_warning_naming_the_fix,
-    room_passes_that_disagree_on_the_scene_are_refused;
+    a_full_item_list_is_a_warning_naming_the_fix;
     needs_subgroups:
     scalarised_iteration_and_fast_path_equal_brute_force_at_64_lights,
     a_device_without_subgroups_renders_the_same_room_bit_for_bit,

@@ -19,7 +19,7 @@ use fg_passes::{Executor, Gpu};
 use glam::Vec3;
 
 const LIT: &str = include_str!("frames/doom_lit.ron");
-const SCENE: &str = r#"(file: "scene/scenes/doom_room.ron")"#;
+const SCENE: &str = r#"inputs: (scene: "scene/scenes/doom_room.ron""#;
 const RESOLUTION: (u32, u32) = (160, 90);
 
 /// doom_lit.ron at [`RESOLUTION`] with each `(from, to)` replaced (each must occur) and the
@@ -50,7 +50,7 @@ fn scene_edit(lights: Option<u32>, seconds_per_frame: f32) -> (String, String) {
     (
         SCENE.to_string(),
         format!(
-            r#"(file: "scene/scenes/doom_room.ron"{lights}, seconds_per_frame: {seconds_per_frame})"#
+            r#"inputs: (scene: "scene/scenes/doom_room.ron"{lights}, seconds_per_frame: {seconds_per_frame}"#
         ),
     )
 }
@@ -190,7 +190,7 @@ fn the_cached_atlas_renders_only_tiles_of_lights_new_to_it_and_equals_rerenderin
 }
 
 fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pixel_does(gpu: &Gpu) {
-    let scene_file = (SCENE, r#"(file: "tests/scenes/shadow_room.ron")"#);
+    let scene_file = (SCENE, r#"inputs: (scene: "tests/scenes/shadow_room.ron""#);
     let lbuffer = |extra: &[(&str, &str)]| {
         let mut edits = vec![scene_file, NO_COMPOSITE_EFFECTS];
         edits.extend_from_slice(extra);
@@ -464,7 +464,7 @@ fn ssr_reflects_where_the_exact_hit_does_and_never_on_rough_pixels_or_without_hi
         let writes = "writes: [(resource: \"ssr\", usage: ColorAttachment)],\n        ),\n        Pass(\n            name: \"composite\",";
         let with_reference = writes.replace(
             "ColorAttachment)],",
-            "ColorAttachment)],\n            params: (mode: \"reference\", scene: (file: \"scene/scenes/doom_room.ron\")),",
+            "ColorAttachment)],\n            params: (mode: \"reference\"),",
         );
         let mut exact = run(gpu, &frame(&[(writes, &with_reference)], &["ssr"]), 1);
         common::advance(&mut exact, 2);
@@ -566,7 +566,7 @@ fn composite_without_effects_leaves_the_lbuffer_and_its_probes_reproduce_forward
     // the same light, up to the G-buffer's 8-bit specular and 16-bit normals.
     let forward_reflections = without_pass(
         &frame(
-            &[("deferred_reflections: true", "deferred_reflections: false")],
+            &[("reflections: Deferred", "reflections: Forward")],
             &["hdr"],
         ),
         "composite",

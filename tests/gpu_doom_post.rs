@@ -27,8 +27,8 @@ fn frame(imported: &[&str], edits: &[(&str, &str)]) -> String {
             &format!("resolution: ({}, {})", RESOLUTION.0, RESOLUTION.1),
         )
         .replace(
-            &format!(r#"(file: "{SCENE_FILE}")"#),
-            &format!(r#"(file: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
+            &format!(r#"inputs: (scene: "{SCENE_FILE}")"#),
+            &format!(r#"inputs: (scene: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
         )
         .replace("seconds_per_frame: 0.033333)", "seconds_per_frame: 0.0)");
     text = common::imported(text, imported);

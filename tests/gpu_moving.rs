@@ -21,7 +21,7 @@ use fg_scene::Scene;
 use glam::{Mat4, Vec2, Vec3};
 
 const LIT: &str = include_str!("frames/doom_lit.ron");
-const SCENE: &str = r#"(file: "scene/scenes/doom_room.ron")"#;
+const SCENE: &str = r#"inputs: (scene: "scene/scenes/doom_room.ron""#;
 const RESOLUTION: (u32, u32) = (160, 90);
 
 /// doom_lit.ron at [`RESOLUTION`], its scene advancing `seconds_per_frame` a frame, the
@@ -35,7 +35,7 @@ fn lit_frame(seconds_per_frame: f32, imported: &[&str], edits: &[(&str, &str)]) 
         .replace(
             SCENE,
             &format!(
-                r#"(file: "scene/scenes/doom_room.ron", seconds_per_frame: {seconds_per_frame})"#
+                r#"inputs: (scene: "scene/scenes/doom_room.ron", seconds_per_frame: {seconds_per_frame}"#
             ),
         );
     for (from, to) in edits {
@@ -337,7 +337,7 @@ fn taa_frame() -> String {
         )
         .replace(
             SCENE,
-            &format!(r#"(file: "{MOVING_ROOM}", seconds_per_frame: {SECONDS_PER_FRAME})"#),
+            &format!(r#"inputs: (scene: "{MOVING_ROOM}", seconds_per_frame: {SECONDS_PER_FRAME}"#),
         )
         .replace(
             "seconds_per_frame: 0.033333)",

@@ -53,7 +53,7 @@ fn frame(ssao: &str, opaque: &str, imported: &[&str]) -> String {
         ssao_writes,
         &format!("{ssao_writes}\n            params: ({ssao}),"),
     );
-    let opaque_params = r#"mode: "clustered", deferred_reflections: true"#;
+    let opaque_params = r#"mode: "clustered""#;
     assert!(text.contains(opaque_params));
     text = text.replace(opaque_params, &format!("{opaque_params}{opaque}"));
     common::imported(text, imported)
@@ -85,7 +85,7 @@ fn ao(gpu: &Gpu, ssao: &str) -> (u32, u32, Vec<f32>) {
 }
 
 fn reference_params(rays: u32) -> String {
-    format!(r#"mode: "reference", scene: (file: "{SCENE_FILE}"), reference_rays: {rays}"#)
+    format!(r#"mode: "reference", reference_rays: {rays}"#)
 }
 
 fn mean(v: &[f32]) -> f32 {

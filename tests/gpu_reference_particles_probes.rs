@@ -275,11 +275,11 @@ fn probe_frame(params: &str) -> String {
             "mips: 5, layers: 48, lifetime: Persistent",
             "mips: 5, layers: 48, lifetime: Imported",
         );
-    let capture = r#"params: (scene: (file: "scene/scenes/doom_room.ron"), once: true)"#;
+    let capture = r#"params: (once: true)"#;
     assert!(frame.contains(capture), "doom_lit.ron changed");
     frame.replacen(
         capture,
-        &format!(r#"params: (scene: (file: "scene/scenes/doom_room.ron"), once: true, {params})"#),
+        &format!(r#"params: (once: true, {params})"#),
         1,
     )
 }
@@ -477,8 +477,8 @@ fn particle_frame(source: &str, lighting: &str, max_tile: u32) -> String {
             &format!("resolution: ({}, {})", RESOLUTION.0, RESOLUTION.1),
         )
         .replace(
-            &format!(r#"(file: "{SCENE_FILE}")"#),
-            &format!(r#"(file: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
+            &format!(r#"inputs: (scene: "{SCENE_FILE}")"#),
+            &format!(r#"inputs: (scene: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
         )
         .replace("seconds_per_frame: 0.033333", "seconds_per_frame: 0.0")
         .replace(
@@ -493,10 +493,12 @@ fn particle_frame(source: &str, lighting: &str, max_tile: u32) -> String {
             "mips: 5, layers: 48, lifetime: Persistent",
             "mips: 5, layers: 48, lifetime: Imported",
         );
-    let atlas = r#"writes: [(resource: "particle_atlas", usage: StorageWrite)],
-            params: (scene: (file: "scene/scenes/doom_room.ron", seconds_per_frame: 0.0)"#;
+    let atlas = r#"writes: [(resource: "particle_atlas", usage: StorageWrite)],"#;
     assert!(text.contains(atlas), "the atlas pass changed");
-    text = text.replace(atlas, &format!("{atlas}, max_tile: {max_tile}"));
+    text = text.replace(
+        atlas,
+        &format!("{atlas}\n            params: (max_tile: {max_tile}),"),
+    );
     remove_pass(&text, "probe_capture")
 }
 
@@ -969,6 +971,7 @@ fn probes_alone_frame(filter: &str) -> String {
     format!(
         r#"Frame(
     name: "probes_alone",
+    inputs: (scene: "scene/scenes/doom_room.ron"),
     resolution: (64, 36),
     outputs: ["probe_cubes"],
     resources: [
@@ -993,7 +996,7 @@ fn probes_alone_frame(filter: &str) -> String {
                 (resource: "decal_data", usage: CopyDst),
                 (resource: "probe_data", usage: CopyDst),
             ],
-            params: (scene: (file: "scene/scenes/doom_room.ron"), grid: (16, 8, 24)),
+            params: (grid: (16, 8, 24)),
         ),
         Pass(
             name: "decal_bake",
@@ -1014,7 +1017,7 @@ fn probes_alone_frame(filter: &str) -> String {
                 (resource: "decal_atlas", usage: Sampled),
             ],
             writes: [(resource: "probe_cubes", usage: ColorAttachment)],
-            params: (scene: (file: "scene/scenes/doom_room.ron"), once: true, {filter}),
+            params: (once: true, {filter}),
         ),
     ],
 )"#

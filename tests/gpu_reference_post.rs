@@ -113,8 +113,8 @@ fn frame(resolution: (u32, u32), imported: &[&str], edits: &[(&str, &str)]) -> S
             &format!("resolution: ({}, {})", resolution.0, resolution.1),
         )
         .replace(
-            &format!(r#"(file: "{SCENE_FILE}")"#),
-            &format!(r#"(file: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
+            &format!(r#"inputs: (scene: "{SCENE_FILE}")"#),
+            &format!(r#"inputs: (scene: "{SCENE_FILE}", seconds_per_frame: 0.0)"#),
         )
         .replace("seconds_per_frame: 0.033333)", "seconds_per_frame: 0.0)");
     text = common::imported(text, imported);
@@ -787,7 +787,7 @@ fn glass_frame(resolution: (u32, u32), roughness: f32, spots: Option<&[(u32, u32
                 (resource: "depth", usage: DepthRead),
             ],
             writes: [(resource: "scene_reference", usage: ColorAttachment)],
-            params: (scene: (file: "scene/scenes/doom_room.ron", seconds_per_frame: 0.0), refraction: 0.0, blur: "reference"),
+            params: (refraction: 0.0, blur: "reference"),
             side_effect: true,
         ),
 "#;
@@ -804,13 +804,11 @@ fn glass_frame(resolution: (u32, u32), roughness: f32, spots: Option<&[(u32, u32
             (glass_pass, &format!("{reference_pass}{glass_pass}")),
         ],
     );
-    // The chain pass's params, after the reference's.
+    // The chain pass's params (it has none in the file), after the reference's.
     let at = text.find("name: \"glass\",").unwrap();
-    let params = at + text[at..].find("seconds_per_frame: 0.0)").unwrap();
-    text.insert_str(
-        params + "seconds_per_frame: 0.0)".len(),
-        ", refraction: 0.0",
-    );
+    let writes = r#"writes: [(resource: "hdr", usage: ColorAttachment)],"#;
+    let params = at + text[at..].find(writes).unwrap() + writes.len();
+    text.insert_str(params, "\n            params: (refraction: 0.0),");
     if let Some(spots) = spots {
         text = remove_pass(&remove_pass(&text, "opaque"), "particles");
         let at: Vec<String> = spots.iter().map(|(x, y)| format!("({x}, {y})")).collect();

@@ -53,7 +53,7 @@ fn frame(ssr: &str) -> String {
 }
 
 fn reference() -> String {
-    format!(r#"mode: "reference", scene: (file: "{SCENE_FILE}")"#)
+    r#"mode: "reference""#.to_string()
 }
 
 /// What one frame gives the tests: the SSR target, the image it sampled, the smoothness SSR read.
@@ -536,7 +536,6 @@ fn setup_error(gpu: &Gpu, ssr: &str) -> Option<String> {
 fn the_reference_params_are_refused_when_wrong(gpu: &Gpu) {
     for (params, expected) in [
         (r#"mode: "exact""#, "mode 'exact': expected"),
-        (r#"mode: "reference""#, "give it `scene: (file: ...)`"),
         ("reference_tolerance: 0.0", "reference_tolerance must be"),
     ] {
         let error = setup_error(gpu, params).unwrap_or_else(|| panic!("{params} was accepted"));

@@ -25,6 +25,57 @@ pub struct FrameDesc {
     pub resources: Vec<ResourceDesc>,
     #[serde(default)]
     pub passes: Vec<PassDesc>,
+    /// What many passes share, named once (the scene they draw, its clock, agreements between
+    /// passes). The compiler carries it to the pass library; it changes no schedule.
+    #[serde(default, skip_serializing_if = "InputsDesc::is_default")]
+    pub inputs: InputsDesc,
+}
+
+/// The frame's shared inputs (docs/FORMAT.md, "inputs"): what every pass that draws the scene
+/// must agree on, so it is written once instead of in each pass's `params`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default, rename = "Inputs")]
+pub struct InputsDesc {
+    /// The scene RON (geometry, lights, probes, camera path, moving objects) the room passes
+    /// draw, relative to the working directory or the workspace root. `None`: no pass draws one.
+    pub scene: Option<String>,
+    /// Overrides of the scene's procedural light and decal counts (tests and sweeps vary them).
+    pub lights: Option<u32>,
+    pub decals: Option<u32>,
+    /// The scene clock: scene frame `f` shows the camera path and the moving objects at
+    /// `f * seconds_per_frame` seconds.
+    pub seconds_per_frame: f32,
+    /// Which pass adds the probes' reflections to the lit colour: the forward opaque pass
+    /// (`Forward`) or the deferred composite (`Deferred`). Both read it, so they cannot both add them.
+    pub reflections: Reflections,
+}
+
+impl Default for InputsDesc {
+    fn default() -> Self {
+        InputsDesc {
+            scene: None,
+            lights: None,
+            decals: None,
+            seconds_per_frame: 1.0 / 30.0,
+            reflections: Reflections::Forward,
+        }
+    }
+}
+
+impl InputsDesc {
+    pub fn is_default(&self) -> bool {
+        *self == InputsDesc::default()
+    }
+}
+
+/// Where the probes' reflections are added (see [`InputsDesc::reflections`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Reflections {
+    /// The forward opaque pass adds them; a deferred composite must not.
+    #[default]
+    Forward,
+    /// The deferred composite adds them (after SSR); the opaque pass leaves them out.
+    Deferred,
 }
 
 pub fn default_resolution() -> (u32, u32) {

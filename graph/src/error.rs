@@ -39,6 +39,8 @@ pub enum ErrorKind {
     DeclarationOrder,
     OutputNeverWritten,
     BadFrame,
+    /// A pass param the format moved to the frame's `inputs` (`scene`, `deferred_reflections`).
+    MovedToInputs,
     /// A memory model (`--memory-model`) without an entry for a resource the frame uses.
     MemoryModel,
 }

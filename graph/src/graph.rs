@@ -91,6 +91,30 @@ pub struct Graph {
     /// Where each resource's touches start in `touches` (one more entry than resources), so
     /// that [`Graph::touches_of`] is a slice, not a search.
     pub touch_start: Vec<u32>,
+    /// The frame's shared inputs, with the spans of their fields (for errors the pass library
+    /// reports about them).
+    pub inputs: Inputs,
+}
+
+/// The `inputs` section as written, and where: the pass library reads it, the stages never do.
+#[derive(Clone, Debug, Default)]
+pub struct Inputs {
+    pub values: crate::desc::InputsDesc,
+    pub spans: crate::parse::ItemSpans,
+}
+
+impl Inputs {
+    /// The span of field `name`'s value, of the whole section when the field is not written,
+    /// or `0..0` when the frame has no `inputs`.
+    pub fn span(&self, name: &str) -> Span {
+        self.spans.field(name)
+    }
+
+    /// The files the frame reads besides itself, as written (the scene): what a tool that
+    /// rebuilds on a change watches.
+    pub fn files(&self) -> impl Iterator<Item = &str> {
+        self.values.scene.as_deref().into_iter()
+    }
 }
 
 /// One pass touching one sub-resource.

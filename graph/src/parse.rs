@@ -71,6 +71,8 @@ pub struct SourceMap {
     pub resources: Vec<ItemSpans>,
     pub passes: Vec<PassSpans>,
     pub outputs: Vec<Span>,
+    /// The `inputs` section and its fields.
+    pub inputs: ItemSpans,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -145,6 +147,9 @@ impl SourceMap {
         }
         if let Some(list) = root.field("resources") {
             map.resources = list.elems().into_iter().map(Node::item_spans).collect();
+        }
+        if let Some(inputs) = root.field("inputs") {
+            map.inputs = inputs.item_spans();
         }
         if let Some(list) = root.field("outputs") {
             map.outputs = list.elems().iter().map(|n| n.span.clone()).collect();

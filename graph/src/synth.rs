@@ -149,6 +149,7 @@ pub fn fan_chain(chain: usize) -> FrameDesc {
         outputs: vec!["final".into()],
         resources,
         passes,
+        inputs: Default::default(),
     }
 }
 
@@ -389,6 +390,7 @@ pub fn random(spec: &RandomSpec) -> FrameDesc {
         outputs,
         resources,
         passes,
+        inputs: Default::default(),
     }
 }
 
@@ -549,6 +551,7 @@ pub fn long_lived(spec: &RandomSpec) -> FrameDesc {
         },
         resources,
         passes,
+        inputs: Default::default(),
     }
 }
 

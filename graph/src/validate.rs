@@ -5,7 +5,7 @@
 
 use crate::desc::{FrameDesc, ResourceDesc};
 use crate::error::{ErrorKind as K, GraphError};
-use crate::graph::{Access, Graph, Pass, Resource, touches};
+use crate::graph::{Access, Graph, Inputs, Pass, Resource, touches};
 use crate::parse::SourceMap;
 
 mod dependencies;
@@ -27,6 +27,7 @@ pub const MAX_LAYERS: u32 = 2048;
 pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphError>> {
     let mut errors = Vec::new();
     check_frame(desc, map, &mut errors);
+    check_inputs(desc, map, &mut errors);
     // The graph's tables are allocated before the name index, which validation frees: a
     // block freed below them stays a hole in the heap, and the compile's larger peak then
     // reaches further into fresh pages.
@@ -80,6 +81,10 @@ pub fn validate(desc: &FrameDesc, map: &SourceMap) -> Result<Graph, Vec<GraphErr
         deps,
         touches,
         touch_start,
+        inputs: Inputs {
+            values: desc.inputs.clone(),
+            spans: map.inputs.clone(),
+        },
     })
 }
 
@@ -119,6 +124,17 @@ fn check_frame(desc: &FrameDesc, map: &SourceMap, errors: &mut Vec<GraphError>) 
             GraphError::new(K::BadFrame, format!("resolution {w}x{h} is out of range"))
                 .at(map.field("resolution"), "here")
                 .help(format!("width and height must be 1..={MAX_TEXTURE_SIZE}")),
+        );
+    }
+}
+
+fn check_inputs(desc: &FrameDesc, map: &SourceMap, errors: &mut Vec<GraphError>) {
+    let seconds = desc.inputs.seconds_per_frame;
+    if !(seconds.is_finite() && seconds >= 0.0) {
+        errors.push(
+            GraphError::new(K::BadFrame, format!("inputs.seconds_per_frame is {seconds}"))
+                .at(map.inputs.field("seconds_per_frame"), "not a usable clock")
+                .help("a finite number of seconds >= 0 (0 holds the scene still; 1/30 is the default)"),
         );
     }
 }

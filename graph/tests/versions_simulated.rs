@@ -172,6 +172,7 @@ fn random_frame(rng: &mut Rng, passes: usize) -> FrameDesc {
         outputs: vec!["out".to_string()],
         resources,
         passes: list,
+        inputs: Default::default(),
     }
 }
 

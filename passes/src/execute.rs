@@ -259,7 +259,6 @@ impl Executor {
         let mut layouts: Vec<Option<wgpu::BindGroupLayout>> = vec![None; graph.passes.len()];
         let mut passes: Vec<Option<Box<dyn Pass>>> =
             (0..graph.passes.len()).map(|_| None).collect();
-        let room_scene = std::cell::OnceCell::new();
         for submission in &schedule.submissions {
             let id = submission.pass;
             if passes[id.index()].is_some() {
@@ -307,7 +306,6 @@ impl Executor {
                 shader,
                 resource_layout: layouts[id.index()].as_ref(),
                 scene: &scene,
-                room_scene: &room_scene,
             };
             passes[id.index()] = Some((kind.create)(&ctx)?);
         }

@@ -98,10 +98,6 @@ pub struct SetupContext<'a> {
     /// Layout of `@group(0)`, when the shader binds graph resources.
     pub resource_layout: Option<&'a wgpu::BindGroupLayout>,
     pub scene: &'a Scene,
-    /// The first room scene a pass of this frame loaded: `(pass, what it loaded)`. Every room pass
-    /// of a frame must draw the same scene (shadow records, cluster lists and the camera are
-    /// indexed by it), which `passes::clustered::room::load` checks against this.
-    pub room_scene: &'a std::cell::OnceCell<(String, String)>,
 }
 
 impl SetupContext<'_> {
@@ -181,6 +177,16 @@ impl SetupContext<'_> {
             pass: pass.name.to_string(),
             span: pass.span.clone(),
             error: Box::new(error),
+        }
+    }
+
+    /// An error about the frame's `inputs` field `field` that this pass reads, at that field.
+    pub fn input_error(&self, field: &str, message: impl Into<String>) -> SetupError {
+        let span = self.graph.inputs.span(field);
+        SetupError::Pass {
+            pass: self.graph.pass(self.pass).name.to_string(),
+            span: if span.is_empty() { self.graph.pass(self.pass).span.clone() } else { span },
+            message: format!("inputs.{field}: {}", message.into()),
         }
     }
 

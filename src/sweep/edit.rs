@@ -4,10 +4,11 @@
 
 use fg_graph::parse::{SourceMap, struct_fields};
 
-/// One param of one pass set to a value (RON text).
+/// One param of one pass, or one field of the frame's `inputs` (`pass: None`), set to a value
+/// (RON text).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamEdit {
-    pub pass: String,
+    pub pass: Option<String>,
     pub param: String,
     pub value: String,
 }
@@ -23,16 +24,18 @@ pub fn apply(source: &str, edits: &[ParamEdit]) -> Result<String, String> {
 }
 
 fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
+    let Some(pass) = &edit.pass else {
+        return set_input(source, &edit.param, &edit.value);
+    };
     let (desc, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
     let index = desc
         .passes
         .iter()
-        .position(|p| p.name == edit.pass)
+        .position(|p| p.name == *pass)
         .ok_or_else(|| {
             let names: Vec<&str> = desc.passes.iter().map(|p| p.name.as_str()).collect();
             format!(
-                "no pass '{}' in the frame (its passes: {})",
-                edit.pass,
+                "no pass '{pass}' in the frame (its passes: {})",
                 names.join(", ")
             )
         })?;
@@ -42,8 +45,7 @@ fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
         Some((params, offset)) => {
             let fields = struct_fields(params).ok_or_else(|| {
                 format!(
-                    "the params of pass '{}' are not a struct `(name: value, ..)`",
-                    edit.pass
+                    "the params of pass '{pass}' are not a struct `(name: value, ..)`"
                 )
             })?;
             match fields.fields.iter().find(|(name, _)| *name == edit.param) {
@@ -56,6 +58,33 @@ fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
             0,
             format!("params: ({field}), "),
         ),
+    };
+    let mut text = String::with_capacity(source.len() + insert.len());
+    text.push_str(&source[..at]);
+    text.push_str(&insert);
+    text.push_str(&source[at + replaced..]);
+    Ok(text)
+}
+
+/// `source` with field `field` of the frame's `inputs` set to `value` (RON text), the section
+/// added after the frame's opening parenthesis when the frame has none.
+pub fn set_input(source: &str, field: &str, value: &str) -> Result<String, String> {
+    let (_, map) = fg_graph::parse::parse(source).map_err(|e| e.message.clone())?;
+    let inputs = &map.inputs;
+    let (at, replaced, insert) = match inputs.fields.get(field) {
+        Some(span) => (span.start, span.len(), value.to_string()),
+        None if !inputs.item.is_empty() => {
+            let open = source[inputs.item.clone()]
+                .find('(')
+                .ok_or("the frame's `inputs` is not a struct `(name: value, ..)`")?;
+            (inputs.item.start + open + 1, 0, format!("{field}: {value}, "))
+        }
+        None => {
+            let open = struct_fields(source)
+                .ok_or("the frame is not a struct `Frame(..)` to add `inputs` to")?
+                .open;
+            (open, 0, format!("inputs: ({field}: {value}), "))
+        }
     };
     let mut text = String::with_capacity(source.len() + insert.len());
     text.push_str(&source[..at]);
@@ -257,7 +286,7 @@ mod tests {
 
     fn edit(pass: &str, param: &str, value: &str) -> ParamEdit {
         ParamEdit {
-            pass: pass.into(),
+            pass: Some(pass.into()),
             param: param.into(),
             value: value.into(),
         }
@@ -271,6 +300,30 @@ mod tests {
             .unwrap()
             .params
             .unwrap()
+    }
+
+    fn input(field: &str, value: &str) -> ParamEdit {
+        ParamEdit {
+            pass: None,
+            param: field.into(),
+            value: value.into(),
+        }
+    }
+
+    #[test]
+    fn an_input_edit_adds_the_inputs_section_then_sets_its_fields() {
+        let added = apply(FRAME, &[input("scene", "\"sweeps/scenes/particles_close.ron\"")]).unwrap();
+        let (desc, _) = fg_graph::parse::parse(&added).unwrap();
+        assert_eq!(desc.inputs.scene.as_deref(), Some("sweeps/scenes/particles_close.ron"));
+        let more = apply(
+            &added,
+            &[input("seconds_per_frame", "0.1"), input("scene", "\"other.ron\"")],
+        )
+        .unwrap();
+        let (desc, _) = fg_graph::parse::parse(&more).unwrap();
+        assert_eq!(desc.inputs.scene.as_deref(), Some("other.ron"));
+        assert_eq!(desc.inputs.seconds_per_frame, 0.1);
+        assert_eq!(desc.passes, fg_graph::parse::parse(FRAME).unwrap().0.passes);
     }
 
     #[test]

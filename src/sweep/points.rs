@@ -61,7 +61,7 @@ pub fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String>
     }];
     for value in technique.values() {
         let edit = ParamEdit {
-            pass: technique.knob.pass.clone(),
+            pass: Some(technique.knob.pass.clone()),
             param: technique.knob.param.clone(),
             value: ron_text(&value),
         };
@@ -83,7 +83,7 @@ pub fn case_sources(
     source: &str,
 ) -> Result<(String, String), String> {
     let source = technique_frame(technique, source)?;
-    let production = edit::apply(&source, &param_edits(&case.edits))?;
+    let production = edit::apply(&source, &param_edits(&case.edits)?)?;
     Ok((
         production,
         reference_frame(technique, &source, &case.edits)?,
@@ -93,7 +93,7 @@ pub fn case_sources(
 /// The frame every point of `technique` starts from: `source` with its `with` edits and the
 /// term view, if any.
 pub fn technique_frame(technique: &Technique, source: &str) -> Result<String, String> {
-    let source = edit::apply(source, &param_edits(&technique.with))?;
+    let source = edit::apply(source, &param_edits(&technique.with)?)?;
     match &technique.term {
         Some(resource) => edit::add_term_view(&source, resource),
         None => Ok(source),
@@ -107,8 +107,8 @@ pub fn reference_frame(
     source: &str,
     more: &[spec::Edit],
 ) -> Result<String, String> {
-    let mut edits = param_edits(&technique.reference);
-    edits.extend(param_edits(more));
+    let mut edits = param_edits(&technique.reference)?;
+    edits.extend(param_edits(more)?);
     let mut text = edit::apply(source, &edits)?;
     let resources: Vec<String> = technique
         .reference_new_resources
@@ -133,12 +133,26 @@ pub fn reference_frame(
     Ok(text)
 }
 
-pub fn param_edits(list: &[spec::Edit]) -> Vec<ParamEdit> {
+/// The spec's edits as text edits: each names a pass and its param, or a field of `inputs`.
+pub fn param_edits(list: &[spec::Edit]) -> Result<Vec<ParamEdit>, String> {
     list.iter()
-        .map(|e| ParamEdit {
-            pass: e.pass.clone(),
-            param: e.param.clone(),
-            value: ron_text(&e.value),
+        .map(|e| {
+            let (pass, param) = match (&e.pass, &e.param, &e.input) {
+                (Some(pass), Some(param), None) => (Some(pass.clone()), param.clone()),
+                (None, None, Some(input)) => (None, input.clone()),
+                _ => {
+                    return Err(format!(
+                        "edit to {}: an edit is `(pass: \"..\", param: \"..\", value: ..)` or \
+                         `(input: \"..\", value: ..)` for a field of the frame's `inputs`",
+                        ron_text(&e.value)
+                    ));
+                }
+            };
+            Ok(ParamEdit {
+                pass,
+                param,
+                value: ron_text(&e.value),
+            })
         })
         .collect()
 }

@@ -128,8 +128,14 @@ pub struct Knob {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Edit {
-    pub pass: String,
-    pub param: String,
+    /// The pass whose param `param` the edit sets (with `param`; without `input`).
+    #[serde(default)]
+    pub pass: Option<String>,
+    #[serde(default)]
+    pub param: Option<String>,
+    /// A field of the frame's `inputs` (`scene`, `seconds_per_frame`, ...) the edit sets instead.
+    #[serde(default)]
+    pub input: Option<String>,
     pub value: RonText,
 }
 

@@ -76,6 +76,9 @@ pub(super) fn resolve_passes(
             }
         }
         check_overlaps(&pass.name, resources, &accesses[start..], errors);
+        if let Some((text, offset)) = &spans.params {
+            moved_params(&pass.name, text, *offset, errors);
+        }
         let params = spans
             .params
             .clone()
@@ -332,4 +335,48 @@ fn check_overlaps(
             }
         }
     }
+}
+
+/// Refuses the params an older format gave each pass and the frame now names once under
+/// `inputs`, saying what to write there instead.
+fn moved_params(pass: &str, text: &str, offset: usize, errors: &mut Vec<GraphError>) {
+    let Some(params) = crate::parse::struct_fields(text) else {
+        return;
+    };
+    for (name, span) in &params.fields {
+        let value = &text[span.clone()];
+        let instead = match name.as_str() {
+            "scene" => scene_inputs(value),
+            "deferred_reflections" if value.trim() == "true" => "reflections: Deferred".into(),
+            "deferred_reflections" => "reflections: Forward".into(),
+            _ => continue,
+        };
+        errors.push(
+            GraphError::new(
+                K::MovedToInputs,
+                format!("pass '{pass}' names `{name}` in its params, which the frame's `inputs` now holds"),
+            )
+            .at(offset + span.start..offset + span.end, "moved to `inputs`")
+            .help(format!(
+                "remove `{name}` from every pass's params and write it once at the top level of the frame: `inputs: ({instead})`"
+            )),
+        );
+    }
+}
+
+/// What an old `scene: (file: "..", lights: .., seconds_per_frame: ..)` param becomes under
+/// `inputs`: `scene: ".."` and its other fields beside it.
+fn scene_inputs(value: &str) -> String {
+    let Some(scene) = crate::parse::struct_fields(value) else {
+        return "scene: \"scene/scenes/doom_room.ron\"".into();
+    };
+    let fields: Vec<String> = scene
+        .fields
+        .iter()
+        .map(|(name, span)| {
+            let name = if name == "file" { "scene" } else { name };
+            format!("{name}: {}", value[span.clone()].trim())
+        })
+        .collect();
+    fields.join(", ")
 }

@@ -3,7 +3,9 @@
 //! (each pixel walks its cell's probes; `mode: "brute_force"` every probe); blends onto the
 //! L-buffer, its second writer (`src + dst * src.a`: reflections and fog in, the fog's
 //! transmittance in alpha), so the pass needs no copy of the L-buffer. The forward pass must
-//! leave the probes' reflections out (`deferred_reflections: true`), or they count twice.
+//! leave the probes' reflections out (the frame's `inputs: (reflections: Deferred)`, which both
+//! read), or they count twice: `reflections: true` here in a frame whose `inputs.reflections` is
+//! `Forward` is refused when a forward opaque pass with probes writes the L-buffer.
 //!
 //! Params: `fog` (on), `fog_colour` (radiance), `fog_density` (per metre at `fog_height`),
 //! `fog_height` (metres), `fog_falloff` (per metre above it), `reflections`, `ssr`,
@@ -84,8 +86,9 @@ fn refuse_reflections_added_twice(ctx: &SetupContext<'_>) -> Result<(), SetupErr
         {
             return Err(ctx.error(format!(
                 "reflections: true would count the probes' reflections twice: the opaque pass \
-                 '{}' already adds them to '{}' (its deferred_reflections is false); set \
-                 deferred_reflections: true there, or reflections: false here",
+                 '{}' already adds them to '{}' (the frame's inputs.reflections is Forward); \
+                 declare `inputs: (reflections: Deferred)` at the top level of the frame, or set \
+                 reflections: false here",
                 pass.name,
                 graph.resource(lbuffer).name
             )));

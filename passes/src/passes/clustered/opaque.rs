@@ -13,21 +13,21 @@
 //! tile), or `"ray_traced_all"`: the same ray for every light, whether it holds a tile or not
 //! (the reference of the atlas's choice of lights too: it does not change with `tile`).
 //! `pcf_taps` (default 3: a 3 x 3 grid of bilinear comparisons, 1..=7) and `pcf_spacing`
-//! (texels between taps, default 1, 0..=8) shape the PCF kernel. `deferred_reflections`
-//! leaves the probes' reflections to `deferred_composite`, which blends them with SSR.
+//! (texels between taps, default 1, 0..=8) shape the PCF kernel. The frame's
+//! `inputs: (reflections: Deferred)` leaves the probes' reflections to `deferred_composite`,
+//! which blends them with SSR (`Forward`, the default: this pass adds them).
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
-use super::room::{self, RoomMesh, SceneParams};
+use super::room::{self, RoomMesh};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct Params {
-    scene: SceneParams,
     /// "clustered", "brute_force" or "count".
     mode: String,
     /// How the clustered lists are walked (the talk's "Leveraging Access Patterns"):
@@ -46,14 +46,11 @@ struct Params {
     /// The PCF kernel's taps per side and their spacing in atlas texels.
     pcf_taps: u32,
     pcf_spacing: f32,
-    /// Leave the probes' reflections to the deferred composite.
-    deferred_reflections: bool,
 }
 
 impl Default for Params {
     fn default() -> Self {
         Params {
-            scene: SceneParams::default(),
             mode: "clustered".into(),
             iteration: "per_lane".into(),
             fast_path: false,
@@ -62,7 +59,6 @@ impl Default for Params {
             shadows: Shadowing::On(true),
             pcf_taps: 3,
             pcf_spacing: 1.0,
-            deferred_reflections: false,
         }
     }
 }
@@ -108,13 +104,18 @@ struct Opaque {
 }
 
 /// Whether the `forward_opaque` pass `pass` adds the probes' reflections itself (its
-/// `deferred_reflections` is false), which a deferred composite must then not add again.
+/// frame's `inputs.reflections` is `Forward`), which a deferred composite must then not add again.
 pub(super) fn adds_probe_reflections(
     ctx: &SetupContext<'_>,
     pass: fg_graph::graph::PassId,
 ) -> Result<bool, SetupError> {
     let params: Params = ctx.params_of(pass)?;
-    Ok(params.probes && !params.deferred_reflections)
+    Ok(params.probes && !reflections_deferred(ctx))
+}
+
+/// Whether the frame leaves the probes' reflections to the deferred composite.
+fn reflections_deferred(ctx: &SetupContext<'_>) -> bool {
+    ctx.graph.inputs.values.reflections == fg_graph::desc::Reflections::Deferred
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
@@ -183,7 +184,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             params.pcf_taps, params.pcf_spacing
         )));
     }
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let boxes = super::raycast::FrameBoxes::new(ctx, Some(room.clone()));
     let box_count = boxes.count;
     let depth = super::attachment_format(ctx, Usage::DepthRead, 0)?;
@@ -197,7 +198,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         fast_path: fast_path as u32,
         ambient: crate::passes::check_colour(ctx, "ambient", params.ambient)?,
         shadows,
-        deferred_reflections: params.deferred_reflections as u32,
+        deferred_reflections: reflections_deferred(ctx) as u32,
         pcf_taps: params.pcf_taps,
         pcf_spacing: params.pcf_spacing,
         box_count,

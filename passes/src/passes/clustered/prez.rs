@@ -4,16 +4,9 @@
 //! frame's place and, for the previous position, at the previous scene frame's.
 
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
-use super::room::{self, RoomMesh, SceneParams};
+use super::room::{self, RoomMesh};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    scene: SceneParams,
-}
 
 struct Prez {
     pipeline: wgpu::RenderPipeline,
@@ -21,11 +14,11 @@ struct Prez {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
+    ctx.no_params()?;
     ctx.expect(Usage::DepthWrite, 1)?;
     ctx.expect(Usage::ColorAttachment, 1)?;
     ctx.expect(Usage::Uniform, 1)?;
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let depth = super::attachment_format(ctx, Usage::DepthWrite, 0)?;
     let velocity = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let pipeline = super::pipeline::room_pipeline(

@@ -6,7 +6,7 @@
 //! filters the mip chain the opaque pass reads for rough reflections and diffuse light
 //! ([`super::probe_filter`]).
 //!
-//! Params: `scene`, `once`, `ambient`; `filter`: `"ggx"` (default: mip m is mip 0
+//! Draws the frame's scene (`inputs`). Params: `once`, `ambient`; `filter`: `"ggx"` (default: mip m is mip 0
 //! GGX-prefiltered at roughness min(m / 3, 1), Karis' split sum with N = V = R) or `"box"` (each
 //! mip a 2x2 box of the one above: cheaper, and far from GGX); `ggx_samples` (default 1024,
 //! 1..=16384): Hammersley samples per texel of `ggx`, its reference at 16384. Capture runs once,
@@ -21,13 +21,12 @@ use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
 use super::probe_filter::{Filter, ProbeFilter};
-use super::room::{self, Room, SceneParams};
+use super::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct Params {
-    scene: SceneParams,
     /// Capture on the first frame only (the cubes are Persistent); false recaptures every frame.
     once: bool,
     /// What a probe sees where other probes would light it.
@@ -44,7 +43,6 @@ const MAX_GGX_SAMPLES: u32 = 16384;
 impl Default for Params {
     fn default() -> Self {
         Params {
-            scene: SceneParams::default(),
             once: true,
             ambient: (0.03, 0.03, 0.035),
             // docs/RESULTS.md: the box mips were the frame's largest error (FLIP 0.148 against
@@ -92,7 +90,7 @@ struct Capture {
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::ColorAttachment, 1)?;
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let (mips, layers) = super::texture_shape(ctx, Usage::ColorAttachment, 0)?;
     let probes = room.scene.probes.len();

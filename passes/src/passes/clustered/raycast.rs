@@ -25,22 +25,22 @@ pub struct RayBox {
 pub const RAY_ORIGIN_OFFSET: f32 = 0.01;
 
 /// The boxes buffer of a screen-space pass with a ray-cast reference (`ssao`, `ssr`): the
-/// scene's boxes when it names a scene, an unread placeholder when it does not and runs in
-/// screen space; the reference without a scene is an error.
+/// frame's scene's boxes (its `inputs.scene`) for the reference, an unread placeholder when the
+/// pass runs in screen space; the reference in a frame without a scene is an error.
 pub(super) fn reference_boxes(
     ctx: &crate::registry::SetupContext<'_>,
-    scene: Option<&super::room::SceneParams>,
     reference: bool,
 ) -> Result<FrameBoxes, crate::registry::SetupError> {
-    let room = match scene {
-        Some(scene) => Some(super::room::load(ctx, scene)?),
-        None if reference => {
+    let room = if reference {
+        if super::room::SceneParams::of(ctx.graph).is_none() {
             return Err(ctx.error(
-                "mode \"reference\" casts rays against the scene's boxes: give it `scene: (file: ...)` \
-                 as the frame's room passes have it",
+                "mode \"reference\" casts rays against the scene's boxes: name the scene in the \
+                 frame's inputs, `inputs: (scene: \"scene/scenes/doom_room.ron\")`",
             ));
         }
-        None => None,
+        Some(super::room::load(ctx)?)
+    } else {
+        None
     };
     Ok(FrameBoxes::new(ctx, room))
 }

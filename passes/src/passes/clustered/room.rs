@@ -14,14 +14,13 @@ use std::sync::{Arc, Mutex};
 
 use bytemuck::{Pod, Zeroable};
 use fg_scene::{Camera, Scene};
-use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
 use crate::registry::{SetupContext, SetupError};
 
-/// What every room pass's `params` say about the scene (all passes of a frame must agree).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
+/// The scene the frame's room passes draw: the frame's `inputs` (`scene`, `lights`, `decals`,
+/// `seconds_per_frame`), named once, so every room pass draws the same one.
+#[derive(Clone, Debug, PartialEq)]
 pub struct SceneParams {
     /// The scene RON, relative to the working directory or to the workspace root.
     pub file: String,
@@ -32,14 +31,16 @@ pub struct SceneParams {
     pub seconds_per_frame: f32,
 }
 
-impl Default for SceneParams {
-    fn default() -> Self {
-        SceneParams {
-            file: "scene/scenes/doom_room.ron".into(),
-            lights: None,
-            decals: None,
-            seconds_per_frame: 1.0 / 30.0,
-        }
+impl SceneParams {
+    /// The frame's scene, `None` when its `inputs` name none.
+    pub fn of(graph: &fg_graph::graph::Graph) -> Option<SceneParams> {
+        let inputs = &graph.inputs.values;
+        Some(SceneParams {
+            file: inputs.scene.clone()?,
+            lights: inputs.lights,
+            decals: inputs.decals,
+            seconds_per_frame: inputs.seconds_per_frame,
+        })
     }
 }
 
@@ -104,60 +105,33 @@ fn resolve(path: &str) -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join(path)
 }
 
-/// The scene files the frame's passes name in their `scene` params, resolved as [`load`]
-/// resolves them, without duplicates: what `fgc run --watch` watches beside the frame.
-pub fn scene_files(graph: &fg_graph::graph::Graph) -> Vec<PathBuf> {
-    /// Any kind's params, read only for their `scene` (other fields are ignored).
-    #[derive(Default, Deserialize)]
-    #[serde(default)]
-    struct Named {
-        scene: Option<SceneParams>,
-    }
-    let mut files: Vec<PathBuf> = graph
-        .passes
-        .iter()
-        .filter_map(|pass| pass.params.as_ref())
-        .filter_map(|params| {
-            fg_graph::parse::ron_options()
-                .from_str::<Named>(&params.text)
-                .ok()?
-                .scene
-        })
-        .map(|scene| resolve(&scene.file))
-        .collect();
-    files.sort();
-    files.dedup();
-    files
+/// The files the frame's `inputs` name ([`fg_graph::graph::Inputs::files`]), resolved as
+/// [`load`] resolves them: what `fgc run --watch` watches beside the frame.
+pub fn input_files(graph: &fg_graph::graph::Graph) -> Vec<PathBuf> {
+    graph.inputs.files().map(resolve).collect()
 }
 
-/// Loads (or finds in the cache) the scene the pass's params name; refuses a scene other than the
-/// one the frame's first room pass loaded.
-pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, SetupError> {
-    let path = resolve(&params.file);
-    let loaded = format!(
-        "{} (lights {:?}, decals {:?}, seconds_per_frame {})",
-        params.file, params.lights, params.decals, params.seconds_per_frame
-    );
-    let (first_pass, first) = ctx
-        .room_scene
-        .get_or_init(|| (ctx.name().to_string(), loaded.clone()));
-    if *first != loaded {
+/// Loads (or finds in the cache) the scene the frame's `inputs` name; refuses a frame that names
+/// none.
+pub fn load(ctx: &SetupContext<'_>) -> Result<Arc<Room>, SetupError> {
+    let Some(params) = SceneParams::of(ctx.graph) else {
         return Err(ctx.error(format!(
-            "it draws the scene {loaded}, but pass '{first_pass}' draws {first}: every room pass \
-             of a frame draws one scene (the cluster lists, shadow records and camera are shared), \
-             so give them the same `scene` params"
+            "kind '{}' draws the frame's scene, but the frame names none: add \
+             `inputs: (scene: \"scene/scenes/doom_room.ron\")` at the top level of the frame",
+            ctx.graph.pass(ctx.pass).kind
         )));
-    }
+    };
+    let path = resolve(&params.file);
     let origin = path.display().to_string();
     // Overrides are the frame's: refused at its pass, before the scene is built.
-    for (range, value) in [
-        (fg_scene::limits::PROCEDURAL_LIGHTS, params.lights),
-        (fg_scene::limits::PROCEDURAL_DECALS, params.decals),
+    for (name, range, value) in [
+        ("lights", fg_scene::limits::PROCEDURAL_LIGHTS, params.lights),
+        ("decals", fg_scene::limits::PROCEDURAL_DECALS, params.decals),
     ] {
         if let Some(value) = value {
             range
                 .check(value as usize)
-                .map_err(|message| ctx.error(format!("scene override: {message}")))?;
+                .map_err(|message| ctx.input_error(name, format!("scene override: {message}")))?;
         }
     }
     let text = fg_scene::read_scene_source(&path).map_err(|e| ctx.scene_error(e))?;
@@ -192,9 +166,6 @@ pub fn load(ctx: &SetupContext<'_>, params: &SceneParams) -> Result<Arc<Room>, S
             scene
         }
     };
-    if !(params.seconds_per_frame.is_finite() && params.seconds_per_frame >= 0.0) {
-        return Err(ctx.error("seconds_per_frame must be a finite number >= 0"));
-    }
     let (vertices, ranges) = mesh(&scene);
     Ok(Arc::new(Room {
         vertices,

@@ -27,7 +27,7 @@ use fg_graph::graph::ResourceKind;
 use fg_scene::LightShape;
 use serde::Deserialize;
 
-use super::room::{self, Room, RoomMesh, SceneParams};
+use super::room::{self, Room, RoomMesh};
 use super::shadow_tiles::{
     Held, SHADOW_NEAR, TileContent, allocate, in_view, light_origin, projector_far, tile_view_proj,
 };
@@ -37,7 +37,6 @@ use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct Params {
-    scene: SceneParams,
     /// Keep tiles whose light did not change (false: render every tile every frame).
     cached: bool,
     /// How many point lights cast shadows (six tiles each, one atlas row each at most).
@@ -51,7 +50,6 @@ struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            scene: SceneParams::default(),
             cached: true,
             point_lights: None,
             projectors: None,
@@ -143,7 +141,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.params()?;
     ctx.expect(Usage::DepthWrite, 1)?;
     ctx.expect(Usage::CopyDst, 1)?;
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let format = super::attachment_format(ctx, Usage::DepthWrite, 0)?;
     let atlas_size = ctx
         .graph

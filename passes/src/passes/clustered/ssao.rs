@@ -5,14 +5,13 @@
 //! (a uniform branch of the same shader: `reference_rays` (default 256, 1..=4096)
 //! cosine-weighted rays of `radius` metres from each pixel's world point against the scene's
 //! boxes; AO is the fraction that escape, `strength`, `samples` and `bias` unused). The
-//! reference needs `scene` (the frame's scene params, as the room passes take them) for its boxes,
-//! which it binds in group 1 (binding 2) beside its settings.
+//! reference needs the frame's scene (`inputs: (scene: ..)`, the room passes' scene) for its
+//! boxes, which it binds in group 1 (binding 2) beside its settings.
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 
-use super::room::SceneParams;
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -24,8 +23,6 @@ struct Params {
     bias: f32,
     /// "screen" or "reference".
     mode: String,
-    /// The scene whose boxes the reference casts against (needed by "reference" only).
-    scene: Option<SceneParams>,
     reference_rays: u32,
 }
 
@@ -38,7 +35,6 @@ impl Default for Params {
             samples: 8,
             bias: 0.02,
             mode: "screen".into(),
-            scene: None,
             reference_rays: 256,
         }
     }
@@ -91,7 +87,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             params.reference_rays
         )));
     }
-    let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let boxes = super::raycast::reference_boxes(ctx, mode == 1)?;
     let box_count = boxes.count;
     let settings = Settings {
         radius: params.radius,

@@ -12,14 +12,13 @@
 //! hit" (confidence 0), so the composite's probe fallback takes over as it does for the march.
 //! It is the reference of the march (its steps, thickness and distance), not of reflections:
 //! shading hits off screen or behind occluders (with the lighting function) is not part of it;
-//! the probes stand in for both. It needs `scene` (the frame's scene params, as the room passes
-//! take them) for its boxes, which it binds in group 1 (binding 2) beside its settings.
+//! the probes stand in for both. It needs the frame's scene (`inputs: (scene: ..)`, the room
+//! passes' scene) for its boxes, which it binds in group 1 (binding 2) beside its settings.
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use serde::Deserialize;
 
-use super::room::SceneParams;
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
@@ -31,8 +30,6 @@ struct Params {
     min_smoothness: f32,
     /// "screen" or "reference".
     mode: String,
-    /// The scene whose boxes the reference casts against (needed by "reference" only).
-    scene: Option<SceneParams>,
     reference_tolerance: f32,
 }
 
@@ -44,7 +41,6 @@ impl Default for Params {
             steps: 32,
             min_smoothness: 0.3,
             mode: "screen".into(),
-            scene: None,
             reference_tolerance: 0.02,
         }
     }
@@ -98,7 +94,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     if !(params.reference_tolerance.is_finite() && params.reference_tolerance > 0.0) {
         return Err(ctx.error("reference_tolerance must be a finite number of metres > 0"));
     }
-    let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let boxes = super::raycast::reference_boxes(ctx, mode == 1)?;
     let box_count = boxes.count;
     let settings = |history_valid: u32| Settings {
         max_distance: params.max_distance,

@@ -16,13 +16,12 @@ use fg_scene::{ClusterItems, ClusterStats, GridConfig};
 use serde::Deserialize;
 
 use super::gpu::{self, ClusterDecal, ClusterLight, ClusterProbe, View};
-use super::room::{self, Room, SceneParams};
+use super::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct Params {
-    scene: SceneParams,
     /// Cells in x, y and depth slices.
     grid: (u32, u32, u32),
     /// Where slice 0 ends and where the log slices end (metres).
@@ -41,7 +40,6 @@ struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            scene: SceneParams::default(),
             grid: (16, 8, 24),
             near_extended: 2.0,
             far_extended: 100.0,
@@ -92,7 +90,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             params.jitter_period
         )));
     }
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let scene = &room.scene;
     let sizes: Vec<u64> = ctx
         .graph

@@ -28,13 +28,12 @@ use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
 use super::OwnGroup;
-use crate::passes::clustered::room::{self, Room, SceneParams};
+use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct Params {
-    scene: SceneParams,
     /// Screen-space offset (uv units) per unit of the pane normal's view-space xy.
     refraction: f32,
     /// "chain" (the blur chain's mips) or "reference" (the L-buffer blurred directly, many taps).
@@ -44,7 +43,6 @@ struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            scene: SceneParams::default(),
             refraction: 0.01,
             blur: "chain".into(),
         }
@@ -111,7 +109,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     if reference {
         check_reference_kernel(ctx)?;
     }
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let mut vertices = Vec::new();
     for pane in &room.scene.glass_panes {
         let [a, b, c, d] = pane.corners();

@@ -9,7 +9,7 @@
 //! `ambient` and `shadows` from this pass; this pass takes the particles' clock
 //! (`seconds_per_frame`) from the `particles` pass that samples the atlas.
 //!
-//! Params: `scene`; `ambient` (default (0.03, 0.03, 0.035)); `shadows` (default true);
+//! Draws the frame's scene (`inputs`). Params: `ambient` (default (0.03, 0.03, 0.035)); `shadows` (default true);
 //! `max_tile` (the largest tile, texels a side: 8, 16, 32 or 64, default 32; the knob the sweep
 //! charts the atlas's error against: 8 gives every particle 8x8). When the atlas cannot hold
 //! every tile, the particles smallest on screen get smaller tiles, then are dropped; each frame's
@@ -29,13 +29,12 @@ use super::OwnGroup;
 use super::particle_tiles::{
     self, DEFAULT_MAX_TILE, GpuParticle, MAX_TILES, frame_particles, particle_count,
 };
-use crate::passes::clustered::room::{self, Room, SceneParams};
+use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct Params {
-    scene: SceneParams,
     /// Light from everything but the clustered lights (the probes are not read here).
     ambient: (f32, f32, f32),
     /// Sample the shadow atlas (off: every light reaches every card point).
@@ -94,7 +93,6 @@ pub fn check_atlas(atlas: (u32, u32), max_tile: u32) -> Result<(), String> {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            scene: SceneParams::default(),
             ambient: (0.03, 0.03, 0.035),
             shadows: true,
             max_tile: DEFAULT_MAX_TILE,
@@ -129,7 +127,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.expect(Usage::StorageRead, 4)?;
     ctx.expect(Usage::Sampled, 1)?;
     ctx.expect(Usage::StorageWrite, 1)?;
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let (atlas, _) = super::texture_access(ctx, Usage::StorageWrite, 0)?;
     let (r, g, b) = params.ambient;
     for (name, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {

@@ -10,7 +10,7 @@
 //! Reads: the view (uniform), the particle atlas (sampled), depth (depth read); writes hdr
 //! (colour attachment, loaded: the pass blends over what opaque and composite left).
 //!
-//! Params: `scene`, `seconds_per_frame`; `lighting`: `"atlas"` (default, production: smoke
+//! Draws the frame's scene (`inputs`). Params: `seconds_per_frame`; `lighting`: `"atlas"` (default, production: smoke
 //! reads its tile) or `"per_pixel"` (the reference: every smoke fragment lit at its own world
 //! point by `particle_light`, the function the atlas texels are lit by, with the atlas pass's
 //! `ambient` and `shadows`). The reference binds the cluster lists, lights and shadow atlas,
@@ -30,7 +30,7 @@ use serde::Deserialize;
 use super::OwnGroup;
 use super::particle_light_atlas::{self, AtlasLighting};
 use super::particle_tiles::{DEFAULT_MAX_TILE, GpuParticle, frame_particles, particle_count};
-use crate::passes::clustered::room::{self, Room, SceneParams};
+use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
 /// `seconds_per_frame` by default.
@@ -44,8 +44,7 @@ pub fn seconds_of(scene_frame: u64, seconds_per_frame: f32) -> f32 {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct Params {
-    scene: SceneParams,
-    /// Animation seconds per frame (independent of the camera's `scene.seconds_per_frame`, so a
+    /// Animation seconds per frame (independent of the camera's `inputs.seconds_per_frame`, so a
     /// test can hold the camera and still animate).
     seconds_per_frame: f32,
     /// `"atlas"` (production) or `"per_pixel"` (the reference).
@@ -55,7 +54,6 @@ struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            scene: SceneParams::default(),
             seconds_per_frame: DEFAULT_SECONDS_PER_FRAME,
             lighting: "atlas".into(),
         }
@@ -154,7 +152,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         params.seconds_per_frame,
         0.0..=10.0,
     )?;
-    let room = room::load(ctx, &params.scene)?;
+    let room = room::load(ctx)?;
     let (atlas, _) = super::texture_access(ctx, Usage::Sampled, 0)?;
     let atlas_resource = ctx
         .graph
