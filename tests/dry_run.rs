@@ -57,11 +57,15 @@ fn a_room_pass_without_the_frames_scene_is_refused_naming_the_inputs_field() {
     let gpu = Gpu::dry_run().expect("wgpu's noop device");
     let line = ROOM.lines().find(|l| l.contains(SCENE)).unwrap();
     let frame = ROOM.replace(&format!("{line}\n"), "");
-    assert!(!frame.contains("inputs:"), "doom_room.ron has one inputs line");
+    assert!(
+        !frame.contains("inputs:"),
+        "doom_room.ron has one inputs line"
+    );
     let error = set_up(&gpu, &frame).expect_err("no scene is an error");
     assert!(
         error.contains("pass 'shadows'")
-            && error.contains("kind 'shadow_atlas' draws the frame's scene, but the frame names none")
+            && error
+                .contains("kind 'shadow_atlas' draws the frame's scene, but the frame names none")
             && error.contains(r#"inputs: (scene: "scene/scenes/doom_room.ron")"#),
         "{error}"
     );

@@ -277,11 +277,7 @@ fn probe_frame(params: &str) -> String {
         );
     let capture = r#"params: (once: true)"#;
     assert!(frame.contains(capture), "doom_lit.ron changed");
-    frame.replacen(
-        capture,
-        &format!(r#"params: (once: true, {params})"#),
-        1,
-    )
+    frame.replacen(capture, &format!(r#"params: (once: true, {params})"#), 1)
 }
 
 /// The room's probe cubes (every mip) after one frame with `params`, and the first frame's GPU

@@ -132,9 +132,12 @@ fn check_inputs(desc: &FrameDesc, map: &SourceMap, errors: &mut Vec<GraphError>)
     let seconds = desc.inputs.seconds_per_frame;
     if !(seconds.is_finite() && seconds >= 0.0) {
         errors.push(
-            GraphError::new(K::BadFrame, format!("inputs.seconds_per_frame is {seconds}"))
-                .at(map.inputs.field("seconds_per_frame"), "not a usable clock")
-                .help("a finite number of seconds >= 0 (0 holds the scene still; 1/30 is the default)"),
+            GraphError::new(
+                K::BadFrame,
+                format!("inputs.seconds_per_frame is {seconds}"),
+            )
+            .at(map.inputs.field("seconds_per_frame"), "not a usable clock")
+            .help("a finite number of seconds >= 0 (0 holds the scene still; 1/30 is the default)"),
         );
     }
 }

@@ -185,7 +185,11 @@ impl SetupContext<'_> {
         let span = self.graph.inputs.span(field);
         SetupError::Pass {
             pass: self.graph.pass(self.pass).name.to_string(),
-            span: if span.is_empty() { self.graph.pass(self.pass).span.clone() } else { span },
+            span: if span.is_empty() {
+                self.graph.pass(self.pass).span.clone()
+            } else {
+                span
+            },
             message: format!("inputs.{field}: {}", message.into()),
         }
     }

@@ -44,9 +44,7 @@ fn apply_one(source: &str, edit: &ParamEdit) -> Result<String, String> {
     let (at, replaced, insert) = match &spans.params {
         Some((params, offset)) => {
             let fields = struct_fields(params).ok_or_else(|| {
-                format!(
-                    "the params of pass '{pass}' are not a struct `(name: value, ..)`"
-                )
+                format!("the params of pass '{pass}' are not a struct `(name: value, ..)`")
             })?;
             match fields.fields.iter().find(|(name, _)| *name == edit.param) {
                 Some((_, span)) => (offset + span.start, span.len(), edit.value.clone()),
@@ -77,7 +75,11 @@ pub fn set_input(source: &str, field: &str, value: &str) -> Result<String, Strin
             let open = source[inputs.item.clone()]
                 .find('(')
                 .ok_or("the frame's `inputs` is not a struct `(name: value, ..)`")?;
-            (inputs.item.start + open + 1, 0, format!("{field}: {value}, "))
+            (
+                inputs.item.start + open + 1,
+                0,
+                format!("{field}: {value}, "),
+            )
         }
         None => {
             let open = struct_fields(source)
@@ -312,12 +314,22 @@ mod tests {
 
     #[test]
     fn an_input_edit_adds_the_inputs_section_then_sets_its_fields() {
-        let added = apply(FRAME, &[input("scene", "\"sweeps/scenes/particles_close.ron\"")]).unwrap();
+        let added = apply(
+            FRAME,
+            &[input("scene", "\"sweeps/scenes/particles_close.ron\"")],
+        )
+        .unwrap();
         let (desc, _) = fg_graph::parse::parse(&added).unwrap();
-        assert_eq!(desc.inputs.scene.as_deref(), Some("sweeps/scenes/particles_close.ron"));
+        assert_eq!(
+            desc.inputs.scene.as_deref(),
+            Some("sweeps/scenes/particles_close.ron")
+        );
         let more = apply(
             &added,
-            &[input("seconds_per_frame", "0.1"), input("scene", "\"other.ron\"")],
+            &[
+                input("seconds_per_frame", "0.1"),
+                input("scene", "\"other.ron\""),
+            ],
         )
         .unwrap();
         let (desc, _) = fg_graph::parse::parse(&more).unwrap();
