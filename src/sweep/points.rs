@@ -156,3 +156,71 @@ pub fn param_edits(list: &[spec::Edit]) -> Result<Vec<ParamEdit>, String> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    /// Every shipped sweep's frames (each case's two, each technique's reference) are frames the
+    /// executor sets up on the noop device: the edits that set the scene or its clock target
+    /// the frame's `inputs`, and no pass is left naming a param the format moved there.
+    #[test]
+    fn every_shipped_sweeps_frames_set_up() {
+        let gpu = fg_passes::Gpu::dry_run().expect("wgpu's noop device");
+        let registry = fg_passes::Registry::builtin();
+        let set_up = |what: &str, source: &str| {
+            let compiled = fg_graph::compile_source(what, source, &Default::default())
+                .unwrap_or_else(|e| panic!("{what}: {:?}", e.reports()));
+            if let Err(error) = fg_passes::Executor::new(
+                &gpu,
+                &compiled.graph,
+                &compiled.schedule,
+                &registry,
+                &Default::default(),
+            ) {
+                panic!("{what}: {error}");
+            }
+            compiled.graph
+        };
+        for file in [
+            "sweeps/quick.ron",
+            "sweeps/full.ron",
+            "tests/sweeps/cases.ron",
+            "tests/sweeps/tiny.ron",
+        ] {
+            let spec = spec::Spec::load(Path::new(file)).unwrap_or_else(|e| panic!("{e:?}"));
+            let source = std::fs::read_to_string(spec.frame_path(Path::new(file))).unwrap();
+            for technique in &spec.techniques {
+                let start = technique_frame(technique, &source).unwrap();
+                let reference = reference_frame(technique, &start, &[]).unwrap();
+                set_up(&format!("{file}: {} reference", technique.name), &reference);
+            }
+            for case in &spec.cases {
+                let technique = spec
+                    .techniques
+                    .iter()
+                    .find(|t| t.name == case.technique)
+                    .unwrap();
+                let (production, reference) = case_sources(technique, case, &source).unwrap();
+                let graph = set_up(&format!("{file}: case {}", case.name), &production);
+                set_up(&format!("{file}: case {} reference", case.name), &reference);
+                // The case's input edits reached the frame's inputs.
+                for edit in case.edits.iter().filter(|e| e.input.is_some()) {
+                    let value = ron_text(&edit.value);
+                    let inputs = &graph.inputs.values;
+                    match edit.input.as_deref() {
+                        Some("scene") => {
+                            assert_eq!(Some(value.trim_matches('"')), inputs.scene.as_deref())
+                        }
+                        Some("seconds_per_frame") => {
+                            assert_eq!(value.parse::<f32>().ok(), Some(inputs.seconds_per_frame))
+                        }
+                        other => panic!("{file}: case {} edits input {other:?}", case.name),
+                    }
+                }
+            }
+        }
+    }
+}
