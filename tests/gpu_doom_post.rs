@@ -639,9 +639,11 @@ fn line_of(text: &str, offset: usize) -> usize {
 fn particle_lighting_is_shadowed_like_the_room(gpu: &Gpu) {
     let shadowed = frame(&["particle_atlas"], &[]);
     let start = shadowed.find(r#"kind: "particle_light_atlas","#).unwrap();
-    let params = start + shadowed[start..].find("params: (").unwrap() + "params: (".len();
+    // The atlas pass takes no params in the file: give it `shadows: false` after its writes.
+    let writes = r#"writes: [(resource: "particle_atlas", usage: StorageWrite)],"#;
+    let at = start + shadowed[start..].find(writes).unwrap() + writes.len();
     let mut unshadowed = shadowed.clone();
-    unshadowed.insert_str(params, "shadows: false, ");
+    unshadowed.insert_str(at, "\n            params: (shadows: false),");
     let atlas = |source: &str| hdr(gpu, &run(gpu, source, 2), "particle_atlas");
     let (with, without) = (atlas(&shadowed), atlas(&unshadowed));
     let (mut brighter, mut darker, mut lit) = (0, 0, 0);
