@@ -275,9 +275,18 @@ fn probe_frame(params: &str) -> String {
             "mips: 5, layers: 48, lifetime: Persistent",
             "mips: 5, layers: 48, lifetime: Imported",
         );
+    // The capture's params (the decal bake's read the same), after its kind.
     let capture = r#"params: (once: true)"#;
-    assert!(frame.contains(capture), "doom_lit.ron changed");
-    frame.replacen(capture, &format!(r#"params: (once: true, {params})"#), 1)
+    let kind = frame
+        .find(r#"kind: "probe_capture""#)
+        .expect("doom_lit.ron changed");
+    let at = kind + frame[kind..].find(capture).expect("doom_lit.ron changed");
+    let mut frame = frame;
+    frame.replace_range(
+        at..at + capture.len(),
+        &format!(r#"params: (once: true, {params})"#),
+    );
+    frame
 }
 
 /// The room's probe cubes (every mip) after one frame with `params`, and the first frame's GPU
