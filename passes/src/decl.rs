@@ -128,15 +128,6 @@ impl ParamValue for (f32, f32, f32) {
     }
 }
 
-impl ParamValue for Option<crate::passes::clustered::room::SceneParams> {
-    fn type_name() -> String {
-        "scene, optional".into()
-    }
-    fn render(&self) -> String {
-        if self.is_some() { "see above" } else { "none" }.into()
-    }
-}
-
 /// `name`'s value checked against `low..=high` (the declared range).
 pub fn check_range<T: InRange>(
     name: &'static str,

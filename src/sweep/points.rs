@@ -72,7 +72,7 @@ pub fn points(technique: &Technique, source: &str) -> Result<Vec<Point>, String>
         let (source, scale) = match &technique.knob.pass {
             Some(pass) => {
                 let edit = ParamEdit {
-                    pass: pass.clone(),
+                    pass: Some(pass.clone()),
                     param: technique.knob.param.clone(),
                     value: text.clone(),
                 };
@@ -101,7 +101,7 @@ pub fn case_sources(
     source: &str,
 ) -> Result<(String, String), String> {
     let source = technique_frame(technique, source)?;
-    let production = edit::apply(&source, &param_edits(&case.edits))?;
+    let production = edit::apply(&source, &param_edits(&case.edits)?)?;
     Ok((
         production,
         reference_frame(technique, &source, &case.edits)?,
@@ -111,7 +111,7 @@ pub fn case_sources(
 /// The frame every point of `technique` starts from: `source` with its `with` edits, its
 /// resource fields and the term view, if any.
 pub fn technique_frame(technique: &Technique, source: &str) -> Result<String, String> {
-    let mut source = edit::apply(source, &param_edits(&technique.with))?;
+    let mut source = edit::apply(source, &param_edits(&technique.with)?)?;
     for change in &technique.resources {
         source = edit::set_resource_field(
             &source,
@@ -133,8 +133,8 @@ pub fn reference_frame(
     source: &str,
     more: &[spec::Edit],
 ) -> Result<String, String> {
-    let mut edits = param_edits(&technique.reference);
-    edits.extend(param_edits(more));
+    let mut edits = param_edits(&technique.reference)?;
+    edits.extend(param_edits(more)?);
     let mut text = edit::apply(source, &edits)?;
     let resources: Vec<String> = technique
         .reference_new_resources
@@ -159,12 +159,94 @@ pub fn reference_frame(
     Ok(text)
 }
 
-pub fn param_edits(list: &[spec::Edit]) -> Vec<ParamEdit> {
+/// The spec's edits as text edits: each names a pass and its param, or a field of `inputs`.
+pub fn param_edits(list: &[spec::Edit]) -> Result<Vec<ParamEdit>, String> {
     list.iter()
-        .map(|e| ParamEdit {
-            pass: e.pass.clone(),
-            param: e.param.clone(),
-            value: ron_text(&e.value),
+        .map(|e| {
+            let (pass, param) = match (&e.pass, &e.param, &e.input) {
+                (Some(pass), Some(param), None) => (Some(pass.clone()), param.clone()),
+                (None, None, Some(input)) => (None, input.clone()),
+                _ => {
+                    return Err(format!(
+                        "edit to {}: an edit is `(pass: \"..\", param: \"..\", value: ..)` or \
+                         `(input: \"..\", value: ..)` for a field of the frame's `inputs`",
+                        ron_text(&e.value)
+                    ));
+                }
+            };
+            Ok(ParamEdit {
+                pass,
+                param,
+                value: ron_text(&e.value),
+            })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    /// Every shipped sweep's frames (each case's two, each technique's reference) are frames the
+    /// executor sets up on the noop device: the edits that set the scene or its clock target
+    /// the frame's `inputs`, and no pass is left naming a param the format moved there.
+    #[test]
+    fn every_shipped_sweeps_frames_set_up() {
+        let gpu = fg_passes::Gpu::dry_run().expect("wgpu's noop device");
+        let registry = fg_passes::Registry::builtin();
+        let set_up = |what: &str, source: &str| {
+            let compiled = fg_graph::compile_source(what, source, &Default::default())
+                .unwrap_or_else(|e| panic!("{what}: {:?}", e.reports()));
+            if let Err(error) = fg_passes::Executor::new(
+                &gpu,
+                &compiled.graph,
+                &compiled.schedule,
+                &registry,
+                &Default::default(),
+            ) {
+                panic!("{what}: {error}");
+            }
+            compiled.graph
+        };
+        for file in [
+            "sweeps/quick.ron",
+            "sweeps/full.ron",
+            "tests/sweeps/cases.ron",
+            "tests/sweeps/tiny.ron",
+        ] {
+            let spec = spec::Spec::load(Path::new(file)).unwrap_or_else(|e| panic!("{e:?}"));
+            let source = std::fs::read_to_string(spec.frame_path(Path::new(file))).unwrap();
+            for technique in &spec.techniques {
+                let start = technique_frame(technique, &source).unwrap();
+                let reference = reference_frame(technique, &start, &[]).unwrap();
+                set_up(&format!("{file}: {} reference", technique.name), &reference);
+            }
+            for case in &spec.cases {
+                let technique = spec
+                    .techniques
+                    .iter()
+                    .find(|t| t.name == case.technique)
+                    .unwrap();
+                let (production, reference) = case_sources(technique, case, &source).unwrap();
+                let graph = set_up(&format!("{file}: case {}", case.name), &production);
+                set_up(&format!("{file}: case {} reference", case.name), &reference);
+                // The case's input edits reached the frame's inputs.
+                for edit in case.edits.iter().filter(|e| e.input.is_some()) {
+                    let value = ron_text(&edit.value);
+                    let inputs = &graph.inputs.values;
+                    match edit.input.as_deref() {
+                        Some("scene") => {
+                            assert_eq!(Some(value.trim_matches('"')), inputs.scene.as_deref())
+                        }
+                        Some("seconds_per_frame") => {
+                            assert_eq!(value.parse::<f32>().ok(), Some(inputs.seconds_per_frame))
+                        }
+                        other => panic!("{file}: case {} edits input {other:?}", case.name),
+                    }
+                }
+            }
+        }
+    }
 }

@@ -5,12 +5,11 @@
 //! (a uniform branch of the same shader: `reference_rays` (default 256, 1..=4096)
 //! cosine-weighted rays of `radius` metres from each pixel's world point against the scene's
 //! boxes; AO is the fraction that escape, `strength`, `samples` and `bias` unused). The
-//! reference needs `scene` (the frame's scene params, as the room passes take them) for its boxes,
-//! which it binds in group 1 (binding 2) beside its settings.
+//! reference needs the frame's scene (`inputs: (scene: ..)`, the room passes' scene) for its
+//! boxes, which it binds in group 1 (binding 2) beside its settings.
 
 use fg_graph::desc::Usage;
 
-use super::room::SceneParams;
 use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
@@ -30,8 +29,6 @@ params! {
         bias: f32 = 0.02, in [-1e4, 1e4];
         /// The SSAO above, or the reference ray cast against the scene's boxes.
         mode: Mode = Mode::Screen;
-        /// The scene whose boxes the reference casts against (needed by `"reference"` only).
-        scene: Option<SceneParams> = None;
         /// Rays per pixel of the reference.
         reference_rays: u32 = 256, in [1, 4096];
     }
@@ -72,7 +69,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.checked_params()?;
     ctx.check_signature(DECL.signature)?;
     let mode = params.mode.code();
-    let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let boxes = super::raycast::reference_boxes(ctx, mode == 1)?;
     let box_count = boxes.count;
     let settings = SsaoSettings {
         radius: params.radius,

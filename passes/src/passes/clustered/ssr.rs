@@ -12,12 +12,11 @@
 //! hit" (confidence 0), so the composite's probe fallback takes over as it does for the march.
 //! It is the reference of the march (its steps, thickness and distance), not of reflections:
 //! shading hits off screen or behind occluders (with the lighting function) is not part of it;
-//! the probes stand in for both. It needs `scene` (the frame's scene params, as the room passes
-//! take them) for its boxes, which it binds in group 1 (binding 2) beside its settings.
+//! the probes stand in for both. It needs the frame's scene (`inputs: (scene: ..)`, the room
+//! passes' scene) for its boxes, which it binds in group 1 (binding 2) beside its settings.
 
 use fg_graph::desc::Usage;
 
-use super::room::SceneParams;
 use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
@@ -37,8 +36,6 @@ params! {
         min_smoothness: f32 = 0.3, in [0.0, 1.0];
         /// The march above, or the reference ray cast against the scene's boxes.
         mode: Mode = Mode::Screen;
-        /// The scene whose boxes the reference casts against (needed by `"reference"` only).
-        scene: Option<SceneParams> = None;
         /// Metres: the reference's visibility test.
         reference_tolerance: f32 = 0.02, in [1e-6, 1e4];
     }
@@ -84,7 +81,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.checked_params()?;
     ctx.check_signature(DECL.signature)?;
     let mode = params.mode.code();
-    let boxes = super::raycast::reference_boxes(ctx, params.scene.as_ref(), mode == 1)?;
+    let boxes = super::raycast::reference_boxes(ctx, mode == 1)?;
     let box_count = boxes.count;
     let settings = |history_valid: u32| SsrSettings {
         max_distance: params.max_distance,
