@@ -13,7 +13,7 @@ struct DebugSettings {
 @fragment
 fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
     let size = vec2<f32>(textureDimensions(source));
-    let texel = vec2<i32>(min(in.uv * size, size - vec2<f32>(1.0)));
+    let texel = texel_at(in.uv, size);
     let value = textureLoad(source, texel, 0);
     if (settings.show == 1u) {
         return vec4<f32>(vec3<f32>(value.x), 1.0);

@@ -13,6 +13,17 @@ fn vs_fullscreen(@builtin(vertex_index) index: u32) -> FullscreenVaryings {
     return FullscreenVaryings(vec4<f32>(corner * vec2<f32>(2.0, -2.0) + vec2<f32>(-1.0, 1.0), 0.0, 1.0), corner);
 }
 
+// The texel of a texture whose addressed part is `size` texels under the fragment at uv `uv`.
+// A half-resolution pixel's centre falls exactly on the corner of four full-resolution texels,
+// where `floor(uv * size)` picks one by the interpolator's last bit (Mesa's GL llvmpipe lands a
+// hair below the corner, lavapipe on it): rounded to 1/256 texel first, the pick is explicit,
+// the texel right of and below the corner. Elsewhere (a full-resolution pixel's centre is mid
+// texel) it is `floor(uv * size)`.
+fn texel_at(uv: vec2<f32>, size: vec2<f32>) -> vec2<i32> {
+    let position = round(uv * size * 256.0) / 256.0;
+    return vec2<i32>(min(position, size - vec2<f32>(1.0)));
+}
+
 // The inverse of doom_opaque.wgsl's `octahedral`.
 fn octahedral_decode(e: vec2<f32>) -> vec3<f32> {
     var n = vec3<f32>(e, 1.0 - abs(e.x) - abs(e.y));

@@ -78,7 +78,7 @@ fn view_depth(position: vec3<f32>) -> f32 {
 fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
     // The rendered rectangle of depth (all of it at full resolution).
     let size = rendered_size(vec2<f32>(textureDimensions(depth)));
-    let texel = vec2<i32>(min(in.uv * size, size - vec2<f32>(1.0)));
+    let texel = texel_at(in.uv, size);
     let d = textureLoad(depth, texel, 0).x;
     if (d >= 1.0) {
         return vec4<f32>(1.0);

@@ -93,7 +93,7 @@ fn reference_hit(start: vec3<f32>, direction: vec3<f32>, size: vec2<f32>) -> vec
 fn fs_main(in: FullscreenVaryings) -> @location(0) vec4<f32> {
     // The rendered rectangle of depth (all of it at full resolution).
     let size = rendered_size(vec2<f32>(textureDimensions(depth)));
-    let texel = vec2<i32>(min(in.uv * size, size - vec2<f32>(1.0)));
+    let texel = texel_at(in.uv, size);
     let d = textureLoad(depth, texel, 0).x;
     let smoothness = textureLoad(specular, texel, 0).a;
     if (d >= 1.0 || smoothness < settings.min_smoothness || settings.history_valid == 0u) {
