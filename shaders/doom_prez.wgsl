@@ -9,9 +9,9 @@ struct PrezVaryings {
 };
 
 @vertex
-fn vs_main(vertex: RoomVertex) -> PrezVaryings {
+fn vs_main(vertex: RoomVertex, @location(4) previous_offset: vec3<f32>) -> PrezVaryings {
     let clip = view.view_proj * vec4<f32>(vertex.position + vertex.offset, 1.0);
-    let previous = view.prev_view_proj * vec4<f32>(vertex.position + vertex.previous, 1.0);
+    let previous = view.prev_view_proj * vec4<f32>(vertex.position + previous_offset, 1.0);
     return PrezVaryings(clip, clip, previous);
 }
 

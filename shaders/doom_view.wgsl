@@ -53,11 +53,12 @@ fn cell_of(frag: vec2<f32>, position: vec3<f32>) -> u32 {
 }
 
 // A room vertex and its instance (room.rs's RoomVertex and RoomInstance): moving objects are
-// translated by `offset` now and stood at position + `previous` the scene frame before.
+// translated by `offset` now. The instance's `previous` offset (where it stood the scene frame
+// before) is `@location(4)`, declared by the one shader that reads it (pre-Z's velocity): a room
+// pipeline binds the instance attributes its vertex stage declares (clustered/pipeline.rs).
 struct RoomVertex {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) material: u32,
     @location(3) offset: vec3<f32>,
-    @location(4) previous: vec3<f32>,
 };

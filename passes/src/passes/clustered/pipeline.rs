@@ -15,6 +15,16 @@ pub(super) fn room_pipeline(
     targets: Option<&[Option<wgpu::ColorTargetState>]>,
 ) -> Result<wgpu::RenderPipeline, SetupError> {
     let module = ctx.shader_module()?;
+    // Only the instance attributes `vs_main` declares: the validation layer warns of a bound
+    // attribute the shader does not consume (`previous` is pre-Z's alone).
+    let inputs = ctx
+        .shader
+        .map(|(_, checked)| vertex_inputs(&checked.module, "vs_main"))
+        .unwrap_or_default();
+    let instance: Vec<wgpu::VertexAttribute> = super::room::RoomInstance::ATTRIBUTES
+        .into_iter()
+        .filter(|a| inputs.contains(&a.shader_location))
+        .collect();
     Ok(ctx
         .device
         .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -26,7 +36,7 @@ pub(super) fn room_pipeline(
                 compilation_options: Default::default(),
                 buffers: &[
                     Some(super::room::RoomVertex::LAYOUT),
-                    Some(super::room::RoomInstance::LAYOUT),
+                    Some(super::room::RoomInstance::layout(&instance)),
                 ],
             },
             primitive: wgpu::PrimitiveState {
@@ -44,4 +54,42 @@ pub(super) fn room_pipeline(
             multiview_mask: None,
             cache: None,
         }))
+}
+
+/// The locations of the vertex inputs of entry point `entry` (its arguments and the members of
+/// its struct arguments).
+fn vertex_inputs(module: &naga::Module, entry: &str) -> Vec<u32> {
+    let location = |binding: &Option<naga::Binding>| match binding {
+        Some(naga::Binding::Location { location, .. }) => Some(*location),
+        _ => None,
+    };
+    let Some(point) = module.entry_points.iter().find(|e| e.name == entry) else {
+        return Vec::new();
+    };
+    point
+        .function
+        .arguments
+        .iter()
+        .flat_map(|argument| match &module.types[argument.ty].inner {
+            naga::TypeInner::Struct { members, .. } => {
+                members.iter().filter_map(|m| location(&m.binding)).collect::<Vec<_>>()
+            }
+            _ => location(&argument.binding).into_iter().collect::<Vec<_>>(),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn vertex_inputs_are_the_locations_of_arguments_and_their_struct_members() {
+        let module = naga::front::wgsl::parse_str(
+            "struct V { @location(0) p: vec3<f32>, @location(3) o: vec3<f32> };
+             @vertex fn vs_main(v: V, @location(4) q: vec3<f32>, @builtin(vertex_index) i: u32)
+                 -> @builtin(position) vec4<f32> { return vec4<f32>(v.p + v.o + q, f32(i)); }",
+        )
+        .unwrap();
+        assert_eq!(super::vertex_inputs(&module, "vs_main"), vec![0, 3, 4]);
+        assert_eq!(super::vertex_inputs(&module, "absent"), Vec::<u32>::new());
+    }
 }

@@ -63,11 +63,19 @@ pub struct RoomInstance {
 }
 
 impl RoomInstance {
-    pub const LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
-        array_stride: std::mem::size_of::<RoomInstance>() as u64,
-        step_mode: wgpu::VertexStepMode::Instance,
-        attributes: &wgpu::vertex_attr_array![3 => Float32x3, 4 => Float32x3],
-    };
+    /// `offset` at location 3, `previous` at 4: a pipeline declares those its vertex stage reads
+    /// ([`RoomInstance::layout`]).
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 2] =
+        wgpu::vertex_attr_array![3 => Float32x3, 4 => Float32x3];
+
+    /// Slot 1's layout with `attributes` (of [`RoomInstance::ATTRIBUTES`]).
+    pub fn layout(attributes: &[wgpu::VertexAttribute]) -> wgpu::VertexBufferLayout<'_> {
+        wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<RoomInstance>() as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes,
+        }
+    }
 }
 
 #[repr(C)]
