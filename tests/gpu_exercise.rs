@@ -5,7 +5,8 @@
 //! and DOOM at 1920 x 1080, planned with the memory model queried from the driver, runs clean.
 //!
 //! `FGC_SKIP_GPU=1` skips these (reported ignored) where there is no Vulkan driver or
-//! validation layer.
+//! validation layer; where wgpu finds an adapter but none of Vulkan (only Mesa's GL) they are
+//! reported ignored, saying so.
 
 #[macro_use]
 mod common;

@@ -100,14 +100,45 @@ pub fn run_gpu_tests_needing_subgroups(
     run_marked(trials)
 }
 
+/// Tests that drive Vulkan themselves (fg-exercise). Where wgpu finds an adapter but none of
+/// Vulkan (a machine with only GL) each is reported ignored, saying so; with no adapter at all
+/// they run and fail, as the other GPU tests do.
 #[allow(dead_code)]
 pub fn run_device_tests(tests: &[(&'static str, fn())]) -> std::process::ExitCode {
-    harness(
-        tests
-            .iter()
-            .map(|&(name, test)| (name, Box::new(test) as Box<_>))
-            .collect(),
-    )
+    let tests = tests
+        .iter()
+        .map(|&(name, test)| (name, Box::new(test) as Box<_>))
+        .collect();
+    let listing = std::env::args().any(|a| a == "--list");
+    let no_vulkan = match (skip_gpu(), listing) {
+        (None, false) => only_other_adapters(),
+        _ => None,
+    };
+    match no_vulkan {
+        Some(reason) => run_or_skip(tests, Some(&reason)),
+        None => harness(tests),
+    }
+}
+
+/// Where no Vulkan adapter is there but another is: why (naming the other).
+#[allow(dead_code)]
+fn only_other_adapters() -> Option<String> {
+    use fg_passes::device::DeviceError;
+    use fg_passes::wgpu::Backends;
+    let gpu = |backends| {
+        Gpu::new(&DeviceOptions {
+            backends: Some(backends),
+            ..Default::default()
+        })
+    };
+    let Err(DeviceError::NoAdapter { .. }) = gpu(Backends::VULKAN) else {
+        return None;
+    };
+    let other = gpu(Backends::all()).ok()?;
+    Some(format!(
+        "no Vulkan adapter (the adapter here is '{}' on {})",
+        other.adapter.name, other.adapter.backend
+    ))
 }
 
 /// Tests that need a device: with FGC_SKIP_GPU=1 each is reported ignored.
