@@ -16,8 +16,8 @@ fn vs_fullscreen(@builtin(vertex_index) index: u32) -> FullscreenVaryings {
 // The texel of a texture whose addressed part is `size` texels under the fragment at uv `uv`.
 // A half-resolution pixel's centre falls exactly on the corner of four full-resolution texels,
 // where `floor(uv * size)` picks one by the interpolator's last bit (Mesa's GL llvmpipe lands a
-// hair below the corner, lavapipe on it): rounded to 1/256 texel first, the pick is explicit,
-// the texel right of and below the corner. Elsewhere (a full-resolution pixel's centre is mid
+// hair below the corner; lavapipe on it, or below in dynamic resolution's fractional viewport):
+// rounded to 1/256 texel first, the pick is explicit, the texel right of and below the corner. Elsewhere (a full-resolution pixel's centre is mid
 // texel) it is `floor(uv * size)`.
 fn texel_at(uv: vec2<f32>, size: vec2<f32>) -> vec2<i32> {
     let position = round(uv * size * 256.0) / 256.0;

@@ -71,7 +71,7 @@ fn gl_renders_the_room_as_vulkan_does(devices: &Devices) {
         .iter()
         .map(|gpu| render(gpu, ROOM, from, (160, 90), 1))
         .collect();
-    // Measured 0.0008 (mean |diff| 0.012/255).
+    // Measured 0.0011 (mean |diff| 0.006/255).
     assert_same("doom_room.ron", &images[0], &images[1], 0.002);
     common::assert_clean(gl);
     common::assert_clean(vulkan);
@@ -86,8 +86,9 @@ fn gl_renders_the_doom_frame_as_vulkan_does(devices: &Devices) {
         .iter()
         .map(|gpu| render(gpu, DOOM, from, (160, 90), 3))
         .collect();
-    // Measured 0.0076 (mean |diff| 0.17/255): small differences scattered over the ceiling,
-    // carried from frame to frame by TAA and SSR's history.
+    // Measured 0.0045 (mean |diff| 0.06/255): small differences scattered over the ceiling,
+    // carried from frame to frame by TAA and SSR's history. 0.0076 (0.17/255) before SSAO and
+    // SSR picked their full-resolution texel explicitly (fullscreen.wgsl's texel_at).
     assert_same("doom.ron", &images[0], &images[1], 0.015);
     common::assert_clean(gl);
     common::assert_clean(vulkan);
