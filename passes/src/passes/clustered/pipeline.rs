@@ -71,9 +71,10 @@ fn vertex_inputs(module: &naga::Module, entry: &str) -> Vec<u32> {
         .arguments
         .iter()
         .flat_map(|argument| match &module.types[argument.ty].inner {
-            naga::TypeInner::Struct { members, .. } => {
-                members.iter().filter_map(|m| location(&m.binding)).collect::<Vec<_>>()
-            }
+            naga::TypeInner::Struct { members, .. } => members
+                .iter()
+                .filter_map(|m| location(&m.binding))
+                .collect::<Vec<_>>(),
             _ => location(&argument.binding).into_iter().collect::<Vec<_>>(),
         })
         .collect()
