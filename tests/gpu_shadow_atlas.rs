@@ -19,7 +19,8 @@ use fg_passes::passes::clustered::shadow_atlas::{ShadowFrameStats, take_stats, t
 use fg_scene::Scene;
 
 const LIT: &str = include_str!("frames/doom_lit.ron");
-const SCENE: &str = r#"(file: "scene/scenes/doom_room.ron")"#;
+/// The frame's inputs as doom_lit.ron opens them.
+const SCENE: &str = r#"inputs: (scene: "scene/scenes/doom_room.ron""#;
 const RESOLUTION: (u32, u32) = (160, 90);
 /// The atlas as doom_lit.ron declares it.
 const ATLAS: &str = "size: Absolute(2048, 2048)";
@@ -30,8 +31,9 @@ const SIZES: &str = "cached: true, min_tile: 32, lod_distance: 4.0";
 /// `seconds_per_frame` a frame, the shadow pass's `cached: true` replaced by `shadow_params`,
 /// `hdr` Imported, then each `(from, to)`.
 fn frame(seconds_per_frame: f32, shadow_params: &str, edits: &[(&str, &str)]) -> String {
-    let scene =
-        format!(r#"(file: "scene/scenes/doom_room.ron", seconds_per_frame: {seconds_per_frame})"#);
+    let scene = format!(
+        r#"inputs: (scene: "scene/scenes/doom_room.ron", seconds_per_frame: {seconds_per_frame}"#
+    );
     let mut all = vec![
         (
             "resolution: (320, 180)",

@@ -36,7 +36,7 @@ use serde::Deserialize;
 use super::room::{self, Room, RoomMesh};
 use super::shadow_pack::{Packer, size_for_distance};
 pub(crate) use super::shadow_pipelines::comparison_sampler;
-use super::shadow_pipelines::{clear_pipeline, depth_pass, restore_pipeline, static_tiles};
+use super::shadow_pipelines::{depth_pass, static_tiles, tile_pipeline};
 use super::shadow_tiles::{
     Held, SHADOW_NEAR, Slicing, TileContent, Wanted, due_updates, in_view, light_origin, place,
     projector_far, tile_view_proj,
@@ -258,11 +258,17 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     }
     let layout = super::uniform_sampler_layout(ctx.device, ctx.name(), true, false);
     let pipeline = super::pipeline::room_pipeline(ctx, ctx.name(), &[&layout], format, true, None)?;
-    let clear = clear_pipeline(ctx, &layout, format)?;
+    let clear = tile_pipeline(ctx, "clear tile", &[&layout], format, None)?;
     // The static cache costs a second atlas; the reference does without.
     let statics_size = if params.cached { atlas_size } else { (1, 1) };
     let (statics, statics_layout, statics_group) = static_tiles(ctx, format, statics_size);
-    let restore = restore_pipeline(ctx, &[&layout, &statics_layout], format)?;
+    let restore = tile_pipeline(
+        ctx,
+        "restore tile",
+        &[&layout, &statics_layout],
+        format,
+        Some("fs_restore"),
+    )?;
     // A matrix slot for each tile a held light may have: no more lights than the scene has,
     // nor than the atlas has cells.
     let holders = (u64::from(point_lights) + u64::from(projectors))

@@ -55,34 +55,6 @@ pub(super) fn static_tiles(
     (statics, statics_layout, statics_group)
 }
 
-/// Resets the viewport's tile to the far plane: a triangle at depth 1, compared Always.
-pub(super) fn clear_pipeline(
-    ctx: &SetupContext<'_>,
-    layout: &wgpu::BindGroupLayout,
-    format: wgpu::TextureFormat,
-) -> Result<wgpu::RenderPipeline, SetupError> {
-    let mut depth = super::super::depth_state(format, true);
-    depth.depth_compare = Some(wgpu::CompareFunction::Always);
-    Ok(ctx
-        .device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(&format!("{} clear tile", ctx.name())),
-            layout: Some(&super::layout(ctx, &[layout])),
-            vertex: wgpu::VertexState {
-                module: ctx.shader_module()?,
-                entry_point: Some("vs_clear"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: Some(depth),
-            multisample: Default::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        }))
-}
-
 /// A render pass into the depth texture `view` alone.
 pub(super) fn depth_pass<'a>(
     label: &'a str,
@@ -106,12 +78,15 @@ pub(super) fn depth_pass<'a>(
     }
 }
 
-/// Copies the static tile under the viewport into the atlas: `vs_clear`'s triangle, the depth
-/// from `fs_restore`, compared Always.
-pub(super) fn restore_pipeline(
+/// A triangle over the viewport's tile, its depth compared Always: `fragment: None` resets the
+/// tile to the far plane (`vs_clear`'s depth 1), `Some("fs_restore")` copies the static tile
+/// under it into the atlas.
+pub(super) fn tile_pipeline(
     ctx: &SetupContext<'_>,
+    what: &str,
     layouts: &[&wgpu::BindGroupLayout],
     format: wgpu::TextureFormat,
+    fragment: Option<&str>,
 ) -> Result<wgpu::RenderPipeline, SetupError> {
     let module = ctx.shader_module()?;
     let mut depth = super::super::depth_state(format, true);
@@ -119,7 +94,7 @@ pub(super) fn restore_pipeline(
     Ok(ctx
         .device
         .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(&format!("{} restore tile", ctx.name())),
+            label: Some(&format!("{} {what}", ctx.name())),
             layout: Some(&super::layout(ctx, layouts)),
             vertex: wgpu::VertexState {
                 module,
@@ -130,9 +105,9 @@ pub(super) fn restore_pipeline(
             primitive: Default::default(),
             depth_stencil: Some(depth),
             multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
+            fragment: fragment.map(|entry| wgpu::FragmentState {
                 module,
-                entry_point: Some("fs_restore"),
+                entry_point: Some(entry),
                 compilation_options: Default::default(),
                 targets: &[],
             }),
