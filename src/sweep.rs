@@ -226,7 +226,15 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
             (&reference_label, reference, true, vec![1.0]),
         ]
         .map(|(label, source, is_reference, scales)| {
-            let plan = plan(&spec, technique, label, source, &cameras, is_reference, scales);
+            let plan = plan(
+                &spec,
+                technique,
+                label,
+                source,
+                &cameras,
+                is_reference,
+                scales,
+            );
             measure::measure(&gpu, &registry, &plan, || bar.inc(1))
         });
         let [production, reference] = measured;

@@ -308,11 +308,7 @@ impl Spec {
             if case.cameras.as_ref().is_some_and(Vec::is_empty) {
                 return Err(format!("case '{}': `cameras` is empty", case.name));
             }
-            if let Some(scale) = case
-                .scales
-                .iter()
-                .find(|s| !(MIN_SCALE..=1.0).contains(*s))
-            {
+            if let Some(scale) = case.scales.iter().find(|s| !(MIN_SCALE..=1.0).contains(*s)) {
                 return Err(format!(
                     "case '{}': render scale {scale}: expected [{MIN_SCALE}, 1]",
                     case.name
@@ -434,7 +430,10 @@ mod tests {
         };
         assert_eq!(check("render_scale", "[0.5, 0.75]"), Ok(()));
         let error = check("render_scale", "[0.25]").unwrap_err();
-        assert!(error.contains("render scale 0.25: expected a number in [0.5, 1]"), "{error}");
+        assert!(
+            error.contains("render scale 0.25: expected a number in [0.5, 1]"),
+            "{error}"
+        );
         let error = check("blend", "[0.5]").unwrap_err();
         assert!(error.contains("the only knob without one is"), "{error}");
         let spec: Spec = fg_graph::parse::ron_options()
