@@ -18,9 +18,11 @@ pub fn plan<'a>(
     scales: Vec<f32>,
 ) -> Plan<'a> {
     let (settle_frames, motion) = if is_reference {
+        // As many frames as the points render, unless the reference accumulates more.
+        let points_settle = technique.settle_frames.unwrap_or(spec.settle_frames);
         let frames = technique
             .reference_frames
-            .unwrap_or(spec.settle_frames + spec.measure_frames);
+            .unwrap_or(points_settle + spec.measure_frames);
         (frames.saturating_sub(spec.measure_frames), Motion::Held)
     } else {
         (
@@ -188,6 +190,33 @@ mod tests {
     use std::path::Path;
 
     use super::*;
+
+    /// A reference renders as many frames as its technique's points (their own settle frames
+    /// plus the measured ones) unless it names more: dynamic resolution's native frame must
+    /// have TAA's history at the same frame as the scaled points'.
+    #[test]
+    fn a_reference_renders_as_many_frames_as_its_points_by_default() {
+        let spec: Spec = fg_graph::parse::ron_options()
+            .from_str(
+                r#"Sweep(frame: "f.ron", resolution: (64, 36), cameras: [0], settle_frames: 4,
+                   measure_frames: 4, techniques: [
+                   Technique(name: "dynres", passes: ["taa"], knob: (param: "render_scale"),
+                       settle_frames: 8, values: [0.5], default: 1.0, reference: []),
+                   Technique(name: "taa", passes: ["taa"], knob: (pass: "taa", param: "blend"),
+                       settle_frames: 6, values: [], default: 0.2, reference_frames: 32,
+                       reference: [(pass: "taa", param: "mode", value: "accumulate")])])"#,
+            )
+            .unwrap();
+        let frames = |technique: &Technique, is_reference: bool| {
+            let plan = plan(&spec, technique, "", "", &[0], is_reference, vec![1.0]);
+            plan.settle_frames + plan.measure_frames
+        };
+        let [dynres, taa] = &spec.techniques[..] else {
+            panic!("two techniques")
+        };
+        assert_eq!((frames(dynres, false), frames(dynres, true)), (12, 12));
+        assert_eq!((frames(taa, false), frames(taa, true)), (10, 32));
+    }
 
     /// Every shipped sweep's frames (each case's two, each technique's reference) are frames the
     /// executor sets up on the noop device: the edits that set the scene or its clock target

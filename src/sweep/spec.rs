@@ -88,8 +88,9 @@ pub struct Technique {
     /// "hdr", to: "glass_out")`; made before `reference_reads` are added.
     #[serde(default)]
     pub reference_renames: Vec<Rename>,
-    /// Frames the reference renders before it is read (default `settle_frames + measure_frames`):
-    /// an accumulating reference needs more.
+    /// Frames the reference renders before it is read (default: as many as the technique's
+    /// points, its `settle_frames` or the sweep's plus `measure_frames`): an accumulating
+    /// reference needs more.
     #[serde(default)]
     pub reference_frames: Option<u32>,
     /// Frames each point settles before it is measured, instead of the sweep's (TAA's history
