@@ -339,3 +339,49 @@ pub fn imported(mut text: String, names: &[&str]) -> String {
     }
     text
 }
+
+/// `image` times `gain`, Reinhard-tonemapped, scaled 4x, as a PNG (FGC_REFERENCE_IMAGES only).
+#[allow(dead_code)]
+pub fn save_hdr_png(
+    image: &fg_passes::passes::clustered::readback::HdrImage,
+    path: &std::path::Path,
+    gain: f32,
+) {
+    let scale = 4;
+    let (w, h) = (image.width * scale, image.height * scale);
+    let mut pixels = Vec::with_capacity((w * h * 4) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let t = image.texels[((y / scale) * image.width + x / scale) as usize];
+            for c in &t[..3] {
+                let v = c * gain;
+                pixels.push(((v / (1.0 + v)).powf(1.0 / 2.2) * 255.0) as u8);
+            }
+            pixels.push(255);
+        }
+    }
+    fg_passes::RgbaImage {
+        width: w,
+        height: h,
+        pixels,
+    }
+    .save_png(path)
+    .unwrap();
+}
+
+/// The setup error of `source` (compiled, then set up on `gpu`); panics when it is accepted.
+#[allow(dead_code)]
+pub fn setup_error(gpu: &Gpu, source: &str) -> String {
+    let compiled = fg_graph::compile_source("edited.ron", source, &Default::default())
+        .unwrap_or_else(|e| panic!("{:?}", e.reports()));
+    match fg_passes::Executor::new(
+        gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        &fg_passes::Registry::builtin(),
+        &Default::default(),
+    ) {
+        Ok(_) => panic!("the frame was accepted"),
+        Err(error) => error.to_string(),
+    }
+}
