@@ -2,21 +2,24 @@
 
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
-use std::hash::{BuildHasherDefault, Hash, Hasher};
+use std::hash::BuildHasher;
+
+use foldhash::fast::FixedState;
 
 use crate::error::{ErrorKind as K, GraphError};
 use crate::graph::ResourceId;
 
-/// Names to indices, hashed with [`NameHasher`] (names are short; SipHash's strength buys nothing here).
+/// Names to indices, hashed with foldhash (names are short; SipHash's strength buys nothing here,
+/// and a fixed seed keeps every run's order the same).
 pub(super) struct NameIndex<'a> {
-    map: HashMap<&'a str, u32, BuildHasherDefault<NameHasher>>,
+    map: HashMap<&'a str, u32, FixedState>,
     /// Each later definition of a name with the index of its first: `(first, again)`.
     duplicates: Vec<(usize, usize)>,
 }
 
 impl<'a> NameIndex<'a> {
     pub(super) fn new(names: impl ExactSizeIterator<Item = &'a str>) -> Self {
-        let mut map = HashMap::with_capacity_and_hasher(names.len(), BuildHasherDefault::default());
+        let mut map = HashMap::with_capacity_and_hasher(names.len(), FixedState::default());
         let mut duplicates = Vec::new();
         for (index, name) in names.enumerate() {
             // One hash per name: the entry both finds a duplicate and inserts a new name.
@@ -54,9 +57,9 @@ pub(super) fn duplicate_names<T>(items: &[T], name: impl Fn(&T) -> &str) -> Vec<
         .iter()
         .enumerate()
         .map(|(i, item)| {
-            let mut hasher = NameHasher::default();
-            name(item).hash(&mut hasher);
-            hasher.finish().checked_shl(index_bits).unwrap_or(0) | i as u64
+            FixedState::default()
+                .hash_one(name(item))
+                .checked_shl(index_bits).unwrap_or(0) | i as u64
         })
         .collect();
     packed.sort_unstable();
@@ -75,52 +78,6 @@ pub(super) fn duplicate_names<T>(items: &[T], name: impl Fn(&T) -> &str) -> Vec<
     }
     duplicates.sort_unstable_by_key(|&(_, again)| again);
     duplicates
-}
-
-/// Hashes a name eight bytes at a time (FxHash's step: rotate, xor, multiply): byte-at-a-time
-/// FNV was most of the cost of resolving every access's resource name.
-#[derive(Default)]
-struct NameHasher(u64);
-
-impl NameHasher {
-    fn add(&mut self, word: u64) {
-        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x517c_c1b7_2722_0a95);
-    }
-}
-
-impl Hasher for NameHasher {
-    /// The multiply leaves the low bits weak for short, similar names (`r1`, `r2`, ...), and
-    /// hashbrown takes its bucket from the low bits and its tag from the high: mix them all
-    /// (SplitMix64's finaliser).
-    fn finish(&self) -> u64 {
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(8);
-        for chunk in &mut chunks {
-            self.add(u64::from_le_bytes(chunk.try_into().expect("eight bytes")));
-        }
-        // The tail in one word, read with (overlapping) loads only: copying it byte by byte
-        // into a zeroed word stalls the load that reads the word back.
-        let tail = chunks.remainder();
-        let n = tail.len();
-        let u32_at = |i: usize| u32::from_le_bytes(tail[i..i + 4].try_into().expect("four bytes"));
-        let word = match n {
-            0 => return,
-            4.. => u32_at(0) as u64 | (u32_at(n - 4) as u64) << 32,
-            _ => tail[0] as u64 | (tail[n / 2] as u64) << 8 | (tail[n - 1] as u64) << 16,
-        };
-        self.add(word ^ (n as u64) << 56);
-    }
-
-    /// `str` hashing ends with one `0xff` byte: one step, not a call to `write`.
-    fn write_u8(&mut self, byte: u8) {
-        self.add(byte as u64);
-    }
 }
 
 pub(super) fn duplicate(
