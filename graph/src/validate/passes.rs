@@ -90,19 +90,15 @@ pub(super) fn resolve_passes(
                 })
             })
             .map(Box::new);
-        // The names are set in place (see `Name::set`).
         passes.push(Pass {
-            name: Name::EMPTY,
-            kind: Name::EMPTY,
+            name: Name::new(&pass.name),
+            kind: Name::new(&pass.kind),
             queue: pass.queue,
             access_bounds: (start as u32, accesses.len() as u32),
             params,
             side_effect: pass.side_effect,
             span: spans.spans.field("name"),
         });
-        let pushed = passes.last_mut().expect("just pushed");
-        pushed.name.set(&pass.name);
-        pushed.kind.set(&pass.kind);
     }
     (passes, accesses)
 }

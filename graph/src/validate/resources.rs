@@ -118,14 +118,12 @@ pub(super) fn resolve_resources(
                 (ResourceKind::Buffer { bytes: b.bytes }, b.lifetime)
             }
         };
-        // The name is set in place (see `Name::set`).
         resources.push(Resource {
-            name: Name::EMPTY,
+            name: Name::new(name),
             kind,
             lifetime,
             span: spans.field("name"),
         });
-        resources.last_mut().expect("just pushed").name.set(name);
     }
     resources
 }
