@@ -300,19 +300,14 @@ pub fn binding_targets(
 }
 
 /// Each bindable access's slot in the kind's signature: the k-th access of a usage is the k-th
-/// slot of that usage (`None`: the signature has fewer).
+/// slot of that usage the pass declares ([`crate::decl::assign_slots`]: its optional slots of
+/// the usage count only when it declares more than the required ones); `None`: the signature
+/// has fewer. A missing optional slot binds nothing, which a binding only reference entry
+/// points use may be.
 pub fn access_slots(decl: &KindDecl, usages: &[Usage]) -> Vec<Option<&'static str>> {
-    usages
-        .iter()
-        .enumerate()
-        .map(|(i, usage)| {
-            let rank = usages[..i].iter().filter(|u| *u == usage).count();
-            decl.signature
-                .iter()
-                .filter(|s| s.usage == *usage)
-                .nth(rank)
-                .map(|s| s.name)
-        })
+    crate::decl::assign_slots(decl.signature, usages)
+        .into_iter()
+        .map(|slot| slot.map(|s| s.name))
         .collect()
 }
 

@@ -153,7 +153,17 @@ impl SetupContext<'_> {
     /// An error about param `name`, pointing at it in the frame file (at the pass when the
     /// frame does not give it).
     pub fn param_error(&self, name: &str, message: impl Into<String>) -> SetupError {
-        let pass = self.graph.pass(self.pass);
+        self.param_error_of(self.pass, name, message)
+    }
+
+    /// [`SetupContext::param_error`] about another pass's param.
+    pub fn param_error_of(
+        &self,
+        pass: PassId,
+        name: &str,
+        message: impl Into<String>,
+    ) -> SetupError {
+        let pass = self.graph.pass(pass);
         let span = pass
             .params
             .as_ref()
@@ -169,39 +179,41 @@ impl SetupContext<'_> {
     /// Refuses a pass whose accesses are not the kind's `signature`: for each usage, as many
     /// accesses as the signature has slots of it, and none of a usage it does not list.
     pub fn check_signature(&self, signature: &[crate::decl::Slot]) -> Result<(), SetupError> {
-        let accesses = self.graph.accesses_of(self.pass);
-        let mut usages: Vec<Usage> = Vec::new();
-        for usage in signature
+        self.check_signature_for(signature, &[]).map(|_| ())
+    }
+
+    /// [`SetupContext::check_signature`] for a signature with optional slots: `required` lists
+    /// the conditions (the slots' `when`) that the pass's params make hold, whose slots it must
+    /// declare; a missing one is an error at the param the condition names (`blur:
+    /// "reference"`: at `blur`). Returns the optional slots the pass declares.
+    pub fn check_signature_for(
+        &self,
+        signature: &[crate::decl::Slot],
+        required: &[&str],
+    ) -> Result<crate::decl::Declared, SetupError> {
+        let usages: Vec<Usage> = self
+            .graph
+            .accesses_of(self.pass)
             .iter()
-            .map(|s| s.usage)
-            .chain(accesses.iter().map(|a| a.usage))
-        {
-            if !usages.contains(&usage) {
-                usages.push(usage);
+            .map(|a| a.usage)
+            .collect();
+        let kind = &self.graph.pass(self.pass).kind;
+        crate::decl::check_accesses(kind, signature, &usages, required).map_err(|e| {
+            match e.required.and_then(|when| when.split_once(':')) {
+                Some((param, _)) => self.param_error(param.trim(), e.message),
+                None => self.error(e.message),
             }
-        }
-        for usage in usages {
-            let slots: Vec<&str> = signature
-                .iter()
-                .filter(|s| s.usage == usage)
-                .map(|s| s.name)
-                .collect();
-            let found = accesses.iter().filter(|a| a.usage == usage).count();
-            if found != slots.len() {
-                let kind = &self.graph.pass(self.pass).kind;
-                let named = if slots.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({})", slots.join(", "))
-                };
-                return Err(self.error(format!(
-                    "a '{kind}' pass declares {} {} access(es){named}, this one {found}",
-                    slots.len(),
-                    usage_name(usage)
-                )));
-            }
-        }
-        Ok(())
+        })
+    }
+
+    /// Another pass's declared params, deserialised and range-checked, with errors pointing at
+    /// that pass's params (for the params two passes share).
+    pub fn checked_params_of<T: crate::decl::Params>(&self, pass: PassId) -> Result<T, SetupError> {
+        let params: T = self.params_of(pass)?;
+        params
+            .check()
+            .map_err(|(name, message)| self.param_error_of(pass, name, message))?;
+        Ok(params)
     }
 
     /// Refuses any `params`: for kinds that take none, so a misspelt or misplaced parameter is an

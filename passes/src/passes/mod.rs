@@ -63,7 +63,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![],
             create: present::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(present::DECL),
         },
     ]
     .into_iter()
@@ -207,24 +207,6 @@ pub fn settings_compute(
             cache: None,
         });
     Ok((pipeline, group))
-}
-
-/// A finite number in `range`, or an error naming the parameter.
-pub(crate) fn check_param(
-    ctx: &crate::registry::SetupContext<'_>,
-    name: &str,
-    value: f32,
-    range: std::ops::RangeInclusive<f32>,
-) -> Result<f32, crate::registry::SetupError> {
-    if value.is_finite() && range.contains(&value) {
-        Ok(value)
-    } else {
-        Err(ctx.error(format!(
-            "{name} must be a number in [{}, {}], got {value}",
-            range.start(),
-            range.end()
-        )))
-    }
 }
 
 /// A linear colour param: three finite, non-negative channels.

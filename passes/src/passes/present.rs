@@ -6,30 +6,38 @@
 
 use fg_graph::desc::Usage;
 
+use crate::decl::{KindDecl, NoParams, optional};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+/// The forms, as the optional slots' conditions.
+const COPYING: &str = "copying";
+const PRESENTING: &str = "presenting";
+
+pub const DECL: KindDecl = KindDecl {
+    params: <NoParams as crate::decl::Params>::specs,
+    settings: None,
+    signature: &[
+        optional("image", Usage::CopySrc, COPYING),
+        optional("backbuffer", Usage::CopyDst, COPYING),
+        optional("presented", Usage::Present, PRESENTING),
+    ],
+};
 
 struct Present {
     copy: bool,
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    ctx.no_params()?;
-    let accesses = ctx.graph.accesses_of(ctx.pass);
-    let presents = accesses
-        .iter()
-        .filter(|a| a.usage == Usage::Present)
-        .count();
-    if presents == 1 && accesses.len() == 1 {
-        return Ok(Box::new(Present { copy: false }));
-    }
-    if presents > 0 {
+    ctx.checked_params::<NoParams>()?;
+    let declared = ctx.check_signature_for(DECL.signature, &[])?;
+    // The signature keeps each form's slots together; a pass is one form.
+    let copy = declared.has("image");
+    if copy == declared.has("presented") {
         return Err(ctx.error(
             "a 'present' pass either reads one resource as present and nothing else, or copies (copy_src to copy_dst)",
         ));
     }
-    ctx.expect(Usage::CopySrc, 1)?;
-    ctx.expect(Usage::CopyDst, 1)?;
-    Ok(Box::new(Present { copy: true }))
+    Ok(Box::new(Present { copy }))
 }
 
 impl Pass for Present {

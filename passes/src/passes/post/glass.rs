@@ -24,35 +24,46 @@ use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
 use super::OwnGroup;
+use crate::decl::{KindDecl, SettingsDecl, choices, optional, params, settings, slot};
 use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Screen-space offset (uv units) per unit of the pane normal's view-space xy.
-    refraction: f32,
-    /// "chain" (the blur chain's mips) or "reference" (the L-buffer blurred directly, many taps).
-    blur: String,
+choices! {
+    enum Blur { Chain = "chain", Reference = "reference" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            refraction: 0.01,
-            blur: "chain".into(),
-        }
+params! {
+    struct Params {
+        /// Screen-space offset (uv units) per unit of the pane normal's view-space xy.
+        refraction: f32 = 0.01, in [0.0, 0.5];
+        /// The blur chain's mips, or the L-buffer blurred directly by the Gaussian the chain stands for (the reference; reads `source`).
+        blur: Blur = Blur::Chain;
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    refraction: [f32; 4],
+/// The condition of the reference's extra read.
+const REFERENCE: &str = "blur: \"reference\"";
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<GlassSettings>("GlassSettings")),
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("glass_chain", Usage::Sampled),
+        optional("source", Usage::Sampled, REFERENCE),
+        slot("depth", Usage::DepthRead),
+        slot("target", Usage::ColorAttachment),
+    ],
+};
+
+settings! {
+    struct GlassSettings {
+        /// x: refraction.
+        refraction: [f32; 4],
+    }
 }
 
 #[repr(C)]
@@ -74,38 +85,17 @@ struct Glass {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    let reference = match params.blur.as_str() {
-        "chain" => false,
-        "reference" => true,
-        other => {
-            return Err(ctx.error(format!(
-                "blur '{other}': expected \"chain\" or \"reference\""
-            )));
-        }
-    };
-    ctx.expect(Usage::Uniform, 1)?;
-    match (
-        reference,
-        ctx.expect(Usage::Sampled, 1 + usize::from(reference)),
-    ) {
-        (_, Ok(())) => {}
-        (false, Err(_)) => {
-            return Err(ctx.error(
-                "glass reads one sampled texture, the blur chain, and draws onto the L-buffer \
-                 in place (a second sampled read, the unblurred source, is for blur \"reference\")",
-            ));
-        }
-        (true, Err(_)) => {
-            return Err(ctx.error(
-                "blur \"reference\" reads two sampled textures: the blur chain, then the \
-                 unblurred L-buffer it blurs directly (and writes a target of its own)",
-            ));
-        }
+    let params: Params = ctx.checked_params()?;
+    let reference = params.blur == Blur::Reference;
+    let required: &[&str] = if reference { &[REFERENCE] } else { &[] };
+    let declared = ctx.check_signature_for(DECL.signature, required)?;
+    if !reference && declared.has("source") {
+        return Err(ctx.param_error(
+            "blur",
+            "glass reads one sampled texture, the blur chain, and draws onto the L-buffer in \
+             place (a second sampled read, the unblurred source, is for blur \"reference\")",
+        ));
     }
-    ctx.expect(Usage::DepthRead, 1)?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
-    let refraction = super::check_param(ctx, "refraction", params.refraction, 0.0..=0.5)?;
     if reference {
         check_reference_kernel(ctx)?;
     }
@@ -122,8 +112,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             });
         }
     }
-    let settings = Settings {
-        refraction: [refraction, 0.0, 0.0, 0.0],
+    let settings = GlassSettings {
+        refraction: [params.refraction, 0.0, 0.0, 0.0],
     };
     let own = OwnGroup::new(ctx, bytemuck::bytes_of(&settings), None);
     let module = ctx.shader_module()?;

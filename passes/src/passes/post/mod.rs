@@ -29,7 +29,6 @@ use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
 
-use super::check_param;
 use super::clustered::{CLUSTER_LIGHTS, CUBE_FACES, LIGHTING as CLUSTERED_LIGHTING, SHADOWS, VIEW};
 use crate::registry::{Kind, Pass, PassInputs, SetupContext, SetupError};
 
@@ -54,7 +53,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: particle_light_atlas::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(particle_light_atlas::DECL),
         },
         Kind {
             name: "particles",
@@ -71,7 +70,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: particles::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(particles::DECL),
         },
         Kind {
             name: "downsample",
@@ -85,7 +84,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![VIEW, POST, include_str!("../../../../shaders/glass.wgsl")],
             create: glass::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(glass::DECL),
         },
         Kind {
             name: "taa",

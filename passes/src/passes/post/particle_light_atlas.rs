@@ -21,26 +21,77 @@
 
 use std::sync::Arc;
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
 use super::OwnGroup;
 use super::particle_tiles::{
     self, DEFAULT_MAX_TILE, GpuParticle, MAX_TILES, frame_particles, particle_count,
 };
+use crate::decl::{KindDecl, ParamValue, SettingsDecl, params, settings, slot};
 use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Light from everything but the clustered lights (the probes are not read here).
-    ambient: (f32, f32, f32),
-    /// Sample the shadow atlas (off: every light reaches every card point).
-    shadows: bool,
-    /// The largest tile a particle gets (texels a side).
-    max_tile: u32,
+params! {
+    struct Params {
+        /// Light from everything but the clustered lights (the probes are not read here).
+        ambient: (f32, f32, f32) = (0.03, 0.03, 0.035), in [(0.0, 0.0, 0.0), (1e4, 1e4, 1e4)];
+        /// Sample the shadow atlas (off: every light reaches every card point).
+        shadows: bool = true;
+        /// The largest tile a particle gets, texels a side (8 gives every particle 8x8; the knob the sweep charts against the per-pixel reference).
+        max_tile: MaxTile = MaxTile(DEFAULT_MAX_TILE);
+    }
+}
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<AtlasSettings>("AtlasSettings")),
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("cluster_offsets", Usage::StorageRead),
+        slot("cluster_items", Usage::StorageRead),
+        slot("light_data", Usage::StorageRead),
+        slot("shadow_atlas", Usage::Sampled),
+        slot("shadow_casters", Usage::StorageRead),
+        slot("particle_atlas", Usage::StorageWrite),
+    ],
+};
+
+/// `max_tile`: one of [`MAX_TILES`], anything else refused at its line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct MaxTile(u32);
+
+impl<'de> serde::Deserialize<'de> for MaxTile {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let tile = u32::deserialize(deserializer)?;
+        if MAX_TILES.contains(&tile) {
+            Ok(MaxTile(tile))
+        } else {
+            Err(serde::de::Error::custom(format!(
+                "{tile}: expected {}",
+                MaxTile::choices()
+            )))
+        }
+    }
+}
+
+impl MaxTile {
+    fn choices() -> String {
+        let all: Vec<String> = MAX_TILES.iter().map(u32::to_string).collect();
+        let (last, rest) = all.split_last().expect("MAX_TILES is not empty");
+        format!("{} or {last}", rest.join(", "))
+    }
+}
+
+impl ParamValue for MaxTile {
+    fn type_name() -> String {
+        "u32".into()
+    }
+    fn render(&self) -> String {
+        self.0.to_string()
+    }
+    fn valid() -> Option<String> {
+        Some(MaxTile::choices())
+    }
 }
 
 /// What `particles` takes from the atlas pass: its largest tile, ambient and shadows.
@@ -51,29 +102,15 @@ pub struct AtlasLighting {
     pub shadows: bool,
 }
 
-/// The validated lighting params of the `particle_light_atlas` pass `pass`.
+/// The validated lighting params of the `particle_light_atlas` pass `pass` (errors point at it).
 pub fn lighting_of(
     ctx: &SetupContext<'_>,
     pass: fg_graph::graph::PassId,
 ) -> Result<AtlasLighting, SetupError> {
-    let params: Params = ctx.params_of(pass)?;
-    let name = &ctx.graph.pass(pass).name;
-    if !MAX_TILES.contains(&params.max_tile) {
-        return Err(ctx.error(format!(
-            "max_tile of '{name}' must be one of {MAX_TILES:?}, not {}",
-            params.max_tile
-        )));
-    }
+    let params: Params = ctx.checked_params_of(pass)?;
     let (r, g, b) = params.ambient;
-    for (label, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {
-        if !(value.is_finite() && (0.0..=1e4).contains(&value)) {
-            return Err(ctx.error(format!(
-                "{label} of '{name}' must be a number in [0, 10000], not {value}"
-            )));
-        }
-    }
     Ok(AtlasLighting {
-        max_tile: params.max_tile,
+        max_tile: params.max_tile.0,
         ambient: [r, g, b],
         shadows: params.shadows,
     })
@@ -90,24 +127,16 @@ pub fn check_atlas(atlas: (u32, u32), max_tile: u32) -> Result<(), String> {
     Ok(())
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            ambient: (0.03, 0.03, 0.035),
-            shadows: true,
-            max_tile: DEFAULT_MAX_TILE,
-        }
-    }
-}
-
 /// The most workgroups a dispatch dimension may have (WebGPU's default limit).
 const MAX_GROUPS: u32 = 65535;
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    ambient: [f32; 4],
-    counts: [u32; 4],
+settings! {
+    struct AtlasSettings {
+        /// rgb: ambient.
+        ambient: [f32; 4],
+        /// x: particles a frame; y: shadows; z: frames in the ring; w: 8x8 blocks a tile side.
+        counts: [u32; 4],
+    }
 }
 
 struct ParticleLightAtlas {
@@ -122,18 +151,11 @@ struct ParticleLightAtlas {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::Uniform, 1)?;
-    ctx.expect(Usage::StorageRead, 4)?;
-    ctx.expect(Usage::Sampled, 1)?;
-    ctx.expect(Usage::StorageWrite, 1)?;
+    let lighting = lighting_of(ctx, ctx.pass)?;
+    ctx.check_signature(DECL.signature)?;
     let room = room::load(ctx)?;
     let (atlas, _) = super::texture_access(ctx, Usage::StorageWrite, 0)?;
-    let (r, g, b) = params.ambient;
-    for (name, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {
-        super::check_param(ctx, name, value, 0.0..=1e4)?;
-    }
-    let max_tile = lighting_of(ctx, ctx.pass)?.max_tile;
+    let max_tile = lighting.max_tile;
     check_atlas(atlas, max_tile).map_err(|e| ctx.error(e))?;
     let atlas_resource = ctx
         .graph
@@ -148,11 +170,12 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     };
     let count = particle_count(&room.scene);
     let slots = super::ring_slots(ctx);
-    let settings = Settings {
+    let [r, g, b] = lighting.ambient;
+    let settings = AtlasSettings {
         ambient: [r, g, b, 0.0],
         counts: [
             count as u32,
-            u32::from(params.shadows),
+            u32::from(lighting.shadows),
             slots as u32,
             max_tile.div_ceil(8),
         ],

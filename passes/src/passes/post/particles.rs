@@ -22,14 +22,13 @@
 
 use std::sync::Arc;
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use fg_graph::graph::{PassId, ResourceId};
-use serde::Deserialize;
 
 use super::OwnGroup;
 use super::particle_light_atlas::{self, AtlasLighting};
 use super::particle_tiles::{DEFAULT_MAX_TILE, GpuParticle, frame_particles, particle_count};
+use crate::decl::{KindDecl, SettingsDecl, choices, optional, params, settings, slot};
 use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
@@ -41,31 +40,47 @@ pub fn seconds_of(scene_frame: u64, seconds_per_frame: f32) -> f32 {
     (scene_frame as f64 * f64::from(seconds_per_frame)) as f32
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Animation seconds per frame (independent of the camera's `inputs.seconds_per_frame`, so a
-    /// test can hold the camera and still animate).
-    seconds_per_frame: f32,
-    /// `"atlas"` (production) or `"per_pixel"` (the reference).
-    lighting: String,
+choices! {
+    enum Lighting { Atlas = "atlas", PerPixel = "per_pixel" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            seconds_per_frame: DEFAULT_SECONDS_PER_FRAME,
-            lighting: "atlas".into(),
-        }
+params! {
+    struct Params {
+        /// Animation seconds per frame: the particles' own clock, independent of the camera's `inputs.seconds_per_frame` (a test can hold the camera and still animate).
+        seconds_per_frame: f32 = DEFAULT_SECONDS_PER_FRAME, in [0.0, 10.0];
+        /// Smoke lit from its atlas tile (production), or every fragment at its own point (the reference; reads the optional slots).
+        lighting: Lighting = Lighting::Atlas;
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    atlas: [f32; 4],
-    ambient: [f32; 4],
-    counts: [u32; 4],
+/// The condition of the reference's reads.
+const PER_PIXEL: &str = "lighting: \"per_pixel\"";
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<ParticleSettings>("ParticleSettings")),
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("particle_atlas", Usage::Sampled),
+        optional("shadow_atlas", Usage::Sampled, PER_PIXEL),
+        optional("cluster_offsets", Usage::StorageRead, PER_PIXEL),
+        optional("cluster_items", Usage::StorageRead, PER_PIXEL),
+        optional("light_data", Usage::StorageRead, PER_PIXEL),
+        optional("shadow_casters", Usage::StorageRead, PER_PIXEL),
+        slot("depth", Usage::DepthRead),
+        slot("hdr", Usage::ColorAttachment),
+    ],
+};
+
+settings! {
+    struct ParticleSettings {
+        /// xy: atlas size in texels.
+        atlas: [f32; 4],
+        /// The per-pixel reference's rgb ambient (the atlas pass's).
+        ambient: [f32; 4],
+        /// x: shadows; y: particles a frame; z: frames in the ring; w: 1 per pixel.
+        counts: [u32; 4],
+    }
 }
 
 struct Particles {
@@ -107,51 +122,18 @@ fn pass_of(
         })
 }
 
-/// The validated `seconds_per_frame` of the `particles` pass `pass`.
+/// The validated `seconds_per_frame` of the `particles` pass `pass` (an error points at it).
 pub fn seconds_per_frame_of(ctx: &SetupContext<'_>, pass: PassId) -> Result<f32, SetupError> {
-    let params: Params = ctx.params_of(pass)?;
-    let value = params.seconds_per_frame;
-    if !(value.is_finite() && (0.0..=10.0).contains(&value)) {
-        let name = &ctx.graph.pass(pass).name;
-        return Err(ctx.error(format!(
-            "seconds_per_frame of '{name}' must be a number in [0, 10], not {value}"
-        )));
-    }
-    Ok(value)
+    Ok(ctx.checked_params_of::<Params>(pass)?.seconds_per_frame)
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::Uniform, 1)?;
-    ctx.expect(Usage::DepthRead, 1)?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
-    let per_pixel = match params.lighting.as_str() {
-        "atlas" => false,
-        "per_pixel" => true,
-        other => {
-            return Err(ctx.error(format!(
-                "lighting must be \"atlas\" or \"per_pixel\", not {other:?}"
-            )));
-        }
-    };
-    // The reference's reads (module doc), declared or not at all.
-    let declares_lights =
-        ctx.expect(Usage::Sampled, 2).is_ok() && ctx.expect(Usage::StorageRead, 4).is_ok();
-    if !declares_lights {
-        ctx.expect(Usage::Sampled, 1)?;
-        ctx.expect(Usage::StorageRead, 0)?;
-    }
-    if per_pixel && !declares_lights {
-        return Err(ctx.error(
-            "lighting \"per_pixel\" lights each fragment: declare, after particle_atlas, the reads cluster_offsets, cluster_items, light_data (StorageRead), shadow_atlas (Sampled), shadow_data (StorageRead)",
-        ));
-    }
-    let seconds_per_frame = super::check_param(
-        ctx,
-        "seconds_per_frame",
-        params.seconds_per_frame,
-        0.0..=10.0,
-    )?;
+    let params: Params = ctx.checked_params()?;
+    let per_pixel = params.lighting == Lighting::PerPixel;
+    // Declared while atlas-lit, the reference's reads change nothing (its entry point alone binds them).
+    let required: &[&str] = if per_pixel { &[PER_PIXEL] } else { &[] };
+    ctx.check_signature_for(DECL.signature, required)?;
+    let seconds_per_frame = params.seconds_per_frame;
     let room = room::load(ctx)?;
     let (atlas, _) = super::texture_access(ctx, Usage::Sampled, 0)?;
     let atlas_resource = ctx
@@ -173,7 +155,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let count = particle_count(&room.scene);
     let slots = super::ring_slots(ctx);
     let [r, g, b] = lighting.ambient;
-    let settings = Settings {
+    let settings = ParticleSettings {
         atlas: [atlas.0 as f32, atlas.1 as f32, 0.0, 0.0],
         ambient: [r, g, b, 0.0],
         counts: [
