@@ -454,12 +454,12 @@ fn particles_reference_frame_is_doom_post_with_the_reference_reads(_gpu: &Gpu) {
 fn bad_reference_params_are_errors_at_their_pass(gpu: &Gpu) {
     let reference = particle_frame(PARTICLES_REFERENCE, "per_pixel", 32);
     let cases = [
-        (reference.replace(r#"lighting: "per_pixel""#, r#"lighting: "bicubic""#), "'particles'", "lighting must be"),
+        (reference.replace(r#"lighting: "per_pixel""#, r#"lighting: "bicubic""#), "'particles'", "lighting 'bicubic': expected \"atlas\" or \"per_pixel\""),
         (particle_frame(DOOM_POST, "atlas", 32).replace(
             "seconds_per_frame: 0.0),\n        ),\n        // The blur chain",
             "seconds_per_frame: 0.0, lighting: \"per_pixel\"),\n        ),\n        // The blur chain",
-        ), "'particles'", "declare, after particle_atlas"),
-        (particle_frame(PARTICLES_REFERENCE, "per_pixel", 4), "'particle_lighting'", "max_tile of 'particle_lighting' must be one of [8, 16, 32, 64], not 4"),
+        ), "'particles'", "lighting: \"per_pixel\" reads `shadow_atlas` (sampled), `cluster_offsets` (storage_read)"),
+        (particle_frame(PARTICLES_REFERENCE, "per_pixel", 4), "'particle_lighting'", "max_tile 4: expected 8, 16, 32 or 64"),
         (particle_frame(PARTICLES_REFERENCE, "per_pixel", 32).replace("size: Absolute(1024, 1024)", "size: Absolute(16, 16)"), "'particle_lighting'", "the particle atlas (16x16) is smaller than one tile of max_tile 32"),
     ];
     for (source, pass, expected) in &cases {

@@ -1010,7 +1010,9 @@ fn unknown_reference_modes_are_refused(gpu: &Gpu) {
         ),
     );
     assert!(
-        reference_without_source.contains("reads two sampled textures"),
+        reference_without_source.contains(
+            "blur: \"reference\" reads `source` (sampled), which this pass does not declare"
+        ),
         "{reference_without_source}"
     );
     // References whose kernels would stall the GPU are refused, naming the radius.

@@ -485,7 +485,11 @@ pub fn check_accesses(
         required: None,
     };
     let mut seen: Vec<Usage> = Vec::new();
-    for usage in signature.iter().map(|s| s.usage).chain(usages.iter().copied()) {
+    for usage in signature
+        .iter()
+        .map(|s| s.usage)
+        .chain(usages.iter().copied())
+    {
         if seen.contains(&usage) {
             continue;
         }
@@ -858,7 +862,10 @@ mod tests {
                 .map(|s| s.map(|s| s.name))
                 .collect()
         };
-        assert_eq!(names(&without), [Some("view"), Some("chain"), Some("depth")]);
+        assert_eq!(
+            names(&without),
+            [Some("view"), Some("chain"), Some("depth")]
+        );
         // Present, whatever the order of other usages: the k-th sampled access is the k-th slot.
         let with = [Sampled, DepthRead, Sampled, Uniform];
         let declared = check(SIGNATURE, &with, &[REFERENCE]).unwrap();
@@ -874,8 +881,13 @@ mod tests {
     #[test]
     fn a_missing_required_slot_names_itself_and_its_condition() {
         use Usage::*;
-        let error = check_accesses("glass", SIGNATURE, &[Uniform, Sampled, DepthRead], &[REFERENCE])
-            .unwrap_err();
+        let error = check_accesses(
+            "glass",
+            SIGNATURE,
+            &[Uniform, Sampled, DepthRead],
+            &[REFERENCE],
+        )
+        .unwrap_err();
         assert_eq!(error.required, Some(REFERENCE));
         assert!(
             error.message.starts_with(
@@ -900,8 +912,12 @@ mod tests {
     #[test]
     fn extra_accesses_and_half_declared_conditions_are_refused() {
         use Usage::*;
-        let error = check(SIGNATURE, &[Uniform, Sampled, Sampled, Sampled, DepthRead], &[])
-            .unwrap_err();
+        let error = check(
+            SIGNATURE,
+            &[Uniform, Sampled, Sampled, Sampled, DepthRead],
+            &[],
+        )
+        .unwrap_err();
         assert!(
             error.ends_with("this one 3: 1 more than it has slots for"),
             "{error}"
@@ -913,7 +929,10 @@ mod tests {
         );
         // One usage's optional slots are declared all or none...
         let error = check(SPREAD, &[Sampled, Sampled, StorageRead], &[]).unwrap_err();
-        assert!(error.contains("this one 1: the optional ones are declared all or none"), "{error}");
+        assert!(
+            error.contains("this one 1: the optional ones are declared all or none"),
+            "{error}"
+        );
         // ... and one condition's slots together, across usages.
         let error = check(SPREAD, &[Sampled, StorageRead, StorageRead], &[]).unwrap_err();
         assert!(
@@ -942,7 +961,10 @@ mod tests {
             "{}",
             decl.doc("k")
         );
-        assert!(decl.signature_text().contains("source (sampled, optional: for blur: \"reference\")"));
+        assert!(
+            decl.signature_text()
+                .contains("source (sampled, optional: for blur: \"reference\")")
+        );
     }
 
     params! {

@@ -3,6 +3,9 @@
 //! - a present: reads the backbuffer as `present` and nothing else (doom.ron, where UI compose
 //!   writes the backbuffer itself). Headless there is no swapchain: the run reads the backbuffer
 //!   back, so this form records only a marker.
+//!
+//! Each form is a set of optional slots (`copying`: image, backbuffer; `presenting`:
+//! presented); the signature keeps a set whole, and a pass declares exactly one.
 
 use fg_graph::desc::Usage;
 

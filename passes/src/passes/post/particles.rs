@@ -14,9 +14,10 @@
 //! reads its tile) or `"per_pixel"` (the reference: every smoke fragment lit at its own world
 //! point by `particle_light`, the function the atlas texels are lit by, with the atlas pass's
 //! `ambient` and `shadows`). The reference binds the cluster lists, lights and shadow atlas,
-//! which production does not declare: a frame that selects it adds, after the atlas, the reads
-//! cluster_offsets, cluster_items, light_data (`StorageRead`), shadow_atlas (`Sampled`) and
-//! shadow_data (`StorageRead`) (tests/frames/particles_reference.ron). The reference draws the
+//! which production does not declare: they are the signature's optional slots for
+//! `lighting: "per_pixel"` (shadow_atlas sampled; cluster_offsets, cluster_items, light_data
+//! and shadow_casters storage reads), all or none, which a frame selecting it declares
+//! (tests/frames/particles_reference.ron) and an atlas-lit pass may declare to no effect. The reference draws the
 //! particles a full atlas dropped. `max_tile`, ambient and shadows come from the
 //! `particle_light_atlas` pass that writes the atlas.
 
