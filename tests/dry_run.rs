@@ -257,6 +257,96 @@ fn hostile_params_are_refused_never_a_panic() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
+/// The line of the frame a setup error points at (`None`: no setup error).
+fn setup_error_line(gpu: &Gpu, source: &str) -> Option<(String, String)> {
+    let compiled = fg_graph::compile_source("edited.ron", source, &Default::default()).ok()?;
+    let error = match Executor::new(
+        gpu,
+        &compiled.graph,
+        &compiled.schedule,
+        &Registry::builtin(),
+        &ExecOptions::default(),
+    ) {
+        Err(fg_passes::ExecError::Setup(error)) => error,
+        _ => return None,
+    };
+    let start = error.span().start;
+    let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = start + source[start..].find('\n').unwrap_or(source.len() - start);
+    Some((
+        error.to_string(),
+        source[line_start..line_end].trim().to_string(),
+    ))
+}
+
+/// A mode whose optional reads the pass does not declare is refused at the param that selects
+/// it, naming the slots it lacks; a declared param out of its range, or not one of its
+/// choices, at its own line.
+#[test]
+fn a_mode_without_its_optional_reads_is_refused_at_the_mode() {
+    let gpu = Gpu::dry_run().expect("wgpu's noop device");
+    let doom = include_str!("../frames/doom.ron");
+    let cases = [
+        (
+            "particles",
+            "lighting",
+            "\"per_pixel\"",
+            "lighting: \"per_pixel\" reads `shadow_atlas` (sampled), `cluster_offsets` (storage_read), `cluster_items` (storage_read), `light_data` (storage_read), `shadow_casters` (storage_read), which this pass does not declare",
+        ),
+        (
+            "glass",
+            "blur",
+            "\"reference\"",
+            "blur: \"reference\" reads `source` (sampled), which this pass does not declare",
+        ),
+        (
+            "glass",
+            "refraction",
+            "0.9",
+            "refraction must be a number in [0, 0.5], got 0.9",
+        ),
+        (
+            "particles",
+            "lighting",
+            "\"bicubic\"",
+            "lighting 'bicubic': expected \"atlas\" or \"per_pixel\"",
+        ),
+        (
+            "particle_light_atlas",
+            "max_tile",
+            "48",
+            "max_tile 48: expected 8, 16, 32 or 64",
+        ),
+        (
+            "particle_light_atlas",
+            "ambient",
+            "(0.03, -1.0, 0.035)",
+            "ambient must be three numbers from (0, 0, 0) to (10000, 10000, 10000), channel by channel, got (0.03, -1, 0.035)",
+        ),
+    ];
+    for (kind, param, value, expected) in cases {
+        let source = with_param(doom, kind, param, value).unwrap();
+        let (message, line) = setup_error_line(&gpu, &source)
+            .unwrap_or_else(|| panic!("{kind} {param}: {value} was not a setup error"));
+        assert!(message.contains(expected), "{kind}: {message}");
+        assert!(
+            line.contains(&format!("{param}: {value}")),
+            "{kind} {param}: the error points at `{line}`"
+        );
+    }
+    // Declared while the chain is selected, glass's optional read is refused too.
+    let chain_with_source = doom.replace(
+        "                (resource: \"glass_chain\", usage: Sampled),\n",
+        "                (resource: \"glass_chain\", usage: Sampled),\n                (resource: \"normals\", usage: Sampled),\n",
+    );
+    assert_ne!(chain_with_source, doom);
+    let (message, _) = setup_error_line(&gpu, &chain_with_source).unwrap();
+    assert!(
+        message.contains("reads one sampled texture, the blur chain"),
+        "{message}"
+    );
+}
+
 /// docs/PASSES.md's signature lines and params tables are generated from the kinds'
 /// declarations (`fg_passes::decl`); `FGC_BLESS=1` rewrites them.
 #[test]

@@ -564,9 +564,8 @@ pub fn check_accesses(
         if present.is_empty() && required.contains(&when) {
             return Err(SignatureError {
                 message: format!(
-                    "{when} reads {}, which this pass does not declare (a '{kind}' pass: {})",
-                    slot_list(&absent),
-                    signature_text(signature)
+                    "{when} reads {}, which this pass does not declare",
+                    slot_list(&absent)
                 ),
                 required: Some(when),
             });
