@@ -12,7 +12,8 @@
 //! optional slot `source`, after the chain; the chain refuses it) and so writes a target of
 //! its own, into which it first copies `source`. Each downsample adds 1.75 of its source's
 //! texels^2 of variance per axis (the 13-tap weights, 1.5, plus their bilinear 2 x 2 boxes,
-//! 0.25) and the bilinear fetch of mip k a tent (2^(k+1))^2 / 6; between two mips the variances mix as the trilinear fetch mixes the images.
+//! 0.25) and the bilinear fetch of mip k a tent (2^(k+1))^2 / 6; between two mips the
+//! variances mix as the trilinear fetch mixes the images.
 //! doom.ron's chain (half resolution, 4 mips) gives 1.55, 3.38, 6.89 and 13.8 L-buffer pixels at
 //! roughness 0, 1/3, 2/3 and 1.
 //!

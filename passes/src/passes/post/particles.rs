@@ -17,9 +17,9 @@
 //! which production does not declare: they are the signature's optional slots for
 //! `lighting: "per_pixel"` (shadow_atlas sampled; cluster_offsets, cluster_items, light_data
 //! and shadow_casters storage reads), all or none, which a frame selecting it declares
-//! (tests/frames/particles_reference.ron) and an atlas-lit pass may declare to no effect. The reference draws the
-//! particles a full atlas dropped. `max_tile`, ambient and shadows come from the
-//! `particle_light_atlas` pass that writes the atlas.
+//! (tests/frames/particles_reference.ron) and an atlas-lit pass may declare to no effect. The
+//! reference draws the particles a full atlas dropped. `max_tile`, ambient and shadows come
+//! from the `particle_light_atlas` pass that writes the atlas.
 
 use std::sync::Arc;
 
@@ -131,7 +131,8 @@ pub fn seconds_per_frame_of(ctx: &SetupContext<'_>, pass: PassId) -> Result<f32,
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let params: Params = ctx.checked_params()?;
     let per_pixel = params.lighting == Lighting::PerPixel;
-    // Declared while atlas-lit, the reference's reads change nothing (its entry point alone binds them).
+    // Declared while atlas-lit, the reference's reads change nothing (only its entry point
+    // binds them).
     let required: &[&str] = if per_pixel { &[PER_PIXEL] } else { &[] };
     ctx.check_signature_for(DECL.signature, required)?;
     let seconds_per_frame = params.seconds_per_frame;
