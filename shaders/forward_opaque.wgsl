@@ -19,7 +19,7 @@ struct OpaqueSettings {
     // The single-cell fast path (0 or 1).
     fast_path: u32,
     ambient: vec4<f32>,
-    // SHADOWS_NONE, SHADOWS_PCF or SHADOWS_RAY_TRACED.
+    // SHADOWS_PCF, SHADOWS_NONE, SHADOWS_RAY_TRACED or SHADOWS_RAY_TRACED_ALL.
     shadows: u32,
     // Leave the probes' reflections to the deferred composite (0: add them here).
     deferred_reflections: u32,
@@ -28,10 +28,13 @@ struct OpaqueSettings {
     pcf_spacing: f32,
     // How many boxes `boxes` holds.
     box_count: u32,
+    pad: u32,
+    pad2: vec2<u32>,
 };
 
-const SHADOWS_NONE: u32 = 0u;
-const SHADOWS_PCF: u32 = 1u;
+// The `shadows` choice's index (forward_opaque.rs declares them in this order).
+const SHADOWS_PCF: u32 = 0u;
+const SHADOWS_NONE: u32 = 1u;
 // The references: one ray to the light against every box (exact hard shadows), for the lights
 // holding a shadow tile (PCF's own reference) or for every light (the atlas's choice of lights too).
 const SHADOWS_RAY_TRACED: u32 = 2u;

@@ -199,7 +199,7 @@ fn pixels_the_pillars_hide_from_a_shadowed_light_lose_its_light_and_no_other_pix
     let shadowed = lbuffer(&[]);
     let unshadowed = lbuffer(&[(
         r#"mode: "clustered""#,
-        r#"mode: "clustered", shadows: false"#,
+        r#"mode: "clustered", shadows: "none""#,
     )]);
     let stats = take_stats();
     // (Casters are listed most important first.)

@@ -609,7 +609,7 @@ fn bad_params_are_errors_at_their_pass(gpu: &Gpu) {
     // Shadow tiles below 16 texels are refused before any staging is sized for them.
     let tiny_tiles = frame(&[], &[("cached: true", "cached: true, tile: 1")]);
     let message = setup_error(&tiny_tiles).to_string();
-    assert!(message.contains("at least 16 texels"), "{message}");
+    assert!(message.contains("tile 1: expected 16..=65536"), "{message}");
     // A kind that takes no params refuses them at their line instead of ignoring them.
     let stray = frame(
         &[],

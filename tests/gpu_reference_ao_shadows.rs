@@ -434,7 +434,7 @@ fn luminance(t: &[f32; 4]) -> f32 {
 fn ray_traced_shadows_are_exact_where_the_cpu_knows_and_match_pcf_over_most_lit_pixels(gpu: &Gpu) {
     let traced = lbuffer(gpu, r#", shadows: "ray_traced""#);
     let pcf = lbuffer(gpu, "");
-    let open = lbuffer(gpu, ", shadows: false");
+    let open = lbuffer(gpu, r#", shadows: "none""#);
     let (scene, boxes, camera) = scene();
     let lights: Vec<Vec3> = scene
         .lights

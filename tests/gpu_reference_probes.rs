@@ -567,10 +567,13 @@ fn probe_filter_runs_where_nothing_else_samples_the_cubes(gpu: &Gpu) {
 /// A bad probe-filter param is refused at the capture pass, naming it.
 fn bad_probe_filter_params_are_errors_at_the_capture(gpu: &Gpu) {
     let cases = [
-        (r#"filter: "trilinear""#, "filter must be"),
+        (
+            r#"filter: "trilinear""#,
+            r#"filter 'trilinear': expected "ggx" or "box""#,
+        ),
         (
             r#"filter: "ggx", ggx_samples: 0"#,
-            "ggx_samples must be 1..=16384",
+            "ggx_samples 0: expected 1..=16384",
         ),
     ];
     for (params, expected) in cases {

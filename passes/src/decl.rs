@@ -128,6 +128,47 @@ impl ParamValue for (f32, f32, f32) {
     }
 }
 
+impl ParamValue for (u32, u32, u32) {
+    fn type_name() -> String {
+        "(u32, u32, u32)".into()
+    }
+    fn render(&self) -> String {
+        format!("({}, {}, {})", self.0, self.1, self.2)
+    }
+}
+
+/// An optional param: absent (or `None`) falls back to what the kind's doc says.
+impl<T: ParamValue> ParamValue for Option<T> {
+    fn type_name() -> String {
+        format!("{}, optional", T::type_name())
+    }
+    fn render(&self) -> String {
+        self.as_ref().map_or_else(|| "None".into(), T::render)
+    }
+    fn valid() -> Option<String> {
+        T::valid()
+    }
+}
+
+/// An optional param's range holds its value when given (bounds written `Some(low)`, `Some(high)`).
+impl<T: InRange> InRange for Option<T> {
+    fn in_range(&self, low: &Self, high: &Self) -> bool {
+        match (self, low, high) {
+            (Some(value), Some(low), Some(high)) => value.in_range(low, high),
+            _ => true,
+        }
+    }
+    fn show(&self) -> String {
+        self.as_ref().map_or_else(String::new, T::show)
+    }
+    fn refusal(&self, name: &str, low: &Self, high: &Self) -> String {
+        match (self, low, high) {
+            (Some(value), Some(low), Some(high)) => value.refusal(name, low, high),
+            _ => format!("{name} is out of range"),
+        }
+    }
+}
+
 /// `name`'s value checked against `low..=high` (the declared range).
 pub fn check_range<T: InRange>(
     name: &'static str,
@@ -307,14 +348,15 @@ pub trait Uniform: bytemuck::Pod {
 }
 
 /// Declares a kind's settings uniform: the `#[repr(C)]` Pod struct and its field list, which
-/// [`check_layout`] compares with the WGSL struct of the same name.
+/// [`check_layout`] compares with the WGSL struct of the same name. Fields may be `pub` (the
+/// structs several kinds share, `clustered/gpu.rs`).
 macro_rules! settings {
-    ($(#[$meta:meta])* $vis:vis struct $name:ident { $( $(#[doc = $doc:literal])* $field:ident : $ty:ty ),+ $(,)? }) => {
+    ($(#[$meta:meta])* $vis:vis struct $name:ident { $( $(#[doc = $doc:literal])* $fvis:vis $field:ident : $ty:ty ),+ $(,)? }) => {
         $(#[$meta])*
         #[repr(C)]
         #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
         $vis struct $name {
-            $( $(#[doc = $doc])* $field: $ty, )+
+            $( $(#[doc = $doc])* $fvis $field: $ty, )+
         }
 
         impl $crate::decl::Uniform for $name {
@@ -636,7 +678,10 @@ mod tests {
             }
             checked.push(kind);
         }
-        assert!(checked.len() >= 7, "{checked:?}");
+        assert!(checked.len() >= 11, "{checked:?}");
+        for room in ["shadow_atlas", "probe_capture", "forward_opaque", "deferred_composite"] {
+            assert!(checked.contains(&room), "{room}: {checked:?}");
+        }
     }
 
     #[test]

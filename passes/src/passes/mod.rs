@@ -227,7 +227,7 @@ pub(crate) fn check_param(
     }
 }
 
-/// A linear colour param: three finite, non-negative channels.
+/// A linear colour param: three finite, non-negative channels; refused at the param's line.
 pub(crate) fn check_colour(
     ctx: &crate::registry::SetupContext<'_>,
     name: &str,
@@ -236,7 +236,7 @@ pub(crate) fn check_colour(
     if [r, g, b].iter().all(|c| c.is_finite() && *c >= 0.0) {
         Ok([r, g, b, 0.0])
     } else {
-        Err(ctx.error(format!(
+        Err(ctx.param_error(name, format!(
             "{name} must be three finite numbers >= 0 (a linear colour), got ({r}, {g}, {b})"
         )))
     }

@@ -1,6 +1,13 @@
 //! `cluster_upload`: every frame, the CPU cluster build (fg-scene) for the frame's camera, and the
 //! upload of the view, the offset list, the item list and the light, decal and probe data into
-//! the pass's six CopyDst buffers (in that order).
+//! the pass's six CopyDst buffers (in that order: [`DECL`]'s slots).
+//!
+//! `jitter: true` is sub-pixel camera jitter for TAA: every frame's projection moves by the
+//! frame's Halton (2, 3) offset (`jitter_period` positions, within half a pixel). The previous
+//! view-projection moves by the same offset, so prez's velocity stays the motion alone. The
+//! cluster grid moves with it: the build lists the cells of the jittered image, so the cell a
+//! pixel looks up from its screen position holds the point it sees (an unjittered grid lists,
+//! for a pixel within the offset of a cell border, the neighbouring cell's lights).
 //!
 //! The executor records a whole repetition (several frames) into one encoder and submits once,
 //! so a `queue.write_buffer` straight into the graph buffers would let the last frame's data win.
@@ -13,43 +20,41 @@ use std::sync::Arc;
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
 use fg_scene::{ClusterItems, ClusterStats, GridConfig};
-use serde::Deserialize;
 
 use super::gpu::{self, ClusterDecal, ClusterLight, ClusterProbe, View};
 use super::room::{self, Room};
+use crate::decl::{KindDecl, params, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Cells in x, y and depth slices.
-    grid: (u32, u32, u32),
-    /// Where slice 0 ends and where the log slices end (metres).
-    near_extended: f32,
-    far_extended: f32,
-    /// Sub-pixel camera jitter for TAA: every frame's projection moves by the frame's Halton
-    /// (2, 3) offset (8 positions, within half a pixel). The previous view-projection moves by
-    /// the same offset, so prez's velocity stays the motion alone. The cluster grid moves with
-    /// it: the build lists the cells of the jittered image, so the cell a pixel looks up from its
-    /// screen position holds the point it sees (an unjittered grid lists, for a pixel within the
-    /// offset of a cell border, the neighbouring cell's lights).
-    jitter: bool,
-    /// Halton positions before the jitter repeats (8 for TAA's filter; TAA's `accumulate`
-    /// reference wants at least as many as the frames it averages).
-    jitter_period: u32,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            grid: (16, 8, 24),
-            near_extended: 2.0,
-            far_extended: 100.0,
-            jitter: false,
-            jitter_period: 8,
-        }
+params! {
+    struct Params {
+        /// Cells in x, y and depth slices: each at least 1, at most 16,777,215 (`u32::MAX / 256`) in all.
+        grid: (u32, u32, u32) = (16, 8, 24);
+        /// Metres: where slice 0 ends, below `far_extended`.
+        near_extended: f32 = 2.0, in [1e-6, 1e6];
+        /// Metres: where the log slices end.
+        far_extended: f32 = 100.0, in [1e-6, 1e6];
+        /// Sub-pixel camera jitter for TAA: each frame the projection moves by its Halton (2, 3) offset, one of `jitter_period`.
+        jitter: bool = false;
+        /// Halton positions before the jitter repeats (8 for TAA's filter; TAA's `accumulate` reference wants at least as many as the frames it averages).
+        jitter_period: u32 = 8, in [1, 1 << 20];
     }
 }
+
+/// The six buffers, in the order they are uploaded (`cluster_upload` has no shader: the names
+/// are the WGSL variables the readers bind them as).
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: None,
+    signature: &[
+        slot("view", Usage::CopyDst),
+        slot("cluster_offsets", Usage::CopyDst),
+        slot("cluster_items", Usage::CopyDst),
+        slot("light_data", Usage::CopyDst),
+        slot("decal_data", Usage::CopyDst),
+        slot("probe_data", Usage::CopyDst),
+    ],
+};
 
 struct Upload {
     room: Arc<Room>,
@@ -74,24 +79,9 @@ struct Drops {
     first: ClusterStats,
 }
 
-const DESTINATIONS: [&str; 6] = [
-    "view",
-    "cluster offsets",
-    "cluster items",
-    "light data",
-    "decal data",
-    "probe data",
-];
-
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::CopyDst, 6)?;
-    if !(1..=1 << 20).contains(&params.jitter_period) {
-        return Err(ctx.error(format!(
-            "jitter_period {} is outside 1..=1048576 (Halton positions before the jitter repeats)",
-            params.jitter_period
-        )));
-    }
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let room = room::load(ctx)?;
     let scene = &room.scene;
     let sizes: Vec<u64> = ctx
@@ -106,8 +96,15 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         .collect::<Result<_, _>>()?;
     let (x, y, z) = params.grid;
     // The grid is checked first: its cell count may not even fit a u32.
-    let grid = GridConfig::new([x, y, z], params.near_extended, params.far_extended)
-        .map_err(|e| ctx.error(format!("grid: {e}")))?;
+    let grid = GridConfig::new([x, y, z], params.near_extended, params.far_extended).map_err(
+        |e| {
+            let param = match e {
+                fg_scene::GridError::ExtendedPlanes { .. } => "near_extended",
+                _ => "grid",
+            };
+            ctx.param_error(param, format!("grid: {e}"))
+        },
+    )?;
     let cells = grid.cell_count() as u64;
     let needed = [
         std::mem::size_of::<View>() as u64,
@@ -117,7 +114,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         (scene.decals.len() * std::mem::size_of::<ClusterDecal>()) as u64,
         (scene.probes.len() * std::mem::size_of::<ClusterProbe>()) as u64,
     ];
-    for ((name, need), have) in DESTINATIONS.iter().zip(needed).zip(&sizes) {
+    let names = DECL.signature.iter().map(|s| s.name);
+    for ((name, need), have) in names.zip(needed).zip(&sizes) {
         if *have < need {
             return Err(ctx.error(format!(
                 "the {name} buffer has {have} bytes, the scene needs {need}"

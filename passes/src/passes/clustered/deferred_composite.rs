@@ -7,54 +7,67 @@
 //! read), or they count twice: `reflections: true` here in a frame whose `inputs.reflections` is
 //! `Forward` is refused when a forward opaque pass with probes writes the L-buffer.
 //!
-//! Params: `fog` (on), `fog_colour` (radiance), `fog_density` (per metre at `fog_height`),
-//! `fog_height` (metres), `fog_falloff` (per metre above it), `reflections`, `ssr`,
+//! Params ([`Params`]): `fog` (on), `fog_colour` (radiance), `fog_density` (per metre at
+//! `fog_height`), `fog_height` (metres), `fog_falloff` (per metre above it), `reflections`, `ssr`,
 //! `ambient_occlusion` (specular occlusion from the SSAO), `mode` ("clustered" or "brute_force").
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    fog: bool,
-    fog_colour: (f32, f32, f32),
-    fog_density: f32,
-    fog_height: f32,
-    fog_falloff: f32,
-    reflections: bool,
-    ssr: bool,
-    ambient_occlusion: bool,
-    /// "clustered" (the probes of the pixel's cell) or "brute_force" (every probe: the reference).
-    mode: String,
+choices! {
+    enum Mode { Clustered = "clustered", BruteForce = "brute_force" }
 }
 
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            fog: true,
-            fog_colour: (0.05, 0.045, 0.04),
-            fog_density: 0.03,
-            fog_height: 0.0,
-            fog_falloff: 0.5,
-            reflections: true,
-            ssr: true,
-            ambient_occlusion: true,
-            mode: "clustered".into(),
-        }
+params! {
+    struct Params {
+        /// Height and distance fog.
+        fog: bool = true;
+        /// Finite, >= 0 (radiance): the fog's colour.
+        fog_colour: (f32, f32, f32) = (0.05, 0.045, 0.04);
+        /// Per metre at `fog_height`.
+        fog_density: f32 = 0.03, in [0.0, 1e4];
+        /// Metres.
+        fog_height: f32 = 0.0, in [-1e4, 1e4];
+        /// Per metre above `fog_height` (the shader uses at least 1e-4).
+        fog_falloff: f32 = 0.5, in [-1e4, 1e4];
+        /// Add reflections at all.
+        reflections: bool = true;
+        /// Use SSR where it is confident (else the probes only).
+        ssr: bool = true;
+        /// Specular occlusion from the SSAO.
+        ambient_occlusion: bool = true;
+        /// The probes of the pixel's cell, or every probe for every pixel (the reference).
+        mode: Mode = Mode::Clustered;
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    fog: [f32; 4],
-    fog_shape: [f32; 4],
-    switches: [u32; 4],
+settings! {
+    struct CompositeSettings {
+        fog: [f32; 4],
+        fog_shape: [f32; 4],
+        switches: [u32; 4],
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<CompositeSettings>("CompositeSettings")),
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("depth", Usage::Sampled),
+        slot("normals", Usage::Sampled),
+        slot("specular", Usage::Sampled),
+        slot("ssao", Usage::Sampled),
+        slot("ssr", Usage::Sampled),
+        slot("probe_cubes", Usage::Sampled),
+        slot("probe_data", Usage::StorageRead),
+        slot("cluster_offsets", Usage::StorageRead),
+        slot("cluster_items", Usage::StorageRead),
+        slot("lbuffer", Usage::ColorAttachment),
+    ],
+};
 
 struct Composite {
     pipeline: wgpu::RenderPipeline,
@@ -98,33 +111,13 @@ fn refuse_reflections_added_twice(ctx: &SetupContext<'_>) -> Result<(), SetupErr
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     if params.reflections {
         refuse_reflections_added_twice(ctx)?;
     }
-    let (r, g, b) = params.fog_colour;
-    let numbers = [
-        r,
-        g,
-        b,
-        params.fog_density,
-        params.fog_height,
-        params.fog_falloff,
-    ];
-    if numbers.iter().any(|x| !x.is_finite()) || params.fog_density < 0.0 {
-        return Err(ctx.error("fog numbers must be finite, fog_density >= 0"));
-    }
-    let every_probe = match params.mode.as_str() {
-        "clustered" => 0,
-        "brute_force" => 1,
-        other => {
-            return Err(ctx.error(format!(
-                "mode '{other}': expected \"clustered\" or \"brute_force\""
-            )));
-        }
-    };
-    let settings = Settings {
+    let [r, g, b, _] = crate::passes::check_colour(ctx, "fog_colour", params.fog_colour)?;
+    let settings = CompositeSettings {
         fog: [r, g, b, params.fog_density],
         fog_shape: [
             params.fog_height,
@@ -136,7 +129,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
             params.reflections as u32,
             params.ssr as u32,
             params.ambient_occlusion as u32,
-            every_probe,
+            params.mode.code(),
         ],
     };
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;

@@ -6,7 +6,18 @@
 use fg_graph::desc::Usage;
 
 use super::room::{self, RoomMesh};
+use crate::decl::{KindDecl, NoParams, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
+
+pub const DECL: KindDecl = KindDecl {
+    params: <NoParams as crate::decl::Params>::specs,
+    settings: None,
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("depth", Usage::DepthWrite),
+        slot("velocity", Usage::ColorAttachment),
+    ],
+};
 
 struct Prez {
     pipeline: wgpu::RenderPipeline,
@@ -14,10 +25,8 @@ struct Prez {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    ctx.no_params()?;
-    ctx.expect(Usage::DepthWrite, 1)?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
-    ctx.expect(Usage::Uniform, 1)?;
+    ctx.checked_params::<NoParams>()?;
+    ctx.check_signature(DECL.signature)?;
     let room = room::load(ctx)?;
     let depth = super::attachment_format(ctx, Usage::DepthWrite, 0)?;
     let velocity = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;

@@ -6,92 +6,103 @@
 //! `iteration` ("per_lane" | "scalarised") and `fast_path` are uniform switches of the same shader
 //! too: how the cell lists are walked (subgroup operations), never what a pixel sums.
 //! Lights holding a tile of the shadow atlas (the `shadow_atlas` pass) are attenuated by a PCF
-//! lookup; `shadows` is a uniform switch of how: `"pcf"` (or `true`, the default), `"none"` (or
-//! `false`: every light unshadowed) or `"ray_traced"`, the reference: one ray from the shaded
-//! point to the light against every box of the scene (exact hard shadows, shaders/box_raycast.wgsl;
-//! the boxes are bound in group 1 beside the settings), for the same lights (those holding a
-//! tile), or `"ray_traced_all"`: the same ray for every light, whether it holds a tile or not
-//! (the reference of the atlas's choice of lights too: it does not change with `tile`).
-//! `pcf_taps` (default 3: a 3 x 3 grid of bilinear comparisons, 1..=7) and `pcf_spacing`
-//! (texels between taps, default 1, 0..=8) shape the PCF kernel. The frame's
+//! lookup; `shadows` is a uniform switch of how: `"pcf"` (the default), `"none"` (every light
+//! unshadowed) or `"ray_traced"`, the reference: one ray from the shaded point to the light
+//! against every box of the scene (exact hard shadows, shaders/box_raycast.wgsl; the boxes are
+//! bound in group 1 beside the settings), for the same lights (those holding a tile), or
+//! `"ray_traced_all"`: the same ray for every light, whether it holds a tile or not (the
+//! reference of the atlas's choice of lights too: it does not change with `tile`). `pcf_taps`
+//! and `pcf_spacing` shape the PCF kernel (their ranges are in [`Params`]). The frame's
 //! `inputs: (reflections: Deferred)` leaves the probes' reflections to `deferred_composite`,
 //! which blends them with SSR (`Forward`, the default: this pass adds them).
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
-use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
 use super::room::{self, RoomMesh};
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// "clustered", "brute_force" or "count".
-    mode: String,
-    /// How the clustered lists are walked (the talk's "Leveraging Access Patterns"):
-    /// "per_lane" (each lane its own list) or "scalarised" (the subgroup minimum item each step,
-    /// its lanes process it and advance). Needs subgroup operations (wgpu::Features::SUBGROUP):
-    /// without them "per_lane" runs, and the run's warnings say so.
-    iteration: String,
-    /// The single-cell fast path: a subgroup whose lanes all share one cell walks that cell's list
-    /// with uniform indices.
-    fast_path: bool,
-    /// Probe reflections and diffuse indirect light (false: `ambient` instead).
-    probes: bool,
-    ambient: (f32, f32, f32),
-    /// How the lights holding a shadow tile are shadowed.
-    shadows: Shadowing,
-    /// The PCF kernel's taps per side and their spacing in atlas texels.
-    pcf_taps: u32,
-    pcf_spacing: f32,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            mode: "clustered".into(),
-            iteration: "per_lane".into(),
-            fast_path: false,
-            probes: true,
-            ambient: (0.03, 0.03, 0.035),
-            shadows: Shadowing::On(true),
-            pcf_taps: 3,
-            pcf_spacing: 1.0,
-        }
+choices! {
+    enum Mode {
+        Clustered = "clustered",
+        BruteForce = "brute_force",
+        Count = "count",
     }
 }
 
-/// `shadows`: a bool (the switch it always was) or a mode's name.
-#[derive(Debug, Deserialize)]
-#[serde(untagged)]
-enum Shadowing {
-    On(bool),
-    Mode(String),
+choices! {
+    enum Iteration { PerLane = "per_lane", Scalarised = "scalarised" }
 }
 
-/// shaders/forward_opaque.wgsl's SHADOWS_* values.
-const SHADOWS_NONE: u32 = 0;
-const SHADOWS_PCF: u32 = 1;
-const SHADOWS_RAY_TRACED: u32 = 2;
-const SHADOWS_RAY_TRACED_ALL: u32 = 3;
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Settings {
-    mode: u32,
-    use_probes: u32,
-    iteration: u32,
-    fast_path: u32,
-    ambient: [f32; 4],
-    shadows: u32,
-    deferred_reflections: u32,
-    pcf_taps: u32,
-    pcf_spacing: f32,
-    box_count: u32,
-    pad: [u32; 3],
+choices! {
+    /// shaders/forward_opaque.wgsl's SHADOWS_* values, in order.
+    enum Shadows {
+        Pcf = "pcf",
+        None = "none",
+        RayTraced = "ray_traced",
+        RayTracedAll = "ray_traced_all",
+    }
 }
+
+params! {
+    struct Params {
+        /// The cell's lists; the reference (every light, decal and probe for every pixel); or debug counts into the L-buffer (below).
+        mode: Mode = Mode::Clustered;
+        /// How the cell lists are walked: each lane its own list, or each step the subgroup's smallest item, shaded by the lanes holding it, which advance (needs subgroups: without them `per_lane` runs, and the run's warnings say so).
+        iteration: Iteration = Iteration::PerLane;
+        /// A subgroup whose lanes all share one cell walks that cell's list with uniform indices.
+        fast_path: bool = false;
+        /// Probe reflections and diffuse light; `false` uses `ambient`.
+        probes: bool = true;
+        /// Finite, >= 0 (linear colour): the light a surface gets where the probes are off.
+        ambient: (f32, f32, f32) = (0.03, 0.03, 0.035);
+        /// The lights holding a shadow tile: the atlas's PCF lookup; unshadowed; the reference, a ray to the light against the scene's boxes; or that ray for every light.
+        shadows: Shadows = Shadows::Pcf;
+        /// The PCF kernel is `pcf_taps` x `pcf_taps` bilinear comparisons.
+        pcf_taps: u32 = 3, in [1, 7];
+        /// Atlas texels between the kernel's taps.
+        pcf_spacing: f32 = 1.0, in [0.0, 8.0];
+    }
+}
+
+settings! {
+    struct OpaqueSettings {
+        mode: u32,
+        use_probes: u32,
+        iteration: u32,
+        fast_path: u32,
+        ambient: [f32; 4],
+        shadows: u32,
+        deferred_reflections: u32,
+        pcf_taps: u32,
+        pcf_spacing: f32,
+        box_count: u32,
+        pad: u32,
+        pad2: [u32; 2],
+    }
+}
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<OpaqueSettings>("OpaqueSettings")),
+    signature: &[
+        slot("depth", Usage::DepthRead),
+        slot("view", Usage::Uniform),
+        slot("cluster_offsets", Usage::StorageRead),
+        slot("cluster_items", Usage::StorageRead),
+        slot("light_data", Usage::StorageRead),
+        slot("decal_data", Usage::StorageRead),
+        slot("probe_data", Usage::StorageRead),
+        slot("decal_atlas", Usage::Sampled),
+        slot("probe_cubes", Usage::Sampled),
+        slot("shadow_atlas", Usage::Sampled),
+        slot("shadow_casters", Usage::StorageRead),
+        slot("lbuffer", Usage::ColorAttachment),
+        slot("normals", Usage::ColorAttachment),
+        slot("specular", Usage::ColorAttachment),
+    ],
+};
 
 struct Opaque {
     pipeline: wgpu::RenderPipeline,
@@ -119,37 +130,18 @@ fn reflections_deferred(ctx: &SetupContext<'_>) -> bool {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::DepthRead, 1)?;
-    ctx.expect(Usage::ColorAttachment, 3)?;
-    let mode = match params.mode.as_str() {
-        "clustered" => 0,
-        "brute_force" => 1,
-        "count" => 2,
-        other => {
-            return Err(ctx.error(format!(
-                "mode '{other}': expected \"clustered\", \"brute_force\" or \"count\""
-            )));
-        }
-    };
-    let iteration = match params.iteration.as_str() {
-        "per_lane" => 0,
-        "scalarised" => 1,
-        other => {
-            return Err(ctx.error(format!(
-                "iteration '{other}': expected \"per_lane\" or \"scalarised\""
-            )));
-        }
-    };
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
+    let iteration = params.iteration.code();
     // Without subgroup operations the plain iteration runs (said in the run's warnings); the
     // module then has subgroups of one lane (shaders/single_lane.wgsl), exact either way.
     let subgroups = ctx.device.features().contains(wgpu::Features::SUBGROUP);
-    let wants_subgroups = iteration == 1 || params.fast_path;
+    let wants_subgroups = params.iteration == Iteration::Scalarised || params.fast_path;
     let fallback = (wants_subgroups && !subgroups).then(|| {
         format!(
             "iteration '{}'{} needs subgroup operations, which this adapter does not offer: \
              each lane walks its own list (per_lane) instead",
-            params.iteration,
+            params.iteration.name(),
             if params.fast_path {
                 " with fast_path"
             } else {
@@ -160,30 +152,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let (iteration, fast_path) = if subgroups {
         (iteration, params.fast_path)
     } else {
-        (0, false)
+        (Iteration::PerLane.code(), false)
     };
-    let shadows = match &params.shadows {
-        Shadowing::On(false) => SHADOWS_NONE,
-        Shadowing::On(true) => SHADOWS_PCF,
-        Shadowing::Mode(mode) => match mode.as_str() {
-            "none" => SHADOWS_NONE,
-            "pcf" => SHADOWS_PCF,
-            "ray_traced" => SHADOWS_RAY_TRACED,
-            "ray_traced_all" => SHADOWS_RAY_TRACED_ALL,
-            other => {
-                return Err(ctx.error(format!(
-                    "shadows '{other}': expected \"pcf\", \"ray_traced\", \"ray_traced_all\" or \"none\" (or true / false)"
-                )));
-            }
-        },
-    };
-    // NaN is in no range.
-    if !((1..=7).contains(&params.pcf_taps) && (0.0..=8.0).contains(&params.pcf_spacing)) {
-        return Err(ctx.error(format!(
-            "pcf_taps {} and pcf_spacing {}: expected 1..=7 taps a side, 0..=8 texels apart",
-            params.pcf_taps, params.pcf_spacing
-        )));
-    }
     let room = room::load(ctx)?;
     let boxes = super::raycast::FrameBoxes::new(ctx, Some(room.clone()));
     let box_count = boxes.count;
@@ -191,18 +161,19 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     let targets: Vec<Option<wgpu::ColorTargetState>> = (0..3)
         .map(|n| super::attachment_format(ctx, Usage::ColorAttachment, n).map(|f| Some(f.into())))
         .collect::<Result<_, _>>()?;
-    let settings = Settings {
-        mode,
+    let settings = OpaqueSettings {
+        mode: params.mode.code(),
         use_probes: params.probes as u32,
         iteration,
         fast_path: fast_path as u32,
         ambient: crate::passes::check_colour(ctx, "ambient", params.ambient)?,
-        shadows,
+        shadows: params.shadows.code(),
         deferred_reflections: reflections_deferred(ctx) as u32,
         pcf_taps: params.pcf_taps,
         pcf_spacing: params.pcf_spacing,
         box_count,
-        pad: [0; 3],
+        pad: 0,
+        pad2: [0; 2],
     };
     let buffer = ctx
         .device

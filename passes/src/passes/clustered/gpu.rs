@@ -1,57 +1,60 @@
-//! The GPU layouts of the clustered data (shaders/doom_view.wgsl and shaders/clustered_lighting.wgsl)
-//! and their construction from an fg-scene scene, camera and cluster build.
+//! The GPU layouts of the clustered data (shaders/doom_view.wgsl, cluster_lights.wgsl,
+//! clustered_lighting.wgsl and probes.wgsl) and their construction from an fg-scene scene, camera
+//! and cluster build. Declared with `settings!`, so a test holds each to its WGSL struct through
+//! naga's layouter.
 
-use bytemuck::{Pod, Zeroable};
 use fg_scene::{Camera, Clusters, ConvexVolume, Decal, Light, LightShape, Probe, Scene};
 use glam::{Mat3, Mat4};
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct View {
-    pub view_proj: [[f32; 4]; 4],
-    pub prev_view_proj: [[f32; 4]; 4],
-    pub world_to_view: [[f32; 4]; 4],
-    pub camera_position: [f32; 4],
-    pub resolution: [f32; 4],
-    pub grid: [u32; 4],
-    pub slice_log: [f32; 4],
-    pub counts: [u32; 4],
-    /// Clip to world: the deferred passes rebuild positions from depth.
-    pub inv_view_proj: [[f32; 4]; 4],
-    /// xy: dynamic resolution's share of each full-size target rendered (`PassInputs::render_scale`).
-    pub render_scale: [f32; 4],
+use crate::decl::settings;
+
+settings! {
+    pub struct View {
+        pub view_proj: [[f32; 4]; 4],
+        pub prev_view_proj: [[f32; 4]; 4],
+        pub world_to_view: [[f32; 4]; 4],
+        pub camera_position: [f32; 4],
+        pub resolution: [f32; 4],
+        pub grid: [u32; 4],
+        pub slice_log: [f32; 4],
+        pub counts: [u32; 4],
+        /// Clip to world: the deferred passes rebuild positions from depth.
+        pub inv_view_proj: [[f32; 4]; 4],
+        /// xy: dynamic resolution's share of each full-size target rendered (`PassInputs::render_scale`).
+        pub render_scale: [f32; 4],
+    }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct ClusterLight {
-    pub planes: [[f32; 4]; 6],
-    pub position: [f32; 4],
-    pub colour: [f32; 4],
-    pub axis_x: [f32; 4],
-    pub axis_y: [f32; 4],
-    pub axis_z: [f32; 4],
+settings! {
+    pub struct ClusterLight {
+        pub planes: [[f32; 4]; 6],
+        pub position: [f32; 4],
+        pub colour: [f32; 4],
+        pub axis_x: [f32; 4],
+        pub axis_y: [f32; 4],
+        pub axis_z: [f32; 4],
+    }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct ClusterDecal {
-    pub projection: [[f32; 4]; 4],
-    pub scale_bias: [f32; 4],
-    pub axis_x: [f32; 4],
-    pub axis_y: [f32; 4],
-    pub axis_z: [f32; 4],
+settings! {
+    pub struct ClusterDecal {
+        pub projection: [[f32; 4]; 4],
+        pub scale_bias: [f32; 4],
+        pub axis_x: [f32; 4],
+        pub axis_y: [f32; 4],
+        pub axis_z: [f32; 4],
+    }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct ClusterProbe {
-    pub position: [f32; 4],
-    pub center: [f32; 4],
-    pub half_extents: [f32; 4],
-    pub axis_x: [f32; 4],
-    pub axis_y: [f32; 4],
-    pub axis_z: [f32; 4],
+settings! {
+    pub struct ClusterProbe {
+        pub position: [f32; 4],
+        pub center: [f32; 4],
+        pub half_extents: [f32; 4],
+        pub axis_x: [f32; 4],
+        pub axis_y: [f32; 4],
+        pub axis_z: [f32; 4],
+    }
 }
 
 pub fn view_proj(camera: &Camera) -> Mat4 {
@@ -211,6 +214,7 @@ pub fn items(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::decl::{SettingsDecl, check_layout};
 
     #[test]
     fn upload_order_puts_the_packed_items_first_and_keeps_every_item() {
@@ -221,10 +225,23 @@ mod tests {
 
     #[test]
     fn layouts_match_the_wgsl_structs() {
-        // Sizes the WGSL structs of shaders/doom_view.wgsl and clustered_lighting.wgsl have.
-        assert_eq!(std::mem::size_of::<View>(), 352);
-        assert_eq!(std::mem::size_of::<ClusterLight>(), 176);
-        assert_eq!(std::mem::size_of::<ClusterDecal>(), 128);
-        assert_eq!(std::mem::size_of::<ClusterProbe>(), 96);
+        // A shader that includes every one of them (doom_view, cluster_lights,
+        // clustered_lighting, probes.wgsl), laid out by naga: a field added, moved or
+        // resized on one side fails here.
+        let registry = crate::Registry::builtin();
+        let shader = registry
+            .shader("forward_opaque")
+            .unwrap()
+            .expect("forward_opaque has a shader");
+        for decl in [
+            SettingsDecl::of::<View>("View"),
+            SettingsDecl::of::<ClusterLight>("ClusterLight"),
+            SettingsDecl::of::<ClusterDecal>("ClusterDecal"),
+            SettingsDecl::of::<ClusterProbe>("ClusterProbe"),
+        ] {
+            if let Err(error) = check_layout(&shader.module, &decl) {
+                panic!("{error}");
+            }
+        }
     }
 }

@@ -59,7 +59,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![],
             create: cluster_upload::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(cluster_upload::DECL),
         },
         Kind {
             name: "depth_velocity",
@@ -69,7 +69,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: depth_velocity::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(depth_velocity::DECL),
         },
         Kind {
             name: "decal_atlas",
@@ -83,7 +83,7 @@ pub fn kinds() -> Vec<Kind> {
             shader: vec![include_str!("../../../../shaders/shadow_atlas.wgsl")],
             create: shadow_atlas::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(shadow_atlas::DECL),
         },
         Kind {
             name: "probe_capture",
@@ -99,7 +99,7 @@ pub fn kinds() -> Vec<Kind> {
             create: probe_capture::create,
             // The filter samples each mip of the cubes it renders to make the next.
             internal_usages: &[(Usage::ColorAttachment, wgpu::TextureUsages::TEXTURE_BINDING)],
-            decl: None,
+            decl: Some(probe_capture::DECL),
         },
         Kind {
             name: "forward_opaque",
@@ -116,7 +116,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: forward_opaque::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(forward_opaque::DECL),
         },
         Kind {
             name: "ssao",
@@ -153,7 +153,7 @@ pub fn kinds() -> Vec<Kind> {
             ],
             create: deferred_composite::create,
             internal_usages: &[],
-            decl: None,
+            decl: Some(deferred_composite::DECL),
         },
         Kind {
             name: "debug_view",

@@ -6,60 +6,64 @@
 //! filters the mip chain the opaque pass reads for rough reflections and diffuse light
 //! ([`super::probe_filter`]).
 //!
-//! Draws the frame's scene (`inputs`). Params: `once`, `ambient`; `filter`: `"ggx"` (default: mip m is mip 0
-//! GGX-prefiltered at roughness min(m / 3, 1), Karis' split sum with N = V = R) or `"box"` (each
-//! mip a 2x2 box of the one above: cheaper, and far from GGX); `ggx_samples` (default 1024,
-//! 1..=16384): Hammersley samples per texel of `ggx`, its reference at 16384. Capture runs once,
-//! so the filter's cost is a one-off.
+//! Draws the frame's scene (`inputs`). Params ([`Params`]): `once`, `ambient`; `filter`: `"ggx"`
+//! (default: mip m is mip 0 GGX-prefiltered at roughness min(m / 3, 1), Karis' split sum with
+//! N = V = R) or `"box"` (each mip a 2x2 box of the one above: cheaper, and far from GGX);
+//! `ggx_samples`: Hammersley samples per texel of `ggx`, its reference at 16384. Capture runs
+//! once, so the filter's cost is a one-off.
 
 use std::sync::Arc;
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use glam::Vec3;
-use serde::Deserialize;
 use wgpu::util::DeviceExt;
 
 use super::probe_filter::{Filter, ProbeFilter};
 use super::room::{self, Room};
+use crate::decl::{KindDecl, SettingsDecl, choices, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Capture on the first frame only (the cubes are Persistent); false recaptures every frame.
-    once: bool,
-    /// What a probe sees where other probes would light it.
-    ambient: (f32, f32, f32),
-    /// How the roughness mips are made: `box` (production) or `ggx` (the reference).
-    filter: String,
-    /// Hammersley samples per texel of the `ggx` filter.
-    ggx_samples: u32,
+choices! {
+    /// How the roughness mips are made ([`Filter`]).
+    enum FilterChoice { Ggx = "ggx", Box = "box" }
 }
 
-/// A one-off cost, but a bound keeps a typo from hanging the device.
-const MAX_GGX_SAMPLES: u32 = 16384;
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            once: true,
-            ambient: (0.03, 0.03, 0.035),
-            // docs/RESULTS.md: the box mips were the frame's largest error (FLIP 0.148 against
-            // GGX); GGX at 1024 samples is the knee of its own chart, for the same one-off cost.
-            filter: "ggx".into(),
-            ggx_samples: 1024,
-        }
+params! {
+    struct Params {
+        /// Capture on the first recorded frame only (the cubes are Persistent); `false` recaptures every frame.
+        once: bool = true;
+        /// Finite, >= 0 (linear colour): what a probe sees where other probes would light it.
+        ambient: (f32, f32, f32) = (0.03, 0.03, 0.035);
+        /// The GGX prefilter of mip 0 (docs/RESULTS.md: the box mips were the frame's largest error, FLIP 0.148 against GGX), or 2x2 boxes of the mip above.
+        filter: FilterChoice = FilterChoice::Ggx;
+        /// Hammersley samples per texel of `ggx` (1024: the knee of its chart; its reference is 16384). A one-off cost, but the bound keeps a typo from hanging the device.
+        ggx_samples: u32 = 1024, in [1, 16384];
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct CaptureFace {
-    view_proj: [[f32; 4]; 4],
-    position: [f32; 4],
-    ambient: [f32; 4],
+settings! {
+    /// One face's uniform (each at a 256-byte dynamic offset).
+    struct CaptureFace {
+        view_proj: [[f32; 4]; 4],
+        position: [f32; 4],
+        ambient: [f32; 4],
+    }
 }
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<CaptureFace>("CaptureFace")),
+    signature: &[
+        slot("view", Usage::Uniform),
+        slot("cluster_offsets", Usage::StorageRead),
+        slot("cluster_items", Usage::StorageRead),
+        slot("light_data", Usage::StorageRead),
+        slot("decal_data", Usage::StorageRead),
+        slot("probe_data", Usage::StorageRead),
+        slot("decal_atlas", Usage::Sampled),
+        slot("cubes", Usage::ColorAttachment),
+    ],
+};
 
 /// Forward and up of cube face `face` (+X -X +Y -Y +Z -Z).
 pub fn cube_face_basis(face: usize) -> (Vec3, Vec3) {
@@ -88,8 +92,8 @@ struct Capture {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::ColorAttachment, 1)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let room = room::load(ctx)?;
     let format = super::attachment_format(ctx, Usage::ColorAttachment, 0)?;
     let (mips, layers) = super::texture_shape(ctx, Usage::ColorAttachment, 0)?;
@@ -190,19 +194,11 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         true,
         None,
     )?;
-    let samples = params.ggx_samples;
-    if !(1..=MAX_GGX_SAMPLES).contains(&samples) {
-        return Err(ctx.error(format!(
-            "ggx_samples must be 1..={MAX_GGX_SAMPLES}, not {samples}"
-        )));
-    }
-    let Some(kind) = Filter::parse(&params.filter) else {
-        return Err(ctx.error(format!(
-            "filter must be \"box\" or \"ggx\", not {:?}",
-            params.filter
-        )));
+    let kind = match params.filter {
+        FilterChoice::Ggx => Filter::Ggx,
+        FilterChoice::Box => Filter::Box,
     };
-    let filter = ProbeFilter::new(ctx.device, format, kind, samples).map_err(|e| ctx.error(e))?;
+    let filter = ProbeFilter::new(ctx.device, format, kind, params.ggx_samples).map_err(|e| ctx.error(e))?;
     Ok(Box::new(Capture {
         pipeline,
         depth_only,

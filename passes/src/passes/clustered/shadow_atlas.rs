@@ -27,11 +27,9 @@
 use std::cell::RefCell;
 use std::sync::Arc;
 
-use bytemuck::{Pod, Zeroable};
 use fg_graph::desc::Usage;
 use fg_graph::graph::ResourceKind;
 use fg_scene::LightShape;
-use serde::Deserialize;
 
 use super::room::{self, Room, RoomMesh};
 use super::shadow_pack::{Packer, size_for_distance};
@@ -42,54 +40,57 @@ use super::shadow_tiles::{
     projector_far, tile_view_proj,
 };
 pub use super::shadow_tiles::{tile_bounds, tile_is_stale, tiles_of};
+use crate::decl::{KindDecl, SettingsDecl, params, settings, slot};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-struct Params {
-    /// Keep tiles whose light did not change (false: render every tile every frame).
-    cached: bool,
-    /// How many point lights cast shadows (six tiles each, one atlas row each at most).
-    point_lights: Option<u32>,
-    /// How many projectors cast shadows (one tile each, after the cubes in each row).
-    projectors: Option<u32>,
-    /// Tile edge in texels of the nearest lights (a power of two).
-    tile: u32,
-    /// The smallest tile edge distance or room may give a light (None: `tile`, one size).
-    min_tile: Option<u32>,
-    /// Metres from the camera within which a light gets `tile`; each doubling halves it.
-    lod_distance: f32,
-    /// At most this many tile updates a frame (None: every due one).
-    max_updates: Option<u32>,
-    /// A light `k` halvings below `tile` looks for moving objects every `2^k` frames.
-    far_refresh: bool,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            cached: true,
-            point_lights: None,
-            projectors: None,
-            tile: 256,
-            min_tile: None,
-            lod_distance: 8.0,
-            max_updates: None,
-            far_refresh: false,
-        }
+params! {
+    struct Params {
+        /// Keep tiles whose light did not change; `false` re-renders every held tile every frame (the reference).
+        cached: bool = true;
+        /// Point lights that cast shadows, six tiles each (None: `cells / 8`, cells the atlas's `tile`-texel squares); what does not fit is lowered, then dropped.
+        point_lights: Option<u32> = None;
+        /// Projectors that cast shadows, one tile each (None: `cells - 6 * point_lights`); the same.
+        projectors: Option<u32> = None;
+        /// The nearest lights' tile edge in texels: a power of two that fits the atlas's width and height.
+        tile: u32 = 256, in [MIN_TILE, 1 << 16];
+        /// The smallest tile edge distance or room may give a light, a power of two up to `tile` (None: `tile`, one size).
+        min_tile: Option<u32> = None, in [Some(MIN_TILE), Some(1 << 16)];
+        /// Metres from the camera within which a light gets `tile`; each doubling beyond halves it.
+        lod_distance: f32 = 8.0, in [1e-6, 1e6];
+        /// Tile updates a frame at most (None: every due one).
+        max_updates: Option<u32> = None, in [Some(1), Some(u32::MAX)];
+        /// A light `k` halvings below `tile` looks for moving objects in its tiles every `2^k` frames.
+        far_refresh: bool = false;
     }
 }
 
-/// shaders/shadows.wgsl's `ShadowCaster`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct ShadowCaster {
-    pub view_proj: [[f32; 4]; 4],
-    pub rect: [f32; 4],
-    pub filtering: [f32; 4],
-    pub center: [f32; 4],
-    pub depth_range: [f32; 4],
+settings! {
+    /// One tile's matrix (each at a [`TILE_STRIDE`] dynamic offset of a ring slot).
+    struct ShadowTile {
+        view_proj: [[f32; 4]; 4],
+    }
 }
+
+settings! {
+    /// shaders/shadows.wgsl's `ShadowCaster`: one per scene light.
+    #[derive(Default)]
+    pub struct ShadowCaster {
+        pub view_proj: [[f32; 4]; 4],
+        pub rect: [f32; 4],
+        pub filtering: [f32; 4],
+        pub center: [f32; 4],
+        pub depth_range: [f32; 4],
+    }
+}
+
+pub const DECL: KindDecl = KindDecl {
+    params: <Params as crate::decl::Params>::specs,
+    settings: Some(SettingsDecl::of::<ShadowTile>("ShadowTile")),
+    signature: &[
+        slot("atlas", Usage::DepthWrite),
+        slot("records", Usage::CopyDst),
+    ],
+};
 
 /// What one frame of a `shadow_atlas` pass did.
 #[derive(Clone, Debug, PartialEq)]
@@ -189,9 +190,8 @@ struct Shortfalls {
 }
 
 pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
-    let params: Params = ctx.params()?;
-    ctx.expect(Usage::DepthWrite, 1)?;
-    ctx.expect(Usage::CopyDst, 1)?;
+    let params: Params = ctx.checked_params()?;
+    ctx.check_signature(DECL.signature)?;
     let room = room::load(ctx)?;
     let format = super::attachment_format(ctx, Usage::DepthWrite, 0)?;
     let atlas_size = ctx
@@ -205,31 +205,25 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         })
         .ok_or_else(|| ctx.error("shadow_atlas writes a depth texture"))?;
     // Below 16 texels a tile is useless, and the per-tile staging (a matrix slot per tile)
-    // would grow without bound.
+    // would grow without bound (the declared ranges); the rest depends on the atlas.
     let min_tile = params.min_tile.unwrap_or(params.tile);
-    if params.tile < MIN_TILE
-        || !params.tile.is_power_of_two()
-        || params.tile > atlas_size.0.min(atlas_size.1)
-    {
-        return Err(ctx.error(format!(
-            "tile {}: it must be at least {MIN_TILE} texels, a power of two, and fit the {}x{} atlas",
-            params.tile, atlas_size.0, atlas_size.1
-        )));
+    if !params.tile.is_power_of_two() || params.tile > atlas_size.0.min(atlas_size.1) {
+        return Err(ctx.param_error(
+            "tile",
+            format!(
+                "tile {}: it must be a power of two and fit the {}x{} atlas",
+                params.tile, atlas_size.0, atlas_size.1
+            ),
+        ));
     }
-    if min_tile < MIN_TILE || !min_tile.is_power_of_two() || min_tile > params.tile {
-        return Err(ctx.error(format!(
-            "min_tile {min_tile}: it must be a power of two from {MIN_TILE} to tile ({})",
-            params.tile
-        )));
-    }
-    if !(params.lod_distance.is_finite() && params.lod_distance > 0.0) {
-        return Err(ctx.error(format!(
-            "lod_distance {}: it must be finite and above 0 metres",
-            params.lod_distance
-        )));
-    }
-    if params.max_updates == Some(0) {
-        return Err(ctx.error("max_updates 0 would never render a tile: give at least 1"));
+    if !min_tile.is_power_of_two() || min_tile > params.tile {
+        return Err(ctx.param_error(
+            "min_tile",
+            format!(
+                "min_tile {min_tile}: it must be a power of two from {MIN_TILE} to tile ({})",
+                params.tile
+            ),
+        ));
     }
     let (columns, rows) = (atlas_size.0 / params.tile, atlas_size.1 / params.tile);
     let cells = columns * rows;
@@ -293,7 +287,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
                     resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                         buffer: &buffer,
                         offset: 0,
-                        size: wgpu::BufferSize::new(64),
+                        size: wgpu::BufferSize::new(std::mem::size_of::<ShadowTile>() as u64),
                     }),
                 }],
             });
@@ -490,8 +484,11 @@ impl Pass for Shadows {
         for (index, held) in self.held.iter().enumerate() {
             for face in 0..held.tiles() {
                 let at = ((index * 6 + face) as u64 * TILE_STRIDE) as usize;
-                let matrix = tile_view_proj(&held.content.shape, face).to_cols_array_2d();
-                bytes[at..at + 64].copy_from_slice(bytemuck::bytes_of(&matrix));
+                let matrix = ShadowTile {
+                    view_proj: tile_view_proj(&held.content.shape, face).to_cols_array_2d(),
+                };
+                bytes[at..at + std::mem::size_of::<ShadowTile>()]
+                    .copy_from_slice(bytemuck::bytes_of(&matrix));
             }
             if held.ready() {
                 records[held.content.light] = self.record_of(held);
@@ -644,8 +641,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_record_matches_the_wgsl_struct() {
-        // shaders/shadows.wgsl's ShadowCaster: a mat4x4 and four vec4.
-        assert_eq!(std::mem::size_of::<ShadowCaster>(), 128);
+    fn the_tile_uniform_and_the_record_match_their_wgsl_structs() {
+        // The record is read by the lit passes (shaders/shadows.wgsl in forward_opaque's
+        // shader); the tile's uniform is the kind's own (the registry's test of every kind
+        // checks it too).
+        let registry = crate::Registry::builtin();
+        let opaque = registry.shader("forward_opaque").unwrap().unwrap();
+        let record = SettingsDecl::of::<ShadowCaster>("ShadowCaster");
+        assert_eq!(crate::decl::check_layout(&opaque.module, &record), Ok(()));
+        let atlas = registry.shader("shadow_atlas").unwrap().unwrap();
+        let tile = DECL.settings.unwrap();
+        assert_eq!(crate::decl::check_layout(&atlas.module, &tile), Ok(()));
     }
 }
