@@ -33,14 +33,21 @@ pub fn mip_roughness(mip: u32) -> f32 {
     (mip as f32 / LOD_PER_ROUGHNESS).min(1.0)
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct FilterSettings {
-    mode: u32,
-    samples: u32,
-    roughness: f32,
-    size: f32,
+crate::decl::settings! {
+    /// One target mip's uniform (shaders/probe_filter.wgsl's `FilterSettings`).
+    struct FilterSettings {
+        mode: u32,
+        samples: u32,
+        roughness: f32,
+        size: f32,
+    }
 }
+
+/// The filter's shader: its own module, not part of `probe_capture`'s.
+const SOURCE: [&str; 2] = [
+    include_str!("../../../../shaders/cube_faces.wgsl"),
+    include_str!("../../../../shaders/probe_filter.wgsl"),
+];
 
 /// Uniform slots are 256 bytes apart (the minimum uniform offset alignment).
 const SLOT: u64 = 256;
@@ -61,11 +68,7 @@ impl ProbeFilter {
         filter: Filter,
         samples: u32,
     ) -> Result<ProbeFilter, String> {
-        let source = [
-            include_str!("../../../../shaders/cube_faces.wgsl"),
-            include_str!("../../../../shaders/probe_filter.wgsl"),
-        ]
-        .concat();
+        let source = SOURCE.concat();
         // Handed to wgpu as naga IR, like every kind's shader (WGSL source would carry an
         // OpSource the Vulkan validation layer does not know).
         let checked = crate::shader::check_shader("probe_filter.wgsl", &source)?;
@@ -230,5 +233,17 @@ impl ProbeFilter {
                 pass.draw(0..3, layer..layer + 1); // the instance is the layer
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_filter_uniform_matches_its_wgsl_struct() {
+        let checked = crate::shader::check_shader("probe_filter.wgsl", &SOURCE.concat()).unwrap();
+        let decl = crate::decl::SettingsDecl::of::<FilterSettings>("FilterSettings");
+        assert_eq!(crate::decl::check_layout(&checked.module, &decl), Ok(()));
     }
 }
