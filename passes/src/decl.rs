@@ -679,7 +679,12 @@ mod tests {
             checked.push(kind);
         }
         assert!(checked.len() >= 11, "{checked:?}");
-        for room in ["shadow_atlas", "probe_capture", "forward_opaque", "deferred_composite"] {
+        for room in [
+            "shadow_atlas",
+            "probe_capture",
+            "forward_opaque",
+            "deferred_composite",
+        ] {
             assert!(checked.contains(&room), "{room}: {checked:?}");
         }
     }

@@ -236,8 +236,11 @@ pub(crate) fn check_colour(
     if [r, g, b].iter().all(|c| c.is_finite() && *c >= 0.0) {
         Ok([r, g, b, 0.0])
     } else {
-        Err(ctx.param_error(name, format!(
-            "{name} must be three finite numbers >= 0 (a linear colour), got ({r}, {g}, {b})"
-        )))
+        Err(ctx.param_error(
+            name,
+            format!(
+                "{name} must be three finite numbers >= 0 (a linear colour), got ({r}, {g}, {b})"
+            ),
+        ))
     }
 }

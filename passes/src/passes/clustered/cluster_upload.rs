@@ -96,15 +96,14 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         .collect::<Result<_, _>>()?;
     let (x, y, z) = params.grid;
     // The grid is checked first: its cell count may not even fit a u32.
-    let grid = GridConfig::new([x, y, z], params.near_extended, params.far_extended).map_err(
-        |e| {
+    let grid =
+        GridConfig::new([x, y, z], params.near_extended, params.far_extended).map_err(|e| {
             let param = match e {
                 fg_scene::GridError::ExtendedPlanes { .. } => "near_extended",
                 _ => "grid",
             };
             ctx.param_error(param, format!("grid: {e}"))
-        },
-    )?;
+        })?;
     let cells = grid.cell_count() as u64;
     let needed = [
         std::mem::size_of::<View>() as u64,

@@ -198,7 +198,8 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         FilterChoice::Ggx => Filter::Ggx,
         FilterChoice::Box => Filter::Box,
     };
-    let filter = ProbeFilter::new(ctx.device, format, kind, params.ggx_samples).map_err(|e| ctx.error(e))?;
+    let filter =
+        ProbeFilter::new(ctx.device, format, kind, params.ggx_samples).map_err(|e| ctx.error(e))?;
     Ok(Box::new(Capture {
         pipeline,
         depth_only,
