@@ -152,6 +152,47 @@ impl InRange for (f32, f32, f32) {
     }
 }
 
+impl ParamValue for (u32, u32, u32) {
+    fn type_name() -> String {
+        "(u32, u32, u32)".into()
+    }
+    fn render(&self) -> String {
+        format!("({}, {}, {})", self.0, self.1, self.2)
+    }
+}
+
+/// An optional param: absent (or `None`) falls back to what the kind's doc says.
+impl<T: ParamValue> ParamValue for Option<T> {
+    fn type_name() -> String {
+        format!("{}, optional", T::type_name())
+    }
+    fn render(&self) -> String {
+        self.as_ref().map_or_else(|| "None".into(), T::render)
+    }
+    fn valid() -> Option<String> {
+        T::valid()
+    }
+}
+
+/// An optional param's range holds its value when given (bounds written `Some(low)`, `Some(high)`).
+impl<T: InRange> InRange for Option<T> {
+    fn in_range(&self, low: &Self, high: &Self) -> bool {
+        match (self, low, high) {
+            (Some(value), Some(low), Some(high)) => value.in_range(low, high),
+            _ => true,
+        }
+    }
+    fn show(&self) -> String {
+        self.as_ref().map_or_else(String::new, T::show)
+    }
+    fn refusal(&self, name: &str, low: &Self, high: &Self) -> String {
+        match (self, low, high) {
+            (Some(value), Some(low), Some(high)) => value.refusal(name, low, high),
+            _ => format!("{name} is out of range"),
+        }
+    }
+}
+
 /// `name`'s value checked against `low..=high` (the declared range).
 pub fn check_range<T: InRange>(
     name: &'static str,
@@ -249,9 +290,20 @@ macro_rules! choices {
 
         impl<'de> serde::Deserialize<'de> for $name {
             fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-                let text = <String as serde::Deserialize>::deserialize(deserializer)?;
-                $( if text == $text { return Ok($name::$variant); } )+
-                Err(<D::Error as serde::de::Error>::custom($crate::decl::not_a_choice(&text, Self::CHOICES)))
+                // Any value, so a number or a bool (`shadows: false`) is refused with the
+                // choices listed rather than a bare "expected string".
+                struct Choice;
+                impl<'de> serde::de::Visitor<'de> for Choice {
+                    type Value = $name;
+                    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                        f.write_str(&$crate::decl::choice_list($name::CHOICES).replace('`', ""))
+                    }
+                    fn visit_str<E: serde::de::Error>(self, text: &str) -> Result<$name, E> {
+                        $( if text == $text { return Ok($name::$variant); } )+
+                        Err(E::custom($crate::decl::not_a_choice(text, $name::CHOICES)))
+                    }
+                }
+                deserializer.deserialize_any(Choice)
             }
         }
 
@@ -331,14 +383,15 @@ pub trait Uniform: bytemuck::Pod {
 }
 
 /// Declares a kind's settings uniform: the `#[repr(C)]` Pod struct and its field list, which
-/// [`check_layout`] compares with the WGSL struct of the same name.
+/// [`check_layout`] compares with the WGSL struct of the same name. Fields may be `pub` (the
+/// structs several kinds share, `clustered/gpu.rs`).
 macro_rules! settings {
-    ($(#[$meta:meta])* $vis:vis struct $name:ident { $( $(#[doc = $doc:literal])* $field:ident : $ty:ty ),+ $(,)? }) => {
+    ($(#[$meta:meta])* $vis:vis struct $name:ident { $( $(#[doc = $doc:literal])* $fvis:vis $field:ident : $ty:ty ),+ $(,)? }) => {
         $(#[$meta])*
         #[repr(C)]
         #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
         $vis struct $name {
-            $( $(#[doc = $doc])* $field: $ty, )+
+            $( $(#[doc = $doc])* $fvis $field: $ty, )+
         }
 
         impl $crate::decl::Uniform for $name {
@@ -1002,8 +1055,18 @@ mod tests {
             }
             checked.push(kind);
         }
-        assert!(checked.len() >= 10, "{checked:?}");
-        for kind in ["glass", "particles", "particle_light_atlas", "bloom", "taa"] {
+        assert!(checked.len() >= 14, "{checked:?}");
+        for kind in [
+            "glass",
+            "particles",
+            "particle_light_atlas",
+            "bloom",
+            "taa",
+            "shadow_atlas",
+            "probe_capture",
+            "forward_opaque",
+            "deferred_composite",
+        ] {
             assert!(checked.contains(&kind), "{kind} not checked: {checked:?}");
         }
     }
@@ -1058,6 +1121,12 @@ mod tests {
                 .to_string()
                 .contains("'exact': expected \"screen\" or \"reference\""),
             "{error}"
+        );
+        // A value of another type (an old bool form) still lists the choices.
+        let bool_form = parse("(mode: false)").unwrap_err().to_string();
+        assert!(
+            bool_form.contains("expected \"screen\" or \"reference\""),
+            "{bool_form}"
         );
     }
 }

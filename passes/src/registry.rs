@@ -219,10 +219,7 @@ impl SetupContext<'_> {
     /// Refuses any `params`: for kinds that take none, so a misspelt or misplaced parameter is an
     /// error at its line, not silently ignored.
     pub fn no_params(&self) -> Result<(), SetupError> {
-        #[derive(Default, serde::Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct NoParams {}
-        self.params::<NoParams>().map(|_| ())
+        self.checked_params::<crate::decl::NoParams>().map(|_| ())
     }
 
     /// The shader module; an error for a kind that has none.

@@ -59,7 +59,9 @@ pub(super) fn duplicate_names<T>(items: &[T], name: impl Fn(&T) -> &str) -> Vec<
         .map(|(i, item)| {
             FixedState::default()
                 .hash_one(name(item))
-                .checked_shl(index_bits).unwrap_or(0) | i as u64
+                .checked_shl(index_bits)
+                .unwrap_or(0)
+                | i as u64
         })
         .collect();
     packed.sort_unstable();

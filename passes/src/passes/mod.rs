@@ -209,7 +209,7 @@ pub fn settings_compute(
     Ok((pipeline, group))
 }
 
-/// A linear colour param: three finite, non-negative channels.
+/// A linear colour param: three finite, non-negative channels; refused at the param's line.
 pub(crate) fn check_colour(
     ctx: &crate::registry::SetupContext<'_>,
     name: &str,
@@ -218,8 +218,11 @@ pub(crate) fn check_colour(
     if [r, g, b].iter().all(|c| c.is_finite() && *c >= 0.0) {
         Ok([r, g, b, 0.0])
     } else {
-        Err(ctx.error(format!(
-            "{name} must be three finite numbers >= 0 (a linear colour), got ({r}, {g}, {b})"
-        )))
+        Err(ctx.param_error(
+            name,
+            format!(
+                "{name} must be three finite numbers >= 0 (a linear colour), got ({r}, {g}, {b})"
+            ),
+        ))
     }
 }
