@@ -1125,7 +1125,7 @@ mod tests {
         // A value of another type (an old bool form) still lists the choices.
         let bool_form = parse("(mode: false)").unwrap_err().to_string();
         assert!(
-            bool_form.contains("expected \"screen\" or \"reference\""),
+            bool_form.contains("Expected \"screen\" or \"reference\" but found the boolean"),
             "{bool_form}"
         );
     }
