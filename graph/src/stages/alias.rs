@@ -29,6 +29,8 @@
 //! bits each); a heap whose instances stacked reach 1 TiB, too large to pack, is laid out with
 //! no sharing.
 
+mod repair;
+
 use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
 use crate::schedule::{Heap, HeapKind, Instance, InstanceId, Placement};
@@ -308,13 +310,25 @@ fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
             }
         }
     }
-    // Another whole-heap order only where the greedy ones leave more than 1% over the bound
-    // (2% past the limit, see the module docs).
+    // Another whole-heap order, then window repair ([`repair`]), only where the greedy ones
+    // leave more than 1% over the bound (2% past the limit, see the module docs). Past the
+    // limit the repair goes first: it reaches the 2% in a fraction of best fit by breadth's
+    // cost, which then runs only where it does not.
     let slack = if members.len() <= GREEDY_BY_SIZE_LIMIT {
         bound / 100
     } else {
         bound / 50
     };
+    let large = members.len() > GREEDY_BY_SIZE_LIMIT;
+    let repair_over = |best: &mut Vec<u64>, best_height: &mut u64| {
+        if *best_height > bound + slack {
+            repair::repair(members, aligns, &overlaps, best, bound + slack);
+            *best_height = top(members, best);
+        }
+    };
+    if large {
+        repair_over(&mut best, &mut best_height);
+    }
     if best_height > bound + slack {
         let offsets = place_in_sequence(
             members,
@@ -327,7 +341,11 @@ fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
         let height = top(members, &offsets);
         if height < best_height {
             best = offsets;
+            best_height = height;
         }
+    }
+    if !large {
+        repair_over(&mut best, &mut best_height);
     }
     best
 }
