@@ -19,10 +19,16 @@
 //! 1% over its bound (2% past the limit, where each whole-heap order costs about a fifth of
 //! the compile), best fit (the smallest gap that holds it) by breadth:
 //! the instances alive at the fullest submissions first, which packs a heap of long-lived
-//! instances tighter where it peaks. The bound is the heap's own (its most bytes alive at
-//! once): textures and buffers never share a heap, so where they peak at different
-//! submissions the schedule's `transient_bytes_lower_bound` is out of reach, and
-//! [`heap_lower_bounds`] is the tighter bound to measure against. Each order costs
+//! instances tighter where it peaks, and window repair ([`repair`]): the members around the
+//! one at the top re-placed in a local search, the rest left where they are, which fills the
+//! holes one crowded submission leaves in every whole-heap order. Past the limit the repair
+//! goes first and breadth runs only where it leaves the heap over. The bound is the heap's
+//! own (its most bytes alive at once): textures and buffers never share a heap, so where they
+//! peak at different submissions the schedule's `transient_bytes_lower_bound` is out of
+//! reach, and [`heap_lower_bounds`] is the tighter bound to measure against. Since any two
+//! members alive at a common submission conflict and no others do, the conflicts form an
+//! interval graph, whose heaviest clique is exactly that peak: no clique (or antichain)
+//! bound is tighter; what a placement misses it loses to fragmentation. Each order costs
 //! O(n log n + overlaps log overlaps), and overlaps grow with the instances alive at once
 //! (a few dozen), not with the frame. Sorting the placed neighbours' ranges is most of an
 //! order, so ranges are packed into one integer each (in 256-byte units: start and end in 32

@@ -13,7 +13,7 @@
 //! O(window overlaps log overlaps), a few dozen members, not the frame; the search is seeded,
 //! so the placement is deterministic.
 
-use super::{Aligns, Interval, first_fit, packed_range, top};
+use super::{ALIGNMENT, Aligns, Interval, packed_range, top, unpack_range, up};
 use crate::flat_lists::FlatLists;
 
 /// Windows repaired at most per heap.
@@ -52,6 +52,9 @@ fn lower_windows(
     let mut rng = crate::synth::Rng::new(members.len() as u64);
     let mut taken: Vec<u64> = Vec::new();
     let mut window: Vec<u32> = Vec::new();
+    // Per slot s, `fixed[starts[s].0..starts[s + 1].0]` and `inside[starts[s].1..starts[s + 1].1]`.
+    let (mut fixed, mut inside, mut starts): (Vec<u64>, Vec<u32>, Vec<(usize, usize)>) =
+        (Vec::new(), Vec::new(), Vec::new());
     // Per slot: its offset in the order being tried, and its position in that order.
     let (mut trial, mut best, mut position): (Vec<u64>, Vec<u64>, Vec<usize>) =
         (Vec::new(), Vec::new(), Vec::new());
@@ -83,27 +86,55 @@ fn lower_windows(
             .max()
             .unwrap_or(0);
         let good_enough = rest_top.max(target);
+        // Per slot, its neighbours outside the window (fixed: their ranges, sorted once) and
+        // inside it (their slots), so that a try sorts only the few placed before it.
+        fixed.clear();
+        inside.clear();
+        starts.clear();
+        for &k in &window {
+            starts.push((fixed.len(), inside.len()));
+            for &p in overlaps.of(k as usize) {
+                match slot[p as usize] {
+                    NOT_IN => {
+                        fixed.push(packed_range(offsets[p as usize], members[p as usize].bytes))
+                    }
+                    q => inside.push(q),
+                }
+            }
+            let from = starts.last().map_or(0, |&(f, _)| f);
+            fixed[from..].sort_unstable();
+        }
+        starts.push((fixed.len(), inside.len()));
         // Places the order's slots from position `from` on (those before it are where the
         // last call put them: an order that differs only from there has them there too).
-        let mut place = |order: &[usize], from: usize, trial: &mut Vec<u64>, position: &mut Vec<usize>| {
-            for (at, &s) in order.iter().enumerate().skip(from) {
-                position[s] = at;
-            }
-            for (at, &s) in order.iter().enumerate().skip(from) {
-                let k = window[s] as usize;
-                taken.clear();
-                for &p in overlaps.of(k) {
-                    let offset = match slot[p as usize] {
-                        NOT_IN => offsets[p as usize],
-                        q if position[q as usize] < at => trial[q as usize],
-                        _ => continue,
-                    };
-                    taken.push(packed_range(offset, members[p as usize].bytes));
+        let mut place =
+            |order: &[usize], from: usize, trial: &mut Vec<u64>, position: &mut Vec<usize>| {
+                for (at, &s) in order.iter().enumerate().skip(from) {
+                    position[s] = at;
                 }
-                trial[s] = first_fit(&mut taken, members[k].bytes, aligns.of(k));
-            }
-            order.iter().map(|&s| end(window[s] as usize, trial[s])).max().unwrap_or(0)
-        };
+                for (at, &s) in order.iter().enumerate().skip(from) {
+                    let k = window[s] as usize;
+                    taken.clear();
+                    for &q in &inside[starts[s].1..starts[s + 1].1] {
+                        if position[q as usize] < at {
+                            let p = window[q as usize] as usize;
+                            taken.push(packed_range(trial[q as usize], members[p].bytes));
+                        }
+                    }
+                    taken.sort_unstable();
+                    trial[s] = first_fit_merged(
+                        &fixed[starts[s].0..starts[s + 1].0],
+                        &taken,
+                        members[k].bytes,
+                        aligns.of(k),
+                    );
+                }
+                order
+                    .iter()
+                    .map(|&s| end(window[s] as usize, trial[s]))
+                    .max()
+                    .unwrap_or(0)
+            };
         let mut order: Vec<usize> = (0..window.len()).collect();
         trial.clear();
         trial.resize(window.len(), 0);
@@ -151,6 +182,36 @@ fn lower_windows(
             return;
         }
     }
+}
+
+/// [`super::first_fit`] over the union of two sorted lists of packed ranges, without sorting
+/// them together.
+fn first_fit_merged(a: &[u64], b: &[u64], bytes: u64, align: u64) -> u64 {
+    let need = bytes.div_ceil(ALIGNMENT);
+    let (mut cursor, mut i, mut j) = (0u64, 0, 0);
+    loop {
+        let range = match (a.get(i), b.get(j)) {
+            (Some(&x), Some(&y)) if x <= y => {
+                i += 1;
+                x
+            }
+            (_, Some(&y)) => {
+                j += 1;
+                y
+            }
+            (Some(&x), None) => {
+                i += 1;
+                x
+            }
+            (None, None) => break,
+        };
+        let (start, end) = unpack_range(range);
+        if start >= up(cursor, align) + need {
+            break;
+        }
+        cursor = cursor.max(end);
+    }
+    up(cursor, align) * ALIGNMENT
 }
 
 #[cfg(test)]
