@@ -119,6 +119,29 @@ fn three_thousand_long_lived_passes_on_two_queues_verify() {
     check_shape(long_lived, RandomSpec::new(3_000, 3), Options::default()).unwrap();
 }
 
+/// Issue 18: a long-lived frame of 3,000 passes on two queues aliases each heap within 2% of
+/// its own bound (seeds 2 and 3 were 3.8% and 4.2% over before the window repair).
+#[test]
+fn long_lived_frames_of_3000_passes_alias_each_heap_within_two_percent_of_its_bound() {
+    for seed in 1..=3 {
+        let graph = validate(
+            &long_lived(&RandomSpec::new(3_000, seed)),
+            &Default::default(),
+        )
+        .expect("long-lived frames validate");
+        let schedule = compile(&graph, &Options::default()).expect("compiles");
+        let bounds =
+            fg_graph::stages::alias::heap_lower_bounds(&schedule.instances, &schedule.heaps);
+        for (heap, &bound) in schedule.heaps.iter().zip(&bounds) {
+            assert!(
+                heap.bytes as f64 <= 1.02 * bound as f64,
+                "seed {seed}: {heap:?} is {:.4} of its bound {bound}",
+                heap.bytes as f64 / bound as f64
+            );
+        }
+    }
+}
+
 #[test]
 fn random_frames_use_every_lifetime_both_queues_and_sub_resources() {
     let desc = random(&RandomSpec::new(200, 7));

@@ -59,6 +59,9 @@ fn lower_windows(
     let (mut trial, mut best, mut position): (Vec<u64>, Vec<u64>, Vec<usize>) =
         (Vec::new(), Vec::new(), Vec::new());
     let end = |k: usize, offset: u64| offset + members[k].bytes;
+    // A window that cannot be lowered is tried once more widened by a step (the members alive
+    // with any of its members), which frees the neighbours that held it.
+    let mut widened = false;
     for _ in 0..ROUNDS {
         let height = top(members, offsets);
         if height <= target {
@@ -70,6 +73,19 @@ fn lower_windows(
         window.clear();
         window.push(highest as u32);
         window.extend_from_slice(overlaps.of(highest));
+        if widened {
+            for &k in &window {
+                slot[k as usize] = 0;
+            }
+            for w in 0..window.len() {
+                for &p in overlaps.of(window[w] as usize) {
+                    if slot[p as usize] == NOT_IN {
+                        slot[p as usize] = 0;
+                        window.push(p);
+                    }
+                }
+            }
+        }
         // Largest first, then first use.
         window.sort_unstable_by_key(|&k| (std::cmp::Reverse(members[k as usize].bytes), k));
         for (s, &k) in window.iter().enumerate() {
@@ -179,7 +195,12 @@ fn lower_windows(
             }
         }
         if lowest >= old_top {
-            return;
+            if widened {
+                return;
+            }
+            widened = true;
+        } else {
+            widened = false;
         }
     }
 }
