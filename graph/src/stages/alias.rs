@@ -326,9 +326,11 @@ fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
         bound / 50
     };
     let large = members.len() > GREEDY_BY_SIZE_LIMIT;
+    // The repair, once started, aims at half the slack: on long-lived frames of 10,000 passes
+    // that costs no more than stopping at the slack and leaves a third of the excess.
     let repair_over = |best: &mut Vec<u64>, best_height: &mut u64| {
         if *best_height > bound + slack {
-            repair::repair(members, aligns, &overlaps, best, bound + slack);
+            repair::repair(members, aligns, &overlaps, best, bound + slack / 2);
             *best_height = top(members, best);
         }
     };

@@ -3,23 +3,26 @@
 //! A whole-heap greedy order can leave a gap at one crowded submission that a member started
 //! later cannot use (on long-lived frames, a 3.5 MiB hole under two 7 MiB targets that start
 //! together), and every order then pays the same few percent over the bound there, though the
-//! members alive around that submission pack without it. So, while the heap is over its bound:
+//! members alive around that submission pack without it. So, while the heap is over a target:
 //! the member reaching the top and the members alive at some submission of its lifetime (its
 //! overlap list) are lifted out, and re-placed first fit against the rest, which stay where
 //! they are, in orders found by a short local search (move one member elsewhere in the
 //! order, keep the change unless the window's top rises), from largest first. The best
-//! window placement is kept only where its top is below the old one; the repair stops at the
-//! bound, at a window it cannot lower, or after [`ROUNDS`] windows. Each try costs
-//! O(window overlaps log overlaps), a few dozen members, not the frame; the search is seeded,
-//! so the placement is deterministic.
+//! window placement is kept only where its top is below the old one; a window that cannot be
+//! lowered is retried once widened by a step (the members alive with any of its members,
+//! which frees the neighbours that held it). The repair stops at its target, at a window it
+//! cannot lower even widened, or after [`ROUNDS`] windows, and leaves the placement as it
+//! was unless the heap got smaller. Each round scans the heap once (O(n)) and tries at most
+//! [`TRIES`] orders of its window, a few dozen members, each O(window overlaps log
+//! overlaps): the fixed neighbours' ranges are sorted once per window, a try sorts only the
+//! window's own. The search is seeded, so the placement is deterministic.
 
 use super::{ALIGNMENT, Aligns, Interval, packed_range, top, unpack_range, up};
 use crate::flat_lists::FlatLists;
 
 /// Windows repaired at most per heap.
 const ROUNDS: usize = 64;
-/// Orders tried per window (the first is largest first), and tries without a lower window
-/// after which the search gives up on it.
+/// Orders tried per window (the first is largest first).
 const TRIES: usize = 300;
 
 /// Re-places windows of `offsets` until the heap's top is at most `target` (see the module
