@@ -19,15 +19,23 @@
 //! 1% over its bound (2% past the limit, where each whole-heap order costs about a fifth of
 //! the compile), best fit (the smallest gap that holds it) by breadth:
 //! the instances alive at the fullest submissions first, which packs a heap of long-lived
-//! instances tighter where it peaks. The bound is the heap's own (its most bytes alive at
-//! once): textures and buffers never share a heap, so where they peak at different
-//! submissions the schedule's `transient_bytes_lower_bound` is out of reach, and
-//! [`heap_lower_bounds`] is the tighter bound to measure against. Each order costs
+//! instances tighter where it peaks, and window repair ([`repair`]): the members around the
+//! one at the top re-placed in a local search, the rest left where they are, which fills the
+//! holes one crowded submission leaves in every whole-heap order. Past the limit the repair
+//! goes first and breadth runs only where it leaves the heap over. The bound is the heap's
+//! own (its most bytes alive at once): textures and buffers never share a heap, so where they
+//! peak at different submissions the schedule's `transient_bytes_lower_bound` is out of
+//! reach, and [`heap_lower_bounds`] is the tighter bound to measure against. Since any two
+//! members alive at a common submission conflict and no others do, the conflicts form an
+//! interval graph, whose heaviest clique is exactly that peak: no clique (or antichain)
+//! bound is tighter; what a placement misses it loses to fragmentation. Each order costs
 //! O(n log n + overlaps log overlaps), and overlaps grow with the instances alive at once
 //! (a few dozen), not with the frame. Sorting the placed neighbours' ranges is most of an
 //! order, so ranges are packed into one integer each (in 256-byte units: start and end in 32
 //! bits each); a heap whose instances stacked reach 1 TiB, too large to pack, is laid out with
 //! no sharing.
+
+mod repair;
 
 use crate::flat_lists::FlatLists;
 use crate::graph::Graph;
@@ -308,13 +316,27 @@ fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
             }
         }
     }
-    // Another whole-heap order only where the greedy ones leave more than 1% over the bound
-    // (2% past the limit, see the module docs).
+    // Another whole-heap order, then window repair ([`repair`]), only where the greedy ones
+    // leave more than 1% over the bound (2% past the limit, see the module docs). Past the
+    // limit the repair goes first: it reaches the 2% in a fraction of best fit by breadth's
+    // cost, which then runs only where it does not.
     let slack = if members.len() <= GREEDY_BY_SIZE_LIMIT {
         bound / 100
     } else {
         bound / 50
     };
+    let large = members.len() > GREEDY_BY_SIZE_LIMIT;
+    // The repair, once started, aims at half the slack: on long-lived frames of 10,000 passes
+    // that costs no more than stopping at the slack and leaves a third of the excess.
+    let repair_over = |best: &mut Vec<u64>, best_height: &mut u64| {
+        if *best_height > bound + slack {
+            repair::repair(members, aligns, &overlaps, best, bound + slack / 2);
+            *best_height = top(members, best);
+        }
+    };
+    if large {
+        repair_over(&mut best, &mut best_height);
+    }
     if best_height > bound + slack {
         let offsets = place_in_sequence(
             members,
@@ -327,7 +349,11 @@ fn best_placement(members: &[Interval], aligns: Aligns) -> Vec<u64> {
         let height = top(members, &offsets);
         if height < best_height {
             best = offsets;
+            best_height = height;
         }
+    }
+    if !large {
+        repair_over(&mut best, &mut best_height);
     }
     best
 }
