@@ -18,7 +18,10 @@ use miette::{IntoDiagnostic, WrapErr, miette};
 
 use measure::Measured;
 use metrics::ImageError;
-use output::{cases_csv, cases_markdown, print_table, save_images, summary_markdown, to_csv};
+use output::{
+    cases_csv, cases_from_csv, cases_markdown, from_csv, print_table, save_images,
+    summary_markdown, to_csv,
+};
 use points::{Point, case_sources, plan, points};
 use spec::{Case, Spec, Technique};
 
@@ -43,6 +46,14 @@ pub struct SweepArgs {
     /// cases.csv and the cases' images are written.
     #[arg(long)]
     pub cases: bool,
+    /// Render nothing: redraw every chart and summary.md from DIR/results.csv (and cases.csv),
+    /// as the sweep that wrote them drew them.
+    #[arg(long, conflicts_with_all = ["only", "check", "cases", "merge"])]
+    pub charts_only: bool,
+    /// Keep the rows DIR/results.csv (and cases.csv) hold of the techniques (and cases) not run
+    /// now: `--only NAME --merge` reruns one technique into a whole study.
+    #[arg(long)]
+    pub merge: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -78,6 +89,9 @@ pub struct Row {
 
 pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
     let spec = Spec::load(&args.spec)?;
+    if args.charts_only {
+        return redraw(&args.out, &spec);
+    }
     let frame_path = spec.frame_path(&args.spec);
     let source = std::fs::read_to_string(&frame_path)
         .into_diagnostic()
@@ -251,6 +265,11 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
         );
     }
 
+    let old_adapter = summary_adapter(&args.out, &spec);
+    let case_rows = match args.merge {
+        true => merge_cases(read_cases(&args.out, &spec)?, case_rows),
+        false => case_rows,
+    };
     if !case_rows.is_empty() {
         let path = args.out.join("cases.csv");
         std::fs::write(&path, cases_csv(&case_rows)).into_diagnostic()?;
@@ -274,7 +293,19 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
             println!("{}", output::case_line(row));
         }
     } else {
-        write_technique_outputs(args, &spec, &techniques, &rows, &case_rows, &adapter)?;
+        let rows = match args.merge {
+            true => {
+                if let Some(old) = old_adapter.filter(|old| *old != adapter) {
+                    eprintln!(
+                        "warning: the rows kept were measured on {old}, the new ones on {adapter}"
+                    );
+                }
+                merge_rows(&spec, read_rows(&args.out)?, rows)
+            }
+            false => rows,
+        };
+        let names: Vec<&str> = techniques.iter().map(|t| t.name.as_str()).collect();
+        write_technique_outputs(&args.out, &spec, &names, &rows, &case_rows, &adapter)?;
     }
     if !over.is_empty() {
         miette::bail!(
@@ -286,41 +317,137 @@ pub fn sweep(args: &SweepArgs) -> miette::Result<()> {
     Ok(())
 }
 
-/// results.csv, the charts and summary.md, from every technique's rows and the cases'.
+/// results.csv, then the charts of `names` and summary.md drawn from the file as written (what
+/// `--charts-only` draws from it later).
 fn write_technique_outputs(
-    args: &SweepArgs,
+    out: &Path,
     spec: &Spec,
-    techniques: &[&Technique],
+    names: &[&str],
     rows: &[Row],
     case_rows: &[CaseRow],
     adapter: &str,
 ) -> miette::Result<()> {
-    let csv = args.out.join("results.csv");
-    std::fs::write(&csv, to_csv(rows)).into_diagnostic()?;
+    let csv = out.join("results.csv");
+    let text = to_csv(rows);
+    std::fs::write(&csv, &text).into_diagnostic()?;
     println!("wrote {}", csv.display());
-    for technique in techniques {
-        let own: Vec<&Row> = rows
+    let rows = from_csv(&text).map_err(|e| miette!("{}: {e}", csv.display()))?;
+    draw(out, spec, names, &rows, case_rows, adapter)
+}
+
+/// Every chart and summary.md again from `dir`'s results.csv and cases.csv; the adapter named on
+/// the axes is the one summary.md names.
+fn redraw(dir: &Path, spec: &Spec) -> miette::Result<()> {
+    let rows = read_rows(dir)?;
+    if rows.is_empty() {
+        miette::bail!("{} has no rows to draw", dir.join("results.csv").display());
+    }
+    let case_rows = read_cases(dir, spec)?;
+    let adapter = summary_adapter(dir, spec).ok_or_else(|| {
+        miette!(
+            "{} does not name the adapter the rows were measured on (its first line, as `fgc \
+             sweep` writes it, for this sweep file's frame and resolution)",
+            dir.join("summary.md").display()
+        )
+    })?;
+    let mut names: Vec<&str> = rows.iter().map(|r| r.technique.as_str()).collect();
+    names.dedup();
+    draw(dir, spec, &names, &rows, &case_rows, &adapter)
+}
+
+/// The charts of `names` (each with its `against` technique's points), the summary chart and
+/// summary.md, from `rows`.
+fn draw(
+    out: &Path,
+    spec: &Spec,
+    names: &[&str],
+    rows: &[Row],
+    case_rows: &[CaseRow],
+    adapter: &str,
+) -> miette::Result<()> {
+    let of = |name: &str| -> Vec<&Row> { rows.iter().filter(|r| r.technique == name).collect() };
+    for &name in names {
+        let against = spec
+            .techniques
             .iter()
-            .filter(|r| r.technique == technique.name)
-            .collect();
-        match chart::technique(&args.out, &technique.name, &own, adapter) {
-            Ok(()) => println!(
-                "wrote {}",
-                args.out.join(format!("{}.svg", technique.name)).display()
-            ),
-            Err(e) => eprintln!("warning: chart of '{}' not drawn: {e}", technique.name),
+            .find(|t| t.name == name)
+            .and_then(|t| t.against.as_deref())
+            .map_or(Vec::new(), of);
+        match chart::technique(out, name, &of(name), &against, adapter) {
+            Ok(()) => println!("wrote {}", out.join(format!("{name}.svg")).display()),
+            Err(e) => eprintln!("warning: chart of '{name}' not drawn: {e}"),
         }
     }
-    match chart::summary(&args.out, rows, adapter) {
-        Ok(()) => println!("wrote {}", args.out.join("summary.svg").display()),
+    match chart::summary(out, rows, adapter) {
+        Ok(()) => println!("wrote {}", out.join("summary.svg").display()),
         Err(e) => eprintln!("warning: summary chart not drawn: {e}"),
     }
-    let summary = args.out.join("summary.md");
+    let summary = out.join("summary.md");
     let text = summary_markdown(rows, adapter, spec) + &cases_markdown(case_rows);
     std::fs::write(&summary, text).into_diagnostic()?;
     println!("wrote {}", summary.display());
     print_table(rows);
     Ok(())
+}
+
+/// `dir`'s results.csv, or no rows when it has none.
+fn read_rows(dir: &Path) -> miette::Result<Vec<Row>> {
+    let path = dir.join("results.csv");
+    match std::fs::read_to_string(&path) {
+        Ok(text) => from_csv(&text).map_err(|e| miette!("{}: {e}", path.display())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(miette!("cannot read {}: {e}", path.display())),
+    }
+}
+
+/// `dir`'s cases.csv, or none when it has none.
+fn read_cases(dir: &Path, spec: &Spec) -> miette::Result<Vec<CaseRow>> {
+    let path = dir.join("cases.csv");
+    match std::fs::read_to_string(&path) {
+        Ok(text) => cases_from_csv(&text, spec).map_err(|e| miette!("{}: {e}", path.display())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(miette!("cannot read {}: {e}", path.display())),
+    }
+}
+
+/// The adapter `dir`'s summary.md names on its first line ([`summary_markdown`]).
+fn summary_adapter(dir: &Path, spec: &Spec) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join("summary.md")).ok()?;
+    output::adapter_of_summary(text.lines().next()?, spec)
+}
+
+/// The kept rows with the new ones: a technique run now has only its new rows, in the spec's
+/// order, then the kept rows of techniques the spec no longer has.
+fn merge_rows(spec: &Spec, kept: Vec<Row>, new: Vec<Row>) -> Vec<Row> {
+    let ran = |name: &str| new.iter().any(|r| r.technique == name);
+    let (mut merged, mut rest) = (Vec::new(), kept);
+    for technique in &spec.techniques {
+        let source = match ran(&technique.name) {
+            true => &new,
+            false => &rest,
+        };
+        merged.extend(
+            source
+                .iter()
+                .filter(|r| r.technique == technique.name)
+                .cloned(),
+        );
+        rest.retain(|r| r.technique != technique.name);
+    }
+    merged.extend(rest);
+    merged
+}
+
+/// The kept cases with the new ones in place of theirs, new cases last.
+fn merge_cases(kept: Vec<CaseRow>, new: Vec<CaseRow>) -> Vec<CaseRow> {
+    let mut merged = kept;
+    for row in new {
+        match merged.iter().position(|k| k.case == row.case) {
+            Some(i) => merged[i] = row,
+            None => merged.push(row),
+        }
+    }
+    merged
 }
 
 fn technique_rows(

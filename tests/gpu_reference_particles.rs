@@ -11,7 +11,9 @@ mod common;
 use common::assert_clean;
 use fg_passes::Gpu;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
-use fg_passes::passes::post::particle_tiles::{ParticleAtlasStats, take_stats, tile_for};
+use fg_passes::passes::post::particle_tiles::{
+    ParticleAtlasStats, frame_particles, take_stats, tile_for,
+};
 
 const PARTICLES_REFERENCE: &str = include_str!("frames/particles_reference.ron");
 const DOOM_POST: &str = include_str!("frames/doom_post.ron");
@@ -405,6 +407,68 @@ fn atlas_tile_sizes_follow_particle_screen_size_near_and_far(gpu: &Gpu) {
     assert_clean(gpu);
 }
 
+/// `fixed_tile` gives every smoke particle that tile whatever its width on screen (64: larger
+/// than `max_tile`, which it replaces; 8: the far plume's size for the near plume too), embers
+/// none, and the 1024 x 1024 atlas holds them all.
+fn a_fixed_tile_gives_every_smoke_particle_that_tile(gpu: &Gpu) {
+    let adaptive =
+        particle_frame(PARTICLES_REFERENCE, "atlas", 32).replace(SCENE_FILE, CLOSE_SCENE);
+    for fixed in [64, 8] {
+        let source = adaptive.replace(
+            "params: (max_tile: 32),",
+            &format!("params: (max_tile: 32, fixed_tile: {fixed}),"),
+        );
+        assert_ne!(source, adaptive, "the atlas pass's params changed");
+        let stats = atlas_stats(gpu, &source);
+        let sizes: std::collections::BTreeSet<u32> = stats.tiles.iter().map(|t| t.0).collect();
+        let smoke = stats.tiles.iter().filter(|t| t.0 > 0).count();
+        eprintln!("fixed_tile {fixed}: {smoke} smoke tiles, sizes {sizes:?}");
+        assert_eq!(sizes.into_iter().collect::<Vec<_>>(), [0, fixed]);
+        assert!(smoke > 100, "{smoke} smoke tiles");
+        assert_eq!((stats.lowered, stats.dropped), (0, 0));
+    }
+    assert_clean(gpu);
+}
+
+/// The rule's work at sweeps/full.ron's cameras (frames 10 and 150 of doom_room's walk at
+/// 320x180, 30 frames a second): texels lit a frame, by coverage up to 32 against every particle
+/// at one fixed size. The rule never lights more than fixed 32, and fewer wherever a particle is
+/// under 17 pixels wide; the counts are printed for docs/RESULTS.md (lavapipe's timings of the
+/// atlas pass are too noisy under load to show it).
+fn the_rule_lights_no_more_texels_than_fixed_tiles_at_the_sweep_cameras(_: &Gpu) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene =
+        fg_scene::build_scene(&fg_scene::load_scene_desc(&root.join(SCENE_FILE)).unwrap()).unwrap();
+    let resolution = (320, 180);
+    let texels = |camera: u64, tiles: (u32, u32)| -> u64 {
+        let seconds = camera as f32 / 30.0;
+        let view = scene.camera_at(seconds, 320.0 / 180.0).unwrap();
+        let (particles, stats) =
+            frame_particles(&scene, &view, resolution, seconds, (1024, 1024), tiles);
+        assert_eq!(
+            (stats.lowered, stats.dropped),
+            (0, 0),
+            "{tiles:?} at {camera}"
+        );
+        particles.iter().map(|p| u64::from(p.tile[2]).pow(2)).sum()
+    };
+    for camera in [10, 150] {
+        let rule = texels(camera, (8, 32));
+        let fixed = [8, 16, 32, 64].map(|n| texels(camera, (n, n)));
+        eprintln!("camera {camera}: texels lit by the rule {rule}, fixed 8/16/32/64 {fixed:?}");
+        assert!(
+            rule <= fixed[2],
+            "the rule lit {rule} texels, fixed 32 {}",
+            fixed[2]
+        );
+        assert!(
+            rule >= fixed[0],
+            "the rule lit {rule} texels, fixed 8 {}",
+            fixed[0]
+        );
+    }
+}
+
 /// An atlas too small for every tile (64x64: four 32x32 tiles' room for 216 smoke particles)
 /// lowers tiles, then drops particles, says so in the stats, keeps every tile inside the atlas
 /// without overlap, and renders without a validation error.
@@ -460,6 +524,7 @@ fn bad_reference_params_are_errors_at_their_pass(gpu: &Gpu) {
             "seconds_per_frame: 0.0, lighting: \"per_pixel\"),\n        ),\n        // The blur chain",
         ), "'particles'", "declare, after particle_atlas"),
         (particle_frame(PARTICLES_REFERENCE, "per_pixel", 4), "'particle_lighting'", "max_tile of 'particle_lighting' must be one of [8, 16, 32, 64], not 4"),
+        (particle_frame(PARTICLES_REFERENCE, "per_pixel", 32).replace("params: (max_tile: 32),", "params: (max_tile: 32, fixed_tile: 12),"), "'particle_lighting'", "fixed_tile of 'particle_lighting' must be one of [8, 16, 32, 64], not 12"),
         (particle_frame(PARTICLES_REFERENCE, "per_pixel", 32).replace("size: Absolute(1024, 1024)", "size: Absolute(16, 16)"), "'particle_lighting'", "the particle atlas (16x16) is smaller than one tile of max_tile 32"),
     ];
     for (source, pass, expected) in &cases {
@@ -478,6 +543,8 @@ fn bad_reference_params_are_errors_at_their_pass(gpu: &Gpu) {
 gpu_tests!(
     per_pixel_particle_lighting_agrees_with_the_atlas_in_particle_footprints_and_nowhere_else,
     atlas_tile_sizes_follow_particle_screen_size_near_and_far,
+    a_fixed_tile_gives_every_smoke_particle_that_tile,
+    the_rule_lights_no_more_texels_than_fixed_tiles_at_the_sweep_cameras,
     a_full_particle_atlas_lowers_tiles_then_drops_and_reports_it,
     finer_atlas_tiles_are_closer_to_the_per_pixel_reference,
     particles_reference_frame_is_doom_post_with_the_reference_reads,

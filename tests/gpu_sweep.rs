@@ -1,4 +1,5 @@
-//! `fgc sweep` end to end on the adapter: the CSV and the charts drawn from it agree.
+//! `fgc sweep` end to end on the adapter: the CSV and the charts drawn from it agree; `--merge`
+//! keeps what it did not run and `--charts-only` redraws the charts from the CSV.
 
 #[macro_use]
 mod common;
@@ -136,6 +137,137 @@ fn sweep_writes_a_csv_whose_rows_match_its_charts(_: &Gpu) {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// `--merge` keeps the rows and cases of what it did not run, and `--charts-only` redraws every
+/// chart and summary.md from the CSVs byte for byte as the sweep drew them.
+fn merged_rows_are_kept_and_charts_redraw_from_the_csv_as_drawn(_: &Gpu) {
+    let out = std::env::temp_dir().join(format!("fgc-sweep-merge-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    let arg = |path: &std::path::Path| path.to_str().unwrap().to_string();
+    let dir = arg(&out);
+    // Nothing to draw yet: refused, naming the file.
+    let output = fgc(&[
+        "sweep",
+        "tests/sweeps/tiny.ron",
+        "--out",
+        &dir,
+        "--charts-only",
+    ]);
+    let (_, stderr) = text(&output);
+    assert!(!output.status.success());
+    assert!(
+        stderr.contains("results.csv has no rows to draw"),
+        "{stderr}"
+    );
+    // A study with a technique and a case the tiny sweep does not run.
+    let header = std::fs::read_to_string("docs/results/results.csv").unwrap();
+    let header = header.lines().next().unwrap();
+    let kept = [
+        "kept,kept.knob,reference,50.0000,80.0000,0.00000,0.00000,inf,1,0,1,0,,",
+        "kept,kept.knob,\"(1, 2)\",10.0000,40.0000,0.01000,0.10000,40.000,0,1,1,1,,",
+    ];
+    std::fs::write(
+        out.join("results.csv"),
+        format!("{header}\n{}\n", kept.join("\n")),
+    )
+    .unwrap();
+    let kept_case = "kept_case,kept,10.0000,50.0000,0.02000,0.20000,30.000,,0.05000";
+    std::fs::write(
+        out.join("cases.csv"),
+        format!(
+            "case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean,bound\n{kept_case}\n"
+        ),
+    )
+    .unwrap();
+    let output = fgc(&[
+        "sweep",
+        "tests/sweeps/tiny.ron",
+        "--out",
+        &dir,
+        "--merge",
+        "--images",
+        "none",
+    ]);
+    let (stdout, stderr) = text(&output);
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    // The technique run first (the spec's order), then the kept rows as they were.
+    assert_eq!(lines.len(), 1 + 4 + 2, "{csv}");
+    assert!(lines[1..5].iter().all(|l| l.starts_with("ssao,")), "{csv}");
+    assert_eq!(lines[5..], kept, "{csv}");
+    let cases = std::fs::read_to_string(out.join("cases.csv")).unwrap();
+    let case_lines: Vec<&str> = cases.lines().collect();
+    assert_eq!(case_lines.len(), 3, "{cases}");
+    assert_eq!(case_lines[1], kept_case);
+    assert!(
+        case_lines[2].starts_with("ssao_wide_radius,ssao,"),
+        "{cases}"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("| kept | `kept.knob` | `(1, 2)` | 10.000 | 0.0100 | 50.000 |"),
+        "{summary}"
+    );
+    assert!(
+        summary.contains("| kept_case | kept | 0.0200 | 0.05 |"),
+        "{summary}"
+    );
+    assert!(
+        !out.join("kept.svg").exists(),
+        "a merge draws only what it ran"
+    );
+    // Redrawn from the CSVs: the same files, and the kept technique's chart too.
+    let drawn = [
+        "ssao.svg",
+        "ssao.png",
+        "summary.svg",
+        "summary.png",
+        "summary.md",
+    ]
+    .map(|file| (file, std::fs::read(out.join(file)).unwrap()));
+    for (file, bytes) in &drawn {
+        match *file {
+            // The adapter's line is kept: --charts-only reads the adapter there.
+            "summary.md" => {
+                let first = String::from_utf8_lossy(bytes)
+                    .lines()
+                    .next()
+                    .unwrap()
+                    .to_string();
+                std::fs::write(out.join(file), first + "\n").unwrap();
+            }
+            _ => std::fs::remove_file(out.join(file)).unwrap(),
+        }
+    }
+    let output = fgc(&[
+        "sweep",
+        "tests/sweeps/tiny.ron",
+        "--out",
+        &dir,
+        "--charts-only",
+    ]);
+    let (stdout, stderr) = text(&output);
+    assert!(output.status.success(), "{stdout}\n{stderr}");
+    assert!(!stderr.contains("adapter:"), "no device made: {stderr}");
+    for (file, bytes) in &drawn {
+        let redrawn = std::fs::read(out.join(file)).unwrap();
+        assert!(redrawn == *bytes, "{file} redrawn from the CSV differs");
+    }
+    let svg = std::fs::read_to_string(out.join("kept.svg")).unwrap();
+    assert!(svg.contains("(1, 2) (default, knee)"), "{svg}");
+    let summary_svg = std::fs::read_to_string(out.join("summary.svg")).unwrap();
+    let document = roxmltree::Document::parse(&summary_svg).unwrap();
+    let names: Vec<&str> = document
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text().map(str::trim))
+        .collect();
+    for name in ["ssao", "kept"] {
+        assert_eq!(names.iter().filter(|t| **t == name).count(), 1, "{names:?}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 fn sweep_names_a_misspelt_pass_before_rendering(_: &Gpu) {
     let dir = std::env::temp_dir().join(format!("fgc-sweep-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -169,5 +301,6 @@ fn sweep_names_a_misspelt_pass_before_rendering(_: &Gpu) {
 
 gpu_tests!(
     sweep_writes_a_csv_whose_rows_match_its_charts,
+    merged_rows_are_kept_and_charts_redraw_from_the_csv_as_drawn,
     sweep_names_a_misspelt_pass_before_rendering,
 );

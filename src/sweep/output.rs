@@ -50,10 +50,20 @@ pub fn summary_markdown(rows: &[Row], adapter: &str, spec: &Spec) -> String {
     out
 }
 
+/// The adapter named by summary.md's first line, as [`summary_markdown`] writes it for `spec`.
+pub fn adapter_of_summary(line: &str, spec: &Spec) -> Option<String> {
+    let (w, h) = spec.resolution;
+    let start = format!("{} at {w}x{h} on ", spec.frame.display());
+    let rest = line.strip_prefix(&start)?;
+    let end = rest.rfind(", cameras [")?;
+    Some(rest[..end].to_string())
+}
+
+pub const CASES_HEADER: &str =
+    "case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean,bound";
+
 pub fn cases_csv(rows: &[CaseRow]) -> String {
-    let mut out = String::from(
-        "case,technique,gpu_ms,reference_gpu_ms,flip_mean,flip_p99,psnr,term_flip_mean,bound\n",
-    );
+    let mut out = format!("{CASES_HEADER}\n");
     let opt = |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{v:.digits$}"));
     for r in rows {
         let fields = [
@@ -173,6 +183,149 @@ pub fn to_csv(rows: &[Row]) -> String {
     out
 }
 
+/// The rows of a results.csv [`to_csv`] wrote: `fgc sweep --charts-only` and `--merge` draw and
+/// keep what it holds, and the sweep itself draws its charts from the file it wrote.
+pub fn from_csv(text: &str) -> Result<Vec<Row>, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(CSV_HEADER) {
+        return Err(format!(
+            "the first line is not results.csv's header ({CSV_HEADER})"
+        ));
+    }
+    let mut rows = Vec::new();
+    for (n, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
+        let at = |e: String| format!("line {}: {e}", n + 2);
+        let fields = csv_fields(line).map_err(at)?;
+        let [
+            technique,
+            knob,
+            value,
+            gpu_ms,
+            frame_gpu_ms,
+            flip_mean,
+            flip_p99,
+            psnr,
+            is_reference,
+            is_default,
+            pareto,
+            knee,
+            term_flip_mean,
+            term_psnr,
+        ] = &fields[..]
+        else {
+            return Err(at(format!("{} fields, expected 14", fields.len())));
+        };
+        let number = |field: &str| {
+            field
+                .parse::<f64>()
+                .map_err(|_| at(format!("'{field}' is not a number")))
+        };
+        let optional = |field: &str| match field.is_empty() {
+            true => Ok(None),
+            false => number(field).map(Some),
+        };
+        let flag = |field: &str| match field {
+            "0" => Ok(false),
+            "1" => Ok(true),
+            _ => Err(at(format!("'{field}' is not 0 or 1"))),
+        };
+        rows.push(Row {
+            technique: technique.clone(),
+            knob: knob.clone(),
+            value: value.clone(),
+            gpu_ms: optional(gpu_ms)?,
+            frame_gpu_ms: optional(frame_gpu_ms)?,
+            flip_mean: number(flip_mean)?,
+            flip_p99: number(flip_p99)?,
+            psnr: number(psnr)?,
+            term_flip_mean: optional(term_flip_mean)?,
+            term_psnr: optional(term_psnr)?,
+            is_reference: flag(is_reference)?,
+            is_default: flag(is_default)?,
+            pareto: flag(pareto)?,
+            knee: flag(knee)?,
+        });
+    }
+    Ok(rows)
+}
+
+/// The cases of a cases.csv [`cases_csv`] wrote; each case's `about` is the spec's (the CSV does
+/// not keep it), empty for a case the spec no longer has.
+pub fn cases_from_csv(text: &str, spec: &Spec) -> Result<Vec<CaseRow>, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(CASES_HEADER) {
+        return Err(format!(
+            "the first line is not cases.csv's header ({CASES_HEADER})"
+        ));
+    }
+    let mut rows = Vec::new();
+    for (n, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
+        let at = |e: String| format!("line {}: {e}", n + 2);
+        let fields = csv_fields(line).map_err(at)?;
+        let [
+            case,
+            technique,
+            gpu_ms,
+            reference_gpu_ms,
+            flip_mean,
+            flip_p99,
+            psnr,
+            term,
+            bound,
+        ] = &fields[..]
+        else {
+            return Err(at(format!("{} fields, expected 9", fields.len())));
+        };
+        let number = |field: &str| {
+            field
+                .parse::<f64>()
+                .map_err(|_| at(format!("'{field}' is not a number")))
+        };
+        let optional = |field: &str| match field.is_empty() {
+            true => Ok(None),
+            false => number(field).map(Some),
+        };
+        let about = spec.cases.iter().find(|c| &c.name == case);
+        rows.push(CaseRow {
+            case: case.clone(),
+            technique: technique.clone(),
+            about: about.map_or(String::new(), |c| c.about.clone()),
+            gpu_ms: optional(gpu_ms)?,
+            reference_gpu_ms: optional(reference_gpu_ms)?,
+            flip_mean: number(flip_mean)?,
+            flip_p99: number(flip_p99)?,
+            psnr: number(psnr)?,
+            term_flip_mean: optional(term)?,
+            bound: optional(bound)?,
+        });
+    }
+    Ok(rows)
+}
+
+/// One CSV line's fields, a quoted field's doubled quotes made one ([`quoted`] inverted).
+fn csv_fields(line: &str) -> Result<Vec<String>, String> {
+    let (mut fields, mut field) = (Vec::new(), String::new());
+    let mut chars = line.chars().peekable();
+    let mut in_quotes = false;
+    while let Some(c) = chars.next() {
+        match (c, in_quotes) {
+            ('"', false) if field.is_empty() => in_quotes = true,
+            ('"', true) if chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            ('"', true) => in_quotes = false,
+            (',', false) => fields.push(std::mem::take(&mut field)),
+            _ => field.push(c),
+        }
+    }
+    if in_quotes {
+        return Err("a quoted field is not closed".into());
+    }
+    fields.push(field);
+    Ok(fields)
+}
+
 /// PSNR in dB for a CSV: `inf` for identical images.
 fn psnr_text(psnr: f64) -> String {
     if psnr.is_finite() {
@@ -242,6 +395,29 @@ mod tests {
         assert_eq!(
             csv.lines().nth(1).unwrap(),
             "clusters,cluster_upload.grid,\"(16, 8, 24)\",1.5000,,0.00000,0.00000,inf,0,1,1,0,,"
+        );
+        // Read back, the same rows: what --charts-only draws is what the sweep wrote.
+        let back = from_csv(&csv).unwrap();
+        assert_eq!(to_csv(&back), csv);
+        assert_eq!(back[0].value, "(16, 8, 24)");
+        assert_eq!(back[0].psnr, f64::INFINITY);
+        assert_eq!((back[0].gpu_ms, back[0].frame_gpu_ms), (Some(1.5), None));
+    }
+
+    #[test]
+    fn a_broken_csv_is_refused_with_its_line() {
+        let header = format!("{CSV_HEADER}\n");
+        assert!(from_csv("technique,knob\n").unwrap_err().contains("header"));
+        let short = from_csv(&format!("{header}ssao,ssao.samples,8\n")).unwrap_err();
+        assert!(short.contains("line 2: 3 fields, expected 14"), "{short}");
+        let text = format!("{header}ssao,ssao.samples,8,x,,0,0,inf,0,1,1,0,,\n");
+        let error = from_csv(&text).unwrap_err();
+        assert!(error.contains("line 2: 'x' is not a number"), "{error}");
+        let open = from_csv(&format!("{header}\"ssao,b\n")).unwrap_err();
+        assert!(open.contains("not closed"), "{open}");
+        assert_eq!(
+            csv_fields("a,\"b, \"\"c\"\"\",").unwrap(),
+            ["a", "b, \"c\"", ""]
         );
     }
 }

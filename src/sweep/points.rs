@@ -3,11 +3,11 @@
 
 use super::edit::{self, ParamEdit};
 use super::measure::Plan;
-use super::spec::{self, Case, Motion, Spec, Technique, ron_text};
+use super::spec::{self, Case, Spec, Technique, ron_text};
 
-/// How to render one point: a reference holds the camera and renders `reference_frames` (its
-/// cost is measured over the last `measure_frames` of them); `scales` is the render scale of
-/// each frame in turn (`[1.0]` at native resolution).
+/// How to render one point: a reference moves as `reference_motion` says (held by default) and
+/// renders `reference_frames` (its cost is measured over the last `measure_frames` of them);
+/// `scales` is the render scale of each frame in turn (`[1.0]` at native resolution).
 pub fn plan<'a>(
     spec: &Spec,
     technique: &'a Technique,
@@ -23,7 +23,10 @@ pub fn plan<'a>(
         let frames = technique
             .reference_frames
             .unwrap_or(points_settle + spec.measure_frames);
-        (frames.saturating_sub(spec.measure_frames), Motion::Held)
+        (
+            frames.saturating_sub(spec.measure_frames),
+            technique.reference_motion,
+        )
     } else {
         (
             technique.settle_frames.unwrap_or(spec.settle_frames),

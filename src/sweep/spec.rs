@@ -100,6 +100,15 @@ pub struct Technique {
     /// How the camera reaches each camera position at the measured points.
     #[serde(default)]
     pub motion: Motion,
+    /// How it reaches it in the reference's frames (default held): `Moving` where the reference
+    /// is exact frame by frame and only the technique should differ from it under motion (ray
+    /// traced shadows against cached tiles, with TAA's history the same in both).
+    #[serde(default)]
+    pub reference_motion: Motion,
+    /// Another technique of the sweep whose points this chart draws too (the fixed settings an
+    /// adaptive rule replaces, measured against the same reference).
+    #[serde(default)]
+    pub against: Option<String>,
     /// A resource holding the technique's own term (e.g. `"ssao"`): its first channel is read
     /// too and compared with the reference's, where the final image hides the error.
     #[serde(default)]
@@ -196,8 +205,8 @@ pub struct ExtraRead {
     pub read: RonText,
 }
 
-/// The camera during a point's frames. The reference always holds it: a reference is the
-/// converged answer for one camera.
+/// The camera during a point's frames. The reference holds it unless its technique says
+/// `reference_motion: Moving`: a reference is the converged answer for one camera.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
 pub enum Motion {
     /// Every frame shows the camera position.
@@ -282,14 +291,28 @@ impl Spec {
                 ));
             }
             let frames = t.settle_frames.unwrap_or(self.settle_frames) + self.measure_frames;
-            if let (Motion::Moving, Some(camera)) = (t.motion, self.cameras.iter().min())
-                && *camera + 1 < u64::from(frames)
+            let moving_frames = match (t.motion, t.reference_motion) {
+                (_, Motion::Moving) => frames.max(t.reference_frames.unwrap_or(frames)),
+                (Motion::Moving, Motion::Held) => frames,
+                (Motion::Held, Motion::Held) => 0,
+            };
+            if let Some(camera) = self.cameras.iter().min()
+                && moving_frames > 0
+                && *camera + 1 < u64::from(moving_frames)
             {
                 return Err(format!(
                     "technique '{}' moves the camera into place over {frames} frames, so it cannot \
                      reach camera {camera}: make every camera at least {} or settle fewer frames",
                     t.name,
-                    frames - 1
+                    moving_frames - 1
+                ));
+            }
+            if let Some(other) = &t.against
+                && (other == &t.name || !self.techniques.iter().any(|o| &o.name == other))
+            {
+                return Err(format!(
+                    "technique '{}': `against: \"{other}\"` names no other technique of this sweep",
+                    t.name
                 ));
             }
             if t.reference_frames == Some(0) {
@@ -410,6 +433,38 @@ mod tests {
             error.contains("cannot reach camera 8: make every camera at least 9"),
             "{error}"
         );
+    }
+
+    #[test]
+    fn a_moving_reference_and_a_chart_against_another_technique_are_checked() {
+        let spec = |extra: &str| {
+            format!(
+                r#"Sweep(frame: "f.ron", resolution: (64, 36), cameras: [5], settle_frames: 2,
+                   measure_frames: 2, techniques: [Technique(name: "lod", passes: ["shadows"],
+                   knob: (pass: "shadows", param: "lod_distance"), values: [], default: 4.0,
+                   reference: [(pass: "opaque", param: "shadows", value: "ray_traced_all")]{extra}),
+                   Technique(name: "tile", passes: ["shadows"], knob: (pass: "shadows", param:
+                   "tile"), values: [], default: 256, reference: [(pass: "opaque", param:
+                   "shadows", value: "ray_traced_all")])])"#
+            )
+        };
+        let check = |extra: &str| {
+            fg_graph::parse::ron_options()
+                .from_str::<Spec>(&spec(extra))
+                .unwrap()
+                .check()
+        };
+        assert_eq!(
+            check(r#", motion: Moving, reference_motion: Moving, against: "tile""#),
+            Ok(())
+        );
+        // The reference's 8 frames moving into camera 5 do not fit.
+        let error = check(", reference_motion: Moving, reference_frames: 8").unwrap_err();
+        assert!(error.contains("make every camera at least 7"), "{error}");
+        for against in ["lod", "tiles"] {
+            let error = check(&format!(r#", against: "{against}""#)).unwrap_err();
+            assert!(error.contains("names no other technique"), "{error}");
+        }
     }
 
     #[test]

@@ -11,7 +11,9 @@
 //!
 //! Draws the frame's scene (`inputs`). Params: `ambient` (default (0.03, 0.03, 0.035)); `shadows` (default true);
 //! `max_tile` (the largest tile, texels a side: 8, 16, 32 or 64, default 32; the knob the sweep
-//! charts the atlas's error against: 8 gives every particle 8x8). When the atlas cannot hold
+//! charts the atlas's error against: 8 gives every particle 8x8); `fixed_tile` (default none:
+//! sized by coverage as above; 8, 16, 32 or 64: every particle that tile whatever its size on
+//! screen, in place of `max_tile`: the fixed settings the sweep charts the rule against). When the atlas cannot hold
 //! every tile, the particles smallest on screen get smaller tiles, then are dropped; each frame's
 //! sizes, lowered and dropped counts are in [`super::particle_tiles::take_stats`].
 //!
@@ -27,7 +29,7 @@ use serde::Deserialize;
 
 use super::OwnGroup;
 use super::particle_tiles::{
-    self, DEFAULT_MAX_TILE, GpuParticle, MAX_TILES, frame_particles, particle_count,
+    self, DEFAULT_MAX_TILE, GpuParticle, MAX_TILES, MIN_TILE, frame_particles, particle_count,
 };
 use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
@@ -41,12 +43,16 @@ struct Params {
     shadows: bool,
     /// The largest tile a particle gets (texels a side).
     max_tile: u32,
+    /// Every particle this tile, whatever its coverage (None: by coverage up to `max_tile`).
+    fixed_tile: Option<u32>,
 }
 
 /// What `particles` takes from the atlas pass: its largest tile, ambient and shadows.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AtlasLighting {
     pub max_tile: u32,
+    /// The smallest tile: `MIN_TILE`, or the fixed tile (then `max_tile` too).
+    pub min_tile: u32,
     pub ambient: [f32; 3],
     pub shadows: bool,
 }
@@ -58,11 +64,15 @@ pub fn lighting_of(
 ) -> Result<AtlasLighting, SetupError> {
     let params: Params = ctx.params_of(pass)?;
     let name = &ctx.graph.pass(pass).name;
-    if !MAX_TILES.contains(&params.max_tile) {
-        return Err(ctx.error(format!(
-            "max_tile of '{name}' must be one of {MAX_TILES:?}, not {}",
-            params.max_tile
-        )));
+    for (label, tile) in [
+        ("max_tile", Some(params.max_tile)),
+        ("fixed_tile", params.fixed_tile),
+    ] {
+        if let Some(tile) = tile.filter(|t| !MAX_TILES.contains(t)) {
+            return Err(ctx.error(format!(
+                "{label} of '{name}' must be one of {MAX_TILES:?}, not {tile}"
+            )));
+        }
     }
     let (r, g, b) = params.ambient;
     for (label, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {
@@ -73,7 +83,8 @@ pub fn lighting_of(
         }
     }
     Ok(AtlasLighting {
-        max_tile: params.max_tile,
+        max_tile: params.fixed_tile.unwrap_or(params.max_tile),
+        min_tile: params.fixed_tile.unwrap_or(MIN_TILE),
         ambient: [r, g, b],
         shadows: params.shadows,
     })
@@ -96,6 +107,7 @@ impl Default for Params {
             ambient: (0.03, 0.03, 0.035),
             shadows: true,
             max_tile: DEFAULT_MAX_TILE,
+            fixed_tile: None,
         }
     }
 }
@@ -115,6 +127,7 @@ struct ParticleLightAtlas {
     own: OwnGroup,
     count: usize,
     max_tile: u32,
+    min_tile: u32,
     atlas: (u32, u32),
     resolution: (u32, u32),
     seconds_per_frame: f32,
@@ -133,7 +146,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     for (name, value) in [("ambient.r", r), ("ambient.g", g), ("ambient.b", b)] {
         super::check_param(ctx, name, value, 0.0..=1e4)?;
     }
-    let max_tile = lighting_of(ctx, ctx.pass)?.max_tile;
+    let AtlasLighting {
+        max_tile, min_tile, ..
+    } = lighting_of(ctx, ctx.pass)?;
     check_atlas(atlas, max_tile).map_err(|e| ctx.error(e))?;
     let atlas_resource = ctx
         .graph
@@ -169,6 +184,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         own,
         count,
         max_tile,
+        min_tile,
         atlas,
         resolution: ctx.graph.resolution,
         seconds_per_frame,
@@ -189,7 +205,7 @@ impl Pass for ParticleLightAtlas {
             self.resolution,
             seconds,
             self.atlas,
-            self.max_tile,
+            (self.min_tile, self.max_tile),
         );
         let slot = inputs.frame % self.own.slots;
         let bytes: &[u8] = bytemuck::cast_slice(&particles);

@@ -95,14 +95,15 @@ pub fn particle_count(scene: &Scene) -> usize {
 
 /// Every particle of `scene` at `seconds` as `camera` sees it on a `resolution` target, in draw
 /// order, each smoke particle with its tile of an `atlas`-sized atlas cut in blocks of
-/// `max_tile` (one of [`MAX_TILES`]; the atlas is at least one block, checked at setup).
+/// `max_tile` (one of [`MAX_TILES`]; the atlas is at least one block, checked at setup), no tile
+/// smaller than `min_tile` unless the atlas is full (`(n, n)`: every particle `n`, fixed).
 pub fn frame_particles(
     scene: &Scene,
     camera: &Camera,
     resolution: (u32, u32),
     seconds: f32,
     atlas: (u32, u32),
-    max_tile: u32,
+    (min_tile, max_tile): (u32, u32),
 ) -> (Vec<GpuParticle>, ParticleAtlasStats) {
     let view = camera.view_matrix();
     // Pixels per metre at depth 1: ndc_y = scale_y * y / depth spans `height` pixels over 2.
@@ -122,7 +123,7 @@ pub fn frame_particles(
                 0.0
             };
             let tile = if smoke && visible {
-                tile_for(width, max_tile)
+                tile_for(width, max_tile).max(min_tile)
             } else {
                 0
             };

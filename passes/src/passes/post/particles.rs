@@ -29,7 +29,9 @@ use serde::Deserialize;
 
 use super::OwnGroup;
 use super::particle_light_atlas::{self, AtlasLighting};
-use super::particle_tiles::{DEFAULT_MAX_TILE, GpuParticle, frame_particles, particle_count};
+use super::particle_tiles::{
+    DEFAULT_MAX_TILE, GpuParticle, MIN_TILE, frame_particles, particle_count,
+};
 use crate::passes::clustered::room::{self, Room};
 use crate::registry::{Pass, PassInputs, SetupContext, SetupError};
 
@@ -72,7 +74,8 @@ struct Particles {
     pipeline: wgpu::RenderPipeline,
     own: OwnGroup,
     count: usize,
-    max_tile: u32,
+    /// The atlas pass's (smallest, largest) tile.
+    tiles: (u32, u32),
     atlas: (u32, u32),
     resolution: (u32, u32),
     seconds_per_frame: f32,
@@ -165,6 +168,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         Some(pass) => particle_light_atlas::lighting_of(ctx, pass)?,
         None => AtlasLighting {
             max_tile: DEFAULT_MAX_TILE,
+            min_tile: MIN_TILE,
             ambient: [0.03, 0.03, 0.035],
             shadows: true,
         },
@@ -236,7 +240,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         pipeline,
         own,
         count,
-        max_tile: lighting.max_tile,
+        tiles: (lighting.min_tile, lighting.max_tile),
         atlas,
         resolution: ctx.graph.resolution,
         seconds_per_frame,
@@ -264,7 +268,7 @@ impl Pass for Particles {
             self.resolution,
             seconds,
             self.atlas,
-            self.max_tile,
+            self.tiles,
         );
         let slot = inputs.frame % self.own.slots;
         let bytes: &[u8] = bytemuck::cast_slice(&particles);
