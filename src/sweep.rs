@@ -463,11 +463,12 @@ fn technique_rows(
             Some(_) => Some(ImageError::between(&result.terms, &measured[0].terms).map_err(fail)?),
             None => None,
         };
+        let untimed = point.is_reference && technique.untimed_reference;
         rows.push(Row {
             technique: technique.name.clone(),
             knob: technique.knob.name(),
             value: point.value.clone(),
-            gpu_ms: result.gpu_ms,
+            gpu_ms: result.gpu_ms.filter(|_| !untimed),
             frame_gpu_ms: result.frame_gpu_ms,
             flip_mean: error.flip_mean(),
             flip_p99: error.flip_p99(),

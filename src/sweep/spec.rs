@@ -109,6 +109,11 @@ pub struct Technique {
     /// adaptive rule replaces, measured against the same reference).
     #[serde(default)]
     pub against: Option<String>,
+    /// The reference's answer is computed outside `passes` (shadows ray traced in the opaque
+    /// pass while the cost is the shadow pass's): its row gets no time, so it neither sits on
+    /// the front nor beats the points at a cost it does not have.
+    #[serde(default)]
+    pub untimed_reference: bool,
     /// A resource holding the technique's own term (e.g. `"ssao"`): its first channel is read
     /// too and compared with the reference's, where the final image hides the error.
     #[serde(default)]
