@@ -13,9 +13,10 @@
 //! `max_tile` (the largest tile, texels a side: 8, 16, 32 or 64, default 32; the knob the sweep
 //! charts the atlas's error against: 8 gives every particle 8x8); `fixed_tile` (default none:
 //! sized by coverage as above; 8, 16, 32 or 64: every particle that tile whatever its size on
-//! screen, in place of `max_tile`: the fixed settings the sweep charts the rule against). When the atlas cannot hold
-//! every tile, the particles smallest on screen get smaller tiles, then are dropped; each frame's
-//! sizes, lowered and dropped counts are in [`super::particle_tiles::take_stats`].
+//! screen, in place of `max_tile`: the fixed settings the sweep charts the rule against). When
+//! the atlas cannot hold every tile, the particles smallest on screen get smaller tiles, then are
+//! dropped; each frame's sizes, lowered and dropped counts are in
+//! [`super::particle_tiles::take_stats`].
 //!
 //! Reads: view (uniform), cluster offsets, cluster items, light data (storage), the shadow atlas
 //! (sampled) and its records (storage); writes the atlas (storage). Shadows are the opaque
