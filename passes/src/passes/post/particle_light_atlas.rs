@@ -11,9 +11,12 @@
 //!
 //! Draws the frame's scene (`inputs`). Params: `ambient` (default (0.03, 0.03, 0.035)); `shadows` (default true);
 //! `max_tile` (the largest tile, texels a side: 8, 16, 32 or 64, default 32; the knob the sweep
-//! charts the atlas's error against: 8 gives every particle 8x8). When the atlas cannot hold
-//! every tile, the particles smallest on screen get smaller tiles, then are dropped; each frame's
-//! sizes, lowered and dropped counts are in [`super::particle_tiles::take_stats`].
+//! charts the atlas's error against: 8 gives every particle 8x8); `fixed_tile` (default none:
+//! sized by coverage as above; 8, 16, 32 or 64: every particle that tile whatever its size on
+//! screen, in place of `max_tile`: the fixed settings the sweep charts the rule against). When
+//! the atlas cannot hold every tile, the particles smallest on screen get smaller tiles, then are
+//! dropped; each frame's sizes, lowered and dropped counts are in
+//! [`super::particle_tiles::take_stats`].
 //!
 //! Reads: view (uniform), cluster offsets, cluster items, light data (storage), the shadow atlas
 //! (sampled) and its records (storage); writes the atlas (storage). Shadows are the opaque
@@ -25,7 +28,7 @@ use fg_graph::desc::Usage;
 
 use super::OwnGroup;
 use super::particle_tiles::{
-    self, DEFAULT_MAX_TILE, GpuParticle, MAX_TILES, frame_particles, particle_count,
+    self, DEFAULT_MAX_TILE, GpuParticle, MAX_TILES, MIN_TILE, frame_particles, particle_count,
 };
 use crate::decl::{KindDecl, ParamValue, SettingsDecl, params, settings, slot};
 use crate::passes::clustered::room::{self, Room};
@@ -39,6 +42,8 @@ params! {
         shadows: bool = true;
         /// The largest tile a particle gets, texels a side (8 gives every particle 8x8; the knob the sweep charts against the per-pixel reference).
         max_tile: MaxTile = MaxTile(DEFAULT_MAX_TILE);
+        /// Every particle this tile, whatever its coverage (unset: by coverage up to `max_tile`; the sweep's fixed sizes).
+        fixed_tile: Option<MaxTile> = None;
     }
 }
 
@@ -98,6 +103,8 @@ impl ParamValue for MaxTile {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AtlasLighting {
     pub max_tile: u32,
+    /// The smallest tile: `MIN_TILE`, or the fixed tile (then `max_tile` too).
+    pub min_tile: u32,
     pub ambient: [f32; 3],
     pub shadows: bool,
 }
@@ -110,7 +117,8 @@ pub fn lighting_of(
     let params: Params = ctx.checked_params_of(pass)?;
     let (r, g, b) = params.ambient;
     Ok(AtlasLighting {
-        max_tile: params.max_tile.0,
+        max_tile: params.fixed_tile.unwrap_or(params.max_tile).0,
+        min_tile: params.fixed_tile.map_or(MIN_TILE, |tile| tile.0),
         ambient: [r, g, b],
         shadows: params.shadows,
     })
@@ -144,6 +152,7 @@ struct ParticleLightAtlas {
     own: OwnGroup,
     count: usize,
     max_tile: u32,
+    min_tile: u32,
     atlas: (u32, u32),
     resolution: (u32, u32),
     seconds_per_frame: f32,
@@ -155,7 +164,9 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
     ctx.check_signature(DECL.signature)?;
     let room = room::load(ctx)?;
     let (atlas, _) = super::texture_access(ctx, Usage::StorageWrite, 0)?;
-    let max_tile = lighting.max_tile;
+    let AtlasLighting {
+        max_tile, min_tile, ..
+    } = lighting;
     check_atlas(atlas, max_tile).map_err(|e| ctx.error(e))?;
     let atlas_resource = ctx
         .graph
@@ -192,6 +203,7 @@ pub fn create(ctx: &SetupContext<'_>) -> Result<Box<dyn Pass>, SetupError> {
         own,
         count,
         max_tile,
+        min_tile,
         atlas,
         resolution: ctx.graph.resolution,
         seconds_per_frame,
@@ -212,7 +224,7 @@ impl Pass for ParticleLightAtlas {
             self.resolution,
             seconds,
             self.atlas,
-            self.max_tile,
+            (self.min_tile, self.max_tile),
         );
         let slot = inputs.frame % self.own.slots;
         let bytes: &[u8] = bytemuck::cast_slice(&particles);
