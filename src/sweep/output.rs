@@ -186,16 +186,9 @@ pub fn to_csv(rows: &[Row]) -> String {
 /// The rows of a results.csv [`to_csv`] wrote: `fgc sweep --charts-only` and `--merge` draw and
 /// keep what it holds, and the sweep itself draws its charts from the file it wrote.
 pub fn from_csv(text: &str) -> Result<Vec<Row>, String> {
-    let mut lines = text.lines();
-    if lines.next() != Some(CSV_HEADER) {
-        return Err(format!(
-            "the first line is not results.csv's header ({CSV_HEADER})"
-        ));
-    }
     let mut rows = Vec::new();
-    for (n, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
-        let at = |e: String| format!("line {}: {e}", n + 2);
-        let fields = csv_fields(line).map_err(at)?;
+    for record in records(text, CSV_HEADER, "results.csv")? {
+        let record = record?;
         let [
             technique,
             knob,
@@ -211,39 +204,25 @@ pub fn from_csv(text: &str) -> Result<Vec<Row>, String> {
             knee,
             term_flip_mean,
             term_psnr,
-        ] = &fields[..]
+        ] = &record.fields[..]
         else {
-            return Err(at(format!("{} fields, expected 14", fields.len())));
-        };
-        let number = |field: &str| {
-            field
-                .parse::<f64>()
-                .map_err(|_| at(format!("'{field}' is not a number")))
-        };
-        let optional = |field: &str| match field.is_empty() {
-            true => Ok(None),
-            false => number(field).map(Some),
-        };
-        let flag = |field: &str| match field {
-            "0" => Ok(false),
-            "1" => Ok(true),
-            _ => Err(at(format!("'{field}' is not 0 or 1"))),
+            return Err(record.error(format!("{} fields, expected 14", record.fields.len())));
         };
         rows.push(Row {
             technique: technique.clone(),
             knob: knob.clone(),
             value: value.clone(),
-            gpu_ms: optional(gpu_ms)?,
-            frame_gpu_ms: optional(frame_gpu_ms)?,
-            flip_mean: number(flip_mean)?,
-            flip_p99: number(flip_p99)?,
-            psnr: number(psnr)?,
-            term_flip_mean: optional(term_flip_mean)?,
-            term_psnr: optional(term_psnr)?,
-            is_reference: flag(is_reference)?,
-            is_default: flag(is_default)?,
-            pareto: flag(pareto)?,
-            knee: flag(knee)?,
+            gpu_ms: record.optional(gpu_ms)?,
+            frame_gpu_ms: record.optional(frame_gpu_ms)?,
+            flip_mean: record.number(flip_mean)?,
+            flip_p99: record.number(flip_p99)?,
+            psnr: record.number(psnr)?,
+            term_flip_mean: record.optional(term_flip_mean)?,
+            term_psnr: record.optional(term_psnr)?,
+            is_reference: record.flag(is_reference)?,
+            is_default: record.flag(is_default)?,
+            pareto: record.flag(pareto)?,
+            knee: record.flag(knee)?,
         });
     }
     Ok(rows)
@@ -252,16 +231,9 @@ pub fn from_csv(text: &str) -> Result<Vec<Row>, String> {
 /// The cases of a cases.csv [`cases_csv`] wrote; each case's `about` is the spec's (the CSV does
 /// not keep it), empty for a case the spec no longer has.
 pub fn cases_from_csv(text: &str, spec: &Spec) -> Result<Vec<CaseRow>, String> {
-    let mut lines = text.lines();
-    if lines.next() != Some(CASES_HEADER) {
-        return Err(format!(
-            "the first line is not cases.csv's header ({CASES_HEADER})"
-        ));
-    }
     let mut rows = Vec::new();
-    for (n, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
-        let at = |e: String| format!("line {}: {e}", n + 2);
-        let fields = csv_fields(line).map_err(at)?;
+    for record in records(text, CASES_HEADER, "cases.csv")? {
+        let record = record?;
         let [
             case,
             technique,
@@ -272,34 +244,83 @@ pub fn cases_from_csv(text: &str, spec: &Spec) -> Result<Vec<CaseRow>, String> {
             psnr,
             term,
             bound,
-        ] = &fields[..]
+        ] = &record.fields[..]
         else {
-            return Err(at(format!("{} fields, expected 9", fields.len())));
-        };
-        let number = |field: &str| {
-            field
-                .parse::<f64>()
-                .map_err(|_| at(format!("'{field}' is not a number")))
-        };
-        let optional = |field: &str| match field.is_empty() {
-            true => Ok(None),
-            false => number(field).map(Some),
+            return Err(record.error(format!("{} fields, expected 9", record.fields.len())));
         };
         let about = spec.cases.iter().find(|c| &c.name == case);
         rows.push(CaseRow {
             case: case.clone(),
             technique: technique.clone(),
             about: about.map_or(String::new(), |c| c.about.clone()),
-            gpu_ms: optional(gpu_ms)?,
-            reference_gpu_ms: optional(reference_gpu_ms)?,
-            flip_mean: number(flip_mean)?,
-            flip_p99: number(flip_p99)?,
-            psnr: number(psnr)?,
-            term_flip_mean: optional(term)?,
-            bound: optional(bound)?,
+            gpu_ms: record.optional(gpu_ms)?,
+            reference_gpu_ms: record.optional(reference_gpu_ms)?,
+            flip_mean: record.number(flip_mean)?,
+            flip_p99: record.number(flip_p99)?,
+            psnr: record.number(psnr)?,
+            term_flip_mean: record.optional(term)?,
+            bound: record.optional(bound)?,
         });
     }
     Ok(rows)
+}
+
+/// One data line of a CSV this module wrote: its fields, and the line number errors name.
+struct Record {
+    line: usize,
+    fields: Vec<String>,
+}
+
+impl Record {
+    fn error(&self, message: String) -> String {
+        format!("line {}: {message}", self.line)
+    }
+
+    fn number(&self, field: &str) -> Result<f64, String> {
+        field
+            .parse::<f64>()
+            .map_err(|_| self.error(format!("'{field}' is not a number")))
+    }
+
+    /// Empty is `None`.
+    fn optional(&self, field: &str) -> Result<Option<f64>, String> {
+        match field.is_empty() {
+            true => Ok(None),
+            false => self.number(field).map(Some),
+        }
+    }
+
+    fn flag(&self, field: &str) -> Result<bool, String> {
+        match field {
+            "0" => Ok(false),
+            "1" => Ok(true),
+            _ => Err(self.error(format!("'{field}' is not 0 or 1"))),
+        }
+    }
+}
+
+/// The non-empty lines after `text`'s header, which must be `header` (`file` names it).
+fn records<'a>(
+    text: &'a str,
+    header: &str,
+    file: &str,
+) -> Result<impl Iterator<Item = Result<Record, String>> + 'a, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(header) {
+        return Err(format!("the first line is not {file}'s header ({header})"));
+    }
+    Ok(lines
+        .enumerate()
+        .filter(|(_, l)| !l.is_empty())
+        .map(|(n, line)| {
+            let line_number = n + 2;
+            csv_fields(line)
+                .map(|fields| Record {
+                    line: line_number,
+                    fields,
+                })
+                .map_err(|e| format!("line {line_number}: {e}"))
+        }))
 }
 
 /// One CSV line's fields, a quoted field's doubled quotes made one ([`quoted`] inverted).
