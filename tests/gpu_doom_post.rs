@@ -12,7 +12,7 @@ use common::assert_clean;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 use fg_passes::passes::post::ui_compose::hud_elements;
 use fg_passes::{ExecOptions, Executor, Gpu, RgbaImage};
-use glam::{Mat4, Vec3};
+use glam::Mat4;
 
 const FRAME: &str = include_str!("frames/doom_post.ron");
 const SCENE_FILE: &str = "scene/scenes/doom_room.ron";
@@ -74,47 +74,11 @@ fn camera_and_scene(scene_file: &str) -> (Mat4, fg_scene::Scene) {
     (camera.projection_matrix() * camera.view_matrix(), scene)
 }
 
-/// Pixel rectangle (min inclusive, max exclusive) holding the projections of `points`, grown by
-/// `margin` pixels; `None` when any point is behind the camera (the test then avoids it).
-fn footprint(view_proj: Mat4, points: &[Vec3], margin: f32) -> Option<[i64; 4]> {
-    let (w, h) = (RESOLUTION.0 as f32, RESOLUTION.1 as f32);
-    let mut rect = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
-    for p in points {
-        let clip = view_proj * p.extend(1.0);
-        if clip.w <= 0.0 {
-            return None;
-        }
-        let x = (clip.x / clip.w * 0.5 + 0.5) * w;
-        let y = (0.5 - clip.y / clip.w * 0.5) * h;
-        rect = [
-            rect[0].min(x),
-            rect[1].min(y),
-            rect[2].max(x),
-            rect[3].max(y),
-        ];
-    }
-    Some([
-        (rect[0] - margin).floor() as i64,
-        (rect[1] - margin).floor() as i64,
-        (rect[2] + margin).ceil() as i64,
-        (rect[3] + margin).ceil() as i64,
-    ])
-}
-
 fn inside(rects: &[[i64; 4]], x: u32, y: u32) -> bool {
     let (x, y) = (x as i64, y as i64);
     rects
         .iter()
         .any(|r| x >= r[0] && y >= r[1] && x < r[2] && y < r[3])
-}
-
-fn cube_corners(centre: Vec3, half: f32) -> Vec<Vec3> {
-    (0..8)
-        .map(|i| {
-            let s = |bit: u32| if i & bit != 0 { half } else { -half };
-            centre + Vec3::new(s(1), s(2), s(4))
-        })
-        .collect()
 }
 
 fn luminance(t: &[f32; 4]) -> f32 {
@@ -153,7 +117,12 @@ fn particles_change_hdr_only_inside_emitter_footprints_and_nothing_without_emitt
         .iter()
         .filter_map(|e| {
             let (centre, radius) = e.bounds();
-            footprint(view_proj, &cube_corners(centre, radius), 1.0)
+            common::footprint(
+                view_proj,
+                &common::cube_corners(centre, radius),
+                RESOLUTION,
+                1.0,
+            )
         })
         .collect();
     assert!(!footprints.is_empty(), "no emitter in front of the camera");
@@ -262,7 +231,7 @@ fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher(gpu: &Gpu) {
         let source = frame(&["hdr"], &[]).replace(SCENE_FILE, &file);
         let scene_image = hdr(gpu, &run(gpu, &source, 1), "hdr");
         let (view_proj, scene) = camera_and_scene(&file);
-        let rect = footprint(view_proj, &scene.glass_panes[0].corners(), 1.0)
+        let rect = common::footprint(view_proj, &scene.glass_panes[0].corners(), RESOLUTION, 1.0)
             .expect("the pane is in front of the camera");
         let mut outside_changed = 0;
         let mut inside_changed = 0;
@@ -284,7 +253,9 @@ fn glass_changes_only_pane_footprints_and_blurs_more_when_rougher(gpu: &Gpu) {
             "{tag}: glass changed only {inside_changed} pixels"
         );
         // Blur is measured inside the pane, away from its edges (which are sharp at any roughness).
-        let interior = footprint(view_proj, &scene.glass_panes[0].corners(), -3.0).unwrap();
+        let interior =
+            common::footprint(view_proj, &scene.glass_panes[0].corners(), RESOLUTION, -3.0)
+                .unwrap();
         let variance = local_variance(&scene_image, interior);
         eprintln!(
             "glass {tag} (roughness {roughness}): {inside_changed} pixels changed, local variance \

@@ -112,34 +112,17 @@ fn emitter_footprints() -> Vec<[i64; 4]> {
         .camera_at(0.0, RESOLUTION.0 as f32 / RESOLUTION.1 as f32)
         .unwrap();
     let view_proj = camera.projection_matrix() * camera.view_matrix();
-    let (w, h) = (RESOLUTION.0 as f32, RESOLUTION.1 as f32);
     scene
         .emitters
         .iter()
         .filter_map(|e| {
             let (centre, radius) = e.bounds();
-            let mut rect = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
-            for i in 0..8 {
-                let s = |bit: u32| if i & bit != 0 { radius } else { -radius };
-                let clip = view_proj * (centre + glam::Vec3::new(s(1), s(2), s(4))).extend(1.0);
-                if clip.w <= 0.0 {
-                    return None;
-                }
-                let x = (clip.x / clip.w * 0.5 + 0.5) * w;
-                let y = (0.5 - clip.y / clip.w * 0.5) * h;
-                rect = [
-                    rect[0].min(x),
-                    rect[1].min(y),
-                    rect[2].max(x),
-                    rect[3].max(y),
-                ];
-            }
-            Some([
-                (rect[0] - 1.0).floor() as i64,
-                (rect[1] - 1.0).floor() as i64,
-                (rect[2] + 1.0).ceil() as i64,
-                (rect[3] + 1.0).ceil() as i64,
-            ])
+            common::footprint(
+                view_proj,
+                &common::cube_corners(centre, radius),
+                RESOLUTION,
+                1.0,
+            )
         })
         .collect()
 }

@@ -385,3 +385,48 @@ pub fn setup_error(gpu: &Gpu, source: &str) -> String {
         Err(error) => error.to_string(),
     }
 }
+
+/// Pixel rectangle (min inclusive, max exclusive) at `resolution` holding the projections of
+/// `points`, grown by `margin` pixels; `None` when any point is behind the camera (the test then
+/// avoids it).
+#[allow(dead_code)]
+pub fn footprint(
+    view_proj: glam::Mat4,
+    points: &[glam::Vec3],
+    resolution: (u32, u32),
+    margin: f32,
+) -> Option<[i64; 4]> {
+    let (w, h) = (resolution.0 as f32, resolution.1 as f32);
+    let mut rect = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
+    for p in points {
+        let clip = view_proj * p.extend(1.0);
+        if clip.w <= 0.0 {
+            return None;
+        }
+        let x = (clip.x / clip.w * 0.5 + 0.5) * w;
+        let y = (0.5 - clip.y / clip.w * 0.5) * h;
+        rect = [
+            rect[0].min(x),
+            rect[1].min(y),
+            rect[2].max(x),
+            rect[3].max(y),
+        ];
+    }
+    Some([
+        (rect[0] - margin).floor() as i64,
+        (rect[1] - margin).floor() as i64,
+        (rect[2] + margin).ceil() as i64,
+        (rect[3] + margin).ceil() as i64,
+    ])
+}
+
+/// The eight corners of the cube of half-size `half` about `centre`.
+#[allow(dead_code)]
+pub fn cube_corners(centre: glam::Vec3, half: f32) -> Vec<glam::Vec3> {
+    (0..8)
+        .map(|i| {
+            let s = |bit: u32| if i & bit != 0 { half } else { -half };
+            centre + glam::Vec3::new(s(1), s(2), s(4))
+        })
+        .collect()
+}
