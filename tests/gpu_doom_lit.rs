@@ -11,7 +11,7 @@
 #[macro_use]
 mod common;
 
-use common::assert_clean;
+use common::{assert_clean, luminance};
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 use fg_passes::passes::clustered::shadow_atlas::{ShadowFrameStats, take_stats, tiles_of};
@@ -82,10 +82,6 @@ fn read_raw(
 
 fn hdr(gpu: &Gpu, executor: &Executor, name: &str) -> HdrImage {
     read_hdr(gpu, executor, name).unwrap()
-}
-
-fn luminance(t: &[f32; 4]) -> f32 {
-    0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
 }
 
 /// The composite adds nothing: the L-buffer is the forward pass's.

@@ -8,7 +8,7 @@
 #[macro_use]
 mod common;
 
-use common::assert_clean;
+use common::{assert_clean, luminance};
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
 use fg_passes::passes::post::ui_compose::hud_elements;
 use fg_passes::{ExecOptions, Executor, Gpu, RgbaImage};
@@ -79,10 +79,6 @@ fn inside(rects: &[[i64; 4]], x: u32, y: u32) -> bool {
     rects
         .iter()
         .any(|r| x >= r[0] && y >= r[1] && x < r[2] && y < r[3])
-}
-
-fn luminance(t: &[f32; 4]) -> f32 {
-    0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
 }
 
 fn hdr(gpu: &Gpu, executor: &Executor, name: &str) -> HdrImage {

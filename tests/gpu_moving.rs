@@ -10,7 +10,7 @@
 #[macro_use]
 mod common;
 
-use common::assert_clean;
+use common::{assert_clean, luminance};
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::gpu::view_proj;
 use fg_passes::passes::clustered::raycast::nearest_hit;
@@ -404,10 +404,6 @@ fn outside_neighbourhood(taa: &HdrImage, input: &HdrImage, pixel: usize) -> f32 
                 / high[k].abs().max(low[k].abs()).max(1e-3)
         })
         .fold(0.0, f32::max)
-}
-
-fn luminance(t: &[f32; 4]) -> f32 {
-    0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
 }
 
 /// Frames after the box leaves a pixel within which TAA's ghost there must have faded.

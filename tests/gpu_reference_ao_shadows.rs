@@ -11,7 +11,7 @@
 #[macro_use]
 mod common;
 
-use common::assert_clean;
+use common::{assert_clean, luminance};
 use fg_graph::schedule::InstanceCopy;
 use fg_passes::passes::clustered::raycast;
 use fg_passes::passes::clustered::readback::{HdrImage, read_hdr};
@@ -425,10 +425,6 @@ fn lbuffer_with_atlas(gpu: &Gpu, opaque: &str, atlas: &str) -> HdrImage {
     )
     .replace("cached: true", &format!("cached: true{atlas}"));
     read_hdr(gpu, &run(gpu, &source), "hdr").unwrap()
-}
-
-fn luminance(t: &[f32; 4]) -> f32 {
-    0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
 }
 
 fn ray_traced_shadows_are_exact_where_the_cpu_knows_and_match_pcf_over_most_lit_pixels(gpu: &Gpu) {

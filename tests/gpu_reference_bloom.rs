@@ -6,11 +6,11 @@
 mod common;
 mod post_references;
 
-use common::assert_clean;
+use common::{assert_clean, luminance};
 use fg_passes::Gpu;
 use fg_passes::passes::clustered::readback::HdrImage;
 use fg_passes::passes::post::bloom::level_sigmas;
-use post_references::{executor, frame, hdr, luminance, moments, refused};
+use post_references::{executor, frame, hdr, moments, refused};
 
 /// Four lone texels at different phases of the pyramid's 16-pixel blocks (four levels), far
 /// enough apart that their windows (+-`WINDOW` pixels, past the pyramid's reach) do not overlap.

@@ -6,10 +6,10 @@
 mod common;
 mod post_references;
 
-use common::assert_clean;
+use common::{assert_clean, luminance};
 use fg_passes::Gpu;
 use post_references::{
-    SCENE_FILE, executor, frame, hdr, luminance, moments, refused, relative_l1, remove_pass,
+    SCENE_FILE, executor, frame, hdr, moments, refused, relative_l1, remove_pass,
 };
 
 const GLASS_RESOLUTION: (u32, u32) = (256, 128);

@@ -128,7 +128,7 @@ fn emitter_footprints() -> Vec<[i64; 4]> {
 }
 
 fn luminance(t: &[f32; 4]) -> f64 {
-    f64::from(0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2])
+    f64::from(common::luminance(t))
 }
 
 /// Over the pixels where either image differs from `behind` (the frame without particles): the

@@ -430,3 +430,9 @@ pub fn cube_corners(centre: glam::Vec3, half: f32) -> Vec<glam::Vec3> {
         })
         .collect()
 }
+
+/// Rec. 709 luminance of a linear texel.
+#[allow(dead_code)]
+pub fn luminance(t: &[f32; 4]) -> f32 {
+    0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
+}

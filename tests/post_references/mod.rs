@@ -155,11 +155,6 @@ pub fn refused(gpu: &Gpu, source: &str) -> String {
     }
 }
 
-/// Rec. 709 luminance of a linear texel.
-pub fn luminance(t: &[f32; 4]) -> f32 {
-    0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2]
-}
-
 /// Per-axis second moments (x, y) of `values` (row-major, `width` wide) about the centre of
 /// texel `spot`, over the window of +-`window` pixels, and the mean offset of the spread from it.
 pub fn moments(values: &[f32], width: u32, spot: (u32, u32), window: i64) -> (f64, f64, f64, f64) {
